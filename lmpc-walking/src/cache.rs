@@ -1,0 +1,225 @@
+//! Offline precomputation: everything that depends only on (N, T, h, weights).
+//!
+//! Per axis the cost is (walking-model.md)
+//!
+//! ```text
+//! 1/2 a ||U||^2 + 1/2 b ||P_vs x + P_vu U||^2 + 1/2 c ||P_ps x + P_pu U - Z_ref||^2
+//!   = 1/2 U' Q' U + g' U + const,   Q' = a I + b P_vu' P_vu + c P_pu' P_pu
+//!   g = G_s x + G_r Z_ref,          G_s = b P_vu' P_vs + c P_pu' P_ps,  G_r = -c P_pu'
+//! ```
+//!
+//! With `Q' = L_Q L_Q'` and `v = L_Q' U` the QP becomes the LDP of the paper
+//! (eq. 17-19) with constraint matrix `M = D blockdiag(R, R)`,
+//! `R = P_zu L_Q^-T`, and Gram matrix `M M'` built from `Gamma = R R'`.
+//! The unconstrained ZMP trajectory relative to the free response is
+//! `P_zu U_unc = K_s x + K_r Z_ref` with `K_s = -P_zu Q'^-1 G_s`,
+//! `K_r = -P_zu Q'^-1 G_r`.
+
+use crate::linalg::{cholesky, solve_lower, spd_inverse, Mat};
+use crate::model::{AxisState, Lipm, Prediction};
+
+/// The full state of the walking model: `[x axis, y axis]`.
+pub type State = [AxisState; 2];
+
+/// Cost weights `a` (jerk), `b` (CoM velocity to 0), `c` (CoM position to the ZMP reference).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    /// `a`: jerk.
+    pub jerk: f64,
+    /// `b`: CoM velocity, reference 0.
+    pub velocity: f64,
+    /// `c`: CoM position to the centre of the planned support.
+    pub position: f64,
+}
+
+impl Default for Weights {
+    /// The authors' walking code: `a = 1, b = 200, c = 1000`.
+    fn default() -> Self {
+        Weights {
+            jerk: 1.0,
+            velocity: 200.0,
+            position: 1000.0,
+        }
+    }
+}
+
+/// Why a cache could not be built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CacheError {
+    /// `N = 0`, or a non-positive period or height.
+    BadDimensions,
+    /// `Q'` is not positive definite (non-positive weights).
+    NotPositiveDefinite,
+}
+
+impl std::fmt::Display for CacheError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CacheError::BadDimensions => {
+                write!(f, "horizon must be >= 1, period and height > 0")
+            }
+            CacheError::NotPositiveDefinite => write!(f, "Q' is not positive definite"),
+        }
+    }
+}
+
+impl std::error::Error for CacheError {}
+
+/// Everything computed offline, shared by every solver of a simulation.
+#[derive(Debug, Clone)]
+pub struct MpcCache {
+    /// The pendulum.
+    pub lipm: Lipm,
+    /// Horizon `N`.
+    pub n: usize,
+    /// The weights.
+    pub weights: Weights,
+    /// Prediction matrices.
+    pub pred: Prediction,
+    /// `Q'` (N x N).
+    pub q: Mat,
+    /// `L_Q`, lower Cholesky factor of `Q'`.
+    pub lq: Mat,
+    /// `R = P_zu L_Q^-T` (N x N).
+    pub r: Mat,
+    /// `Gamma = R R' = P_zu Q'^-1 P_zu'` (N x N, symmetric).
+    pub gamma: Mat,
+    /// `G_s` (N x 3): linear cost term from the state.
+    pub gs: Mat,
+    /// `G_r` (N x N): linear cost term from the ZMP reference.
+    pub gr: Mat,
+    /// `K_s` (N x 3): unconstrained ZMP minus free response, from the state.
+    pub ks: Mat,
+    /// `K_r` (N x N): unconstrained ZMP minus free response, from the reference.
+    pub kr: Mat,
+    /// Prefix sums of the columns of `K_r`, `(N + 1) x N` row-major: row `j`
+    /// is `sum_{i < j} K_r[:, i]`. A piecewise-constant reference then costs
+    /// `O(N)` per constant segment instead of `O(N^2)`.
+    pub kr_prefix: Mat,
+}
+
+impl MpcCache {
+    /// Precompute for horizon `n`, pendulum `lipm` and `weights`.
+    pub fn new(lipm: Lipm, n: usize, weights: Weights) -> Result<Self, CacheError> {
+        if n == 0 || !(lipm.period > 0.0) || !(lipm.height > 0.0) || !(lipm.gravity > 0.0) {
+            return Err(CacheError::BadDimensions);
+        }
+        let pred = Prediction::new(&lipm, n);
+        let (a, b, c) = (weights.jerk, weights.velocity, weights.position);
+        let put = pred.pu.transpose();
+        let vut = pred.vu.transpose();
+        let q = Mat::identity(n)
+            .lin_comb(a, &vut.mul(&pred.vu), b)
+            .lin_comb(1.0, &put.mul(&pred.pu), c);
+        let lq = cholesky(&q).ok_or(CacheError::NotPositiveDefinite)?;
+        // R L_Q' = P_zu, row by row: L_Q R_i' = P_zu_i'.
+        let mut r = Mat::zeros(n, n);
+        for i in 0..n {
+            let row = r.row_mut(i);
+            row.copy_from_slice(pred.zu.row(i));
+            solve_lower(&lq, row);
+        }
+        let gamma = r.mul(&r.transpose());
+        let gs = vut
+            .mul(&pred.vs)
+            .lin_comb(b, &put.mul(&pred.ps), c);
+        let gr = put.lin_comb(-c, &put, 0.0);
+        let qinv = spd_inverse(&lq);
+        let zq = pred.zu.mul(&qinv);
+        let ks = zq.mul(&gs).lin_comb(-1.0, &gs, 0.0);
+        let kr = zq.mul(&gr).lin_comb(-1.0, &gr, 0.0);
+        let mut kr_prefix = Mat::zeros(n + 1, n);
+        for j in 0..n {
+            for i in 0..n {
+                let v = kr_prefix.get(j, i) + kr.get(i, j);
+                kr_prefix.set(j + 1, i, v);
+            }
+        }
+        Ok(MpcCache {
+            lipm,
+            n,
+            weights,
+            pred,
+            q,
+            lq,
+            r,
+            gamma,
+            gs,
+            gr,
+            ks,
+            kr,
+            kr_prefix,
+        })
+    }
+
+    /// Number of LDP variables `n = 2N`.
+    pub fn num_vars(&self) -> usize {
+        2 * self.n
+    }
+
+    /// Number of constraint rows `m = 2N`.
+    pub fn num_rows(&self) -> usize {
+        2 * self.n
+    }
+
+    /// Jerks from a ZMP trajectory: solve `P_zu U = Z - Z_free` (one axis).
+    pub fn jerk_from_zmp(&self, z: &[f64], zfree: &[f64], u: &mut [f64]) {
+        for k in 0..self.n {
+            u[k] = z[k] - zfree[k];
+        }
+        solve_lower(&self.pred.zu, &mut u[..self.n]);
+    }
+
+    /// ZMP trajectory from jerks: `Z = P_zs x + P_zu U` (one axis).
+    pub fn zmp_from_jerk(&self, x: &AxisState, u: &[f64], z: &mut [f64]) {
+        for k in 0..self.n {
+            let zs = self.pred.zs.row(k);
+            let zu = &self.pred.zu.row(k)[..=k];
+            z[k] = zs[0] * x[0]
+                + zs[1] * x[1]
+                + zs[2] * x[2]
+                + zu.iter().zip(&u[..=k]).map(|(a, b)| a * b).sum::<f64>();
+        }
+    }
+
+    /// Linear cost term `g = G_s x + G_r Z_ref` (one axis), `O(N^2)`.
+    pub fn linear_term(&self, x: &AxisState, zref: &[f64], g: &mut [f64]) {
+        for k in 0..self.n {
+            let gsr = self.gs.row(k);
+            g[k] = gsr[0] * x[0]
+                + gsr[1] * x[1]
+                + gsr[2] * x[2]
+                + self.gr.row(k).iter().zip(zref).map(|(a, b)| a * b).sum::<f64>();
+        }
+    }
+
+    /// The full MPC cost of jerks `u` (both axes, constants included):
+    /// `sum_axes 1/2 a|U|^2 + 1/2 b|P_vs x + P_vu U|^2 + 1/2 c|P_ps x + P_pu U - Z_ref|^2`.
+    /// Untimed diagnostics, `O(N^2)`.
+    pub fn full_cost(&self, state: &State, zref: [&[f64]; 2], u: [&[f64]; 2]) -> f64 {
+        let n = self.n;
+        let w = self.weights;
+        let mut total = 0.0;
+        for ax in 0..2 {
+            let x = &state[ax];
+            let mut jerk = 0.0;
+            let mut vel = 0.0;
+            let mut pos = 0.0;
+            for k in 0..n {
+                jerk += u[ax][k] * u[ax][k];
+                let vs = self.pred.vs.row(k);
+                let ps = self.pred.ps.row(k);
+                let mut v = vs[0] * x[0] + vs[1] * x[1] + vs[2] * x[2];
+                let mut p = ps[0] * x[0] + ps[1] * x[1] + ps[2] * x[2] - zref[ax][k];
+                for j in 0..=k {
+                    v += self.pred.vu.get(k, j) * u[ax][j];
+                    p += self.pred.pu.get(k, j) * u[ax][j];
+                }
+                vel += v * v;
+                pos += p * p;
+            }
+            total += 0.5 * (w.jerk * jerk + w.velocity * vel + w.position * pos);
+        }
+        total
+    }
+}

@@ -1,0 +1,334 @@
+//! Footstep plans and the ZMP constraint rows they induce (eq. 9).
+//!
+//! A plan is a sequence of support rectangles, each with a start time; the
+//! support at time `t` is the last one that started at or before `t`. A
+//! rectangle with centre `c`, orientation `theta` and half sizes `(hx, hy)`
+//! gives two double-sided rows on the ZMP `z`:
+//!
+//! ```text
+//! c_0 - hx <=  cos(theta) z_x + sin(theta) z_y <= c_0 + hx,   c_0 =  cos(theta) c_x + sin(theta) c_y
+//! c_1 - hy <= -sin(theta) z_x + cos(theta) z_y <= c_1 + hy,   c_1 = -sin(theta) c_x + cos(theta) c_y
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+/// One support polygon: a rectangle in the ground plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Support {
+    /// Centre `(x, y)`, m.
+    pub center: [f64; 2],
+    /// Orientation of the rectangle's first axis, rad.
+    pub yaw: f64,
+    /// Half sizes along the rectangle's own axes, m.
+    pub half_size: [f64; 2],
+    /// Time at which this support begins, s.
+    pub start: f64,
+}
+
+impl Support {
+    /// The two constraint rows: coefficients on `(z_x, z_y)`, lower and upper bounds.
+    pub fn rows(&self) -> SupportRows {
+        let (s, c) = self.yaw.sin_cos();
+        let d = [[c, s], [-s, c]];
+        let mut lo = [0.0; 2];
+        let mut hi = [0.0; 2];
+        for a in 0..2 {
+            let proj = d[a][0] * self.center[0] + d[a][1] * self.center[1];
+            lo[a] = proj - self.half_size[a];
+            hi[a] = proj + self.half_size[a];
+        }
+        SupportRows {
+            d,
+            lo,
+            hi,
+            center: self.center,
+        }
+    }
+
+    /// Distance from the point `p` to the rectangle (0 inside).
+    pub fn distance_outside(&self, p: [f64; 2]) -> f64 {
+        let (s, c) = self.yaw.sin_cos();
+        let dx = p[0] - self.center[0];
+        let dy = p[1] - self.center[1];
+        let lx = c * dx + s * dy;
+        let ly = -s * dx + c * dy;
+        let ex = (lx.abs() - self.half_size[0]).max(0.0);
+        let ey = (ly.abs() - self.half_size[1]).max(0.0);
+        ex.hypot(ey)
+    }
+
+    /// The four corners, counter-clockwise (for plots).
+    pub fn corners(&self) -> [[f64; 2]; 4] {
+        let (s, c) = self.yaw.sin_cos();
+        let [hx, hy] = self.half_size;
+        let mut out = [[0.0; 2]; 4];
+        for (k, (a, b)) in [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]
+            .into_iter()
+            .enumerate()
+        {
+            out[k] = [
+                self.center[0] + c * a - s * b,
+                self.center[1] + s * a + c * b,
+            ];
+        }
+        out
+    }
+}
+
+/// The two rows of a support: row `a` is `lo[a] <= d[a] . z <= hi[a]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupportRows {
+    /// Row coefficients on `(z_x, z_y)`.
+    pub d: [[f64; 2]; 2],
+    /// Lower bounds.
+    pub lo: [f64; 2],
+    /// Upper bounds.
+    pub hi: [f64; 2],
+    /// The rectangle's centre (the ZMP reference and the cold start, eq. 15).
+    pub center: [f64; 2],
+}
+
+impl SupportRows {
+    /// How far `z` lies outside the rectangle, measured along its rows (0 inside).
+    pub fn violation(&self, z: [f64; 2]) -> f64 {
+        let mut v = 0.0f64;
+        for a in 0..2 {
+            let dz = self.d[a][0] * z[0] + self.d[a][1] * z[1];
+            v = v.max(self.lo[a] - dz).max(dz - self.hi[a]);
+        }
+        v
+    }
+}
+
+/// Why a plan was refused.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlanError {
+    /// The plan has no support.
+    Empty,
+    /// The first support must start at time 0.
+    FirstStart {
+        /// Its start time.
+        start: f64,
+    },
+    /// Start times must increase strictly.
+    NotIncreasing {
+        /// Index of the offending support.
+        index: usize,
+    },
+    /// A half size is not positive, or a number is not finite.
+    BadSupport {
+        /// Index of the offending support.
+        index: usize,
+    },
+}
+
+impl std::fmt::Display for PlanError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlanError::Empty => write!(f, "the plan has no support"),
+            PlanError::FirstStart { start } => {
+                write!(f, "the first support starts at {start} s, must start at 0")
+            }
+            PlanError::NotIncreasing { index } => {
+                write!(f, "support {index} does not start after the previous one")
+            }
+            PlanError::BadSupport { index } => write!(
+                f,
+                "support {index} has a non-positive half size or a non-finite number"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for PlanError {}
+
+/// Parameters of the default straight-and-turning plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkParams {
+    /// Initial double support, s (one rectangle covering both feet).
+    pub initial_double_support: f64,
+    /// Duration of each step (single support), s.
+    pub step_duration: f64,
+    /// Forward advance per step, m.
+    pub step_length: f64,
+    /// Lateral distance between the feet, m.
+    pub step_width: f64,
+    /// Foot length and width, m.
+    pub foot_size: [f64; 2],
+    /// Heading change per step, rad.
+    pub turn_per_step: f64,
+}
+
+impl Default for WalkParams {
+    /// The notes' default scenario: 1.0 s double support, 0.8 s steps of
+    /// 0.20 m, width 0.20 m, foot 0.20 x 0.10 m, 0.1 rad per step.
+    fn default() -> Self {
+        WalkParams {
+            initial_double_support: 1.0,
+            step_duration: 0.8,
+            step_length: 0.20,
+            step_width: 0.20,
+            foot_size: [0.20, 0.10],
+            turn_per_step: 0.1,
+        }
+    }
+}
+
+/// A footstep plan: supports sorted by start time, the first at `t = 0`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FootstepPlan {
+    supports: Vec<Support>,
+}
+
+impl FootstepPlan {
+    /// A user-given plan, validated.
+    pub fn new(supports: Vec<Support>) -> Result<Self, PlanError> {
+        let first = supports.first().ok_or(PlanError::Empty)?;
+        if first.start != 0.0 {
+            return Err(PlanError::FirstStart { start: first.start });
+        }
+        for (i, s) in supports.iter().enumerate() {
+            let finite = s.center.iter().all(|x| x.is_finite())
+                && s.yaw.is_finite()
+                && s.start.is_finite();
+            if !finite || !(s.half_size[0] > 0.0 && s.half_size[1] > 0.0) {
+                return Err(PlanError::BadSupport { index: i });
+            }
+            if i > 0 && !(s.start > supports[i - 1].start) {
+                return Err(PlanError::NotIncreasing { index: i });
+            }
+        }
+        Ok(FootstepPlan { supports })
+    }
+
+    /// A plan read from JSON: `{"supports": [{"center": [x, y], "yaw": r,
+    /// "half_size": [hx, hy], "start": t}, ...]}`.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        let raw: FootstepPlan = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        FootstepPlan::new(raw.supports).map_err(|e| e.to_string())
+    }
+
+    /// The default straight-and-turning walk, with supports covering at
+    /// least `[0, until]`.
+    ///
+    /// Both feet start side by side at the origin, heading along `x`; the
+    /// initial double support is one rectangle covering both feet. Then the
+    /// left foot supports while the right one steps, and so on; each step
+    /// turns the heading by `turn_per_step` and advances the path by
+    /// `step_length` along the new heading.
+    pub fn straight_turning(p: &WalkParams, until: f64) -> Self {
+        let half_w = p.step_width / 2.0;
+        let foot_half = [p.foot_size[0] / 2.0, p.foot_size[1] / 2.0];
+        let mut supports = vec![Support {
+            center: [0.0, 0.0],
+            yaw: 0.0,
+            half_size: [foot_half[0], half_w + foot_half[1]],
+            start: 0.0,
+        }];
+        let mut path = [0.0f64, 0.0];
+        let mut heading = 0.0f64;
+        let mut side = 1.0f64; // left foot first
+        let mut start = p.initial_double_support;
+        let mut first = true;
+        while start <= until {
+            if !first {
+                heading += p.turn_per_step;
+                path[0] += p.step_length * heading.cos();
+                path[1] += p.step_length * heading.sin();
+            }
+            first = false;
+            let (s, c) = heading.sin_cos();
+            supports.push(Support {
+                center: [path[0] - s * side * half_w, path[1] + c * side * half_w],
+                yaw: heading,
+                half_size: foot_half,
+                start,
+            });
+            side = -side;
+            start += p.step_duration;
+        }
+        FootstepPlan { supports }
+    }
+
+    /// The supports, in order.
+    pub fn supports(&self) -> &[Support] {
+        &self.supports
+    }
+
+    /// Index of the support active at time `t`.
+    pub fn index_at(&self, t: f64) -> usize {
+        // Start times are compared with a small tolerance so that a support
+        // starting exactly at a sample instant is active at that sample.
+        let eps = 1e-9;
+        match self
+            .supports
+            .binary_search_by(|s| s.start.partial_cmp(&(t + eps)).expect("finite times"))
+        {
+            Ok(i) => i,
+            Err(0) => 0,
+            Err(i) => i - 1,
+        }
+    }
+
+    /// The support active at time `t`.
+    pub fn support_at(&self, t: f64) -> &Support {
+        &self.supports[self.index_at(t)]
+    }
+}
+
+/// A plan sampled at `t_j = j T`: for every sample, which support holds, and
+/// every support's rows precomputed. Built once per simulation; a solver
+/// reads the window of samples `k + 1 ..= k + N` at tick `k` in O(N).
+#[derive(Debug, Clone)]
+pub struct PlanTable {
+    period: f64,
+    support_of_sample: Vec<u32>,
+    rows: Vec<SupportRows>,
+    supports: Vec<Support>,
+}
+
+impl PlanTable {
+    /// Sample `plan` at period `period` for samples `0..samples` (later
+    /// samples use the last support).
+    pub fn new(plan: &FootstepPlan, period: f64, samples: usize) -> Self {
+        let support_of_sample = (0..samples)
+            .map(|j| plan.index_at(j as f64 * period) as u32)
+            .collect();
+        PlanTable {
+            period,
+            support_of_sample,
+            rows: plan.supports().iter().map(Support::rows).collect(),
+            supports: plan.supports().to_vec(),
+        }
+    }
+
+    /// The sample period.
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// Index of the support at sample `j`.
+    #[inline]
+    pub fn support_index(&self, j: usize) -> usize {
+        match self.support_of_sample.get(j) {
+            Some(&s) => s as usize,
+            None => self.rows.len() - 1,
+        }
+    }
+
+    /// The rows of the support at sample `j`.
+    #[inline]
+    pub fn rows_at(&self, j: usize) -> &SupportRows {
+        &self.rows[self.support_index(j)]
+    }
+
+    /// The support at sample `j`.
+    pub fn support_at_sample(&self, j: usize) -> &Support {
+        &self.supports[self.support_index(j)]
+    }
+
+    /// All supports of the plan.
+    pub fn supports(&self) -> &[Support] {
+        &self.supports
+    }
+}

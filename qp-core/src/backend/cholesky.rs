@@ -1,0 +1,176 @@
+//! Cholesky factor of `M_W M_W'` with bordered append and removal.
+
+use super::{DependentRow, GramSource, RangeSpace};
+
+/// Relative pivot below which an appended row counts as dependent:
+/// `pivot^2 <= DEP_TOL * ||e||^2`.
+pub(crate) const DEP_TOL: f64 = 1e-14;
+
+/// `L L' = M_W M_W'`, kept as the working set changes one row at a time,
+/// over any [`GramSource`].
+///
+/// * append (eq. 22): `L l = G[W, e]`, new pivot `sqrt(G[e, e] - l'l)`:
+///   `m_a^2 / 2` flops plus the source's cost for `G[W, e]`;
+/// * removal: delete the row and restore the trailing block with a rank-one
+///   update, `O((m_a - pos)^2)`;
+/// * solve (eq. 23b-c): two triangular solves, `m_a^2` flops.
+#[derive(Debug, Clone)]
+pub struct GramCholesky<S> {
+    source: S,
+    cap: usize,
+    /// Row-major `cap x cap`, lower triangle used.
+    l: Vec<f64>,
+    rows: Vec<usize>,
+    scratch: Vec<f64>,
+}
+
+impl<S: GramSource> GramCholesky<S> {
+    /// Storage for working sets of up to `min(m, n)` rows.
+    pub fn new(source: S) -> Self {
+        let cap = source.num_rows().min(source.num_vars());
+        Self::with_capacity(source, cap)
+    }
+
+    /// Storage for working sets of up to `cap` rows.
+    pub fn with_capacity(source: S, cap: usize) -> Self {
+        GramCholesky {
+            source,
+            cap,
+            l: vec![0.0; cap * cap],
+            rows: Vec::with_capacity(cap),
+            scratch: vec![0.0; cap],
+        }
+    }
+
+    /// The Gram source.
+    pub fn source(&self) -> &S {
+        &self.source
+    }
+
+    /// The Gram source, mutable (clear the working set before its data changes).
+    pub fn source_mut(&mut self) -> &mut S {
+        &mut self.source
+    }
+
+    /// The factor as a dense `k x k` lower-triangular row-major vector (tests).
+    pub fn factor(&self) -> Vec<f64> {
+        let k = self.rows.len();
+        let mut out = vec![0.0; k * k];
+        for i in 0..k {
+            out[i * k..i * k + i + 1].copy_from_slice(&self.l[i * self.cap..i * self.cap + i + 1]);
+        }
+        out
+    }
+}
+
+impl<S: GramSource> RangeSpace for GramCholesky<S> {
+    fn num_rows(&self) -> usize {
+        self.source.num_rows()
+    }
+
+    fn capacity(&self) -> usize {
+        self.cap
+    }
+
+    fn working_rows(&self) -> &[usize] {
+        &self.rows
+    }
+
+    fn clear(&mut self) {
+        self.rows.clear();
+    }
+
+    fn add(&mut self, row: usize) -> Result<(), DependentRow> {
+        let k = self.rows.len();
+        if k >= self.cap {
+            return Err(DependentRow { row });
+        }
+        let cap = self.cap;
+        // Border column G[W, e], then forward substitution L l = G[W, e].
+        let (head, tail) = self.l.split_at_mut(k * cap);
+        let new_row = &mut tail[..cap];
+        self.source.cross(&self.rows, row, &mut new_row[..k]);
+        for i in 0..k {
+            let li = &head[i * cap..i * cap + i + 1];
+            let mut v = new_row[i];
+            for j in 0..i {
+                v -= li[j] * new_row[j];
+            }
+            new_row[i] = v / li[i];
+        }
+        let ee = self.source.diag(row);
+        let ll: f64 = new_row[..k].iter().map(|x| x * x).sum();
+        let piv2 = ee - ll;
+        if !(piv2 > DEP_TOL * ee) || !piv2.is_finite() {
+            return Err(DependentRow { row });
+        }
+        new_row[k] = piv2.sqrt();
+        self.rows.push(row);
+        Ok(())
+    }
+
+    fn remove(&mut self, pos: usize) {
+        let k = self.rows.len();
+        if pos >= k {
+            return;
+        }
+        let cap = self.cap;
+        // Trailing block rank-one update with x = old column `pos` below it.
+        let r = k - pos - 1;
+        for i in 0..r {
+            self.scratch[i] = self.l[(pos + 1 + i) * cap + pos];
+        }
+        for c in 0..r {
+            let kk = (pos + 1 + c) * cap + (pos + 1 + c);
+            let lkk = self.l[kk];
+            let xk = self.scratch[c];
+            let rr = lkk.hypot(xk);
+            let cs = rr / lkk;
+            let sn = xk / lkk;
+            self.l[kk] = rr;
+            for i in c + 1..r {
+                let idx = (pos + 1 + i) * cap + (pos + 1 + c);
+                let lik = (self.l[idx] + sn * self.scratch[i]) / cs;
+                self.l[idx] = lik;
+                self.scratch[i] = cs * self.scratch[i] - sn * lik;
+            }
+        }
+        // Shift rows up and delete column `pos`.
+        for i in pos + 1..k {
+            let (dst_i, src_i) = (i - 1, i);
+            for j in 0..pos {
+                self.l[dst_i * cap + j] = self.l[src_i * cap + j];
+            }
+            for j in pos + 1..=i {
+                self.l[dst_i * cap + j - 1] = self.l[src_i * cap + j];
+            }
+        }
+        self.rows.remove(pos);
+    }
+
+    fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
+        let k = self.rows.len();
+        let cap = self.cap;
+        // L w2 = w1 (23b)
+        for i in 0..k {
+            let li = &self.l[i * cap..i * cap + i + 1];
+            let mut v = rhs[i];
+            for j in 0..i {
+                v -= li[j] * lam[j];
+            }
+            lam[i] = v / li[i];
+        }
+        // L' lam = w2 (23c)
+        for i in (0..k).rev() {
+            let mut v = lam[i];
+            for j in i + 1..k {
+                v -= self.l[j * cap + i] * lam[j];
+            }
+            lam[i] = v / self.l[i * cap + i];
+        }
+    }
+
+    fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {
+        self.source.gram_times(&self.rows, lam, out);
+    }
+}

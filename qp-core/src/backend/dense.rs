@@ -1,0 +1,211 @@
+//! Dense constraint matrices: rows of `M` and the precomputed Gram `M M'`.
+
+use super::GramSource;
+
+/// A dense row-major matrix: row `i` is contiguous.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowMatrix {
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+}
+
+impl RowMatrix {
+    /// A `rows x cols` matrix of zeros.
+    pub fn zeros(rows: usize, cols: usize) -> Self {
+        RowMatrix {
+            rows,
+            cols,
+            data: vec![0.0; rows * cols],
+        }
+    }
+
+    /// A matrix from row-major data; `None` if the length is not `rows * cols`.
+    pub fn from_row_major(rows: usize, cols: usize, data: Vec<f64>) -> Option<Self> {
+        (data.len() == rows * cols).then_some(RowMatrix { rows, cols, data })
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Number of columns.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// Row `i`.
+    #[inline]
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.data[i * self.cols..(i + 1) * self.cols]
+    }
+
+    /// Row `i`, mutable.
+    #[inline]
+    pub fn row_mut(&mut self, i: usize) -> &mut [f64] {
+        &mut self.data[i * self.cols..(i + 1) * self.cols]
+    }
+
+    /// All entries, row-major.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.data
+    }
+
+    /// `out = self * x`.
+    pub fn mul_vec(&self, x: &[f64], out: &mut [f64]) {
+        for (i, o) in out.iter_mut().enumerate().take(self.rows) {
+            *o = dot(self.row(i), x);
+        }
+    }
+
+    /// `out = self' * y` over the rows listed in `rows` (with weights `y`).
+    pub fn mul_t_rows(&self, rows: &[usize], y: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (&r, &w) in rows.iter().zip(y) {
+            axpy(w, self.row(r), out);
+        }
+    }
+}
+
+/// `x . y`, unrolled by four for the auto-vectoriser.
+#[inline]
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0f64; 4];
+    let chunks = n / 4;
+    for c in 0..chunks {
+        let i = 4 * c;
+        acc[0] += x[i] * y[i];
+        acc[1] += x[i + 1] * y[i + 1];
+        acc[2] += x[i + 2] * y[i + 2];
+        acc[3] += x[i + 3] * y[i + 3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for i in 4 * chunks..n {
+        s += x[i] * y[i];
+    }
+    s
+}
+
+/// `y += a x`.
+#[inline]
+pub(crate) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, &xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+/// Gram entries from an explicit `M`: each entry is a dot product of two rows
+/// (`n` flops), `G[:, W] lam = M (M_W' lam)` costs `n m_a + n m`. This is the
+/// paper's dense Cholesky backend once wrapped in [`super::GramCholesky`].
+#[derive(Debug, Clone)]
+pub struct DenseRows {
+    m: RowMatrix,
+    /// Scratch of length `n` for `M_W' lam`.
+    y: Vec<f64>,
+}
+
+impl DenseRows {
+    /// Rows of `M` (m x n).
+    pub fn new(m: RowMatrix) -> Self {
+        let n = m.cols();
+        DenseRows { m, y: vec![0.0; n] }
+    }
+
+    /// The matrix `M`.
+    pub fn matrix(&self) -> &RowMatrix {
+        &self.m
+    }
+
+    /// The matrix `M`, to be rewritten in place between solves (its shape is
+    /// fixed). The owner of a [`super::GramCholesky`] over it must not do this
+    /// while a working set is held; every solve starts by clearing it.
+    pub fn matrix_mut(&mut self) -> &mut RowMatrix {
+        &mut self.m
+    }
+}
+
+impl GramSource for DenseRows {
+    fn num_rows(&self) -> usize {
+        self.m.rows()
+    }
+    fn num_vars(&self) -> usize {
+        self.m.cols()
+    }
+    fn diag(&self, i: usize) -> f64 {
+        let r = self.m.row(i);
+        dot(r, r)
+    }
+    fn cross(&mut self, rows: &[usize], j: usize, out: &mut [f64]) {
+        let e = self.m.row(j);
+        for (o, &r) in out.iter_mut().zip(rows) {
+            *o = dot(self.m.row(r), e);
+        }
+    }
+    fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
+        self.m.mul_t_rows(rows, lam, &mut self.y);
+        self.m.mul_vec(&self.y, out);
+    }
+}
+
+/// `G = M M'` formed once (m x m, `m^2 n / 2` flops offline). Entries are
+/// look-ups and `G[:, W] lam` costs `m m_a`: no `n` in the iteration.
+#[derive(Debug, Clone)]
+pub struct PrecomputedGram {
+    g: RowMatrix,
+    n: usize,
+}
+
+impl PrecomputedGram {
+    /// Form `G = M M'`.
+    pub fn new(m: &RowMatrix) -> Self {
+        let rows = m.rows();
+        let mut g = RowMatrix::zeros(rows, rows);
+        for i in 0..rows {
+            for j in 0..=i {
+                let v = dot(m.row(i), m.row(j));
+                g.row_mut(i)[j] = v;
+                g.row_mut(j)[i] = v;
+            }
+        }
+        PrecomputedGram { g, n: m.cols() }
+    }
+
+    /// From a Gram matrix already at hand (symmetric, m x m) for an LDP in
+    /// `n` variables. `None` if `g` is not square.
+    pub fn from_gram(g: RowMatrix, n: usize) -> Option<Self> {
+        (g.rows() == g.cols()).then_some(PrecomputedGram { g, n })
+    }
+
+    /// The Gram matrix.
+    pub fn gram(&self) -> &RowMatrix {
+        &self.g
+    }
+}
+
+impl GramSource for PrecomputedGram {
+    fn num_rows(&self) -> usize {
+        self.g.rows()
+    }
+    fn num_vars(&self) -> usize {
+        self.n
+    }
+    fn diag(&self, i: usize) -> f64 {
+        self.g.row(i)[i]
+    }
+    fn cross(&mut self, rows: &[usize], j: usize, out: &mut [f64]) {
+        let gj = self.g.row(j);
+        for (o, &r) in out.iter_mut().zip(rows) {
+            *o = gj[r];
+        }
+    }
+    fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|o| *o = 0.0);
+        // G symmetric: column W_k is row W_k, contiguous.
+        for (&r, &l) in rows.iter().zip(lam) {
+            axpy(l, self.g.row(r), out);
+        }
+    }
+}

@@ -1,0 +1,88 @@
+//! Range-space linear algebra behind the solver loop.
+//!
+//! The loop of [`crate::active_set`] works in constraint space: it keeps
+//! `s = M v` for every row and never touches `v` itself. What it needs from
+//! the linear algebra is exactly this:
+//!
+//! * keep a factorisation of `M_W M_W'` for the working set `W`, with one row
+//!   appended ([`RangeSpace::add`]) or removed ([`RangeSpace::remove`]) at a
+//!   time;
+//! * solve `(M_W M_W') lam = r` (eq. 21 of the paper), [`RangeSpace::solve`];
+//! * the products `out_j = M_j M_W' lam` for every row `j`, that is
+//!   `G[:, W] lam` with `G = M M'`, [`RangeSpace::gram_times`]: with them the
+//!   loop gets `M d = c + G[:, W] lam - s` (eq. 20, 25) for the ratio test.
+//!
+//! Three implementations ship with the crate:
+//!
+//! * [`GramCholesky`] over [`DenseRows`]: the paper's dense Cholesky with
+//!   bordered append (eq. 22-23), Gram entries from dot products of `M`;
+//! * [`GramSchmidt`]: `M_W' = Q R` kept orthonormal in the style of Gill,
+//!   Gould, Murray, Saunders and Wright (1984);
+//! * [`GramCholesky`] over [`PrecomputedGram`]: `G = M M'` formed once, an
+//!   iteration costs `m m_a + m_a^2` and never touches `n`.
+//!
+//! A problem with structure of its own (the walking LMPC, whose Gram entries
+//! cost O(1)) implements [`GramSource`] and gets the Cholesky machinery and
+//! the whole solver loop for free.
+
+mod cholesky;
+mod dense;
+mod gram_schmidt;
+
+pub use cholesky::GramCholesky;
+pub(crate) use dense::dot as dot_pub;
+pub(crate) use dense::{axpy, dot};
+pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
+pub use gram_schmidt::GramSchmidt;
+
+/// A row could not join the working set: it is linearly dependent on the rows
+/// already there (its pivot fell below the relative tolerance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DependentRow {
+    /// The constraint row that was refused.
+    pub row: usize,
+}
+
+/// The factorisation of `M_W M_W'` that the solver loop updates one row at a
+/// time. Implementations size their storage once, in their constructor, for
+/// at most [`RangeSpace::capacity`] rows; no method may allocate.
+pub trait RangeSpace {
+    /// Number of constraint rows `m` (rows are numbered `0..m`).
+    fn num_rows(&self) -> usize;
+    /// Largest working set the storage holds (at most `min(m, n)` is useful).
+    fn capacity(&self) -> usize;
+    /// Rows currently in the working set, in order.
+    fn working_rows(&self) -> &[usize];
+    /// Empty the working set.
+    fn clear(&mut self);
+    /// Append `row` at the end of the working set (eq. 22). Refuses rows that
+    /// are linearly dependent on the working set and rows beyond capacity.
+    fn add(&mut self, row: usize) -> Result<(), DependentRow>;
+    /// Remove the row at position `pos` of the working set, keeping the order
+    /// of the others.
+    fn remove(&mut self, pos: usize);
+    /// Solve `(M_W M_W') lam = rhs` (eq. 21, 23b-c); both slices have the
+    /// length of the working set.
+    fn solve(&mut self, rhs: &[f64], lam: &mut [f64]);
+    /// `out[j] = M_j M_W' lam` for every row `j` (length `m`).
+    fn gram_times(&mut self, lam: &[f64], out: &mut [f64]);
+}
+
+/// Gram entries and products of a constraint matrix `M`, supplied by the
+/// problem. [`GramCholesky`] turns any `GramSource` into a [`RangeSpace`].
+///
+/// This is the extension point for structured problems: the walking LMPC
+/// computes `M_r M_s'` in O(1) from a small matrix and a sparse selection,
+/// without ever forming `M` or `G`.
+pub trait GramSource {
+    /// Number of constraint rows `m`.
+    fn num_rows(&self) -> usize;
+    /// Number of LDP variables `n` (bounds the rank of any working set).
+    fn num_vars(&self) -> usize;
+    /// `M_i M_i'`.
+    fn diag(&self, i: usize) -> f64;
+    /// `out[k] = M_{rows[k]} M_j'` for each `k`.
+    fn cross(&mut self, rows: &[usize], j: usize, out: &mut [f64]);
+    /// `out[i] = M_i M_rows' lam = sum_k G[i, rows[k]] lam[k]` for every row `i`.
+    fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]);
+}

@@ -1,0 +1,351 @@
+//! Dense QP data and its validation.
+
+use crate::backend::RowMatrix;
+use std::fmt;
+
+/// Bounds of magnitude at least this count as infinite (problem-format.md).
+pub const INFINITY_THRESHOLD: f64 = 1e20;
+
+/// Why problem data, or a start, was refused. Each variant names the field.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum QpError {
+    /// A vector or matrix has the wrong size.
+    Dimension {
+        /// The field (`H`, `g`, `A`, `lb`, `ub`, `x_lb`, `x_ub`, `x0`, ...).
+        field: &'static str,
+        /// What the size must be.
+        expected: usize,
+        /// What it is.
+        got: usize,
+    },
+    /// A NaN or infinity where a finite number is required.
+    NonFinite {
+        /// The field.
+        field: &'static str,
+        /// Row (or index) of the entry.
+        row: usize,
+        /// Column of the entry (0 for vectors).
+        col: usize,
+    },
+    /// `H[row][col] != H[col][row]` beyond rounding.
+    NotSymmetric {
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+    },
+    /// The Cholesky factorisation of `H` met a non-positive (or numerically
+    /// zero) pivot.
+    NotPositiveDefinite {
+        /// Index of the pivot.
+        pivot: usize,
+    },
+    /// `lb[index] > ub[index]` (or a lower bound at `+inf`, an upper at `-inf`).
+    BoundsCrossed {
+        /// `lb/ub` or `x_lb/x_ub`.
+        field: &'static str,
+        /// Index of the row or variable.
+        index: usize,
+        /// The lower bound.
+        lb: f64,
+        /// The upper bound.
+        ub: f64,
+    },
+    /// The given start point violates a constraint.
+    InfeasibleStart {
+        /// Row in the numbering of the output (rows of `A`, then bounds).
+        row: usize,
+        /// By how much.
+        violation: f64,
+    },
+    /// A warm-start row does not exist or is held at an infinite bound.
+    BadWarmStart {
+        /// Row in the numbering of the output.
+        row: usize,
+    },
+}
+
+impl fmt::Display for QpError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            QpError::Dimension {
+                field,
+                expected,
+                got,
+            } => write!(
+                f,
+                "{field}: wrong dimension, expected {expected}, got {got}"
+            ),
+            QpError::NonFinite { field, row, col } => {
+                write!(f, "{field}: non-finite number at [{row}][{col}]")
+            }
+            QpError::NotSymmetric { row, col } => {
+                write!(f, "H: not symmetric, H[{row}][{col}] != H[{col}][{row}]")
+            }
+            QpError::NotPositiveDefinite { pivot } => write!(
+                f,
+                "H: not positive definite (Cholesky pivot {pivot} is not positive)"
+            ),
+            QpError::BoundsCrossed {
+                field,
+                index,
+                lb,
+                ub,
+            } => write!(
+                f,
+                "{field}: lower bound {lb} > upper bound {ub} at index {index}"
+            ),
+            QpError::InfeasibleStart { row, violation } => {
+                write!(
+                    f,
+                    "x0: infeasible start, row {row} violated by {violation:e}"
+                )
+            }
+            QpError::BadWarmStart { row } => write!(
+                f,
+                "warm start: row {row} does not exist or is held at an infinite bound"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for QpError {}
+
+/// A dense convex QP
+///
+/// ```text
+/// min 1/2 x'Hx + g'x   s.t.   lb <= A x <= ub,   x_lb <= x <= x_ub
+/// ```
+///
+/// with `H` symmetric positive definite. Infinite bounds are allowed, and
+/// bounds of magnitude `>= 1e20` count as infinite; `lb_i == ub_i` is an
+/// equality. Built with [`QpProblem::new`] and the `with_*` methods, each of
+/// which validates what it is given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpProblem {
+    pub(crate) h: RowMatrix,
+    pub(crate) g: Vec<f64>,
+    pub(crate) a: RowMatrix,
+    pub(crate) lb: Vec<f64>,
+    pub(crate) ub: Vec<f64>,
+    pub(crate) x_lb: Option<Vec<f64>>,
+    pub(crate) x_ub: Option<Vec<f64>>,
+}
+
+impl QpProblem {
+    /// An unconstrained QP. `h` is `n x n`, row-major; `g` has length `n`.
+    /// Symmetry is checked here (relative tolerance `1e-9` of the largest
+    /// entry; `H` is then symmetrised); positive definiteness when a solver
+    /// factors it.
+    pub fn new(h: RowMatrix, g: Vec<f64>) -> Result<Self, QpError> {
+        let n = h.rows();
+        if h.cols() != n {
+            return Err(QpError::Dimension {
+                field: "H",
+                expected: n,
+                got: h.cols(),
+            });
+        }
+        check_len("g", &g, n)?;
+        check_finite_matrix("H", &h)?;
+        check_finite("g", &g)?;
+        let scale = h.as_slice().iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mut h = h;
+        for i in 0..n {
+            for j in 0..i {
+                let (a, b) = (h.row(i)[j], h.row(j)[i]);
+                if (a - b).abs() > 1e-9 * scale.max(f64::MIN_POSITIVE) {
+                    return Err(QpError::NotSymmetric { row: i, col: j });
+                }
+                let avg = 0.5 * (a + b);
+                h.row_mut(i)[j] = avg;
+                h.row_mut(j)[i] = avg;
+            }
+        }
+        Ok(QpProblem {
+            a: RowMatrix::zeros(0, n),
+            h,
+            g,
+            lb: Vec::new(),
+            ub: Vec::new(),
+            x_lb: None,
+            x_ub: None,
+        })
+    }
+
+    /// Add the general constraints `lb <= A x <= ub` (`A` is `m x n`).
+    pub fn with_constraints(
+        mut self,
+        a: RowMatrix,
+        lb: Vec<f64>,
+        ub: Vec<f64>,
+    ) -> Result<Self, QpError> {
+        let n = self.n();
+        if a.cols() != n && a.rows() > 0 {
+            return Err(QpError::Dimension {
+                field: "A",
+                expected: n,
+                got: a.cols(),
+            });
+        }
+        let a = if a.rows() == 0 {
+            RowMatrix::zeros(0, n)
+        } else {
+            a
+        };
+        let m = a.rows();
+        check_finite_matrix("A", &a)?;
+        let (lb, ub) = clean_bounds("lb", "ub", "lb/ub", lb, ub, m)?;
+        self.a = a;
+        self.lb = lb;
+        self.ub = ub;
+        Ok(self)
+    }
+
+    /// Add simple bounds `x_lb <= x <= x_ub` (either may be `None`: no bound).
+    pub fn with_bounds(
+        mut self,
+        x_lb: Option<Vec<f64>>,
+        x_ub: Option<Vec<f64>>,
+    ) -> Result<Self, QpError> {
+        let n = self.n();
+        if x_lb.is_none() && x_ub.is_none() {
+            self.x_lb = None;
+            self.x_ub = None;
+            return Ok(self);
+        }
+        let lo = x_lb.unwrap_or_else(|| vec![f64::NEG_INFINITY; n]);
+        let hi = x_ub.unwrap_or_else(|| vec![f64::INFINITY; n]);
+        let (lo, hi) = clean_bounds("x_lb", "x_ub", "x_lb/x_ub", lo, hi, n)?;
+        self.x_lb = Some(lo);
+        self.x_ub = Some(hi);
+        Ok(self)
+    }
+
+    /// Number of variables `n`.
+    pub fn n(&self) -> usize {
+        self.g.len()
+    }
+
+    /// Number of general constraint rows `m`.
+    pub fn m(&self) -> usize {
+        self.a.rows()
+    }
+
+    /// Whether simple bounds were given (then rows `m..m+n` are the bounds).
+    pub fn has_bounds(&self) -> bool {
+        self.x_lb.is_some()
+    }
+
+    /// `1/2 x'Hx + g'x`.
+    pub fn objective(&self, x: &[f64]) -> f64 {
+        let mut v = 0.0;
+        for i in 0..self.n() {
+            v += x[i] * (0.5 * crate::backend::dot_pub(self.h.row(i), x) + self.g[i]);
+        }
+        v
+    }
+
+    /// The Hessian.
+    pub fn h(&self) -> &RowMatrix {
+        &self.h
+    }
+    /// The linear cost.
+    pub fn g(&self) -> &[f64] {
+        &self.g
+    }
+    /// The constraint matrix.
+    pub fn a(&self) -> &RowMatrix {
+        &self.a
+    }
+    /// Lower bounds of the rows (`-inf` for none).
+    pub fn lb(&self) -> &[f64] {
+        &self.lb
+    }
+    /// Upper bounds of the rows (`+inf` for none).
+    pub fn ub(&self) -> &[f64] {
+        &self.ub
+    }
+    /// Simple lower bounds, if any.
+    pub fn x_lb(&self) -> Option<&[f64]> {
+        self.x_lb.as_deref()
+    }
+    /// Simple upper bounds, if any.
+    pub fn x_ub(&self) -> Option<&[f64]> {
+        self.x_ub.as_deref()
+    }
+}
+
+pub(crate) fn check_len(field: &'static str, v: &[f64], n: usize) -> Result<(), QpError> {
+    if v.len() == n {
+        Ok(())
+    } else {
+        Err(QpError::Dimension {
+            field,
+            expected: n,
+            got: v.len(),
+        })
+    }
+}
+
+pub(crate) fn check_finite(field: &'static str, v: &[f64]) -> Result<(), QpError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(QpError::NonFinite {
+            field,
+            row: i,
+            col: 0,
+        }),
+    }
+}
+
+fn check_finite_matrix(field: &'static str, a: &RowMatrix) -> Result<(), QpError> {
+    for i in 0..a.rows() {
+        if let Some(j) = a.row(i).iter().position(|x| !x.is_finite()) {
+            return Err(QpError::NonFinite {
+                field,
+                row: i,
+                col: j,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Validate a pair of bound vectors: lengths, no NaN, `|b| >= 1e20` becomes
+/// infinite, `lb <= ub`, no lower bound at `+inf` nor upper at `-inf`.
+pub(crate) fn clean_bounds(
+    lo_name: &'static str,
+    hi_name: &'static str,
+    pair: &'static str,
+    mut lo: Vec<f64>,
+    mut hi: Vec<f64>,
+    n: usize,
+) -> Result<(Vec<f64>, Vec<f64>), QpError> {
+    check_len(lo_name, &lo, n)?;
+    check_len(hi_name, &hi, n)?;
+    for i in 0..n {
+        for (v, name) in [(&mut lo[i], lo_name), (&mut hi[i], hi_name)] {
+            if v.is_nan() {
+                return Err(QpError::NonFinite {
+                    field: name,
+                    row: i,
+                    col: 0,
+                });
+            }
+            if v.abs() >= INFINITY_THRESHOLD {
+                *v = v.signum() * f64::INFINITY;
+            }
+        }
+        if lo[i] > hi[i] || lo[i] == f64::INFINITY || hi[i] == f64::NEG_INFINITY {
+            return Err(QpError::BoundsCrossed {
+                field: pair,
+                index: i,
+                lb: lo[i],
+                ub: hi[i],
+            });
+        }
+    }
+    Ok((lo, hi))
+}

@@ -1,0 +1,779 @@
+//! The dense QP front end: offline change of variable, phase 1, warm start,
+//! and the mapping of answers back to the QP.
+
+use crate::active_set::{Ldp, Mode, Outcome, Settings, Side, StartError, Status, Workspace};
+use crate::backend::{axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RowMatrix};
+use crate::problem::{check_finite, check_len, clean_bounds, QpError, QpProblem};
+use std::time::Instant;
+
+/// Which range-space backend a [`QpSolver`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BackendKind {
+    /// Dense Cholesky of `M_W M_W'` with bordered append (eq. 22-23).
+    #[default]
+    Cholesky,
+    /// Gram-Schmidt `M_W' = Q R` (Gill et al. 1984).
+    GramSchmidt,
+    /// Precomputed `G = M M'`, constraint-space iteration.
+    Gram,
+}
+
+impl BackendKind {
+    /// Parse `cholesky`, `gram-schmidt` or `gram`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "cholesky" => Some(BackendKind::Cholesky),
+            "gram-schmidt" => Some(BackendKind::GramSchmidt),
+            "gram" => Some(BackendKind::Gram),
+            _ => None,
+        }
+    }
+
+    /// The name `parse` accepts.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Cholesky => "cholesky",
+            BackendKind::GramSchmidt => "gram-schmidt",
+            BackendKind::Gram => "gram",
+        }
+    }
+}
+
+/// The runtime choice of backend: an enum (not a trait object), so that the
+/// loop is monomorphised for each.
+#[derive(Debug, Clone)]
+enum Backend {
+    Cholesky(GramCholesky<DenseRows>),
+    GramSchmidt(GramSchmidt),
+    Gram(GramCholesky<PrecomputedGram>),
+}
+
+impl Backend {
+    fn new(kind: BackendKind, m: &RowMatrix) -> Self {
+        match kind {
+            BackendKind::Cholesky => {
+                Backend::Cholesky(GramCholesky::new(DenseRows::new(m.clone())))
+            }
+            BackendKind::GramSchmidt => Backend::GramSchmidt(GramSchmidt::new(m.clone())),
+            BackendKind::Gram => Backend::Gram(GramCholesky::new(PrecomputedGram::new(m))),
+        }
+    }
+
+    fn run(
+        &mut self,
+        ws: &mut Workspace,
+        ldp: &Ldp<'_>,
+        s0: &[f64],
+        warm: &[(usize, Side)],
+        settings: &Settings,
+    ) -> Result<Outcome, StartError> {
+        match self {
+            Backend::Cholesky(b) => ws.solve(b, ldp, s0, warm, settings),
+            Backend::GramSchmidt(b) => ws.solve(b, ldp, s0, warm, settings),
+            Backend::Gram(b) => ws.solve(b, ldp, s0, warm, settings),
+        }
+    }
+}
+
+/// A constraint of the answer's working set, in the QP's numbering.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveConstraint {
+    /// Rows of `A` first (`0..m`), then simple bounds (`m + j` for `x_j`).
+    pub row: usize,
+    /// The side held.
+    pub side: Side,
+    /// Multiplier: `H x + g = sum_i multiplier_i a_i` over the listed rows.
+    pub multiplier: f64,
+}
+
+/// The answer of a solve. Storage is reused from solve to solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// How the solve ended.
+    pub status: Status,
+    /// The point (feasible unless the status is infeasible; then empty).
+    pub x: Vec<f64>,
+    /// `1/2 x'Hx + g'x` (NaN when infeasible).
+    pub objective: f64,
+    /// Iterations of the main solve, phase 1 included.
+    pub iterations: usize,
+    /// Iterations spent in phase 1.
+    pub phase1_iterations: usize,
+    /// The working set with sides and multipliers.
+    pub active: Vec<ActiveConstraint>,
+}
+
+impl Solution {
+    /// The working set to warm-start the next, similar QP: rows whose
+    /// multiplier has the wrong sign (beyond `tol` relative to the largest)
+    /// are dropped, as the paper does before every warm start.
+    pub fn warm_start_set(&self, tol: f64) -> Vec<(usize, Side)> {
+        let mut out = Vec::with_capacity(self.active.len());
+        self.warm_start_set_into(tol, &mut out);
+        out
+    }
+
+    /// [`Solution::warm_start_set`] into a caller's buffer (no allocation
+    /// once it has the capacity).
+    pub fn warm_start_set_into(&self, tol: f64, out: &mut Vec<(usize, Side)>) {
+        let scale = self
+            .active
+            .iter()
+            .fold(1.0f64, |a, r| a.max(r.multiplier.abs()));
+        out.clear();
+        out.extend(
+            self.active
+                .iter()
+                .filter(|r| r.side.sign_ok(r.multiplier, tol * scale))
+                .map(|r| (r.row, r.side)),
+        );
+    }
+}
+
+const NONE: usize = usize::MAX;
+
+/// A dense QP prepared for repeated solves.
+///
+/// `new` does all the offline work: `H = L L'`, `M = A L^-T` with its rows
+/// normalised, the backend (and `G = M M'` for [`BackendKind::Gram`]), the
+/// phase-1 problem and every buffer. Then [`QpSolver::set_linear_cost`] and
+/// the `set_*bounds` methods change the QP in `O(n^2 + n m)` without
+/// refactoring `H`, and [`QpSolver::solve`] / [`QpSolver::solve_warm`]
+/// allocate nothing.
+#[derive(Debug, Clone)]
+pub struct QpSolver {
+    n: usize,
+    /// Rows of A.
+    m_a: usize,
+    /// Output rows: m_a + (n if bounds are given).
+    m_out: usize,
+    has_bounds: bool,
+    h: RowMatrix,
+    /// `L` of `H = L L'`, row-major lower triangle.
+    l: RowMatrix,
+    /// LDP rows: normalised rows of `C L^-T`, `C = [A; I]`.
+    mrows: RowMatrix,
+    /// Output row of each LDP row, and 1 / ||row of C L^-T||.
+    ldp_to_out: Vec<usize>,
+    out_to_ldp: Vec<usize>,
+    inv_norm: Vec<f64>,
+    /// Output rows that are zero in `A` (bounds checked directly).
+    zero_rows: Vec<usize>,
+    // Per-QP data.
+    g: Vec<f64>,
+    lb_out: Vec<f64>,
+    ub_out: Vec<f64>,
+    p: Vec<f64>,
+    c: Vec<f64>,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    backend: Backend,
+    kind: BackendKind,
+    ws: Workspace,
+    phase1: Phase1,
+    // Scratch.
+    s0: Vec<f64>,
+    v0: Vec<f64>,
+    v: Vec<f64>,
+    warm: Vec<(usize, Side)>,
+    /// Settings used by `solve`.
+    pub settings: Settings,
+    sol: Solution,
+    /// Wall time of the last solve.
+    last_time: f64,
+}
+
+impl QpSolver {
+    /// Prepare `problem` for the given backend: factor `H`, form the LDP,
+    /// size every buffer. Fails if `H` is not positive definite.
+    pub fn new(problem: &QpProblem, kind: BackendKind) -> Result<Self, QpError> {
+        let n = problem.n();
+        let m_a = problem.m();
+        let has_bounds = problem.has_bounds();
+        let m_out = m_a + if has_bounds { n } else { 0 };
+        let l = cholesky(&problem.h)?;
+
+        // Rows of C L^-T: solve L X = C' column by column (rows of C).
+        let mut ldp_to_out = Vec::with_capacity(m_out);
+        let mut out_to_ldp = vec![NONE; m_out];
+        let mut inv_norm = Vec::with_capacity(m_out);
+        let mut zero_rows = Vec::new();
+        let mut data = Vec::with_capacity(m_out * n);
+        let mut row = vec![0.0; n];
+        let amax = (0..m_a).fold(0.0f64, |acc, i| {
+            acc.max(problem.a.row(i).iter().fold(0.0f64, |a, x| a.max(x.abs())))
+        });
+        for r in 0..m_out {
+            if r < m_a {
+                row.copy_from_slice(problem.a.row(r));
+                let rmax = row.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                if rmax <= 1e-300 || rmax <= 1e-14 * amax * f64::EPSILON {
+                    zero_rows.push(r);
+                    continue;
+                }
+            } else {
+                row.iter_mut().for_each(|x| *x = 0.0);
+                row[r - m_a] = 1.0;
+            }
+            forward_subst(&l, &mut row);
+            let norm = dot(&row, &row).sqrt();
+            if !(norm > 0.0 && norm.is_finite()) {
+                zero_rows.push(r);
+                continue;
+            }
+            let inv = 1.0 / norm;
+            out_to_ldp[r] = ldp_to_out.len();
+            ldp_to_out.push(r);
+            inv_norm.push(inv);
+            data.extend(row.iter().map(|x| x * inv));
+        }
+        let mt = ldp_to_out.len();
+        let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
+        let backend = Backend::new(kind, &mrows);
+        let cap = mt.min(n);
+        let mut lb_out = problem.lb.clone();
+        let mut ub_out = problem.ub.clone();
+        if has_bounds {
+            lb_out.extend_from_slice(problem.x_lb.as_deref().unwrap_or(&[]));
+            ub_out.extend_from_slice(problem.x_ub.as_deref().unwrap_or(&[]));
+        }
+        let phase1 = Phase1::new(&mrows);
+        let mut s = QpSolver {
+            n,
+            m_a,
+            m_out,
+            has_bounds,
+            h: problem.h.clone(),
+            l,
+            ws: Workspace::new(mt, cap),
+            phase1,
+            backend,
+            kind,
+            mrows,
+            ldp_to_out,
+            out_to_ldp,
+            inv_norm,
+            zero_rows,
+            g: problem.g.clone(),
+            lb_out,
+            ub_out,
+            p: vec![0.0; n],
+            c: vec![0.0; mt],
+            lb: vec![0.0; mt],
+            ub: vec![0.0; mt],
+            s0: vec![0.0; mt],
+            v0: vec![0.0; n],
+            v: vec![0.0; n],
+            warm: Vec::with_capacity(mt),
+            settings: Settings::default(),
+            sol: Solution {
+                status: Status::Optimal,
+                x: Vec::with_capacity(n),
+                objective: f64::NAN,
+                iterations: 0,
+                phase1_iterations: 0,
+                active: Vec::with_capacity(cap),
+            },
+            last_time: 0.0,
+        };
+        s.refresh_cost();
+        s.refresh_bounds();
+        Ok(s)
+    }
+
+    /// Number of variables.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of output rows: rows of `A`, then `n` bounds if any were given.
+    pub fn num_rows(&self) -> usize {
+        self.m_out
+    }
+
+    /// The backend in use.
+    pub fn backend(&self) -> BackendKind {
+        self.kind
+    }
+
+    /// Wall time of the last solve, in seconds.
+    pub fn last_solve_time(&self) -> f64 {
+        self.last_time
+    }
+
+    /// Replace `g` (length `n`, finite): `p = L^-1 g`, `c = -M p`.
+    pub fn set_linear_cost(&mut self, g: &[f64]) -> Result<(), QpError> {
+        check_len("g", g, self.n)?;
+        check_finite("g", g)?;
+        self.g.copy_from_slice(g);
+        self.refresh_cost();
+        Ok(())
+    }
+
+    /// Replace the bounds of the rows of `A`.
+    pub fn set_bounds(&mut self, lb: &[f64], ub: &[f64]) -> Result<(), QpError> {
+        let (lo, hi) = clean_bounds("lb", "ub", "lb/ub", lb.to_vec(), ub.to_vec(), self.m_a)?;
+        self.lb_out[..self.m_a].copy_from_slice(&lo);
+        self.ub_out[..self.m_a].copy_from_slice(&hi);
+        self.refresh_bounds();
+        Ok(())
+    }
+
+    /// Replace the simple bounds (only if the problem was built with them).
+    pub fn set_var_bounds(&mut self, x_lb: &[f64], x_ub: &[f64]) -> Result<(), QpError> {
+        if !self.has_bounds {
+            return Err(QpError::Dimension {
+                field: "x_lb",
+                expected: 0,
+                got: x_lb.len(),
+            });
+        }
+        let (lo, hi) = clean_bounds(
+            "x_lb",
+            "x_ub",
+            "x_lb/x_ub",
+            x_lb.to_vec(),
+            x_ub.to_vec(),
+            self.n,
+        )?;
+        self.lb_out[self.m_a..].copy_from_slice(&lo);
+        self.ub_out[self.m_a..].copy_from_slice(&hi);
+        self.refresh_bounds();
+        Ok(())
+    }
+
+    fn refresh_cost(&mut self) {
+        self.p.copy_from_slice(&self.g);
+        forward_subst(&self.l, &mut self.p);
+        for (i, ci) in self.c.iter_mut().enumerate() {
+            *ci = -dot(self.mrows.row(i), &self.p);
+        }
+    }
+
+    fn refresh_bounds(&mut self) {
+        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+            self.lb[i] = self.lb_out[r] * self.inv_norm[i];
+            self.ub[i] = self.ub_out[r] * self.inv_norm[i];
+        }
+    }
+
+    /// Zero rows of `A` whose bounds exclude 0 make the problem infeasible.
+    fn zero_rows_infeasible(&self) -> bool {
+        let tol = self.settings.feas_tol;
+        self.zero_rows.iter().any(|&r| {
+            self.lb_out[r] > tol * (1.0 + self.lb_out[r].abs())
+                || self.ub_out[r] < -tol * (1.0 + self.ub_out[r].abs())
+        })
+    }
+
+    /// Solve from no start: from `x = -H^-1 g` if it is feasible, else from
+    /// the point phase 1 finds; [`Status::Infeasible`] if there is none.
+    pub fn solve(&mut self) -> &Solution {
+        let t0 = Instant::now();
+        self.sol.phase1_iterations = 0;
+        if self.zero_rows_infeasible() {
+            self.set_infeasible(0);
+        } else {
+            // v0 = -p: s0 = c.
+            let tol = self.settings.feas_tol;
+            let feasible = (0..self.c.len()).all(|i| {
+                let v = self.c[i];
+                v >= self.lb[i] - tol * (1.0 + self.lb[i].abs())
+                    && v <= self.ub[i] + tol * (1.0 + self.ub[i].abs())
+            });
+            self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+            if feasible {
+                self.s0.copy_from_slice(&self.c);
+                self.warm.clear();
+                self.run_main();
+            } else {
+                match self
+                    .phase1
+                    .find(&self.mrows, &self.p, &self.c, &self.lb, &self.ub, tol)
+                {
+                    Phase1Result::Infeasible { iterations } => self.set_infeasible(iterations),
+                    Phase1Result::Feasible { iterations } => {
+                        // v0 = -p + M' mu1; s0 = M v0 recomputed, not trusted.
+                        let mu1 = &self.phase1.mu;
+                        self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+                        for (i, &w) in mu1.iter().enumerate() {
+                            if w != 0.0 {
+                                axpy(w, self.mrows.row(i), &mut self.v0);
+                            }
+                        }
+                        self.mrows.mul_vec(&self.v0, &mut self.s0);
+                        for i in 0..self.s0.len() {
+                            self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
+                        }
+                        self.warm.clear();
+                        self.warm.extend_from_slice(&self.phase1.warm);
+                        self.sol.phase1_iterations = iterations;
+                        self.run_main();
+                    }
+                }
+            }
+        }
+        self.last_time = t0.elapsed().as_secs_f64();
+        &self.sol
+    }
+
+    /// Solve from the feasible point `x0` and the working set `warm` (rows in
+    /// the output numbering; `x0` need not lie on them). An infeasible `x0`
+    /// is an error, never silently repaired.
+    pub fn solve_warm(&mut self, x0: &[f64], warm: &[(usize, Side)]) -> Result<&Solution, QpError> {
+        let t0 = Instant::now();
+        check_len("x0", x0, self.n)?;
+        check_finite("x0", x0)?;
+        self.sol.phase1_iterations = 0;
+        // Zero rows: checked against x0 directly (A x0 = 0 there).
+        if let Some(&r) = self.zero_rows.iter().find(|&&r| {
+            self.lb_out[r] > self.settings.feas_tol * (1.0 + self.lb_out[r].abs())
+                || self.ub_out[r] < -self.settings.feas_tol * (1.0 + self.ub_out[r].abs())
+        }) {
+            return Err(QpError::InfeasibleStart {
+                row: r,
+                violation: self.lb_out[r].max(-self.ub_out[r]),
+            });
+        }
+        // v0 = L' x0.
+        for i in 0..self.n {
+            let mut acc = 0.0;
+            for j in i..self.n {
+                acc += self.l.row(j)[i] * x0[j];
+            }
+            self.v0[i] = acc;
+        }
+        self.mrows.mul_vec(&self.v0, &mut self.s0);
+        self.warm.clear();
+        for &(row, side) in warm {
+            let ldp = if row < self.m_out {
+                self.out_to_ldp[row]
+            } else {
+                NONE
+            };
+            if ldp == NONE {
+                if row < self.m_out && self.zero_rows.contains(&row) {
+                    continue;
+                }
+                return Err(QpError::BadWarmStart { row });
+            }
+            self.warm.push((ldp, side));
+        }
+        match self.run_main_checked() {
+            Ok(()) => {}
+            Err(StartError::InfeasibleStart { row, violation }) => {
+                return Err(QpError::InfeasibleStart {
+                    row: self.ldp_to_out[row],
+                    violation: violation / self.inv_norm[row],
+                })
+            }
+            Err(StartError::BadWarmRow { row }) => {
+                return Err(QpError::BadWarmStart {
+                    row: self.ldp_to_out.get(row).copied().unwrap_or(row),
+                })
+            }
+            Err(StartError::Dimension { .. }) => unreachable!("sized at setup"),
+        }
+        self.last_time = t0.elapsed().as_secs_f64();
+        Ok(&self.sol)
+    }
+
+    fn run_main(&mut self) {
+        if let Err(e) = self.run_main_checked() {
+            // The start came from v0 = -p or phase 1: clamped into the
+            // bounds, so the loop cannot refuse it.
+            unreachable!("internal start refused: {e}");
+        }
+    }
+
+    fn run_main_checked(&mut self) -> Result<(), StartError> {
+        let ldp = Ldp {
+            c: &self.c,
+            lb: &self.lb,
+            ub: &self.ub,
+        };
+        let out = self
+            .backend
+            .run(&mut self.ws, &ldp, &self.s0, &self.warm, &self.settings)?;
+        // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
+        let pt = self.ws.point();
+        let th = pt.theta0;
+        for i in 0..self.n {
+            self.v[i] = th * self.v0[i] - (1.0 - th) * self.p[i];
+        }
+        for (i, &w) in pt.mu.iter().enumerate() {
+            if w != 0.0 {
+                axpy(w, self.mrows.row(i), &mut self.v);
+            }
+        }
+        back_subst_t(&self.l, &mut self.v);
+        self.sol.x.clear();
+        self.sol.x.extend_from_slice(&self.v);
+        self.sol.status = out.status;
+        self.sol.iterations = out.iterations + self.sol.phase1_iterations;
+        self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
+        self.sol.active.clear();
+        for a in self.ws.active() {
+            self.sol.active.push(ActiveConstraint {
+                row: self.ldp_to_out[a.row],
+                side: a.side,
+                multiplier: a.multiplier * self.inv_norm[a.row],
+            });
+        }
+        Ok(())
+    }
+
+    fn set_infeasible(&mut self, iterations: usize) {
+        self.sol.status = Status::Infeasible;
+        self.sol.x.clear();
+        self.sol.objective = f64::NAN;
+        self.sol.iterations = iterations;
+        self.sol.phase1_iterations = iterations;
+        self.sol.active.clear();
+    }
+
+    /// The last answer.
+    pub fn solution(&self) -> &Solution {
+        &self.sol
+    }
+
+    /// Mode of the next solves.
+    pub fn set_mode(&mut self, mode: Mode) {
+        self.settings.mode = mode;
+    }
+}
+
+fn objective(h: &RowMatrix, g: &[f64], x: &[f64]) -> f64 {
+    let mut v = 0.0;
+    for i in 0..g.len() {
+        v += x[i] * (0.5 * dot(h.row(i), x) + g[i]);
+    }
+    v
+}
+
+/// `H = L L'` by faer; a pivot that is not positive, or numerically zero
+/// against the diagonal of `H`, means `H` is not positive definite.
+fn cholesky(h: &RowMatrix) -> Result<RowMatrix, QpError> {
+    let n = h.rows();
+    let hm = faer::Mat::<f64>::from_fn(n, n, |i, j| h.row(i)[j]);
+    let llt = hm.llt(faer::Side::Lower).map_err(|e| match e {
+        faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
+            QpError::NotPositiveDefinite { pivot: index }
+        }
+    })?;
+    let lf = llt.L();
+    let mut l = RowMatrix::zeros(n, n);
+    for i in 0..n {
+        let hii = h.row(i)[i];
+        for j in 0..=i {
+            l.row_mut(i)[j] = lf[(i, j)];
+        }
+        let lii = l.row(i)[i];
+        if !(lii > 0.0) || !(lii * lii > 1e-14 * hii.abs()) || !lii.is_finite() {
+            return Err(QpError::NotPositiveDefinite { pivot: i });
+        }
+    }
+    Ok(l)
+}
+
+/// `x <- L^-1 x`.
+fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
+    for i in 0..x.len() {
+        let li = l.row(i);
+        let s = dot(&li[..i], &x[..i]);
+        x[i] = (x[i] - s) / li[i];
+    }
+}
+
+/// `x <- L^-T x`.
+fn back_subst_t(l: &RowMatrix, x: &mut [f64]) {
+    let n = x.len();
+    for i in (0..n).rev() {
+        let xi = x[i] / l.row(i)[i];
+        x[i] = xi;
+        for j in 0..i {
+            x[j] -= l.row(i)[j] * xi;
+        }
+    }
+}
+
+enum Phase1Result {
+    Feasible { iterations: usize },
+    Infeasible { iterations: usize },
+}
+
+/// Phase 1: the elastic LDP in `(v, tau)`
+///
+/// ```text
+/// min 1/2 ||v + p||^2 + 1/2 tau^2 + rho tau
+/// s.t. M_i v - tau <= ub_i,  M_i v + tau >= lb_i,  tau >= 0
+/// ```
+///
+/// started at `v = -p`, `tau` = the largest violation, which is feasible at
+/// once. `tau* = 0` gives a feasible start (for `rho` above the multipliers'
+/// 1-norm it is even the optimum: an exact penalty); `tau* > 0` that does
+/// not shrink as `rho` grows proves the constraints infeasible.
+#[derive(Debug, Clone)]
+struct Phase1 {
+    backend: GramCholesky<DenseRows>,
+    ws: Workspace,
+    c: Vec<f64>,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    s0: Vec<f64>,
+    /// Row weights on the original LDP rows: v = -p + M' mu.
+    mu: Vec<f64>,
+    /// Working set for the main phase.
+    warm: Vec<(usize, Side)>,
+    lower_seen: Vec<bool>,
+}
+
+impl Phase1 {
+    fn new(m: &RowMatrix) -> Self {
+        let (mt, n) = (m.rows(), m.cols());
+        let rows = 2 * mt + 1;
+        let mut e = RowMatrix::zeros(rows, n + 1);
+        for i in 0..mt {
+            e.row_mut(2 * i)[..n].copy_from_slice(m.row(i));
+            e.row_mut(2 * i)[n] = -1.0;
+            e.row_mut(2 * i + 1)[..n].copy_from_slice(m.row(i));
+            e.row_mut(2 * i + 1)[n] = 1.0;
+        }
+        e.row_mut(2 * mt)[n] = 1.0;
+        let cap = rows.min(n + 1);
+        Phase1 {
+            backend: GramCholesky::new(DenseRows::new(e)),
+            ws: Workspace::new(rows, cap),
+            c: vec![0.0; rows],
+            lb: vec![0.0; rows],
+            ub: vec![0.0; rows],
+            s0: vec![0.0; rows],
+            mu: vec![0.0; mt],
+            warm: Vec::with_capacity(cap),
+            lower_seen: vec![false; mt],
+        }
+    }
+
+    fn find(
+        &mut self,
+        m: &RowMatrix,
+        p: &[f64],
+        c: &[f64],
+        lb: &[f64],
+        ub: &[f64],
+        tol: f64,
+    ) -> Phase1Result {
+        let mt = c.len();
+        let tau_row = 2 * mt;
+        let mut tau0 = 0.0f64;
+        let mut bscale = 1.0f64;
+        for i in 0..mt {
+            tau0 = tau0.max(lb[i] - c[i]).max(c[i] - ub[i]);
+            for b in [lb[i], ub[i]] {
+                if b.is_finite() {
+                    bscale = bscale.max(b.abs());
+                }
+            }
+        }
+        let pnorm = dot(p, p).sqrt();
+        let scale = 1.0 + pnorm + bscale;
+        tau0 *= 1.0 + 1e-12;
+        for i in 0..mt {
+            self.ub[2 * i] = ub[i];
+            self.lb[2 * i] = f64::NEG_INFINITY;
+            self.lb[2 * i + 1] = lb[i];
+            self.ub[2 * i + 1] = f64::INFINITY;
+            self.s0[2 * i] = c[i] - tau0;
+            self.s0[2 * i + 1] = c[i] + tau0;
+        }
+        self.lb[tau_row] = 0.0;
+        self.ub[tau_row] = f64::INFINITY;
+        self.s0[tau_row] = tau0;
+        let settings = Settings {
+            mode: Mode::Exact,
+            max_iter: Some(20 * (2 * mt + 1 + m.cols()) + 200),
+            time_budget: None,
+            feas_tol: 1e-7,
+            dual_tol: 1e-9,
+        };
+        let mut rho = 10.0 * scale;
+        let mut iterations = 0;
+        let mut prev_tau = f64::INFINITY;
+        let mut warm_len = 0usize;
+        for round in 0..8 {
+            // c_e = -M_e p_e with p_e = (p, rho).
+            for i in 0..mt {
+                self.c[2 * i] = c[i] + rho;
+                self.c[2 * i + 1] = c[i] - rho;
+            }
+            self.c[tau_row] = -rho;
+            let ldp = Ldp {
+                c: &self.c,
+                lb: &self.lb,
+                ub: &self.ub,
+            };
+            // Warm: the rows of the previous round (held in self.warm as
+            // elastic rows while rounds go on).
+            let warm_rows: &[(usize, Side)] = &self.warm[..warm_len];
+            let out = match self
+                .ws
+                .solve(&mut self.backend, &ldp, &self.s0, warm_rows, &settings)
+            {
+                Ok(o) => o,
+                Err(_) => return Phase1Result::Infeasible { iterations },
+            };
+            iterations += out.iterations;
+            let s = self.ws.row_values();
+            let tau = s[tau_row];
+            let tau_active = self.ws.active().iter().any(|a| a.row == tau_row);
+            if tau_active || tau <= tol * scale * 1e-3 {
+                // v = -p + M' (mu_U + mu_L) (v0 = -p, so theta0 drops out).
+                let mu = self.ws.point().mu;
+                for i in 0..mt {
+                    self.mu[i] = mu[2 * i] + mu[2 * i + 1];
+                }
+                self.warm.clear();
+                self.lower_seen.iter_mut().for_each(|x| *x = false);
+                for a in self.ws.active() {
+                    if a.row < tau_row && a.row % 2 == 1 {
+                        self.lower_seen[a.row / 2] = true;
+                    }
+                }
+                for a in self.ws.active() {
+                    if a.row >= tau_row {
+                        continue;
+                    }
+                    let i = a.row / 2;
+                    let side = if lb[i] == ub[i] {
+                        Side::Equal
+                    } else if a.row % 2 == 0 {
+                        if self.lower_seen[i] {
+                            continue;
+                        }
+                        Side::Upper
+                    } else {
+                        Side::Lower
+                    };
+                    if !self.warm.iter().any(|&(r, _)| r == i) {
+                        self.warm.push((i, side));
+                    }
+                }
+                return Phase1Result::Feasible { iterations };
+            }
+            let stalled = round > 0 && tau > 0.5 * prev_tau;
+            if stalled && tau > 1e-6 * scale {
+                return Phase1Result::Infeasible { iterations };
+            }
+            prev_tau = tau;
+            // Next round from here, with a larger penalty.
+            self.s0.copy_from_slice(s);
+            self.warm.clear();
+            for a in self.ws.active() {
+                self.warm.push((a.row, a.side));
+            }
+            warm_len = self.warm.len();
+            rho *= 100.0;
+        }
+        Phase1Result::Infeasible { iterations }
+    }
+}
