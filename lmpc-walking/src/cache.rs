@@ -120,9 +120,7 @@ impl MpcCache {
             solve_lower(&lq, row);
         }
         let gamma = r.mul(&r.transpose());
-        let gs = vut
-            .mul(&pred.vs)
-            .lin_comb(b, &put.mul(&pred.ps), c);
+        let gs = vut.mul(&pred.vs).lin_comb(b, &put.mul(&pred.ps), c);
         let gr = put.lin_comb(-c, &put, 0.0);
         let qinv = spd_inverse(&lq);
         let zq = pred.zu.mul(&qinv);
@@ -189,7 +187,13 @@ impl MpcCache {
             g[k] = gsr[0] * x[0]
                 + gsr[1] * x[1]
                 + gsr[2] * x[2]
-                + self.gr.row(k).iter().zip(zref).map(|(a, b)| a * b).sum::<f64>();
+                + self
+                    .gr
+                    .row(k)
+                    .iter()
+                    .zip(zref)
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>();
         }
     }
 

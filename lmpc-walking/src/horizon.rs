@@ -79,16 +79,25 @@ impl Horizon {
         }
     }
 
-    /// Fill the free response and the unconstrained ZMP from the state:
-    /// `3N` flops per axis for `P_zs x`, `3N` for `K_s x`, and `N` per
-    /// constant segment of the reference for `K_r Z_ref` (prefix sums).
+    /// Fill the free response `P_zs x_hat` from the state: `3N` flops per axis.
     pub fn fill_free(&mut self, cache: &MpcCache, state: &State) {
-        let n = self.n;
-        for ax in 0..2 {
-            let x = &state[ax];
-            for k in 0..n {
+        for (ax, x) in state.iter().enumerate() {
+            for k in 0..self.n {
                 let zs = cache.pred.zs.row(k);
                 self.zfree[ax][k] = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2];
+            }
+        }
+    }
+
+    /// Fill the unconstrained ZMP minus free response, `K_s x + K_r Z_ref`:
+    /// `3N` flops per axis for `K_s x` and `2N` per constant segment of the
+    /// reference for `K_r Z_ref` (prefix sums of the columns of `K_r`), so
+    /// about `12 N` flops for the 2-3 supports of a 1.5 s horizon instead of
+    /// the `2 N^2` of a dense product. Call after [`Horizon::fill_rows`].
+    pub fn fill_unconstrained(&mut self, cache: &MpcCache, state: &State) {
+        let n = self.n;
+        for (ax, x) in state.iter().enumerate() {
+            for k in 0..n {
                 let ks = cache.ks.row(k);
                 self.zu[ax][k] = ks[0] * x[0] + ks[1] * x[1] + ks[2] * x[2];
             }

@@ -188,9 +188,8 @@ impl FootstepPlan {
             return Err(PlanError::FirstStart { start: first.start });
         }
         for (i, s) in supports.iter().enumerate() {
-            let finite = s.center.iter().all(|x| x.is_finite())
-                && s.yaw.is_finite()
-                && s.start.is_finite();
+            let finite =
+                s.center.iter().all(|x| x.is_finite()) && s.yaw.is_finite() && s.start.is_finite();
             if !finite || !(s.half_size[0] > 0.0 && s.half_size[1] > 0.0) {
                 return Err(PlanError::BadSupport { index: i });
             }

@@ -1,0 +1,129 @@
+//! Quick end-to-end checks of the dense front end: KKT on seeded random
+//! problems for every backend, cold (phase 1) and warm.
+
+use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Side, Status};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random_qp(rng: &mut ChaCha8Rng, n: usize, m: usize) -> QpProblem {
+    let b: Vec<f64> = (0..n * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut h = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            let mut s = 0.0;
+            for k in 0..n {
+                s += b[i * n + k] * b[j * n + k];
+            }
+            h[i * n + j] = s + if i == j { 0.1 } else { 0.0 };
+        }
+    }
+    let g: Vec<f64> = (0..n).map(|_| rng.gen_range(-5.0..5.0)).collect();
+    let a: Vec<f64> = (0..m * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let xf: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut lb = vec![0.0; m];
+    let mut ub = vec![0.0; m];
+    for i in 0..m {
+        let ax: f64 = (0..n).map(|j| a[i * n + j] * xf[j]).sum();
+        match rng.gen_range(0..4) {
+            0 => {
+                lb[i] = ax;
+                ub[i] = ax;
+            }
+            1 => {
+                lb[i] = ax - rng.gen_range(0.0..1.0);
+                ub[i] = f64::INFINITY;
+            }
+            2 => {
+                lb[i] = f64::NEG_INFINITY;
+                ub[i] = ax + rng.gen_range(0.0..1.0);
+            }
+            _ => {
+                lb[i] = ax - rng.gen_range(0.0..1.0);
+                ub[i] = ax + rng.gen_range(0.0..1.0);
+            }
+        }
+    }
+    QpProblem::new(RowMatrix::from_row_major(n, n, h).unwrap(), g)
+        .unwrap()
+        .with_constraints(RowMatrix::from_row_major(m, n, a).unwrap(), lb, ub)
+        .unwrap()
+}
+
+fn kkt_residuals(
+    qp: &QpProblem,
+    x: &[f64],
+    active: &[qp_core::ActiveConstraint],
+) -> (f64, f64, f64) {
+    let n = qp.n();
+    let mut r: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| qp.h().row(i)[j] * x[j]).sum::<f64>() + qp.g()[i])
+        .collect();
+    let mut sign = 0.0f64;
+    for a in active {
+        let row = qp.a().row(a.row);
+        for j in 0..n {
+            r[j] -= a.multiplier * row[j];
+        }
+        let wrong = match a.side {
+            Side::Lower => -a.multiplier,
+            Side::Upper => a.multiplier,
+            Side::Equal => 0.0,
+        };
+        sign = sign.max(wrong);
+    }
+    let stat = r.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let mut feas = 0.0f64;
+    for i in 0..qp.m() {
+        let ax: f64 = (0..n).map(|j| qp.a().row(i)[j] * x[j]).sum();
+        feas = feas.max(qp.lb()[i] - ax).max(ax - qp.ub()[i]);
+    }
+    (stat, feas, sign)
+}
+
+#[test]
+fn random_kkt_all_backends() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for case in 0..200 {
+        let n = rng.gen_range(1..15);
+        let m = rng.gen_range(0..3 * n + 1);
+        let qp = random_qp(&mut rng, n, m);
+        let mut objs = Vec::new();
+        for kind in [
+            BackendKind::Cholesky,
+            BackendKind::GramSchmidt,
+            BackendKind::Gram,
+        ] {
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            let sol = s.solve().clone();
+            assert_eq!(sol.status, Status::Optimal, "case {case} {kind:?}");
+            let (stat, feas, sign) = kkt_residuals(&qp, &sol.x, &sol.active);
+            assert!(
+                stat < 1e-7 && feas < 1e-7 && sign < 1e-7,
+                "case {case} {kind:?}: {stat} {feas} {sign}"
+            );
+            objs.push(sol.objective);
+            // Warm start from the answer: zero or one iteration.
+            let warm = sol.warm_start_set(1e-9);
+            let w = s.solve_warm(&sol.x, &warm).unwrap();
+            assert_eq!(w.status, Status::Optimal);
+            assert!(
+                w.iterations <= 2,
+                "case {case} {kind:?}: warm took {}",
+                w.iterations
+            );
+            // Add-only: feasible, not better than the optimum.
+            s.set_mode(Mode::AddOnly);
+            let ao = s.solve().clone();
+            let (_, feas, _) = kkt_residuals(&qp, &ao.x, &[]);
+            assert!(
+                feas < 1e-7 && ao.objective >= sol.objective - 1e-8 * (1.0 + sol.objective.abs())
+            );
+        }
+        for o in &objs {
+            assert!(
+                (o - objs[0]).abs() <= 1e-8 * (1.0 + objs[0].abs()),
+                "case {case}: {objs:?}"
+            );
+        }
+    }
+}
