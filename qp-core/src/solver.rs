@@ -700,7 +700,7 @@ impl Phase1 {
         let mut iterations = 0;
         let mut prev_tau = f64::INFINITY;
         let mut warm_len = 0usize;
-        for round in 0..8 {
+        for round in 0..7 {
             // c_e = -M_e p_e with p_e = (p, rho).
             for i in 0..mt {
                 self.c[2 * i] = c[i] + rho;
@@ -760,7 +760,11 @@ impl Phase1 {
                 }
                 return Phase1Result::Feasible { iterations };
             }
-            let stalled = round > 0 && tau > 0.5 * prev_tau;
+            // For a feasible problem tau* reaches 0 once rho exceeds the
+            // multipliers' 1-norm; for an infeasible one it tends to the
+            // smallest achievable violation. Call it infeasible once tau*
+            // stops shrinking with rho already large.
+            let stalled = round >= 2 && tau >= 0.9 * prev_tau;
             if stalled && tau > 1e-6 * scale {
                 return Phase1Result::Infeasible { iterations };
             }
