@@ -99,7 +99,9 @@ pub struct Settings {
     /// Exact (KKT) or add-only (the paper).
     pub mode: Mode,
     /// Stop after this many iterations (one iteration = one solve of eq. 21
-    /// and one step). `None`: a generous internal guard against cycling.
+    /// and one step). `None`: a generous internal guard against cycling,
+    /// `10 (m + capacity) + 100`. The dense front end applies it to the main
+    /// phase; its phase 1 has its own guard.
     pub max_iter: Option<usize>,
     /// Stop once this much time has passed since the solve began.
     pub time_budget: Option<Duration>,

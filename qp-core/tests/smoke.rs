@@ -127,3 +127,46 @@ fn random_kkt_all_backends() {
         }
     }
 }
+
+/// Many rows through one vertex, duplicated: min ||x - (2,2)||^2 with every
+/// row tight at (1, 1).
+#[test]
+fn vertex_with_many_duplicated_rows() {
+    let rows: Vec<[f64; 2]> = vec![[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [2.0, 1.0], [1.0, 2.0]];
+    let mut a = Vec::new();
+    let mut ub = Vec::new();
+    for _ in 0..3 {
+        for r in &rows {
+            a.extend_from_slice(r);
+            ub.push(r[0] + r[1]);
+        }
+    }
+    let m = ub.len();
+    let h = RowMatrix::from_row_major(2, 2, vec![2.0, 0.0, 0.0, 2.0]).unwrap();
+    let qp = QpProblem::new(h, vec![-4.0, -4.0])
+        .unwrap()
+        .with_constraints(
+            RowMatrix::from_row_major(m, 2, a).unwrap(),
+            vec![f64::NEG_INFINITY; m],
+            ub,
+        )
+        .unwrap();
+    for kind in [BackendKind::Cholesky, BackendKind::GramSchmidt, BackendKind::Gram] {
+        for mode in [Mode::Exact, Mode::AddOnly] {
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            s.set_mode(mode);
+            let sol = s.solve().clone();
+            assert_eq!(sol.status, Status::Optimal, "{kind:?} {mode:?}");
+            assert!((sol.x[0] - 1.0).abs() < 1e-9 && (sol.x[1] - 1.0).abs() < 1e-9, "{:?}", sol.x);
+            let (stat, feas, sign) = kkt_residuals(&qp, &sol.x, &sol.active);
+            if mode == Mode::Exact {
+                assert!(stat < 1e-9 && feas < 1e-9 && sign < 1e-9, "{kind:?}: {stat} {feas} {sign}");
+            }
+            // From a feasible interior point, warm with every row claimed.
+            let warm: Vec<(usize, Side)> = (0..m).map(|r| (r, Side::Upper)).collect();
+            let w = s.solve_warm(&[0.0, 0.0], &warm).unwrap().clone();
+            assert_eq!(w.status, Status::Optimal);
+            assert!((w.x[0] - 1.0).abs() < 1e-9 && (w.x[1] - 1.0).abs() < 1e-9, "{:?}", w.x);
+        }
+    }
+}

@@ -23,7 +23,41 @@
 //!
 //! A problem with structure of its own (the walking LMPC, whose Gram entries
 //! cost O(1)) implements [`GramSource`] and gets the Cholesky machinery and
-//! the whole solver loop for free.
+//! the whole solver loop for free. For instance, box constraints
+//! `lb <= v <= ub` (`M = I`, so `G = I`):
+//!
+//! ```
+//! use qp_core::active_set::{Ldp, Settings, Workspace};
+//! use qp_core::backend::{GramCholesky, GramSource};
+//!
+//! struct Identity(usize);
+//! impl GramSource for Identity {
+//!     fn num_rows(&self) -> usize { self.0 }
+//!     fn num_vars(&self) -> usize { self.0 }
+//!     fn diag(&self, _i: usize) -> f64 { 1.0 }
+//!     fn cross(&mut self, rows: &[usize], j: usize, out: &mut [f64]) {
+//!         for (o, &r) in out.iter_mut().zip(rows) { *o = if r == j { 1.0 } else { 0.0 }; }
+//!     }
+//!     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
+//!         out.iter_mut().for_each(|o| *o = 0.0);
+//!         for (&r, &l) in rows.iter().zip(lam) { out[r] += l; }
+//!     }
+//! }
+//!
+//! // min 1/2 ||v + p||^2 with p = (-2, 0.5), s.t. -1 <= v <= 1.
+//! let p = [-2.0, 0.5];
+//! let c: Vec<f64> = p.iter().map(|x| -x).collect(); // c = -M p
+//! let (lb, ub) = (vec![-1.0; 2], vec![1.0; 2]);
+//! let mut backend = GramCholesky::new(Identity(2));
+//! let mut ws = Workspace::new(2, 2);
+//! let start = [0.0, 0.0]; // s0 = M v0 with v0 = 0, feasible
+//! let ldp = Ldp { c: &c, lb: &lb, ub: &ub };
+//! let out = ws.solve(&mut backend, &ldp, &start, &[], &Settings::default()).unwrap();
+//! assert_eq!(out.status, qp_core::Status::Optimal);
+//! assert_eq!(ws.row_values(), &[1.0, -0.5]); // v* = (1, -0.5)
+//! assert_eq!(ws.active().len(), 1); // the upper bound of v_1, multiplier -1
+//! assert!((ws.active()[0].multiplier + 1.0).abs() < 1e-15);
+//! ```
 
 mod cholesky;
 mod dense;

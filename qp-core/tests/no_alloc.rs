@@ -1,0 +1,333 @@
+//! Allocation proof: after setup and one warm-up solve, `QpSolver::solve`,
+//! `QpSolver::solve_warm` and the raw loop `active_set::Workspace::solve`
+//! touch the heap not once, for every backend, in exact and add-only mode.
+//!
+//! A counting global allocator counts, per thread, the allocations made
+//! while that thread's counting flag is up (tests run on parallel threads;
+//! each counts only its own). With `QP_ALLOC_TRACE=1` in the environment,
+//! the first allocations inside a counted region print a backtrace to
+//! stderr, which names the file and line that allocated.
+
+use qp_core::active_set::{Ldp, Settings, Workspace};
+use qp_core::backend::{GramCholesky, PrecomputedGram, RangeSpace};
+use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Side, Status};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::OnceLock;
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+    static IN_TRACE: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Backtraces printed so far (capped, they are long).
+static TRACES: AtomicUsize = AtomicUsize::new(0);
+static TRACE: OnceLock<bool> = OnceLock::new();
+
+fn note_alloc() {
+    // `try_with`: thread-locals may be gone while a thread shuts down.
+    let counting = COUNTING.try_with(|c| c.get()).unwrap_or(false);
+    if !counting {
+        return;
+    }
+    let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+    let reentrant = IN_TRACE.try_with(|t| t.replace(true)).unwrap_or(true);
+    if reentrant {
+        return;
+    }
+    // The trace itself allocates: not counted (COUNTING is dropped around it).
+    let _ = COUNTING.try_with(|c| c.set(false));
+    let trace = *TRACE.get_or_init(|| std::env::var_os("QP_ALLOC_TRACE").is_some());
+    if trace && TRACES.fetch_add(1, Ordering::Relaxed) < 4 {
+        let bt = std::backtrace::Backtrace::force_capture();
+        eprintln!("allocation inside a counted region:\n{bt}");
+    }
+    let _ = COUNTING.try_with(|c| c.set(true));
+    let _ = IN_TRACE.try_with(|t| t.set(false));
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_alloc();
+        System.alloc(layout)
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note_alloc();
+        System.alloc_zeroed(layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_alloc();
+        System.realloc(ptr, layout, new_size)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Run `f` and return its result with the number of heap allocations
+/// (alloc, alloc_zeroed and realloc) this thread made inside it.
+fn count_allocs<T>(f: impl FnOnce() -> T) -> (T, usize) {
+    COUNT.with(|c| c.set(0));
+    COUNTING.with(|c| c.set(true));
+    let out = f();
+    COUNTING.with(|c| c.set(false));
+    (out, COUNT.with(|c| c.get()))
+}
+
+#[test]
+fn no_alloc_counter_sees_allocations() {
+    // The counter must see an allocation, or every test below proves nothing.
+    let (v, count) = count_allocs(|| std::hint::black_box(vec![1.0f64; 17]));
+    assert_eq!(v.len(), 17);
+    assert!(count >= 1, "counting allocator missed a Vec allocation");
+    let (_, none) = count_allocs(|| std::hint::black_box(3 + 4));
+    assert_eq!(none, 0);
+}
+
+/// A dense QP whose unconstrained minimiser is infeasible (phase 1 runs):
+/// `H = B B' + 0.1 I`, a large `g`, rows of every kind (equalities, one- and
+/// two-sided) around a known feasible point, and simple bounds on `x`.
+fn hard_qp(seed: u64, n: usize, m: usize) -> QpProblem {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let b: Vec<f64> = (0..n * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut h = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            let s: f64 = (0..n).map(|k| b[i * n + k] * b[j * n + k]).sum();
+            h[i * n + j] = s + if i == j { 0.1 } else { 0.0 };
+        }
+    }
+    let g: Vec<f64> = (0..n).map(|_| rng.gen_range(-50.0..50.0)).collect();
+    let a: Vec<f64> = (0..m * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let xf: Vec<f64> = (0..n).map(|_| rng.gen_range(-0.5..0.5)).collect();
+    let mut lb = vec![f64::NEG_INFINITY; m];
+    let mut ub = vec![f64::INFINITY; m];
+    for i in 0..m {
+        let ax: f64 = (0..n).map(|j| a[i * n + j] * xf[j]).sum();
+        match i % 5 {
+            0 if i < n / 2 => {
+                lb[i] = ax;
+                ub[i] = ax;
+            }
+            1 => lb[i] = ax - rng.gen_range(0.0..0.3),
+            2 => ub[i] = ax + rng.gen_range(0.0..0.3),
+            _ => {
+                lb[i] = ax - rng.gen_range(0.0..0.3);
+                ub[i] = ax + rng.gen_range(0.0..0.3);
+            }
+        }
+    }
+    QpProblem::new(RowMatrix::from_row_major(n, n, h).unwrap(), g)
+        .unwrap()
+        .with_constraints(RowMatrix::from_row_major(m, n, a).unwrap(), lb, ub)
+        .unwrap()
+        .with_bounds(Some(vec![-1.0; n]), Some(vec![1.0; n]))
+        .unwrap()
+}
+
+const BACKENDS: [BackendKind; 3] = [
+    BackendKind::Cholesky,
+    BackendKind::GramSchmidt,
+    BackendKind::Gram,
+];
+
+/// Cold solves (phase 1 included) and warm solves after a change of `g`, in
+/// `mode`, for one backend: every counted region must allocate nothing.
+fn check_solver(kind: BackendKind, mode: Mode) {
+    let n = 14;
+    let qp = hard_qp(20_240_901, n, 2 * n);
+    let mut solver = QpSolver::new(&qp, kind).unwrap();
+    solver.set_mode(mode);
+
+    // Warm-up: one cold and one warm solve outside the counted region.
+    let first = solver.solve().clone();
+    assert_eq!(first.status, Status::Optimal, "{kind:?} {mode:?}");
+    let mut warm: Vec<(usize, Side)> = Vec::with_capacity(solver.num_rows());
+    first.warm_start_set_into(1e-9, &mut warm);
+    solver.solve_warm(&first.x, &warm).unwrap();
+
+    // Cold solve: phase 1 and several iterations, no allocation.
+    let ((status, iters, p1), count) = count_allocs(|| {
+        let s = solver.solve();
+        (s.status, s.iterations, s.phase1_iterations)
+    });
+    assert_eq!(status, Status::Optimal, "{kind:?} {mode:?}");
+    assert!(p1 > 0, "{kind:?} {mode:?}: the problem must need phase 1");
+    assert!(
+        iters >= 4,
+        "{kind:?} {mode:?}: only {iters} iterations, too easy"
+    );
+    assert_eq!(count, 0, "{kind:?} {mode:?}: solve allocated {count} times");
+
+    // Warm solves over a sequence of costs: the previous answer's point and
+    // working set (wrong-sign rows dropped) start the next QP.
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let g0 = qp.g().to_vec();
+    let mut g = g0.clone();
+    let mut x = first.x.clone();
+    let mut total_iters = 0;
+    for step in 0..6 {
+        for (gi, g0i) in g.iter_mut().zip(&g0) {
+            *gi = g0i + rng.gen_range(-20.0..20.0);
+        }
+        solver.set_linear_cost(&g).unwrap();
+        let (res, count) = count_allocs(|| {
+            let sol = solver.solution();
+            sol.warm_start_set_into(1e-9, &mut warm);
+            match solver.solve_warm(&x, &warm) {
+                Ok(s) => Ok((s.status, s.iterations)),
+                Err(e) => Err(e),
+            }
+        });
+        let (status, iters) = res.unwrap();
+        assert_eq!(status, Status::Optimal, "{kind:?} {mode:?} step {step}");
+        assert_eq!(
+            count, 0,
+            "{kind:?} {mode:?} step {step}: solve_warm allocated {count} times"
+        );
+        total_iters += iters;
+        x.clear();
+        x.extend_from_slice(&solver.solution().x);
+    }
+    assert!(
+        total_iters >= 6,
+        "{kind:?} {mode:?}: warm solves took {total_iters} iterations in all"
+    );
+
+    // Iteration-limited solve (the report path re-solves for multipliers).
+    solver.settings.max_iter = Some(2);
+    let (status, count) = count_allocs(|| solver.solve().status);
+    assert_eq!(status, Status::IterationLimit, "{kind:?} {mode:?}");
+    assert_eq!(count, 0, "{kind:?} {mode:?}: limited solve allocated");
+    solver.settings.max_iter = None;
+
+    // An infeasible start is refused (typed error), also without allocating.
+    let bad = vec![10.0; n];
+    let (res, count) = count_allocs(|| solver.solve_warm(&bad, &[]).map(|s| s.status));
+    assert!(res.is_err(), "{kind:?} {mode:?}: infeasible x0 accepted");
+    assert_eq!(count, 0, "{kind:?} {mode:?}: refusing x0 allocated");
+}
+
+#[test]
+fn no_alloc_cholesky_exact() {
+    check_solver(BACKENDS[0], Mode::Exact);
+}
+
+#[test]
+fn no_alloc_cholesky_add_only() {
+    check_solver(BACKENDS[0], Mode::AddOnly);
+}
+
+#[test]
+fn no_alloc_gram_schmidt_exact() {
+    check_solver(BACKENDS[1], Mode::Exact);
+}
+
+#[test]
+fn no_alloc_gram_schmidt_add_only() {
+    check_solver(BACKENDS[1], Mode::AddOnly);
+}
+
+#[test]
+fn no_alloc_gram_exact() {
+    check_solver(BACKENDS[2], Mode::Exact);
+}
+
+#[test]
+fn no_alloc_gram_add_only() {
+    check_solver(BACKENDS[2], Mode::AddOnly);
+}
+
+#[test]
+fn no_alloc_infeasible_detection() {
+    // Phase 1 proving infeasibility: x1 + x2 >= 3 with 0 <= x <= 1.
+    let h = RowMatrix::from_row_major(2, 2, vec![2.0, 0.0, 0.0, 2.0]).unwrap();
+    let a = RowMatrix::from_row_major(1, 2, vec![1.0, 1.0]).unwrap();
+    let qp = QpProblem::new(h, vec![1.0, -1.0])
+        .unwrap()
+        .with_constraints(a, vec![3.0], vec![f64::INFINITY])
+        .unwrap()
+        .with_bounds(Some(vec![0.0, 0.0]), Some(vec![1.0, 1.0]))
+        .unwrap();
+    for kind in BACKENDS {
+        let mut solver = QpSolver::new(&qp, kind).unwrap();
+        assert_eq!(solver.solve().status, Status::Infeasible);
+        let (status, count) = count_allocs(|| solver.solve().status);
+        assert_eq!(status, Status::Infeasible, "{kind:?}");
+        assert_eq!(count, 0, "{kind:?}: infeasible solve allocated");
+    }
+}
+
+/// The raw loop over the precomputed Gram backend: an LDP in constraint
+/// space with a feasible start `s0 = M v0` far from the minimiser `-p`.
+#[test]
+fn no_alloc_raw_loop_precomputed_gram() {
+    let (m, n) = (40, 16);
+    let mut rng = ChaCha8Rng::seed_from_u64(4242);
+    let data: Vec<f64> = (0..m * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mrows = RowMatrix::from_row_major(m, n, data).unwrap();
+    let v0: Vec<f64> = (0..n).map(|_| rng.gen_range(-0.2..0.2)).collect();
+    let p: Vec<f64> = (0..n).map(|_| rng.gen_range(-8.0..8.0)).collect();
+    let mut s0 = vec![0.0; m];
+    mrows.mul_vec(&v0, &mut s0);
+    let mut c = vec![0.0; m];
+    mrows.mul_vec(&p, &mut c);
+    c.iter_mut().for_each(|x| *x = -*x);
+    let mut lb = vec![f64::NEG_INFINITY; m];
+    let mut ub = vec![f64::INFINITY; m];
+    for i in 0..m {
+        match i % 3 {
+            0 => lb[i] = s0[i] - rng.gen_range(0.0..0.5),
+            1 => ub[i] = s0[i] + rng.gen_range(0.0..0.5),
+            _ => {
+                lb[i] = s0[i] - rng.gen_range(0.0..0.5);
+                ub[i] = s0[i] + rng.gen_range(0.0..0.5);
+            }
+        }
+    }
+    lb[5] = s0[5];
+    ub[5] = s0[5];
+    let mut backend = GramCholesky::new(PrecomputedGram::new(&mrows));
+    let mut ws = Workspace::new(m, backend.capacity());
+    let ldp = Ldp {
+        c: &c,
+        lb: &lb,
+        ub: &ub,
+    };
+    let warm = [(5usize, Side::Equal)];
+    for mode in [Mode::Exact, Mode::AddOnly] {
+        let settings = Settings {
+            mode,
+            ..Settings::default()
+        };
+        let first = ws.solve(&mut backend, &ldp, &s0, &warm, &settings).unwrap();
+        assert_eq!(first.status, Status::Optimal);
+        let (out, count) = count_allocs(|| ws.solve(&mut backend, &ldp, &s0, &warm, &settings));
+        let out = out.unwrap();
+        assert_eq!(out, first, "{mode:?}: the same solve twice differs");
+        assert!(out.iterations >= 4, "{mode:?}: {} iterations", out.iterations);
+        assert_eq!(count, 0, "{mode:?}: Workspace::solve allocated {count} times");
+        // Warm from the answer's working set, with the time budget path on.
+        let sides: Vec<(usize, Side)> = ws.active().iter().map(|a| (a.row, a.side)).collect();
+        let budget = Settings {
+            time_budget: Some(std::time::Duration::from_secs(5)),
+            ..settings
+        };
+        let (out, count) = count_allocs(|| ws.solve(&mut backend, &ldp, &s0, &sides, &budget));
+        assert_eq!(out.unwrap().status, Status::Optimal);
+        assert_eq!(count, 0, "{mode:?}: warm Workspace::solve allocated");
+        // The answer is feasible.
+        for (j, &s) in ws.row_values().iter().enumerate() {
+            assert!(s >= lb[j] - 1e-8 && s <= ub[j] + 1e-8, "row {j}: {s}");
+        }
+    }
+}
