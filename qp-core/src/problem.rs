@@ -92,10 +92,18 @@ impl fmt::Display for QpError {
                 index,
                 lb,
                 ub,
-            } => write!(
-                f,
-                "{field}: lower bound {lb} > upper bound {ub} at index {index}"
-            ),
+            } => {
+                if *lb == f64::INFINITY {
+                    write!(f, "{field}: lower bound at index {index} is +infinity (|bound| >= 1e20 counts as infinite)")
+                } else if *ub == f64::NEG_INFINITY {
+                    write!(f, "{field}: upper bound at index {index} is -infinity (|bound| >= 1e20 counts as infinite)")
+                } else {
+                    write!(
+                        f,
+                        "{field}: lower bound {lb} > upper bound {ub} at index {index}"
+                    )
+                }
+            }
             QpError::InfeasibleStart { row, violation } => {
                 write!(
                     f,

@@ -2,7 +2,9 @@
 //! and the mapping of answers back to the QP.
 
 use crate::active_set::{Ldp, Mode, Outcome, Settings, Side, StartError, Status, Workspace};
-use crate::backend::{axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RowMatrix};
+use crate::backend::{
+    axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
+};
 use crate::problem::{check_finite, check_len, clean_bounds, QpError, QpProblem};
 use std::time::Instant;
 
@@ -59,6 +61,15 @@ impl Backend {
         }
     }
 
+    /// Solve with the factor of the current working set.
+    fn solve_working(&mut self, rhs: &[f64], out: &mut [f64]) {
+        match self {
+            Backend::Cholesky(b) => b.solve(rhs, out),
+            Backend::GramSchmidt(b) => b.solve(rhs, out),
+            Backend::Gram(b) => b.solve(rhs, out),
+        }
+    }
+
     fn run(
         &mut self,
         ws: &mut Workspace,
@@ -95,9 +106,11 @@ pub struct Solution {
     pub x: Vec<f64>,
     /// `1/2 x'Hx + g'x` (NaN when infeasible).
     pub objective: f64,
-    /// Iterations of the main solve, phase 1 included.
+    /// Iterations of the primal active-set method from its feasible start
+    /// (at most `Settings::max_iter`).
     pub iterations: usize,
-    /// Iterations spent in phase 1.
+    /// Iterations phase 1 spent finding that start (cold solves whose
+    /// unconstrained minimiser is infeasible); not in `iterations`.
     pub phase1_iterations: usize,
     /// The working set with sides and multipliers.
     pub active: Vec<ActiveConstraint>,
@@ -176,6 +189,8 @@ pub struct QpSolver {
     v0: Vec<f64>,
     v: Vec<f64>,
     warm: Vec<(usize, Side)>,
+    refine_r: Vec<f64>,
+    refine_d: Vec<f64>,
     /// Settings used by `solve`.
     pub settings: Settings,
     sol: Solution,
@@ -200,14 +215,12 @@ impl QpSolver {
         let mut zero_rows = Vec::new();
         let mut data = Vec::with_capacity(m_out * n);
         let mut row = vec![0.0; n];
-        let amax = (0..m_a).fold(0.0f64, |acc, i| {
-            acc.max(problem.a.row(i).iter().fold(0.0f64, |a, x| a.max(x.abs())))
-        });
         for r in 0..m_out {
             if r < m_a {
                 row.copy_from_slice(problem.a.row(r));
-                let rmax = row.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-                if rmax <= 1e-300 || rmax <= 1e-14 * amax * f64::EPSILON {
+                // Zero (or subnormal) rows never enter the LDP: their
+                // bounds are checked against 0 directly.
+                if max_abs(&row) < f64::MIN_POSITIVE {
                     zero_rows.push(r);
                     continue;
                 }
@@ -215,17 +228,23 @@ impl QpSolver {
                 row.iter_mut().for_each(|x| *x = 0.0);
                 row[r - m_a] = 1.0;
             }
+            // Normalise by the largest entry first so that the norm neither
+            // overflows nor underflows.
+            let pre = 1.0 / max_abs(&row);
+            row.iter_mut().for_each(|x| *x *= pre);
             forward_subst(&l, &mut row);
-            let norm = dot(&row, &row).sqrt();
-            if !(norm > 0.0 && norm.is_finite()) {
+            let big = max_abs(&row);
+            let norm_scaled = big * (dot(&row, &row) / (big * big)).sqrt();
+            if !(norm_scaled > 0.0 && norm_scaled.is_finite()) {
                 zero_rows.push(r);
                 continue;
             }
-            let inv = 1.0 / norm;
+            // 1 / ||row of C L^-T||, maps bounds and multipliers.
+            let inv = pre / norm_scaled;
             out_to_ldp[r] = ldp_to_out.len();
             ldp_to_out.push(r);
             inv_norm.push(inv);
-            data.extend(row.iter().map(|x| x * inv));
+            data.extend(row.iter().map(|x| x / norm_scaled));
         }
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
@@ -265,6 +284,8 @@ impl QpSolver {
             v0: vec![0.0; n],
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
+            refine_r: vec![0.0; cap],
+            refine_d: vec![0.0; cap],
             settings: Settings::default(),
             sol: Solution {
                 status: Status::Optimal,
@@ -352,8 +373,9 @@ impl QpSolver {
 
     fn refresh_bounds(&mut self) {
         for (i, &r) in self.ldp_to_out.iter().enumerate() {
-            self.lb[i] = self.lb_out[r] * self.inv_norm[i];
-            self.ub[i] = self.ub_out[r] * self.inv_norm[i];
+            // A finite bound stays finite even if scaling would overflow.
+            self.lb[i] = scale_bound(self.lb_out[r], self.inv_norm[i]);
+            self.ub[i] = scale_bound(self.ub_out[r], self.inv_norm[i]);
         }
     }
 
@@ -374,13 +396,12 @@ impl QpSolver {
         if self.zero_rows_infeasible() {
             self.set_infeasible(0);
         } else {
-            // v0 = -p: s0 = c.
+            // v0 = -p: s0 = c. Taken only if it is feasible exactly: a
+            // tolerance here would be measured on normalised rows, and a row
+            // of large norm would then be violated by much more in `A x`.
             let tol = self.settings.feas_tol;
-            let feasible = (0..self.c.len()).all(|i| {
-                let v = self.c[i];
-                v >= self.lb[i] - tol * (1.0 + self.lb[i].abs())
-                    && v <= self.ub[i] + tol * (1.0 + self.ub[i].abs())
-            });
+            let feasible =
+                (0..self.c.len()).all(|i| self.c[i] >= self.lb[i] && self.c[i] <= self.ub[i]);
             self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
             if feasible {
                 self.s0.copy_from_slice(&self.c);
@@ -506,28 +527,56 @@ impl QpSolver {
                 axpy(w, self.mrows.row(i), &mut self.v);
             }
         }
+        let k = self.ws.active().len();
+        if out.status == Status::Optimal && k > 0 {
+            self.refine(k);
+        }
         back_subst_t(&self.l, &mut self.v);
         self.sol.x.clear();
         self.sol.x.extend_from_slice(&self.v);
         self.sol.status = out.status;
-        self.sol.iterations = out.iterations + self.sol.phase1_iterations;
+        self.sol.iterations = out.iterations;
         self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
         self.sol.active.clear();
-        for a in self.ws.active() {
+        for (p, a) in self.ws.active().iter().enumerate() {
+            let lam = if out.status == Status::Optimal {
+                a.multiplier + self.refine_d[p]
+            } else {
+                a.multiplier
+            };
             self.sol.active.push(ActiveConstraint {
                 row: self.ldp_to_out[a.row],
                 side: a.side,
-                multiplier: a.multiplier * self.inv_norm[a.row],
+                multiplier: lam * self.inv_norm[a.row],
             });
         }
         Ok(())
+    }
+
+    /// One step of iterative refinement on the final working set: the point
+    /// `v = -p + M_W' lam` loses digits when `|p|` is much larger than `|v|`;
+    /// project it back onto the working rows, `v += M_W' d` with
+    /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`.
+    fn refine(&mut self, k: usize) {
+        for (p, a) in self.ws.active().iter().enumerate() {
+            let b = match a.side {
+                Side::Lower | Side::Equal => self.lb[a.row],
+                Side::Upper => self.ub[a.row],
+            };
+            self.refine_r[p] = b - dot(self.mrows.row(a.row), &self.v);
+        }
+        self.backend
+            .solve_working(&self.refine_r[..k], &mut self.refine_d[..k]);
+        for (p, a) in self.ws.active().iter().enumerate() {
+            axpy(self.refine_d[p], self.mrows.row(a.row), &mut self.v);
+        }
     }
 
     fn set_infeasible(&mut self, iterations: usize) {
         self.sol.status = Status::Infeasible;
         self.sol.x.clear();
         self.sol.objective = f64::NAN;
-        self.sol.iterations = iterations;
+        self.sol.iterations = 0;
         self.sol.phase1_iterations = iterations;
         self.sol.active.clear();
     }
@@ -540,6 +589,18 @@ impl QpSolver {
     /// Mode of the next solves.
     pub fn set_mode(&mut self, mode: Mode) {
         self.settings.mode = mode;
+    }
+}
+
+fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+fn scale_bound(b: f64, inv: f64) -> f64 {
+    if b.is_infinite() {
+        b
+    } else {
+        (b * inv).clamp(-f64::MAX, f64::MAX)
     }
 }
 

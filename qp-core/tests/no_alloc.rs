@@ -203,10 +203,12 @@ fn check_solver(kind: BackendKind, mode: Mode) {
         "{kind:?} {mode:?}: warm solves took {total_iters} iterations in all"
     );
 
-    // Iteration-limited solve (the report path re-solves for multipliers).
-    solver.settings.max_iter = Some(2);
-    let (status, count) = count_allocs(|| solver.solve().status);
-    assert_eq!(status, Status::IterationLimit, "{kind:?} {mode:?}");
+    // Iteration-limited solve (the report path re-solves for multipliers):
+    // from the first answer, with no working set, for the original cost.
+    solver.set_linear_cost(&g0).unwrap();
+    solver.settings.max_iter = Some(1);
+    let (status, count) = count_allocs(|| solver.solve_warm(&first.x, &[]).map(|s| s.status));
+    assert_eq!(status, Ok(Status::IterationLimit), "{kind:?} {mode:?}");
     assert_eq!(count, 0, "{kind:?} {mode:?}: limited solve allocated");
     solver.settings.max_iter = None;
 
@@ -314,8 +316,15 @@ fn no_alloc_raw_loop_precomputed_gram() {
         let (out, count) = count_allocs(|| ws.solve(&mut backend, &ldp, &s0, &warm, &settings));
         let out = out.unwrap();
         assert_eq!(out, first, "{mode:?}: the same solve twice differs");
-        assert!(out.iterations >= 4, "{mode:?}: {} iterations", out.iterations);
-        assert_eq!(count, 0, "{mode:?}: Workspace::solve allocated {count} times");
+        assert!(
+            out.iterations >= 4,
+            "{mode:?}: {} iterations",
+            out.iterations
+        );
+        assert_eq!(
+            count, 0,
+            "{mode:?}: Workspace::solve allocated {count} times"
+        );
         // Warm from the answer's working set, with the time budget path on.
         let sides: Vec<(usize, Side)> = ws.active().iter().map(|a| (a.row, a.side)).collect();
         let budget = Settings {

@@ -151,22 +151,37 @@ fn vertex_with_many_duplicated_rows() {
             ub,
         )
         .unwrap();
-    for kind in [BackendKind::Cholesky, BackendKind::GramSchmidt, BackendKind::Gram] {
+    for kind in [
+        BackendKind::Cholesky,
+        BackendKind::GramSchmidt,
+        BackendKind::Gram,
+    ] {
         for mode in [Mode::Exact, Mode::AddOnly] {
             let mut s = QpSolver::new(&qp, kind).unwrap();
             s.set_mode(mode);
             let sol = s.solve().clone();
             assert_eq!(sol.status, Status::Optimal, "{kind:?} {mode:?}");
-            assert!((sol.x[0] - 1.0).abs() < 1e-9 && (sol.x[1] - 1.0).abs() < 1e-9, "{:?}", sol.x);
+            assert!(
+                (sol.x[0] - 1.0).abs() < 1e-9 && (sol.x[1] - 1.0).abs() < 1e-9,
+                "{:?}",
+                sol.x
+            );
             let (stat, feas, sign) = kkt_residuals(&qp, &sol.x, &sol.active);
             if mode == Mode::Exact {
-                assert!(stat < 1e-9 && feas < 1e-9 && sign < 1e-9, "{kind:?}: {stat} {feas} {sign}");
+                assert!(
+                    stat < 1e-9 && feas < 1e-9 && sign < 1e-9,
+                    "{kind:?}: {stat} {feas} {sign}"
+                );
             }
             // From a feasible interior point, warm with every row claimed.
             let warm: Vec<(usize, Side)> = (0..m).map(|r| (r, Side::Upper)).collect();
             let w = s.solve_warm(&[0.0, 0.0], &warm).unwrap().clone();
             assert_eq!(w.status, Status::Optimal);
-            assert!((w.x[0] - 1.0).abs() < 1e-9 && (w.x[1] - 1.0).abs() < 1e-9, "{:?}", w.x);
+            assert!(
+                (w.x[0] - 1.0).abs() < 1e-9 && (w.x[1] - 1.0).abs() < 1e-9,
+                "{:?}",
+                w.x
+            );
         }
     }
 }

@@ -1,0 +1,650 @@
+//! Degenerate problems: duplicated, dependent and zero rows, equalities,
+//! many rows tight at one point, ill-conditioned H, warm starts off the
+//! warm rows with dependent rows blocking. Correct answers against
+//! clarabel, no NaN, no cycling (optimal within the default guard).
+
+mod common;
+
+use approx::assert_abs_diff_eq;
+use common::{
+    assert_feasible_not_better, assert_kkt, clarabel_solve, mat, mul, normal, obj_tol,
+    random_feasible, random_matrix, rng, spd, GenOptions, BACKENDS,
+};
+use qp_core::{Mode, QpError, QpProblem, QpSolver, RowMatrix, Settings, Side, Status};
+
+const KKT_TOL: f64 = 1e-7;
+const OBJ_REL: f64 = 1e-6;
+
+/// Solve `qp` with every backend, exact (cold, and warm from each of
+/// `starts` with an empty working set) and add-only; compare with clarabel.
+fn check_against_clarabel(qp: &QpProblem, starts: &[&[f64]], name: &str) -> f64 {
+    let reference = clarabel_solve(qp);
+    assert!(
+        reference.solved(),
+        "{name}: clarabel {:?}",
+        reference.status
+    );
+    let f = reference.objective;
+    for kind in BACKENDS {
+        let mut s = QpSolver::new(qp, kind).unwrap();
+        let mut answers = vec![(s.solve().clone(), "cold".to_string())];
+        for (i, x0) in starts.iter().enumerate() {
+            answers.push((s.solve_warm(x0, &[]).unwrap().clone(), format!("start {i}")));
+        }
+        for (sol, how) in &answers {
+            let what = format!("{name} / {} / exact / {how}", kind.name());
+            assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+            assert_kkt(qp, sol, KKT_TOL, &what);
+            assert!(
+                (sol.objective - f).abs() <= obj_tol(f, OBJ_REL),
+                "{what}: objective {} vs clarabel {f}",
+                sol.objective
+            );
+        }
+        s.set_mode(Mode::AddOnly);
+        let mut answers = vec![s.solve().clone()];
+        for x0 in starts {
+            answers.push(s.solve_warm(x0, &[]).unwrap().clone());
+        }
+        for sol in &answers {
+            let what = format!("{name} / {} / add-only", kind.name());
+            assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+            assert_feasible_not_better(qp, sol, f, 1e-9, OBJ_REL, &what);
+        }
+    }
+    f
+}
+
+fn qp(h: RowMatrix, g: Vec<f64>, a: RowMatrix, lb: Vec<f64>, ub: Vec<f64>) -> QpProblem {
+    QpProblem::new(h, g)
+        .unwrap()
+        .with_constraints(a, lb, ub)
+        .unwrap()
+}
+
+fn identity(n: usize) -> RowMatrix {
+    let mut h = RowMatrix::zeros(n, n);
+    for i in 0..n {
+        h.row_mut(i)[i] = 1.0;
+    }
+    h
+}
+
+/// min 1/2||x - (2, 2)||^2 s.t. x1 + x2 <= 1, given as the same row, its
+/// double, its negation (as a lower bound) and a copy with a looser bound:
+/// x = (0.5, 0.5), objective 1/2 ||x - (2, 2)||^2 - 4 = 2.25 - 4 = -1.75.
+#[test]
+fn duplicated_rows() {
+    let a = mat(&[
+        &[1.0, 1.0],
+        &[1.0, 1.0],
+        &[2.0, 2.0],
+        &[-1.0, -1.0],
+        &[1.0, 1.0],
+    ]);
+    let inf = f64::INFINITY;
+    let p = qp(
+        identity(2),
+        vec![-2.0, -2.0],
+        a,
+        vec![-inf, -inf, -inf, -1.0, -inf],
+        vec![1.0, 1.0, 2.0, inf, 3.0],
+    );
+    let f = check_against_clarabel(&p, &[&[0.0, 0.0], &[-3.0, 1.0]], "duplicated");
+    assert_abs_diff_eq!(f, 0.5 * 2.0 * 1.5 * 1.5 - 4.0, epsilon = 1e-6);
+    for kind in BACKENDS {
+        let sol = common::solve(&p, kind);
+        assert_abs_diff_eq!(sol.x[0], 0.5, epsilon = 1e-10);
+        assert_abs_diff_eq!(sol.x[1], 0.5, epsilon = 1e-10);
+        // Exactly one of the duplicates holds the multiplier (they are
+        // dependent; the factor takes one).
+        assert_eq!(sol.active.len(), 1, "{}: {:?}", kind.name(), sol.active);
+    }
+}
+
+/// Row 2 = row 0 + row 1, all three tight at the optimum, plus a random
+/// problem with many dependent rows tight at x_feas.
+#[test]
+fn linearly_dependent_rows() {
+    let inf = f64::INFINITY;
+    // min 1/2||x - (1, 1, 1)||^2, x1 <= 0, x2 <= 0, x1 + x2 <= 0.
+    let a = mat(&[&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[1.0, 1.0, 0.0]]);
+    let p = qp(identity(3), vec![-1.0; 3], a, vec![-inf; 3], vec![0.0; 3]);
+    check_against_clarabel(&p, &[&[-1.0, -1.0, 0.0]], "dependent 3d");
+    for kind in BACKENDS {
+        let sol = common::solve(&p, kind);
+        assert_abs_diff_eq!(sol.x[0], 0.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(sol.x[1], 0.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(sol.x[2], 1.0, epsilon = 1e-12);
+    }
+    for seed in 0..12u64 {
+        let mut r = rng(500 + seed);
+        let mut o = GenOptions::plain(6 + seed as usize, 3 * (6 + seed as usize));
+        o.p_dep = 0.4;
+        o.p_dup = 0.2;
+        o.p_tight = 0.6;
+        o.push = 1.0;
+        let (p, x_feas) = random_feasible(&mut r, &o);
+        check_against_clarabel(&p, &[&x_feas], &format!("random dependent {seed}"));
+    }
+}
+
+/// Zero rows with bounds that admit 0 are ignored; with bounds that exclude
+/// 0 the problem is infeasible (cold) or the start is refused (warm).
+#[test]
+fn zero_rows_feasible_and_infeasible() {
+    let inf = f64::INFINITY;
+    let a = mat(&[
+        &[0.0, 0.0],
+        &[1.0, 1.0],
+        &[0.0, 0.0],
+        &[0.0, 0.0],
+        &[0.0, 0.0],
+    ]);
+    let p = qp(
+        identity(2),
+        vec![-2.0, -2.0],
+        a.clone(),
+        vec![-1.0, -inf, 0.0, 0.0, -inf],
+        vec![1.0, 1.0, 0.0, inf, 0.0],
+    );
+    check_against_clarabel(&p, &[&[0.0, 0.0]], "zero rows feasible");
+    for kind in BACKENDS {
+        let mut s = QpSolver::new(&p, kind).unwrap();
+        let sol = s.solve().clone();
+        assert_abs_diff_eq!(sol.x[0], 0.5, epsilon = 1e-12);
+        assert!(sol.active.iter().all(|c| c.row == 1), "{:?}", sol.active);
+        // A zero row in the warm set is harmless.
+        let sol = s
+            .solve_warm(&[0.0, 0.0], &[(2, Side::Equal), (1, Side::Upper)])
+            .unwrap()
+            .clone();
+        assert_abs_diff_eq!(sol.x[1], 0.5, epsilon = 1e-12);
+    }
+    for (lo, hi) in [(1.0, 2.0), (-2.0, -1.0), (1e-3, 1e-3)] {
+        let p = qp(
+            identity(2),
+            vec![-2.0, -2.0],
+            a.clone(),
+            vec![lo, -inf, 0.0, 0.0, -inf],
+            vec![hi, 1.0, 0.0, inf, 0.0],
+        );
+        assert!(clarabel_solve(&p).infeasible());
+        for kind in BACKENDS {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            let sol = s.solve();
+            assert_eq!(
+                sol.status,
+                Status::Infeasible,
+                "[{lo}, {hi}] {}",
+                kind.name()
+            );
+            assert!(sol.x.is_empty());
+            match s.solve_warm(&[0.0, 0.0], &[]) {
+                Err(QpError::InfeasibleStart { row, .. }) => assert_eq!(row, 0),
+                other => panic!("zero row [{lo}, {hi}]: {other:?}"),
+            }
+        }
+    }
+    // An all-zero A.
+    let p = qp(
+        identity(3),
+        vec![1.0, -1.0, 0.5],
+        RowMatrix::zeros(4, 3),
+        vec![-1.0, 0.0, -inf, 0.0],
+        vec![1.0, 0.0, 0.0, inf],
+    );
+    for kind in BACKENDS {
+        let sol = common::solve(&p, kind);
+        assert_eq!(sol.status, Status::Optimal);
+        for (a, b) in sol.x.iter().zip([-1.0, 1.0, -0.5]) {
+            assert_abs_diff_eq!(*a, b, epsilon = 1e-15);
+        }
+        assert!(sol.active.is_empty());
+    }
+}
+
+/// Equalities: n - 1 independent ones, their duplicates and combinations,
+/// and a redundant equality whose right-hand side is off by rounding.
+#[test]
+fn equalities_duplicated_and_dependent() {
+    let n = 6;
+    let mut r = rng(600);
+    let base = random_matrix(&mut r, n - 1, n);
+    let x0: Vec<f64> = (0..n).map(|_| normal(&mut r)).collect();
+    let mut rows: Vec<Vec<f64>> = (0..n - 1).map(|i| base.row(i).to_vec()).collect();
+    rows.push(base.row(0).to_vec());
+    rows.push(base.row(2).iter().map(|v| -2.0 * v).collect());
+    rows.push(
+        (0..n)
+            .map(|j| 0.3 * base.row(1)[j] - 1.7 * base.row(3)[j])
+            .collect(),
+    );
+    let m = rows.len();
+    let a = RowMatrix::from_row_major(m, n, rows.concat()).unwrap();
+    let mut b = mul(&a, &x0);
+    // Off by rounding on the combination row.
+    b[m - 1] *= 1.0 + 1e-14;
+    let h = spd(&mut r, n, 100.0, 1.0);
+    let g: Vec<f64> = (0..n).map(|_| normal(&mut r)).collect();
+    let p = qp(h, g, a, b.clone(), b);
+    let f = check_against_clarabel(&p, &[&x0], "equalities");
+    assert!(f.is_finite());
+    for kind in BACKENDS {
+        let sol = common::solve(&p, kind);
+        assert!(
+            sol.active.iter().all(|c| c.side == Side::Equal),
+            "{:?}",
+            sol.active
+        );
+        // n - 1 independent equalities: exactly n - 1 in the working set.
+        assert_eq!(sol.active.len(), n - 1, "{}: {:?}", kind.name(), sol.active);
+    }
+}
+
+/// Equalities together with simple bounds that fix some variables.
+#[test]
+fn equalities_and_fixed_variables() {
+    let inf = f64::INFINITY;
+    let a = mat(&[&[1.0, 1.0, 1.0, 1.0], &[1.0, -1.0, 0.0, 0.0]]);
+    let p = QpProblem::new(identity(4), vec![1.0, -2.0, 3.0, -4.0])
+        .unwrap()
+        .with_constraints(a, vec![2.0, 0.0], vec![2.0, 0.0])
+        .unwrap()
+        .with_bounds(
+            Some(vec![0.5, -inf, 0.0, 0.0]),
+            Some(vec![0.5, inf, 0.0, inf]),
+        )
+        .unwrap();
+    // x1 = x2 = 0.5 fixed, x3 = 0: x4 = 2 - 1 = 1.
+    check_against_clarabel(&p, &[&[0.5, 0.5, 0.0, 1.0]], "fixed");
+    for kind in BACKENDS {
+        let sol = common::solve(&p, kind);
+        for (a, b) in sol.x.iter().zip([0.5, 0.5, 0.0, 1.0]) {
+            assert_abs_diff_eq!(*a, b, epsilon = 1e-12);
+        }
+    }
+}
+
+/// A vertex `x_v` with `2n` rows through it, `g` chosen so that `x_v` is
+/// the optimum with strictly positive multipliers on every row (and a
+/// variant where half of them are weakly active, multiplier 0).
+fn vertex_problem(n: usize, seed: u64, weak: bool) -> (QpProblem, Vec<f64>) {
+    let mut r = rng(seed);
+    let x_v: Vec<f64> = (0..n).map(|_| normal(&mut r)).collect();
+    let a = random_matrix(&mut r, 2 * n, n);
+    let s = mul(&a, &x_v);
+    let h = spd(&mut r, n, 10.0, 1.0);
+    // H x_v + g = sum_i w_i a_i with w_i > 0 (lower sides).
+    let mut grad = vec![0.0; n];
+    for i in 0..2 * n {
+        let w = if weak && i % 2 == 1 {
+            0.0
+        } else {
+            0.5 + normal(&mut r).abs()
+        };
+        for j in 0..n {
+            grad[j] += w * a.row(i)[j];
+        }
+    }
+    let hx = mul(&h, &x_v);
+    let g: Vec<f64> = (0..n).map(|j| grad[j] - hx[j]).collect();
+    let ub = vec![f64::INFINITY; 2 * n];
+    (qp(h, g, a, s, ub), x_v)
+}
+
+#[test]
+fn vertex_with_2n_tight_rows() {
+    for (i, n) in [2usize, 3, 5, 8, 12].into_iter().enumerate() {
+        for weak in [false, true] {
+            let (p, x_v) = vertex_problem(n, 700 + i as u64, weak);
+            // A strictly feasible start: x_v + t d with A d > 0 would need
+            // solving; use the phase-1 answer's neighbour instead: cold only,
+            // plus the vertex itself.
+            check_against_clarabel(&p, &[&x_v], &format!("vertex n={n} weak={weak}"));
+            for kind in BACKENDS {
+                let sol = common::solve(&p, kind);
+                for (a, b) in sol.x.iter().zip(&x_v) {
+                    assert_abs_diff_eq!(*a, *b, epsilon = 1e-8);
+                }
+            }
+        }
+    }
+}
+
+/// Warm start at the optimum of a degenerate vertex, with the answer's
+/// working set: the answer is immediate. Rows that are tight at the vertex
+/// but not in the working set must not cost zero-length iterations.
+#[test]
+fn warm_start_at_degenerate_vertex_is_immediate() {
+    for (i, n) in [3usize, 6, 10, 16].into_iter().enumerate() {
+        let (p, _) = vertex_problem(n, 800 + i as u64, false);
+        for kind in BACKENDS {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            let cold = s.solve().clone();
+            assert_eq!(cold.status, Status::Optimal);
+            let warm = cold.warm_start_set(1e-9);
+            let again = s.solve_warm(&cold.x, &warm).unwrap().clone();
+            assert_eq!(again.status, Status::Optimal);
+            assert_kkt(&p, &again, KKT_TOL, "warm at vertex");
+            assert!(
+                again.iterations <= 2,
+                "n={n} / {}: warm start at the optimum took {} iterations \
+                 (working set of {} rows, {} rows tight)",
+                kind.name(),
+                again.iterations,
+                warm.len(),
+                2 * n
+            );
+        }
+    }
+}
+
+/// H with condition number 1e8 (eigenvalues 1 .. 1e8), random rows and
+/// bounds, against clarabel.
+#[test]
+fn ill_conditioned_h() {
+    for seed in 0..10u64 {
+        let mut r = rng(900 + seed);
+        let n = 5 + 3 * seed as usize;
+        let mut o = GenOptions::plain(n, 2 * n);
+        o.cond = 1e8;
+        o.bounds = seed % 2 == 0;
+        o.p_eq = 0.1;
+        o.p_dup = 0.1;
+        o.push = 1.0;
+        let (p, x_feas) = random_feasible(&mut r, &o);
+        check_against_clarabel(&p, &[&x_feas], &format!("cond 1e8, seed {seed}"));
+        for kind in BACKENDS {
+            let sol = common::solve(&p, kind);
+            assert!(sol.x.iter().all(|v| v.is_finite()));
+        }
+    }
+}
+
+/// Warm start from a point that is not on the warm rows, where a row
+/// parallel to a warm row blocks on the way: `x1 <= 1` (row 0, warm) and
+/// `x1 <= 0.5` (row 1), `H = I`, `g = (-3, 0)`, start (0, 0). Answer
+/// x = (0.5, 0), row 1 upper with multiplier -2.5.
+#[test]
+fn warm_start_off_warm_rows_parallel_row_blocks() {
+    let inf = f64::INFINITY;
+    let variants: [(&[&[f64]], Vec<f64>, Vec<f64>, usize, f64); 3] = [
+        // parallel, same direction
+        (
+            &[&[1.0, 0.0], &[1.0, 0.0]],
+            vec![-inf, -inf],
+            vec![1.0, 0.5],
+            1,
+            -2.5,
+        ),
+        // parallel, scaled by 2: 2 x1 <= 1
+        (
+            &[&[1.0, 0.0], &[2.0, 0.0]],
+            vec![-inf, -inf],
+            vec![1.0, 1.0],
+            1,
+            -1.25,
+        ),
+        // negated: -x1 >= -0.5
+        (
+            &[&[1.0, 0.0], &[-1.0, 0.0]],
+            vec![-inf, -0.5],
+            vec![1.0, inf],
+            1,
+            2.5,
+        ),
+    ];
+    for (k, (rows, lb, ub, row, mult)) in variants.into_iter().enumerate() {
+        let p = qp(identity(2), vec![-3.0, 0.0], mat(rows), lb, ub);
+        check_against_clarabel(&p, &[&[0.0, 0.0]], &format!("parallel {k}"));
+        for kind in BACKENDS {
+            for mode in [Mode::Exact, Mode::AddOnly] {
+                let mut s = QpSolver::new(&p, kind).unwrap();
+                s.set_mode(mode);
+                let sol = s
+                    .solve_warm(&[0.0, 0.0], &[(0, Side::Upper)])
+                    .unwrap()
+                    .clone();
+                let what = format!("parallel {k} / {} / {mode:?}", kind.name());
+                assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+                assert_abs_diff_eq!(sol.x[0], 0.5, epsilon = 1e-12);
+                assert_abs_diff_eq!(sol.x[1], 0.0, epsilon = 1e-12);
+                assert_eq!(sol.active.len(), 1, "{what}: {:?}", sol.active);
+                assert_eq!(sol.active[0].row, row, "{what}");
+                assert_abs_diff_eq!(sol.active[0].multiplier, mult, epsilon = 1e-12);
+            }
+        }
+    }
+}
+
+/// Warm set {x1 = 1, x2 = 1} from (0, 0, 0) in 3-d, with the row
+/// `x1 + x2 <= 1` (a combination of the two warm rows) blocking first.
+#[test]
+fn warm_start_off_warm_rows_combination_blocks() {
+    let inf = f64::INFINITY;
+    let a = mat(&[&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[1.0, 1.0, 0.0]]);
+    // min 1/2||x - (2, 1, 1)||^2, x1 <= 1, x2 <= 1, x1 + x2 <= 1.
+    // Answer: on x1 + x2 = 1 closest to (2, 1): x = (1, 0, 1), and x1 <= 1
+    // is tight too (degenerate): H x + g = (-1, -1, 0) = -1 (1, 1, 0).
+    let p = qp(
+        identity(3),
+        vec![-2.0, -1.0, -1.0],
+        a,
+        vec![-inf; 3],
+        vec![1.0, 1.0, 1.0],
+    );
+    check_against_clarabel(&p, &[&[0.0, 0.0, 0.0]], "combination");
+    for kind in BACKENDS {
+        for mode in [Mode::Exact, Mode::AddOnly] {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            s.set_mode(mode);
+            let sol = s
+                .solve_warm(&[0.0, 0.0, 0.0], &[(0, Side::Upper), (1, Side::Upper)])
+                .unwrap()
+                .clone();
+            let what = format!("combination / {} / {mode:?}", kind.name());
+            assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+            assert!(
+                common::max_violation(&p, &sol.x) <= 1e-12,
+                "{what}: {sol:?}"
+            );
+            assert!(sol.x.iter().all(|v| v.is_finite()));
+            if mode == Mode::Exact {
+                assert_kkt(&p, &sol, 1e-10, &what);
+                for (a, b) in sol.x.iter().zip([1.0, 0.0, 1.0]) {
+                    assert_abs_diff_eq!(*a, b, epsilon = 1e-10);
+                }
+            } else {
+                assert!(sol.objective >= p.objective(&[1.0, 0.0, 1.0]) - 1e-12);
+            }
+        }
+    }
+}
+
+/// Random degenerate problems, warm-started from `x_feas` with every row
+/// tight at `x_feas` in the warm set (rows dependent on each other among
+/// them) and from random points: optimal, KKT, clarabel's objective.
+#[test]
+fn random_degenerate_warm_starts() {
+    for seed in 0..30u64 {
+        let mut r = rng(1000 + seed);
+        let n = 3 + seed as usize % 10;
+        let o = GenOptions {
+            n,
+            m: 3 * n,
+            p_eq: 0.1,
+            p_dup: 0.25,
+            p_dep: 0.25,
+            p_zero: 0.05,
+            p_tight: 0.7,
+            bounds: seed % 2 == 1,
+            cond: 1e3,
+            push: 1.0,
+        };
+        let (p, x_feas) = random_feasible(&mut r, &o);
+        let f = check_against_clarabel(&p, &[&x_feas], &format!("degenerate {seed}"));
+        // Warm set: every row tight at x_feas, in the output numbering.
+        let rows = common::rows_of(&p);
+        let mut warm = Vec::new();
+        for (i, row) in rows.iter().enumerate() {
+            let v = common::dot(&row.c, &x_feas);
+            if row.lb == row.ub {
+                warm.push((i, Side::Equal));
+            } else if row.lb == v {
+                warm.push((i, Side::Lower));
+            } else if row.ub == v {
+                warm.push((i, Side::Upper));
+            }
+        }
+        // And the same set with all sides flipped where possible (rows then
+        // are not at the bounds of their sides).
+        let flipped: Vec<(usize, Side)> = warm
+            .iter()
+            .filter_map(|&(i, s)| match s {
+                Side::Lower if rows[i].ub.is_finite() => Some((i, Side::Upper)),
+                Side::Upper if rows[i].lb.is_finite() => Some((i, Side::Lower)),
+                Side::Equal => Some((i, Side::Equal)),
+                _ => None,
+            })
+            .collect();
+        for kind in BACKENDS {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            for (set, how) in [(&warm, "tight"), (&flipped, "flipped")] {
+                let sol = s.solve_warm(&x_feas, set).unwrap().clone();
+                let what = format!("degenerate {seed} / {} / warm {how}", kind.name());
+                assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+                assert_kkt(&p, &sol, KKT_TOL, &what);
+                assert!((sol.objective - f).abs() <= obj_tol(f, OBJ_REL), "{what}");
+            }
+        }
+    }
+}
+
+/// No cycling: a highly degenerate problem (every row duplicated three
+/// times, all tight at the start, many at the optimum) ends optimal well
+/// inside the default iteration guard, with every backend.
+#[test]
+fn no_cycling_on_heavily_degenerate_problem() {
+    for seed in 0..6u64 {
+        let n = 8;
+        let (base, x_v) = vertex_problem(n, 1100 + seed, true);
+        let a = base.a();
+        let mut rows = Vec::new();
+        let mut lb = Vec::new();
+        for i in 0..a.rows() {
+            for s in [1.0, 2.0, 0.5] {
+                rows.push(a.row(i).iter().map(|v| s * v).collect::<Vec<_>>());
+                lb.push(s * base.lb()[i]);
+            }
+        }
+        let m = rows.len();
+        let a = RowMatrix::from_row_major(m, n, rows.concat()).unwrap();
+        let p = qp(
+            base.h().clone(),
+            base.g().to_vec(),
+            a,
+            lb,
+            vec![f64::INFINITY; m],
+        );
+        check_against_clarabel(&p, &[&x_v], &format!("cycling {seed}"));
+        for kind in BACKENDS {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            let sol = s.solve().clone();
+            assert_eq!(sol.status, Status::Optimal);
+            // Guard: 10 (m + n) + 100; a sane solve needs far fewer.
+            assert!(
+                sol.iterations < 10 * (m + n) + 100,
+                "{}: {} iterations",
+                kind.name(),
+                sol.iterations
+            );
+            let again = s.solve_warm(&x_v, &[]).unwrap();
+            assert_eq!(again.status, Status::Optimal);
+        }
+    }
+}
+
+/// Settings with an explicit small iteration limit on a degenerate problem
+/// still give a feasible point, never NaN.
+#[test]
+fn iteration_limit_on_degenerate_problem_is_feasible() {
+    let (p, x_v) = vertex_problem(6, 1200, true);
+    let f = clarabel_solve(&p).objective;
+    for kind in BACKENDS {
+        for max_iter in 0..8 {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            s.settings = Settings {
+                max_iter: Some(max_iter),
+                ..Settings::default()
+            };
+            let sol = s.solve().clone();
+            assert_feasible_not_better(&p, &sol, f, 1e-9, OBJ_REL, "limited cold");
+            let sol = s.solve_warm(&x_v, &[]).unwrap().clone();
+            assert_feasible_not_better(&p, &sol, f, 1e-9, OBJ_REL, "limited warm");
+        }
+    }
+}
+
+#[test]
+fn zz_min() {
+    let seed: u64 = std::env::var("ZZ_SEED").unwrap().parse().unwrap();
+    let use_flipped = std::env::var("ZZ_FLIP").is_ok();
+    let kind = match std::env::var("ZZ_KIND").as_deref() { Ok("gs") => qp_core::BackendKind::GramSchmidt, Ok("gram") => qp_core::BackendKind::Gram, _ => qp_core::BackendKind::Cholesky };
+    let mut r = rng(1000 + seed);
+    let n = 3 + seed as usize % 10;
+    let o = GenOptions { n, m: 3 * n, p_eq: 0.1, p_dup: 0.25, p_dep: 0.25, p_zero: 0.05, p_tight: 0.7, bounds: seed % 2 == 1, cond: 1e3, push: 1.0 };
+    let (p, x_feas) = random_feasible(&mut r, &o);
+    let rows = common::rows_of(&p);
+    let mut warm = Vec::new();
+    for (i, row) in rows.iter().enumerate() {
+        let v = common::dot(&row.c, &x_feas);
+        if row.lb == row.ub { warm.push((i, Side::Equal)); }
+        else if row.lb == v { warm.push((i, Side::Lower)); }
+        else if row.ub == v { warm.push((i, Side::Upper)); }
+    }
+    let flipped: Vec<(usize, Side)> = warm.iter().filter_map(|&(i, s)| match s {
+        Side::Lower if rows[i].ub.is_finite() => Some((i, Side::Upper)),
+        Side::Upper if rows[i].lb.is_finite() => Some((i, Side::Lower)),
+        Side::Equal => Some((i, Side::Equal)),
+        _ => None }).collect();
+    let build = |keep: &[usize], warm: &[(usize, Side)]| {
+        let a = RowMatrix::from_row_major(keep.len(), n, keep.iter().flat_map(|&i| rows[i].c.clone()).collect()).unwrap();
+        let sp = qp(p.h().clone(), p.g().to_vec(), a, keep.iter().map(|&i| rows[i].lb).collect(), keep.iter().map(|&i| rows[i].ub).collect());
+        let w: Vec<(usize, Side)> = warm.iter().filter_map(|&(i, s)| keep.iter().position(|&k| k == i).map(|q| (q, s))).collect();
+        (sp, w)
+    };
+    let fails = |keep: &[usize], warm: &[(usize, Side)]| -> bool {
+        let (sp, w) = build(keep, warm);
+        let mut s = QpSolver::new(&sp, kind).unwrap();
+        match s.solve_warm(&x_feas, &w) { Ok(sol) => common::max_violation(&sp, &sol.x) > 1e-6, Err(_) => false }
+    };
+    let mut keep: Vec<usize> = (0..rows.len()).collect();
+    let mut w = if use_flipped { flipped.clone() } else { warm.clone() };
+    assert!(fails(&keep, &w));
+    loop {
+        let mut changed = false;
+        for i in 0..keep.len() {
+            let mut k2 = keep.clone(); k2.remove(i);
+            if fails(&k2, &w) { keep = k2; changed = true; break; }
+        }
+        for i in 0..w.len() {
+            let mut w2 = w.clone(); w2.remove(i);
+            if fails(&keep, &w2) { w = w2; changed = true; break; }
+        }
+        if !changed { break; }
+    }
+    let (sp, wl) = build(&keep, &w);
+    eprintln!("n {n} rows {} warm {wl:?}", keep.len());
+    let srows = common::rows_of(&sp);
+    for (i, r) in srows.iter().enumerate() { eprintln!("row {i}: lb {} ub {} at x_feas {} c {:?}", r.lb, r.ub, common::dot(&r.c, &x_feas), r.c); }
+    for mi in 0..25 {
+        let mut s = QpSolver::new(&sp, kind).unwrap();
+        s.settings.max_iter = Some(mi);
+        let sol = s.solve_warm(&x_feas, &wl).unwrap().clone();
+        let viol: Vec<(usize, f64)> = srows.iter().enumerate().map(|(i, r)| { let v = common::dot(&r.c, &sol.x); (i, (r.lb - v).max(v - r.ub)) }).filter(|x| x.1 > 1e-9).collect();
+        let gaps: Vec<String> = sol.active.iter().map(|a| { let r = &srows[a.row]; let b = match a.side { Side::Upper => r.ub, _ => r.lb }; format!("{}{:?}:{:.1e}/{:.1e}", a.row, a.side, common::dot(&r.c, &sol.x) - b, a.multiplier) }).collect();
+        eprintln!("mi {mi} {:?} it {} viol {viol:?}\n   W {gaps:?}", sol.status, sol.iterations);
+        if sol.status == Status::Optimal { break; }
+    }
+}

@@ -1,0 +1,350 @@
+//! Problems solved by hand: point, objective, working set, multiplier values
+//! and signs, for every backend, in exact and add-only mode, cold and warm.
+
+mod common;
+
+use approx::assert_abs_diff_eq;
+use common::{assert_kkt, mat, max_violation, BACKENDS};
+use qp_core::{Mode, QpError, QpProblem, QpSolver, Settings, Side, Solution, Status};
+
+/// The expected answer of a hand-solved problem.
+struct Expected<'a> {
+    x: &'a [f64],
+    objective: f64,
+    /// (row, side, multiplier), in any order.
+    active: &'a [(usize, Side, f64)],
+}
+
+fn check_exact(sol: &Solution, e: &Expected<'_>, what: &str) {
+    assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+    assert_eq!(sol.x.len(), e.x.len(), "{what}");
+    for (a, b) in sol.x.iter().zip(e.x) {
+        assert_abs_diff_eq!(*a, *b, epsilon = 1e-10);
+    }
+    assert_abs_diff_eq!(sol.objective, e.objective, epsilon = 1e-10);
+    let mut got: Vec<(usize, Side, f64)> = sol
+        .active
+        .iter()
+        .map(|a| (a.row, a.side, a.multiplier))
+        .collect();
+    got.sort_by_key(|a| a.0);
+    let mut want = e.active.to_vec();
+    want.sort_by_key(|a| a.0);
+    assert_eq!(
+        got.iter().map(|a| (a.0, a.1)).collect::<Vec<_>>(),
+        want.iter().map(|a| (a.0, a.1)).collect::<Vec<_>>(),
+        "{what}: working set {:?}",
+        sol.active
+    );
+    for (g, w) in got.iter().zip(&want) {
+        assert_abs_diff_eq!(g.2, w.2, epsilon = 1e-10);
+        // Signs: >= 0 at a lower bound, <= 0 at an upper bound.
+        match g.1 {
+            Side::Lower => assert!(g.2 >= 0.0, "{what}: lower row {} has {}", g.0, g.2),
+            Side::Upper => assert!(g.2 <= 0.0, "{what}: upper row {} has {}", g.0, g.2),
+            Side::Equal => {}
+        }
+    }
+}
+
+/// Solve `qp` with every backend: exact mode must give `e` exactly (cold,
+/// warm from the optimum with its working set, warm from `x_start` with no
+/// working set); add-only must be feasible and not better, and equal to
+/// `e` whenever its multipliers all have the right sign.
+fn check_all(qp: &QpProblem, e: &Expected<'_>, x_start: &[f64], name: &str) {
+    for kind in BACKENDS {
+        let what = format!("{name} / {} / exact", kind.name());
+        let mut s = QpSolver::new(qp, kind).unwrap();
+        let sol = s.solve().clone();
+        check_exact(&sol, e, &what);
+        assert_kkt(qp, &sol, 1e-12, &what);
+
+        // Warm start from the answer: one iteration.
+        let warm = sol.warm_start_set(1e-9);
+        let again = s.solve_warm(&sol.x, &warm).unwrap().clone();
+        check_exact(&again, e, &format!("{what} / warm at optimum"));
+        assert!(
+            again.iterations <= 2,
+            "{what}: warm start at the optimum took {} iterations",
+            again.iterations
+        );
+
+        // Warm start from another feasible point, empty working set.
+        let from = s.solve_warm(x_start, &[]).unwrap().clone();
+        check_exact(&from, e, &format!("{what} / from x_start"));
+
+        // Add-only.
+        let what = format!("{name} / {} / add-only", kind.name());
+        s.set_mode(Mode::AddOnly);
+        for sol in [
+            s.solve().clone(),
+            s.solve_warm(x_start, &[]).unwrap().clone(),
+        ] {
+            assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+            assert!(max_violation(qp, &sol.x) <= 1e-12, "{what}: infeasible");
+            assert!(
+                sol.objective >= e.objective - 1e-12,
+                "{what}: below optimum"
+            );
+            assert_abs_diff_eq!(sol.objective, qp.objective(&sol.x), epsilon = 1e-12);
+            let signs_ok = sol
+                .active
+                .iter()
+                .all(|a| a.side.sign_ok(a.multiplier, 1e-12));
+            if signs_ok {
+                // Correct signs on a minimiser of its working set: KKT.
+                assert_kkt(qp, &sol, 1e-10, &what);
+                for (a, b) in sol.x.iter().zip(e.x) {
+                    assert_abs_diff_eq!(*a, *b, epsilon = 1e-9);
+                }
+            }
+        }
+    }
+}
+
+/// The issue's problem:
+/// min 1/2 x'[[4,1],[1,2]]x + [1,1]'x  s.t.  x1 + x2 = 1,  0 <= x <= 0.7.
+/// x = (0.3, 0.7): H x + g = (2.9, 2.7) = 2.9 (1, 1) - 0.2 (0, 1), so the
+/// equality has multiplier 2.9 and the upper bound of x2 (row 1 + 1 = 2)
+/// has -0.2; objective 1.88.
+fn issue_problem() -> QpProblem {
+    QpProblem::new(mat(&[&[4.0, 1.0], &[1.0, 2.0]]), vec![1.0, 1.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, 1.0]]), vec![1.0], vec![1.0])
+        .unwrap()
+        .with_bounds(Some(vec![0.0, 0.0]), Some(vec![0.7, 0.7]))
+        .unwrap()
+}
+
+#[test]
+fn issue_problem_all_backends_both_modes() {
+    let qp = issue_problem();
+    let e = Expected {
+        x: &[0.3, 0.7],
+        objective: 1.88,
+        active: &[(0, Side::Equal, 2.9), (2, Side::Upper, -0.2)],
+    };
+    check_all(&qp, &e, &[0.5, 0.5], "issue");
+}
+
+/// The issue's problem with the equality written as a double-sided row
+/// through an explicit warm start on both bounds of x: rows not at their
+/// bounds at the start must be handled (the start need not lie on them).
+#[test]
+fn issue_problem_warm_start_off_the_warm_rows() {
+    let qp = issue_problem();
+    for kind in BACKENDS {
+        let mut s = QpSolver::new(&qp, kind).unwrap();
+        // Start at (0.5, 0.5); warm rows: x1 at its upper bound 0.7 and x2 at
+        // its lower bound 0 (both wrong), plus the equality.
+        let warm = [(1usize, Side::Upper), (2, Side::Lower), (0, Side::Equal)];
+        let sol = s.solve_warm(&[0.5, 0.5], &warm).unwrap().clone();
+        check_exact(
+            &sol,
+            &Expected {
+                x: &[0.3, 0.7],
+                objective: 1.88,
+                active: &[(0, Side::Equal, 2.9), (2, Side::Upper, -0.2)],
+            },
+            &format!("issue warm / {}", kind.name()),
+        );
+    }
+}
+
+#[test]
+fn infeasible_start_is_an_error() {
+    let qp = issue_problem();
+    for kind in BACKENDS {
+        let mut s = QpSolver::new(&qp, kind).unwrap();
+        // Violates the equality.
+        match s.solve_warm(&[0.1, 0.1], &[]) {
+            Err(QpError::InfeasibleStart { row, .. }) => assert_eq!(row, 0),
+            other => panic!("{}: expected InfeasibleStart, got {other:?}", kind.name()),
+        }
+        // Violates the upper bound of x1 (row 1).
+        match s.solve_warm(&[0.9, 0.1], &[]) {
+            Err(QpError::InfeasibleStart { row, .. }) => assert_eq!(row, 1),
+            other => panic!("{}: expected InfeasibleStart, got {other:?}", kind.name()),
+        }
+    }
+}
+
+/// min 1/2 (2 x1^2 + 4 x2^2) - 2 x1 - 8 x2 with a row that does not bind:
+/// x = (1, 2), objective 1 + 8 - 2 - 16 = -9, empty working set.
+#[test]
+fn unconstrained_minimiser() {
+    let qp = QpProblem::new(mat(&[&[2.0, 0.0], &[0.0, 4.0]]), vec![-2.0, -8.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, 1.0]]), vec![f64::NEG_INFINITY], vec![10.0])
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 2.0],
+        objective: -9.0,
+        active: &[],
+    };
+    check_all(&qp, &e, &[0.0, 0.0], "unconstrained");
+    // No rows at all.
+    let qp = QpProblem::new(mat(&[&[2.0, 0.0], &[0.0, 4.0]]), vec![-2.0, -8.0]).unwrap();
+    check_all(&qp, &e, &[5.0, -5.0], "no rows");
+}
+
+/// min 1/2 ||x||^2  s.t.  x1 + x2 >= 2: x = (1, 1) = lam (1, 1), lam = 1 at
+/// the lower side; objective 1.
+#[test]
+fn one_active_lower_inequality() {
+    let qp = QpProblem::new(mat(&[&[1.0, 0.0], &[0.0, 1.0]]), vec![0.0, 0.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, 1.0]]), vec![2.0], vec![f64::INFINITY])
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 1.0],
+        objective: 1.0,
+        active: &[(0, Side::Lower, 1.0)],
+    };
+    check_all(&qp, &e, &[3.0, 4.0], "one lower");
+    // The same row scaled by 10: the multiplier scales by 1/10.
+    let qp = QpProblem::new(mat(&[&[1.0, 0.0], &[0.0, 1.0]]), vec![0.0, 0.0])
+        .unwrap()
+        .with_constraints(mat(&[&[10.0, 10.0]]), vec![20.0], vec![f64::INFINITY])
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 1.0],
+        objective: 1.0,
+        active: &[(0, Side::Lower, 0.1)],
+    };
+    check_all(&qp, &e, &[3.0, 4.0], "one lower scaled");
+}
+
+/// min 1/2 ||x - (3, 3)||^2 (H = I, g = (-3, -3))  s.t.  -1 <= x1 + x2 <= 2:
+/// x = (1, 1), H x + g = (-2, -2) = lam (1, 1), lam = -2 at the upper side;
+/// objective 1 - 6 = -5.
+#[test]
+fn upper_side_negative_multiplier() {
+    let qp = QpProblem::new(mat(&[&[1.0, 0.0], &[0.0, 1.0]]), vec![-3.0, -3.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, 1.0]]), vec![-1.0], vec![2.0])
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 1.0],
+        objective: -5.0,
+        active: &[(0, Side::Upper, -2.0)],
+    };
+    check_all(&qp, &e, &[0.0, 0.0], "upper");
+    // Mirror: -2 <= -(x1 + x2) <= 1 holds the lower side with +2.
+    let qp = QpProblem::new(mat(&[&[1.0, 0.0], &[0.0, 1.0]]), vec![-3.0, -3.0])
+        .unwrap()
+        .with_constraints(mat(&[&[-1.0, -1.0]]), vec![-2.0], vec![1.0])
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 1.0],
+        objective: -5.0,
+        active: &[(0, Side::Lower, 2.0)],
+    };
+    check_all(&qp, &e, &[0.0, 0.0], "upper mirrored");
+}
+
+/// min 1/2 x' diag(1, 2, 3) x  s.t.  x1 + x2 + x3 = 1,  x1 - x2 = 0:
+/// stationarity x1 = l1 + l2, 2 x2 = l1 - l2, 3 x3 = l1, with x1 = x2:
+/// l1 = -3 l2, sum = -5 l2 = 1: l2 = -1/5, l1 = 3/5, x = (2/5, 2/5, 1/5),
+/// objective 1/2 (4 + 8 + 3) / 25 = 0.3.
+#[test]
+fn equality_only() {
+    let h = mat(&[&[1.0, 0.0, 0.0], &[0.0, 2.0, 0.0], &[0.0, 0.0, 3.0]]);
+    let qp = QpProblem::new(h, vec![0.0; 3])
+        .unwrap()
+        .with_constraints(
+            mat(&[&[1.0, 1.0, 1.0], &[1.0, -1.0, 0.0]]),
+            vec![1.0, 0.0],
+            vec![1.0, 0.0],
+        )
+        .unwrap();
+    let e = Expected {
+        x: &[0.4, 0.4, 0.2],
+        objective: 0.3,
+        active: &[(0, Side::Equal, 0.6), (1, Side::Equal, -0.2)],
+    };
+    check_all(&qp, &e, &[0.5, 0.5, 0.0], "equalities");
+}
+
+/// min 1/2 ||x||^2 + (-2, 1, -0.5)' x  s.t.  0 <= x <= 1: x = clamp(2, -1,
+/// 0.5) = (1, 0, 0.5); x1 at its upper bound with H x + g = -1, x2 at its
+/// lower bound with +1; objective 1/2 (1 + 0.25) - 2 - 0.25 = -1.625.
+#[test]
+fn bounds_only() {
+    let h = mat(&[&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[0.0, 0.0, 1.0]]);
+    let qp = QpProblem::new(h, vec![-2.0, 1.0, -0.5])
+        .unwrap()
+        .with_bounds(Some(vec![0.0; 3]), Some(vec![1.0; 3]))
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 0.0, 0.5],
+        objective: -1.625,
+        active: &[(0, Side::Upper, -1.0), (1, Side::Lower, 1.0)],
+    };
+    check_all(&qp, &e, &[0.5, 0.5, 0.5], "bounds");
+    // Only one side given: x_lb None means no lower bounds.
+    let h = mat(&[&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[0.0, 0.0, 1.0]]);
+    let qp = QpProblem::new(h, vec![-2.0, 1.0, -0.5])
+        .unwrap()
+        .with_bounds(None, Some(vec![1.0; 3]))
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, -1.0, 0.5],
+        objective: 0.5 * (1.0 + 1.0 + 0.25) - 2.0 - 1.0 - 0.25,
+        active: &[(0, Side::Upper, -1.0)],
+    };
+    check_all(&qp, &e, &[0.0, 0.0, 0.0], "upper bounds only");
+}
+
+/// A non-diagonal H with rows and bounds together: min 1/2 x'Hx + g'x,
+/// H = [[2, 1], [1, 2]], g = (-5, -4), s.t. x1 - x2 >= 0.5 (row 0),
+/// x <= (1, 10) (rows 1, 2 = bounds of x1, x2).
+/// Unconstrained: H x = (5, 4): x = (2, 1); x1 <= 1 binds: x1 = 1, then
+/// min over x2 of x2^2 + x2 - 4 x2 -> 2 x2 + 1 - 4 = 0, x2 = 1.5, but
+/// x1 - x2 = -0.5 < 0.5: row 0 binds too: x = (1, 0.5).
+/// H x + g = (2.5 - 5, 2 - 4) = (-2.5, -2) = l0 (1, -1) + l1 (1, 0):
+/// l0 = 2 (lower side, >= 0), l1 = -4.5 (upper bound, <= 0).
+/// Objective 1/2 (2 + 1 + 0.5) - 5 - 2 = -5.25.
+#[test]
+fn row_and_bound_at_a_vertex() {
+    let qp = QpProblem::new(mat(&[&[2.0, 1.0], &[1.0, 2.0]]), vec![-5.0, -4.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, -1.0]]), vec![0.5], vec![f64::INFINITY])
+        .unwrap()
+        .with_bounds(None, Some(vec![1.0, 10.0]))
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 0.5],
+        objective: -5.25,
+        active: &[(0, Side::Lower, 2.0), (1, Side::Upper, -4.5)],
+    };
+    check_all(&qp, &e, &[0.0, -3.0], "vertex");
+}
+
+/// A non-binding equality-free problem solved repeatedly with changing g
+/// and bounds through the setters: each answer is the hand answer.
+#[test]
+fn setters_change_the_problem() {
+    let qp = QpProblem::new(mat(&[&[1.0, 0.0], &[0.0, 1.0]]), vec![0.0, 0.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, 1.0]]), vec![2.0], vec![f64::INFINITY])
+        .unwrap();
+    for kind in BACKENDS {
+        let mut s = QpSolver::new(&qp, kind).unwrap();
+        s.settings = Settings::default();
+        let sol = s.solve().clone();
+        assert_abs_diff_eq!(sol.x[0], 1.0, epsilon = 1e-12);
+        // g = (-3, -3): unconstrained (3, 3) is feasible.
+        s.set_linear_cost(&[-3.0, -3.0]).unwrap();
+        let sol = s.solve().clone();
+        assert!(sol.active.is_empty(), "{:?}", sol);
+        assert_abs_diff_eq!(sol.x[1], 3.0, epsilon = 1e-12);
+        // Now x1 + x2 >= 8: x = (4, 4), lam = 1.
+        s.set_bounds(&[8.0], &[f64::INFINITY]).unwrap();
+        let sol = s.solve().clone();
+        assert_abs_diff_eq!(sol.x[0], 4.0, epsilon = 1e-12);
+        assert_eq!(sol.active.len(), 1);
+        assert_abs_diff_eq!(sol.active[0].multiplier, 1.0, epsilon = 1e-12);
+        assert_eq!(sol.active[0].side, Side::Lower);
+    }
+}
