@@ -232,6 +232,10 @@ pub struct Workspace {
     is_touched: Vec<bool>,
     /// Working rows with sides and multipliers, filled at the end.
     active: Vec<ActiveRow>,
+    /// Largest bound, `|c|` or `|s0|` of this solve.
+    scale: f64,
+    /// Direction components below this are rounding.
+    noise: f64,
 }
 
 /// A row of the final working set.
@@ -246,6 +250,16 @@ pub struct ActiveRow {
 }
 
 const NOT_IN_W: usize = usize::MAX;
+
+/// What became of a blocking row.
+enum Joined {
+    /// The working set changed: the row joined, or working rows not yet at
+    /// their bounds were dropped for it.
+    Changed,
+    /// It was dependent on rows at their bounds: it sits out until the
+    /// next removal; the working set is unchanged.
+    Ignored,
+}
 
 impl Workspace {
     /// A workspace for `m` rows and working sets of at most `capacity` rows.
@@ -264,6 +278,8 @@ impl Workspace {
             touched: Vec::with_capacity(m),
             is_touched: vec![false; m],
             active: Vec::with_capacity(capacity),
+            scale: 0.0,
+            noise: 0.0,
         }
     }
 
@@ -368,32 +384,59 @@ impl Workspace {
         let max_iter = settings
             .max_iter
             .unwrap_or(10 * (m + backend.capacity()) + 100);
-        let mut iterations = 0usize;
-        let status = loop {
-            if iterations >= max_iter {
-                break Status::IterationLimit;
+        // Problem scale, for the noise floor of direction components.
+        let mut scale = 0.0f64;
+        for j in 0..m {
+            scale = scale.max(ldp.c[j].abs()).max(s0[j].abs());
+            for b in [ldp.lb[j], ldp.ub[j]] {
+                if b.is_finite() {
+                    scale = scale.max(b.abs());
+                }
             }
-            if let Some(budget) = settings.time_budget {
-                if started.elapsed() >= budget {
-                    break Status::TimeLimit;
+        }
+        self.scale = scale;
+
+        let mut iterations = 0usize;
+        // After a refused row the working set is unchanged, and so is v*:
+        // the remaining direction is (1 - alpha) of the last one.
+        let mut reuse_direction = false;
+        let status = loop {
+            if !reuse_direction {
+                if iterations >= max_iter {
+                    break Status::IterationLimit;
+                }
+                if let Some(budget) = settings.time_budget {
+                    if started.elapsed() >= budget {
+                        break Status::TimeLimit;
+                    }
                 }
             }
             let k = self.sides.len();
 
             // (1) Multipliers (21) and direction (20, 25), in row space.
-            self.compute_direction(backend, ldp);
+            if !reuse_direction {
+                self.compute_direction(backend, ldp);
+                iterations += 1;
+            }
+            reuse_direction = false;
 
             // (2) Step length by the ratio test (26).
-            let (alpha, blocking) = self.ratio_test(ldp, tol);
+            let (alpha, blocking) = self.ratio_test(ldp);
 
             // (4) Step (24): s <- s + alpha M d, and the point combination.
-            iterations += 1;
             self.take_step(backend, alpha, k);
 
             if let Some((j, side)) = blocking {
                 // (3) A row blocks: it joins the working set at its bound.
                 self.s[j] = bound(ldp, j, side);
-                self.add_blocking(backend, ldp, j, side, tol);
+                match self.add_blocking(backend, ldp, j, side, tol) {
+                    Joined::Changed => {}
+                    Joined::Ignored => {
+                        let keep = 1.0 - alpha;
+                        self.md.iter_mut().for_each(|x| *x *= keep);
+                        reuse_direction = true;
+                    }
+                }
                 continue;
             }
 
@@ -443,19 +486,20 @@ impl Workspace {
         } else {
             self.md.iter_mut().for_each(|x| *x = 0.0);
         }
+        let mut big = self.scale;
         for j in 0..self.m {
+            big = big.max(self.md[j].abs());
             self.md[j] += ldp.c[j] - self.s[j];
         }
+        // md_j is a difference of numbers of size `big`: below this it is
+        // rounding, and such a row cannot block.
+        self.noise = 1e-12 * big;
     }
 
     /// The first row hit along `d` (26), with the side it hits. Rows already
     /// past a bound by rounding count as being on it.
-    fn ratio_test(&self, ldp: &Ldp<'_>, tol: f64) -> (f64, Option<(usize, Side)>) {
-        // A direction component this small relative to the largest one is
-        // rounding noise: such rows cannot block.
-        let scale = self.md.iter().fold(0.0f64, |a, &x| a.max(x.abs()));
-        let thr = 1e-13 * scale.max(f64::MIN_POSITIVE);
-        let _ = tol;
+    fn ratio_test(&self, ldp: &Ldp<'_>) -> (f64, Option<(usize, Side)>) {
+        let thr = self.noise.max(f64::MIN_POSITIVE);
         let mut alpha = 1.0;
         let mut blocking = None;
         for j in 0..self.m {
@@ -514,11 +558,11 @@ impl Workspace {
         j: usize,
         side: Side,
         tol: f64,
-    ) {
+    ) -> Joined {
         if backend.add(j).is_ok() {
             self.pos[j] = self.sides.len();
             self.sides.push(side);
-            return;
+            return Joined::Changed;
         }
         let mut dropped = false;
         let mut p = self.sides.len();
@@ -531,12 +575,20 @@ impl Workspace {
                 dropped = true;
             }
         }
-        if dropped && backend.add(j).is_ok() {
+        // Every working row is now at its bound, so a row dependent on them
+        // would not move along d: it blocked, so it is independent enough.
+        let joined = backend.add(j).is_ok() || backend.add_relaxed(j).is_ok();
+        if joined {
             self.pos[j] = self.sides.len();
             self.sides.push(side);
-            return;
+        } else {
+            self.ignored[j] = true;
         }
-        self.ignored[j] = true;
+        if dropped || joined {
+            Joined::Changed
+        } else {
+            Joined::Ignored
+        }
     }
 
     /// Position of the working row whose multiplier is most wrongly signed,

@@ -166,6 +166,12 @@ pub struct QpSolver {
     l: RowMatrix,
     /// LDP rows: normalised rows of `C L^-T`, `C = [A; I]`.
     mrows: RowMatrix,
+    /// The same rows of `C`, normalised in x-space (phase 1, start values).
+    xrows: RowMatrix,
+    /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
+    x_to_v: Vec<f64>,
+    /// Phase-1 data of the current QP (x-space).
+    p1: Phase1Data,
     /// Output row of each LDP row, and 1 / ||row of C L^-T||.
     ldp_to_out: Vec<usize>,
     out_to_ldp: Vec<usize>,
@@ -214,6 +220,8 @@ impl QpSolver {
         let mut inv_norm = Vec::with_capacity(m_out);
         let mut zero_rows = Vec::new();
         let mut data = Vec::with_capacity(m_out * n);
+        let mut xdata = Vec::with_capacity(m_out * n);
+        let mut x_to_v = Vec::with_capacity(m_out);
         let mut row = vec![0.0; n];
         for r in 0..m_out {
             if r < m_a {
@@ -232,13 +240,19 @@ impl QpSolver {
             // overflows nor underflows.
             let pre = 1.0 / max_abs(&row);
             row.iter_mut().for_each(|x| *x *= pre);
+            let xnorm = dot(&row, &row).sqrt();
+            let xrow_start = xdata.len();
+            xdata.extend(row.iter().map(|x| x / xnorm));
             forward_subst(&l, &mut row);
             let big = max_abs(&row);
             let norm_scaled = big * (dot(&row, &row) / (big * big)).sqrt();
             if !(norm_scaled > 0.0 && norm_scaled.is_finite()) {
+                xdata.truncate(xrow_start);
                 zero_rows.push(r);
                 continue;
             }
+            // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
+            x_to_v.push(xnorm / norm_scaled);
             // 1 / ||row of C L^-T||, maps bounds and multipliers.
             let inv = pre / norm_scaled;
             out_to_ldp[r] = ldp_to_out.len();
@@ -248,6 +262,7 @@ impl QpSolver {
         }
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
+        let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
         let backend = Backend::new(kind, &mrows);
         let cap = mt.min(n);
         let mut lb_out = problem.lb.clone();
@@ -256,7 +271,7 @@ impl QpSolver {
             lb_out.extend_from_slice(problem.x_lb.as_deref().unwrap_or(&[]));
             ub_out.extend_from_slice(problem.x_ub.as_deref().unwrap_or(&[]));
         }
-        let phase1 = Phase1::new(&mrows);
+        let phase1 = Phase1::new(&xrows);
         let mut s = QpSolver {
             n,
             m_a,
@@ -269,6 +284,15 @@ impl QpSolver {
             backend,
             kind,
             mrows,
+            xrows,
+            x_to_v,
+            p1: Phase1Data {
+                xc: vec![0.0; n],
+                p: vec![0.0; n],
+                c: vec![0.0; mt],
+                lb: vec![0.0; mt],
+                ub: vec![0.0; mt],
+            },
             ldp_to_out,
             out_to_ldp,
             inv_norm,
@@ -408,34 +432,74 @@ impl QpSolver {
                 self.warm.clear();
                 self.run_main();
             } else {
-                match self
-                    .phase1
-                    .find(&self.mrows, &self.p, &self.c, &self.lb, &self.ub, tol)
-                {
-                    Phase1Result::Infeasible { iterations } => self.set_infeasible(iterations),
-                    Phase1Result::Feasible { iterations } => {
-                        // v0 = -p + M' mu1; s0 = M v0 recomputed, not trusted.
-                        let mu1 = &self.phase1.mu;
-                        self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
-                        for (i, &w) in mu1.iter().enumerate() {
-                            if w != 0.0 {
-                                axpy(w, self.mrows.row(i), &mut self.v0);
-                            }
-                        }
-                        self.mrows.mul_vec(&self.v0, &mut self.s0);
-                        for i in 0..self.s0.len() {
-                            self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
-                        }
-                        self.warm.clear();
-                        self.warm.extend_from_slice(&self.phase1.warm);
-                        self.sol.phase1_iterations = iterations;
-                        self.run_main();
-                    }
+                let infeasible = self.phase1_start(tol);
+                if let Some(iterations) = infeasible {
+                    self.set_infeasible(iterations);
+                } else {
+                    self.run_main();
                 }
             }
         }
         self.last_time = t0.elapsed().as_secs_f64();
         &self.sol
+    }
+
+    /// Phase 1 in x-space, where the rows are those of `C = [A; I]` and not of
+    /// `C L^-T`: feasibility does not depend on `H`, and an ill-conditioned
+    /// `H` would otherwise make the elastic penalty (and its rounding) huge.
+    /// The elastic LDP pulls towards `x_c`, the unconstrained minimiser (or
+    /// the origin when that is far out). On success `v0`, `s0` and an empty
+    /// warm set are ready for the main phase; else the phase-1 iterations.
+    fn phase1_start(&mut self, tol: f64) -> Option<usize> {
+        let n = self.n;
+        let d = &mut self.p1;
+        // x_u = L^-T (-p)
+        d.xc.iter_mut().zip(&self.p).for_each(|(x, p)| *x = -p);
+        back_subst_t(&self.l, &mut d.xc);
+        let mut bmax = 0.0f64;
+        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+            let xinv = self.inv_norm[i] / self.x_to_v[i];
+            d.lb[i] = scale_bound(self.lb_out[r], xinv);
+            d.ub[i] = scale_bound(self.ub_out[r], xinv);
+            for b in [d.lb[i], d.ub[i]] {
+                if b.is_finite() {
+                    bmax = bmax.max(b.abs());
+                }
+            }
+        }
+        if !(max_abs(&d.xc) <= 1e3 * (1.0 + bmax)) {
+            d.xc.iter_mut().for_each(|x| *x = 0.0);
+        }
+        d.p.iter_mut().zip(&d.xc).for_each(|(p, x)| *p = -x);
+        self.xrows.mul_vec(&d.xc, &mut d.c);
+        match self.phase1.find(&d.p, &d.c, &d.lb, &d.ub, tol) {
+            Phase1Result::Infeasible { iterations } => Some(iterations),
+            Phase1Result::Feasible { iterations } => {
+                // x0 = x_c + xrows' mu; v0 = L' x0; s0 from x0 directly.
+                let x0 = &mut self.v;
+                x0.copy_from_slice(&d.xc);
+                for (i, &w) in self.phase1.mu.iter().enumerate() {
+                    if w != 0.0 {
+                        axpy(w, self.xrows.row(i), x0);
+                    }
+                }
+                for i in 0..n {
+                    let mut acc = 0.0;
+                    for j in i..n {
+                        acc += self.l.row(j)[i] * x0[j];
+                    }
+                    self.v0[i] = acc;
+                }
+                for i in 0..self.s0.len() {
+                    let v = dot(self.xrows.row(i), x0) * self.x_to_v[i];
+                    // Within phase 1's rounding of the bounds.
+                    self.s0[i] = v.clamp(self.lb[i], self.ub[i]);
+                }
+                self.warm.clear();
+                self.sol.phase1_iterations = iterations;
+                None
+            }
+        }
     }
 
     /// Solve from the feasible point `x0` and the working set `warm` (rows in
@@ -464,7 +528,9 @@ impl QpSolver {
             }
             self.v0[i] = acc;
         }
-        self.mrows.mul_vec(&self.v0, &mut self.s0);
+        for i in 0..self.s0.len() {
+            self.s0[i] = dot(self.xrows.row(i), x0) * self.x_to_v[i];
+        }
         self.warm.clear();
         for &(row, side) in warm {
             let ldp = if row < self.m_out {
@@ -658,6 +724,19 @@ fn back_subst_t(l: &RowMatrix, x: &mut [f64]) {
     }
 }
 
+/// Phase-1 data of one QP, in x-space.
+#[derive(Debug, Clone)]
+struct Phase1Data {
+    /// The point the elastic problem pulls towards.
+    xc: Vec<f64>,
+    /// `p = -x_c`.
+    p: Vec<f64>,
+    /// `c = xrows x_c`.
+    c: Vec<f64>,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+}
+
 enum Phase1Result {
     Feasible { iterations: usize },
     Infeasible { iterations: usize },
@@ -684,9 +763,8 @@ struct Phase1 {
     s0: Vec<f64>,
     /// Row weights on the original LDP rows: v = -p + M' mu.
     mu: Vec<f64>,
-    /// Working set for the main phase.
+    /// Working set carried from one penalty round to the next.
     warm: Vec<(usize, Side)>,
-    lower_seen: Vec<bool>,
 }
 
 impl Phase1 {
@@ -711,19 +789,10 @@ impl Phase1 {
             s0: vec![0.0; rows],
             mu: vec![0.0; mt],
             warm: Vec::with_capacity(cap),
-            lower_seen: vec![false; mt],
         }
     }
 
-    fn find(
-        &mut self,
-        m: &RowMatrix,
-        p: &[f64],
-        c: &[f64],
-        lb: &[f64],
-        ub: &[f64],
-        tol: f64,
-    ) -> Phase1Result {
+    fn find(&mut self, p: &[f64], c: &[f64], lb: &[f64], ub: &[f64], tol: f64) -> Phase1Result {
         let mt = c.len();
         let tau_row = 2 * mt;
         let mut tau0 = 0.0f64;
@@ -752,7 +821,7 @@ impl Phase1 {
         self.s0[tau_row] = tau0;
         let settings = Settings {
             mode: Mode::Exact,
-            max_iter: Some(20 * (2 * mt + 1 + m.cols()) + 200),
+            max_iter: Some(20 * (2 * mt + 1 + p.len()) + 200),
             time_budget: None,
             feas_tol: 1e-7,
             dual_tol: 1e-9,
@@ -761,6 +830,7 @@ impl Phase1 {
         let mut iterations = 0;
         let mut prev_tau = f64::INFINITY;
         let mut warm_len = 0usize;
+        self.mu.iter_mut().for_each(|x| *x = 0.0);
         for round in 0..7 {
             // c_e = -M_e p_e with p_e = (p, rho).
             for i in 0..mt {
@@ -784,41 +854,18 @@ impl Phase1 {
                 Err(_) => return Phase1Result::Infeasible { iterations },
             };
             iterations += out.iterations;
+            // The v part of the point: this round started at
+            // v_start = -p + M' mu (mu = 0 in round 0), and the loop's
+            // combination gives v = theta0 v_start - (1 - theta0) p + M' mu_e,
+            // so v = -p + M' (theta0 mu + mu_U + mu_L).
+            let pt = self.ws.point();
+            for i in 0..mt {
+                self.mu[i] = pt.theta0 * self.mu[i] + pt.mu[2 * i] + pt.mu[2 * i + 1];
+            }
             let s = self.ws.row_values();
             let tau = s[tau_row];
             let tau_active = self.ws.active().iter().any(|a| a.row == tau_row);
             if tau_active || tau <= tol * scale * 1e-3 {
-                // v = -p + M' (mu_U + mu_L) (v0 = -p, so theta0 drops out).
-                let mu = self.ws.point().mu;
-                for i in 0..mt {
-                    self.mu[i] = mu[2 * i] + mu[2 * i + 1];
-                }
-                self.warm.clear();
-                self.lower_seen.iter_mut().for_each(|x| *x = false);
-                for a in self.ws.active() {
-                    if a.row < tau_row && a.row % 2 == 1 {
-                        self.lower_seen[a.row / 2] = true;
-                    }
-                }
-                for a in self.ws.active() {
-                    if a.row >= tau_row {
-                        continue;
-                    }
-                    let i = a.row / 2;
-                    let side = if lb[i] == ub[i] {
-                        Side::Equal
-                    } else if a.row % 2 == 0 {
-                        if self.lower_seen[i] {
-                            continue;
-                        }
-                        Side::Upper
-                    } else {
-                        Side::Lower
-                    };
-                    if !self.warm.iter().any(|&(r, _)| r == i) {
-                        self.warm.push((i, side));
-                    }
-                }
                 return Phase1Result::Feasible { iterations };
             }
             // For a feasible problem tau* reaches 0 once rho exceeds the
@@ -830,8 +877,11 @@ impl Phase1 {
                 return Phase1Result::Infeasible { iterations };
             }
             prev_tau = tau;
-            // Next round from here, with a larger penalty.
-            self.s0.copy_from_slice(s);
+            // Next round from here (feasible up to rounding), with a larger
+            // penalty.
+            for (j, x) in self.s0.iter_mut().enumerate() {
+                *x = s[j].clamp(self.lb[j], self.ub[j]);
+            }
             self.warm.clear();
             for a in self.ws.active() {
                 self.warm.push((a.row, a.side));

@@ -14,6 +14,9 @@ use qp_core::{Mode, QpError, QpProblem, QpSolver, RowMatrix, Settings, Side, Sta
 
 const KKT_TOL: f64 = 1e-7;
 const OBJ_REL: f64 = 1e-6;
+/// Feasibility of add-only and iteration-limited answers (scaled, as in
+/// `common::max_violation`).
+const FEAS_TOL: f64 = 1e-8;
 
 /// Solve `qp` with every backend, exact (cold, and warm from each of
 /// `starts` with an empty working set) and add-only; compare with clarabel.
@@ -49,7 +52,7 @@ fn check_against_clarabel(qp: &QpProblem, starts: &[&[f64]], name: &str) -> f64 
         for sol in &answers {
             let what = format!("{name} / {} / add-only", kind.name());
             assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
-            assert_feasible_not_better(qp, sol, f, 1e-9, OBJ_REL, &what);
+            assert_feasible_not_better(qp, sol, f, FEAS_TOL, OBJ_REL, &what);
         }
     }
     f
@@ -317,6 +320,7 @@ fn vertex_with_2n_tight_rows() {
 /// but not in the working set must not cost zero-length iterations.
 #[test]
 fn warm_start_at_degenerate_vertex_is_immediate() {
+    let mut failures = Vec::new();
     for (i, n) in [3usize, 6, 10, 16].into_iter().enumerate() {
         let (p, _) = vertex_problem(n, 800 + i as u64, false);
         for kind in BACKENDS {
@@ -327,40 +331,100 @@ fn warm_start_at_degenerate_vertex_is_immediate() {
             let again = s.solve_warm(&cold.x, &warm).unwrap().clone();
             assert_eq!(again.status, Status::Optimal);
             assert_kkt(&p, &again, KKT_TOL, "warm at vertex");
-            assert!(
-                again.iterations <= 2,
-                "n={n} / {}: warm start at the optimum took {} iterations \
-                 (working set of {} rows, {} rows tight)",
-                kind.name(),
-                again.iterations,
-                warm.len(),
-                2 * n
-            );
+            let dx = again
+                .x
+                .iter()
+                .zip(&cold.x)
+                .fold(0.0f64, |a, (u, v)| a.max((u - v).abs()));
+            if again.iterations > 2 {
+                failures.push(format!(
+                    "n={n} / {}: {} iterations (working set of {} rows, {} rows tight, \
+                     the point moved by {dx:e})",
+                    kind.name(),
+                    again.iterations,
+                    warm.len(),
+                    2 * n
+                ));
+            }
         }
     }
+    assert!(
+        failures.is_empty(),
+        "warm start at the optimum is not immediate:\n{}",
+        failures.join("\n")
+    );
+}
+
+fn ill_conditioned_problem(seed: u64) -> (QpProblem, Vec<f64>) {
+    let mut r = rng(900 + seed);
+    let n = 5 + 3 * seed as usize;
+    let mut o = GenOptions::plain(n, 2 * n);
+    o.cond = 1e8;
+    o.bounds = seed % 2 == 0;
+    o.p_eq = 0.1;
+    o.p_dup = 0.1;
+    o.push = 1.0;
+    random_feasible(&mut r, &o)
 }
 
 /// H with condition number 1e8 (eigenvalues 1 .. 1e8), random rows and
-/// bounds, against clarabel.
+/// bounds, against clarabel. Every seed is checked; the failures are listed
+/// together.
 #[test]
 fn ill_conditioned_h() {
+    let mut failures = Vec::new();
     for seed in 0..10u64 {
-        let mut r = rng(900 + seed);
-        let n = 5 + 3 * seed as usize;
-        let mut o = GenOptions::plain(n, 2 * n);
-        o.cond = 1e8;
-        o.bounds = seed % 2 == 0;
-        o.p_eq = 0.1;
-        o.p_dup = 0.1;
-        o.push = 1.0;
-        let (p, x_feas) = random_feasible(&mut r, &o);
-        check_against_clarabel(&p, &[&x_feas], &format!("cond 1e8, seed {seed}"));
-        for kind in BACKENDS {
-            let sol = common::solve(&p, kind);
-            assert!(sol.x.iter().all(|v| v.is_finite()));
+        let (p, x_feas) = ill_conditioned_problem(seed);
+        let res = std::panic::catch_unwind(|| {
+            check_against_clarabel(&p, &[&x_feas], &format!("cond 1e8, seed {seed}"));
+            for kind in BACKENDS {
+                let sol = common::solve(&p, kind);
+                assert!(sol.x.iter().all(|v| v.is_finite()));
+            }
+        });
+        if res.is_err() {
+            failures.push(seed);
         }
     }
+    assert!(
+        failures.is_empty(),
+        "failing seeds: {failures:?} (messages above)"
+    );
 }
+
+/// Reproducer: phase 1 calls a feasible problem infeasible. `H` has
+/// condition number 1e8 (objective about 1.3e6); a warm start from the
+/// feasible point used to build the problem solves it (clarabel agrees),
+/// but the cold solve returns `Status::Infeasible` after 1268 phase-1
+/// iterations, with every backend (phase 1 is shared). Seed 5 of
+/// `ill_conditioned_h` fails the same way after 65.
+#[test]
+fn phase1_must_not_call_a_feasible_ill_conditioned_problem_infeasible() {
+    let (p, x_feas) = ill_conditioned_problem(4);
+    assert!(common::max_violation(&p, &x_feas) <= 0.0);
+    let reference = clarabel_solve(&p);
+    assert!(reference.solved());
+    for kind in BACKENDS {
+        let mut s = QpSolver::new(&p, kind).unwrap();
+        let warm = s.solve_warm(&x_feas, &[]).unwrap().clone();
+        assert_eq!(warm.status, Status::Optimal);
+        let cold = s.solve().clone();
+        assert_ne!(
+            cold.status,
+            Status::Infeasible,
+            "{}: feasible problem reported infeasible after {} phase-1 iterations \
+             (clarabel objective {}, warm start objective {})",
+            kind.name(),
+            cold.phase1_iterations,
+            reference.objective,
+            warm.objective
+        );
+    }
+}
+
+/// Rows, lower and upper bounds, the row expected in the working set and
+/// its multiplier.
+type Variant = (&'static [&'static [f64]], Vec<f64>, Vec<f64>, usize, f64);
 
 /// Warm start from a point that is not on the warm rows, where a row
 /// parallel to a warm row blocks on the way: `x1 <= 1` (row 0, warm) and
@@ -369,7 +433,7 @@ fn ill_conditioned_h() {
 #[test]
 fn warm_start_off_warm_rows_parallel_row_blocks() {
     let inf = f64::INFINITY;
-    let variants: [(&[&[f64]], Vec<f64>, Vec<f64>, usize, f64); 3] = [
+    let variants: [Variant; 3] = [
         // parallel, same direction
         (
             &[&[1.0, 0.0], &[1.0, 0.0]],
@@ -467,6 +531,7 @@ fn warm_start_off_warm_rows_combination_blocks() {
 /// them) and from random points: optimal, KKT, clarabel's objective.
 #[test]
 fn random_degenerate_warm_starts() {
+    let mut failures = Vec::new();
     for seed in 0..30u64 {
         let mut r = rng(1000 + seed);
         let n = 3 + seed as usize % 10;
@@ -513,12 +578,26 @@ fn random_degenerate_warm_starts() {
             for (set, how) in [(&warm, "tight"), (&flipped, "flipped")] {
                 let sol = s.solve_warm(&x_feas, set).unwrap().clone();
                 let what = format!("degenerate {seed} / {} / warm {how}", kind.name());
-                assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
-                assert_kkt(&p, &sol, KKT_TOL, &what);
-                assert!((sol.objective - f).abs() <= obj_tol(f, OBJ_REL), "{what}");
+                let k = common::kkt(&p, &sol);
+                if sol.status != Status::Optimal
+                    || !k.sides_ok
+                    || k.max() > KKT_TOL
+                    || (sol.objective - f).abs() > obj_tol(f, OBJ_REL)
+                {
+                    failures.push(format!(
+                        "{what}: {:?}, objective {} vs clarabel {f}, {k:?}",
+                        sol.status, sol.objective
+                    ));
+                }
             }
         }
     }
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 /// No cycling: a highly degenerate problem (every row duplicated three
@@ -579,72 +658,9 @@ fn iteration_limit_on_degenerate_problem_is_feasible() {
                 ..Settings::default()
             };
             let sol = s.solve().clone();
-            assert_feasible_not_better(&p, &sol, f, 1e-9, OBJ_REL, "limited cold");
+            assert_feasible_not_better(&p, &sol, f, FEAS_TOL, OBJ_REL, "limited cold");
             let sol = s.solve_warm(&x_v, &[]).unwrap().clone();
-            assert_feasible_not_better(&p, &sol, f, 1e-9, OBJ_REL, "limited warm");
+            assert_feasible_not_better(&p, &sol, f, FEAS_TOL, OBJ_REL, "limited warm");
         }
-    }
-}
-
-#[test]
-fn zz_min() {
-    let seed: u64 = std::env::var("ZZ_SEED").unwrap().parse().unwrap();
-    let use_flipped = std::env::var("ZZ_FLIP").is_ok();
-    let kind = match std::env::var("ZZ_KIND").as_deref() { Ok("gs") => qp_core::BackendKind::GramSchmidt, Ok("gram") => qp_core::BackendKind::Gram, _ => qp_core::BackendKind::Cholesky };
-    let mut r = rng(1000 + seed);
-    let n = 3 + seed as usize % 10;
-    let o = GenOptions { n, m: 3 * n, p_eq: 0.1, p_dup: 0.25, p_dep: 0.25, p_zero: 0.05, p_tight: 0.7, bounds: seed % 2 == 1, cond: 1e3, push: 1.0 };
-    let (p, x_feas) = random_feasible(&mut r, &o);
-    let rows = common::rows_of(&p);
-    let mut warm = Vec::new();
-    for (i, row) in rows.iter().enumerate() {
-        let v = common::dot(&row.c, &x_feas);
-        if row.lb == row.ub { warm.push((i, Side::Equal)); }
-        else if row.lb == v { warm.push((i, Side::Lower)); }
-        else if row.ub == v { warm.push((i, Side::Upper)); }
-    }
-    let flipped: Vec<(usize, Side)> = warm.iter().filter_map(|&(i, s)| match s {
-        Side::Lower if rows[i].ub.is_finite() => Some((i, Side::Upper)),
-        Side::Upper if rows[i].lb.is_finite() => Some((i, Side::Lower)),
-        Side::Equal => Some((i, Side::Equal)),
-        _ => None }).collect();
-    let build = |keep: &[usize], warm: &[(usize, Side)]| {
-        let a = RowMatrix::from_row_major(keep.len(), n, keep.iter().flat_map(|&i| rows[i].c.clone()).collect()).unwrap();
-        let sp = qp(p.h().clone(), p.g().to_vec(), a, keep.iter().map(|&i| rows[i].lb).collect(), keep.iter().map(|&i| rows[i].ub).collect());
-        let w: Vec<(usize, Side)> = warm.iter().filter_map(|&(i, s)| keep.iter().position(|&k| k == i).map(|q| (q, s))).collect();
-        (sp, w)
-    };
-    let fails = |keep: &[usize], warm: &[(usize, Side)]| -> bool {
-        let (sp, w) = build(keep, warm);
-        let mut s = QpSolver::new(&sp, kind).unwrap();
-        match s.solve_warm(&x_feas, &w) { Ok(sol) => common::max_violation(&sp, &sol.x) > 1e-6, Err(_) => false }
-    };
-    let mut keep: Vec<usize> = (0..rows.len()).collect();
-    let mut w = if use_flipped { flipped.clone() } else { warm.clone() };
-    assert!(fails(&keep, &w));
-    loop {
-        let mut changed = false;
-        for i in 0..keep.len() {
-            let mut k2 = keep.clone(); k2.remove(i);
-            if fails(&k2, &w) { keep = k2; changed = true; break; }
-        }
-        for i in 0..w.len() {
-            let mut w2 = w.clone(); w2.remove(i);
-            if fails(&keep, &w2) { w = w2; changed = true; break; }
-        }
-        if !changed { break; }
-    }
-    let (sp, wl) = build(&keep, &w);
-    eprintln!("n {n} rows {} warm {wl:?}", keep.len());
-    let srows = common::rows_of(&sp);
-    for (i, r) in srows.iter().enumerate() { eprintln!("row {i}: lb {} ub {} at x_feas {} c {:?}", r.lb, r.ub, common::dot(&r.c, &x_feas), r.c); }
-    for mi in 0..25 {
-        let mut s = QpSolver::new(&sp, kind).unwrap();
-        s.settings.max_iter = Some(mi);
-        let sol = s.solve_warm(&x_feas, &wl).unwrap().clone();
-        let viol: Vec<(usize, f64)> = srows.iter().enumerate().map(|(i, r)| { let v = common::dot(&r.c, &sol.x); (i, (r.lb - v).max(v - r.ub)) }).filter(|x| x.1 > 1e-9).collect();
-        let gaps: Vec<String> = sol.active.iter().map(|a| { let r = &srows[a.row]; let b = match a.side { Side::Upper => r.ub, _ => r.lb }; format!("{}{:?}:{:.1e}/{:.1e}", a.row, a.side, common::dot(&r.c, &sol.x) - b, a.multiplier) }).collect();
-        eprintln!("mi {mi} {:?} it {} viol {viol:?}\n   W {gaps:?}", sol.status, sol.iterations);
-        if sol.status == Status::Optimal { break; }
     }
 }

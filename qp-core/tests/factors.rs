@@ -451,3 +451,94 @@ fn remove_each_position_from_full_set() {
         check_gram_schmidt(&mut s, &m, &mut r, &what);
     }
 }
+
+/// `k` random normalised rows, then row `k`: a combination of rows `1..k`
+/// plus `eps` times row 0 (normalised). Row `k` is dependent on rows
+/// `0..k`; once row 0 leaves it is independent with a pivot of order `eps`,
+/// and then row 0 is dependent on rows `1..=k`.
+fn swap_matrix(seed: u64, n: usize, k: usize, eps: f64) -> RowMatrix {
+    let mut r = rng(seed);
+    let mut rows: Vec<Vec<f64>> = (0..k)
+        .map(|_| (0..n).map(|_| normal(&mut r)).collect())
+        .collect();
+    for row in rows.iter_mut() {
+        let nr = common::norm2(row);
+        row.iter_mut().for_each(|v| *v /= nr);
+    }
+    let mut comb: Vec<f64> = rows[0].iter().map(|v| eps * v).collect();
+    for row in rows.iter().skip(1) {
+        let w = normal(&mut r);
+        for j in 0..n {
+            comb[j] += w * row[j];
+        }
+    }
+    let nr = common::norm2(&comb);
+    rows.push(comb.iter().map(|v| v / nr).collect());
+    RowMatrix::from_row_major(k + 1, n, rows.concat()).unwrap()
+}
+
+/// The working-set swap the solver performs when a dependent row blocks
+/// (drop a row, add the blocking one), then the dropped row again: it is
+/// dependent and must be refused. Also the same final set built from
+/// scratch. Returns (refused before the swap, swapped in, re-add refused,
+/// refused when built from scratch).
+fn swap_then_readd<B: RangeSpace>(mut b: B, mut fresh: B, k: usize) -> (bool, bool, bool, bool) {
+    for row in 0..k {
+        b.add(row).expect("independent");
+    }
+    let before = b.add(k).is_err();
+    b.remove(0);
+    let swapped = b.add(k).is_ok();
+    let readd_refused = b.add(0).is_err();
+    for row in 1..=k {
+        fresh.add(row).expect("independent");
+    }
+    let scratch_refused = fresh.add(0).is_err();
+    (before, swapped, readd_refused, scratch_refused)
+}
+
+/// A row that is dependent on the working rows must be refused, after a
+/// swap and when the set is built from scratch.
+///
+/// Reproducer of a GramCholesky bug (both Gram sources; Gram-Schmidt
+/// passes): the bordered pivot `G[e, e] - l'l` of an exactly dependent row
+/// is computed with a cancellation error far above `DEP_TOL * G[e, e] =
+/// 1e-14 G[e, e]` once the working set holds a pivot of order 1e-1..1e-3
+/// (errors in `l` grow like eps / pivot^2), so the dependent row is accepted
+/// and `M_W M_W'` becomes numerically singular.
+#[test]
+fn dependent_row_refused_after_swap() {
+    let mut failures = Vec::new();
+    for seed in 0..60u64 {
+        let (n, k) = (11, 8);
+        let eps = [1e-1, 1e-2, 3e-3][seed as usize % 3];
+        let m = swap_matrix(1300 + seed, n, k, eps);
+        let results = [
+            swap_then_readd(
+                GramCholesky::new(DenseRows::new(m.clone())),
+                GramCholesky::new(DenseRows::new(m.clone())),
+                k,
+            ),
+            swap_then_readd(
+                GramCholesky::new(PrecomputedGram::new(&m)),
+                GramCholesky::new(PrecomputedGram::new(&m)),
+                k,
+            ),
+            swap_then_readd(GramSchmidt::new(m.clone()), GramSchmidt::new(m.clone()), k),
+        ];
+        for (name, res) in ["cholesky", "gram", "gram-schmidt"].iter().zip(results) {
+            if res != (true, true, true, true) {
+                failures.push(format!(
+                    "seed {seed} (eps {eps}) / {name}: (refused before, swapped in, \
+                     re-add refused, refused from scratch) = {res:?}"
+                ));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}

@@ -158,7 +158,11 @@ fn check_solver(kind: BackendKind, mode: Mode) {
     // Cold solve: phase 1 and several iterations, no allocation.
     let ((status, iters, p1), count) = count_allocs(|| {
         let s = solver.solve();
-        (s.status, s.iterations, s.phase1_iterations)
+        (
+            s.status,
+            s.iterations + s.phase1_iterations,
+            s.phase1_iterations,
+        )
     });
     assert_eq!(status, Status::Optimal, "{kind:?} {mode:?}");
     assert!(p1 > 0, "{kind:?} {mode:?}: the problem must need phase 1");

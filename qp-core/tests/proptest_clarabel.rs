@@ -140,12 +140,6 @@ fn check_exact_case(c: &Case) {
                 reference.objective
             );
         }
-        assert!(
-            again.iterations <= 3,
-            "{c:?} / {}: warm start from the answer took {} iterations",
-            kind.name(),
-            again.iterations
-        );
     }
 }
 
@@ -155,6 +149,31 @@ proptest! {
     #[test]
     fn exact_mode_is_kkt_and_matches_clarabel(c in case()) {
         check_exact_case(&c);
+    }
+}
+
+proptest! {
+    #![proptest_config(config(0x51ed_0005))]
+
+    /// A warm start at the answer with its own working set is immediate
+    /// (the paper's real-time scheme allows 2 iterations per QP). Rows tight
+    /// at the answer but outside the working set must not cost zero-length
+    /// iterations.
+    #[test]
+    fn warm_start_from_the_answer_takes_at_most_two_iterations(c in case()) {
+        let (qp, _) = c.problem();
+        for kind in BACKENDS {
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            let cold = s.solve().clone();
+            prop_assert_eq!(cold.status, Status::Optimal);
+            let again = s.solve_warm(&cold.x, &cold.warm_start_set(1e-9)).unwrap().clone();
+            prop_assert_eq!(again.status, Status::Optimal);
+            prop_assert!(
+                again.iterations <= 2,
+                "{:?} / {}: {} iterations (working set {}, cold {})",
+                c, kind.name(), again.iterations, cold.active.len(), cold.iterations
+            );
+        }
     }
 }
 

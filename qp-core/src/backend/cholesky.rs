@@ -2,9 +2,22 @@
 
 use super::{DependentRow, GramSource, RangeSpace};
 
-/// Relative pivot below which an appended row counts as dependent:
-/// `pivot^2 <= DEP_TOL * ||e||^2`.
+/// Relative remainder below which an appended row counts as dependent:
+/// `remainder^2 <= DEP_TOL * ||e||^2` (Gram-Schmidt measures the remainder
+/// directly; the Cholesky test widens it with the factor's conditioning).
 pub(crate) const DEP_TOL: f64 = 1e-14;
+
+/// Floor of the Cholesky dependence test, `pivot^2 <= tol * G[e, e]`.
+const CHOL_DEP_FLOOR: f64 = 1e-14;
+
+/// The computed `pivot^2 = G[e,e] - l'l` carries an error of up to about
+/// `eps * kappa^2 * G[e,e]`, `kappa` the ratio of the largest to the smallest
+/// pivot of `L` (forward substitution amplifies rounding by `cond(L)`).
+/// [`RangeSpace::add`] refuses rows whose pivot is within that error of zero,
+/// so that a dependent row never makes `M_W M_W'` singular;
+/// [`RangeSpace::add_relaxed`] only within `eps * kappa`, for a row the loop
+/// knows it must hold (an ill-conditioned but independent working set).
+const CHOL_DEP_KAPPA: f64 = 64.0 * f64::EPSILON;
 
 /// `L L' = M_W M_W'`, kept as the working set changes one row at a time,
 /// over any [`GramSource`].
@@ -22,6 +35,8 @@ pub struct GramCholesky<S> {
     l: Vec<f64>,
     rows: Vec<usize>,
     scratch: Vec<f64>,
+    /// Dependence test of the current `add` call.
+    relaxed: bool,
 }
 
 impl<S: GramSource> GramCholesky<S> {
@@ -39,6 +54,7 @@ impl<S: GramSource> GramCholesky<S> {
             l: vec![0.0; cap * cap],
             rows: Vec::with_capacity(cap),
             scratch: vec![0.0; cap],
+            relaxed: false,
         }
     }
 
@@ -101,12 +117,32 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let ee = self.source.diag(row);
         let ll: f64 = new_row[..k].iter().map(|x| x * x).sum();
         let piv2 = ee - ll;
-        if !(piv2 > DEP_TOL * ee) || !piv2.is_finite() {
+        // Pivot range of L, against the new row's own scale.
+        let (mut lo, mut hi) = (ee.sqrt(), ee.sqrt());
+        for i in 0..k {
+            let d = head[i * cap + i];
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+        let kappa = hi / lo;
+        let tol = if self.relaxed {
+            CHOL_DEP_FLOOR.max(CHOL_DEP_KAPPA * kappa)
+        } else {
+            CHOL_DEP_FLOOR.max(CHOL_DEP_KAPPA * kappa * kappa)
+        };
+        if !(piv2 > tol * ee) || !piv2.is_finite() {
             return Err(DependentRow { row });
         }
         new_row[k] = piv2.sqrt();
         self.rows.push(row);
         Ok(())
+    }
+
+    fn add_relaxed(&mut self, row: usize) -> Result<(), DependentRow> {
+        self.relaxed = true;
+        let r = self.add(row);
+        self.relaxed = false;
+        r
     }
 
     fn remove(&mut self, pos: usize) {

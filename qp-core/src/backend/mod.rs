@@ -92,6 +92,13 @@ pub trait RangeSpace {
     /// Append `row` at the end of the working set (eq. 22). Refuses rows that
     /// are linearly dependent on the working set and rows beyond capacity.
     fn add(&mut self, row: usize) -> Result<(), DependentRow>;
+    /// Append `row` with the loosest dependence test the factorisation can
+    /// afford. The loop calls it for a blocking row that [`RangeSpace::add`]
+    /// refused while every working row is at its bound, where a truly
+    /// dependent row could not block. Defaults to [`RangeSpace::add`].
+    fn add_relaxed(&mut self, row: usize) -> Result<(), DependentRow> {
+        self.add(row)
+    }
     /// Remove the row at position `pos` of the working set, keeping the order
     /// of the others.
     fn remove(&mut self, pos: usize);
