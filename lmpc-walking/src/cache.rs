@@ -96,6 +96,10 @@ pub struct MpcCache {
     /// is `sum_{i < j} K_r[:, i]`. A piecewise-constant reference then costs
     /// `O(N)` per constant segment instead of `O(N^2)`.
     pub kr_prefix: Mat,
+    /// Columns of `P_zs` (for vectorised `P_zs x`).
+    pub zs_cols: [Vec<f64>; 3],
+    /// Columns of `P_zs + K_s`: the absolute unconstrained ZMP from the state.
+    pub zunc_cols: [Vec<f64>; 3],
 }
 
 impl MpcCache {
@@ -133,7 +137,13 @@ impl MpcCache {
                 kr_prefix.set(j + 1, i, v);
             }
         }
+        let cols =
+            |a: &Mat| -> [Vec<f64>; 3] { [0, 1, 2].map(|j| (0..n).map(|i| a.get(i, j)).collect()) };
+        let zs_cols = cols(&pred.zs);
+        let zunc_cols = cols(&pred.zs.lin_comb(1.0, &ks, 1.0));
         Ok(MpcCache {
+            zunc_cols,
+            zs_cols,
             lipm,
             n,
             weights,

@@ -26,10 +26,12 @@ pub struct Horizon {
     pub lo: Vec<f64>,
     /// Upper bounds on the absolute ZMP row values.
     pub hi: Vec<f64>,
+    /// Inverse of each sample's 2 x 2 row block, `[i00, i01, i10, i11]`.
+    pub inv: Vec<[f64; 4]>,
     /// Free response `P_zs x_hat` per axis.
     pub zfree: [Vec<f64>; 2],
-    /// Unconstrained ZMP minus free response, `P_zu U_unc`, per axis.
-    pub zu: [Vec<f64>; 2],
+    /// Absolute unconstrained ZMP, `P_zs x + P_zu U_unc`, per axis.
+    pub zunc: [Vec<f64>; 2],
 }
 
 impl Horizon {
@@ -45,8 +47,9 @@ impl Horizon {
             dy: vec![0.0; m],
             lo: vec![0.0; m],
             hi: vec![0.0; m],
+            inv: vec![[0.0; 4]; n],
             zfree: [vec![0.0; n], vec![0.0; n]],
-            zu: [vec![0.0; n], vec![0.0; n]],
+            zunc: [vec![0.0; n], vec![0.0; n]],
         }
     }
 
@@ -60,47 +63,68 @@ impl Horizon {
         self.n == 0
     }
 
-    /// Fill the rows and references of tick `tick` from the plan: `O(N)`.
+    /// Fill the rows and references of tick `tick` from the plan: `O(N)`
+    /// (a window copy of the sampled plan; samples past its end repeat the
+    /// last support).
     pub fn fill_rows(&mut self, table: &PlanTable, tick: usize) {
         self.tick = tick;
-        for k in 0..self.n {
+        let n = self.n;
+        if let Some((sup, dx, dy, lo, hi, inv, cx, cy)) = table.window(tick + 1, n) {
+            self.support.copy_from_slice(sup);
+            self.dx.copy_from_slice(dx);
+            self.dy.copy_from_slice(dy);
+            self.lo.copy_from_slice(lo);
+            self.hi.copy_from_slice(hi);
+            self.inv.copy_from_slice(inv);
+            self.center[0].copy_from_slice(cx);
+            self.center[1].copy_from_slice(cy);
+            return;
+        }
+        for k in 0..n {
             let j = tick + k + 1;
             self.support[k] = table.support_index(j);
-            let rows = table.rows_at(j);
-            self.center[0][k] = rows.center[0];
-            self.center[1][k] = rows.center[1];
+            let sr = table.rows_at(j);
+            self.center[0][k] = sr.center[0];
+            self.center[1][k] = sr.center[1];
             for a in 0..2 {
                 let r = 2 * k + a;
-                self.dx[r] = rows.d[a][0];
-                self.dy[r] = rows.d[a][1];
-                self.lo[r] = rows.lo[a];
-                self.hi[r] = rows.hi[a];
+                self.dx[r] = sr.d[a][0];
+                self.dy[r] = sr.d[a][1];
+                self.lo[r] = sr.lo[a];
+                self.hi[r] = sr.hi[a];
             }
+            let det = sr.d[0][0] * sr.d[1][1] - sr.d[0][1] * sr.d[1][0];
+            self.inv[k] = [
+                sr.d[1][1] / det,
+                -sr.d[0][1] / det,
+                -sr.d[1][0] / det,
+                sr.d[0][0] / det,
+            ];
         }
     }
 
     /// Fill the free response `P_zs x_hat` from the state: `3N` flops per axis.
     pub fn fill_free(&mut self, cache: &MpcCache, state: &State) {
-        for (ax, x) in state.iter().enumerate() {
-            for k in 0..self.n {
-                let zs = cache.pred.zs.row(k);
-                self.zfree[ax][k] = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2];
+        let [c0, c1, c2] = &cache.zs_cols;
+        for (x, zf) in state.iter().zip(self.zfree.iter_mut()) {
+            for (((z, a), b), c) in zf.iter_mut().zip(c0).zip(c1).zip(c2) {
+                *z = a * x[0] + b * x[1] + c * x[2];
             }
         }
     }
 
-    /// Fill the unconstrained ZMP minus free response, `K_s x + K_r Z_ref`:
-    /// `3N` flops per axis for `K_s x` and `2N` per constant segment of the
-    /// reference for `K_r Z_ref` (prefix sums of the columns of `K_r`), so
-    /// about `12 N` flops for the 2-3 supports of a 1.5 s horizon instead of
-    /// the `2 N^2` of a dense product. Call after [`Horizon::fill_rows`].
-    pub fn fill_unconstrained(&mut self, cache: &MpcCache, state: &State) {
+    /// Fill the absolute unconstrained ZMP `Z_unc = (P_zs + K_s) x + K_r Z_ref`
+    /// (`3N` per axis and `2N` per support in the horizon): all the state
+    /// work the structured solver needs, as it runs on absolute row values.
+    pub fn fill_unconstrained_absolute(&mut self, cache: &MpcCache, state: &State) {
         let n = self.n;
-        for (ax, x) in state.iter().enumerate() {
-            for k in 0..n {
-                let ks = cache.ks.row(k);
-                self.zu[ax][k] = ks[0] * x[0] + ks[1] * x[1] + ks[2] * x[2];
-            }
+        let [c0, c1, c2] = &cache.zunc_cols;
+        let [x, y] = state;
+        let [ux, uy] = &mut self.zunc;
+        let (c0, c1, c2, ux, uy) = (&c0[..n], &c1[..n], &c2[..n], &mut ux[..n], &mut uy[..n]);
+        for k in 0..n {
+            ux[k] = c0[k] * x[0] + c1[k] * x[1] + c2[k] * x[2];
+            uy[k] = c0[k] * y[0] + c1[k] * y[1] + c2[k] * y[2];
         }
         let mut a = 0;
         while a < n {
@@ -111,11 +135,10 @@ impl Horizon {
             let (cx, cy) = (self.center[0][a], self.center[1][a]);
             let hi = cache.kr_prefix.row(b);
             let lo = cache.kr_prefix.row(a);
-            let [zx, zy] = &mut self.zu;
-            for i in 0..n {
-                let w = hi[i] - lo[i];
-                zx[i] += cx * w;
-                zy[i] += cy * w;
+            for (((zx, zy), h), l) in ux.iter_mut().zip(uy.iter_mut()).zip(hi).zip(lo) {
+                let w = h - l;
+                *zx += cx * w;
+                *zy += cy * w;
             }
             a = b;
         }

@@ -190,7 +190,7 @@ impl FootstepPlan {
         for (i, s) in supports.iter().enumerate() {
             let finite =
                 s.center.iter().all(|x| x.is_finite()) && s.yaw.is_finite() && s.start.is_finite();
-            if !finite || !(s.half_size[0] > 0.0 && s.half_size[1] > 0.0) {
+            if !(finite && s.half_size[0] > 0.0 && s.half_size[1] > 0.0) {
                 return Err(PlanError::BadSupport { index: i });
             }
             if i > 0 && !(s.start > supports[i - 1].start) {
@@ -275,30 +275,65 @@ impl FootstepPlan {
     }
 }
 
-/// A plan sampled at `t_j = j T`: for every sample, which support holds, and
-/// every support's rows precomputed. Built once per simulation; a solver
-/// reads the window of samples `k + 1 ..= k + N` at tick `k` in O(N).
+/// A plan sampled at `t_j = j T`: for every sample, which support holds and
+/// its two rows laid out flat (rows `2j`, `2j + 1`), with the inverse of
+/// each sample's 2 x 2 row block. Built once per simulation; a solver copies
+/// the window of samples `k + 1 ..= k + N` at tick `k` (a few `memcpy`s).
 #[derive(Debug, Clone)]
 pub struct PlanTable {
     period: f64,
-    support_of_sample: Vec<u32>,
+    samples: usize,
+    support_of_sample: Vec<usize>,
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// Per sample `[i00, i01, i10, i11]`: `[z_x; z_y] = I [row 0; row 1]`.
+    inv: Vec<[f64; 4]>,
+    center: [Vec<f64>; 2],
     rows: Vec<SupportRows>,
     supports: Vec<Support>,
 }
 
 impl PlanTable {
-    /// Sample `plan` at period `period` for samples `0..samples` (later
-    /// samples use the last support).
+    /// Sample `plan` at period `period` for samples `0..samples`.
     pub fn new(plan: &FootstepPlan, period: f64, samples: usize) -> Self {
-        let support_of_sample = (0..samples)
-            .map(|j| plan.index_at(j as f64 * period) as u32)
+        let rows: Vec<SupportRows> = plan.supports().iter().map(Support::rows).collect();
+        let support_of_sample: Vec<usize> = (0..samples)
+            .map(|j| plan.index_at(j as f64 * period))
             .collect();
-        PlanTable {
+        let mut t = PlanTable {
             period,
+            samples,
+            dx: Vec::with_capacity(2 * samples),
+            dy: Vec::with_capacity(2 * samples),
+            lo: Vec::with_capacity(2 * samples),
+            hi: Vec::with_capacity(2 * samples),
+            inv: Vec::with_capacity(samples),
+            center: [Vec::with_capacity(samples), Vec::with_capacity(samples)],
             support_of_sample,
-            rows: plan.supports().iter().map(Support::rows).collect(),
+            rows,
             supports: plan.supports().to_vec(),
+        };
+        for j in 0..samples {
+            let r = t.rows[t.support_of_sample[j]];
+            for a in 0..2 {
+                t.dx.push(r.d[a][0]);
+                t.dy.push(r.d[a][1]);
+                t.lo.push(r.lo[a]);
+                t.hi.push(r.hi[a]);
+            }
+            let det = r.d[0][0] * r.d[1][1] - r.d[0][1] * r.d[1][0];
+            t.inv.push([
+                r.d[1][1] / det,
+                -r.d[0][1] / det,
+                -r.d[1][0] / det,
+                r.d[0][0] / det,
+            ]);
+            t.center[0].push(r.center[0]);
+            t.center[1].push(r.center[1]);
         }
+        t
     }
 
     /// The sample period.
@@ -306,11 +341,16 @@ impl PlanTable {
         self.period
     }
 
-    /// Index of the support at sample `j`.
+    /// Number of samples covered.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Index of the support at sample `j` (the last support beyond the table).
     #[inline]
     pub fn support_index(&self, j: usize) -> usize {
         match self.support_of_sample.get(j) {
-            Some(&s) => s as usize,
+            Some(&s) => s,
             None => self.rows.len() - 1,
         }
     }
@@ -329,5 +369,40 @@ impl PlanTable {
     /// All supports of the plan.
     pub fn supports(&self) -> &[Support] {
         &self.supports
+    }
+
+    /// The flat window of samples `first .. first + len`, if inside the table:
+    /// `(support, dx, dy, lo, hi, inv, center_x, center_y)`.
+    #[allow(clippy::type_complexity)]
+    #[inline]
+    pub fn window(
+        &self,
+        first: usize,
+        len: usize,
+    ) -> Option<(
+        &[usize],
+        &[f64],
+        &[f64],
+        &[f64],
+        &[f64],
+        &[[f64; 4]],
+        &[f64],
+        &[f64],
+    )> {
+        let end = first.checked_add(len)?;
+        if end > self.samples {
+            return None;
+        }
+        let (r0, r1) = (2 * first, 2 * end);
+        Some((
+            &self.support_of_sample[first..end],
+            &self.dx[r0..r1],
+            &self.dy[r0..r1],
+            &self.lo[r0..r1],
+            &self.hi[r0..r1],
+            &self.inv[first..end],
+            &self.center[0][first..end],
+            &self.center[1][first..end],
+        ))
     }
 }

@@ -30,12 +30,17 @@
 //!
 //! ## Per tick
 //!
-//! [`StructuredMpc::solve`] fills the rows from the plan (`O(N)`), the free
-//! response and the unconstrained ZMP (`~12 N`), the LDP data `c`, bounds and
-//! start in constraint space (`O(m)`), runs the qp-core loop, and recovers
-//! the first jerk from the point combination in `O(m_touched)`; warm-started
-//! solvers also recover the whole ZMP trajectory (`2 N m_touched`) for the
-//! next start. No allocation after construction.
+//! [`StructuredMpc::solve`] copies the plan window (`O(N)`), fills the
+//! absolute unconstrained ZMP `Z_unc = (P_zs + K_s) x + K_r Z_ref` (`~12 N`
+//! flops, `K_r Z_ref` by prefix sums per support), and hands the loop the LDP
+//! in *absolute* row values `D Z`: `c = D Z_unc`, `s0 = D Z0`, bounds straight
+//! from the plan (`4 m` flops). The loop only uses differences of row values
+//! and bounds, so this per-row offset of the paper's `M v = D (Z - Z_free)`
+//! changes nothing but saves the per-tick bound shift. The loop's final row
+//! values give `Z` back through each sample's 2 x 2 row block (`O(1)` per
+//! sample, no pass over `Gamma`); the first jerk is one division. Warm-started
+//! solvers recover the whole trajectory (`6 N`) and shift the working set.
+//! No allocation after construction.
 
 use std::sync::Arc;
 
@@ -57,25 +62,35 @@ pub struct WalkingGram {
     sample: Vec<usize>,
     dx: Vec<f64>,
     dy: Vec<f64>,
-    /// Scratch `a_x, a_y` interleaved, `2N`.
-    acc: Vec<f64>,
+    /// Scratch `a_x = Gamma D_x' lam`, `N`.
+    ax: Vec<f64>,
+    /// Scratch `a_y = Gamma D_y' lam`, `N`.
+    ay: Vec<f64>,
 }
 
 impl WalkingGram {
-    /// A source for `rows` constraint rows over the `N x N` matrix `gamma`
-    /// (rows initially all on sample 0 with zero coefficients: call
-    /// [`WalkingGram::set_row`]).
-    pub fn new(gamma: &Mat, rows: usize) -> Self {
+    /// A source over the `N x N` matrix `gamma` with the walking layout:
+    /// `2N` rows, rows `2k` and `2k + 1` on sample `k`, coefficients zero
+    /// until set ([`WalkingGram::set_coefficients`] or [`WalkingGram::set_row`]).
+    pub fn new(gamma: &Mat) -> Self {
         let n = gamma.rows();
         assert_eq!(n, gamma.cols(), "Gamma must be square");
         WalkingGram {
             n,
             gamma: gamma.as_slice().to_vec(),
-            sample: vec![0; rows],
-            dx: vec![0.0; rows],
-            dy: vec![0.0; rows],
-            acc: vec![0.0; 2 * n],
+            sample: (0..2 * n).map(|r| r / 2).collect(),
+            dx: vec![0.0; 2 * n],
+            dy: vec![0.0; 2 * n],
+            ax: vec![0.0; n],
+            ay: vec![0.0; n],
         }
+    }
+
+    /// Set every row's coefficients at once (`2N` each), keeping the samples.
+    #[inline]
+    pub fn set_coefficients(&mut self, dx: &[f64], dy: &[f64]) {
+        self.dx.copy_from_slice(dx);
+        self.dy.copy_from_slice(dy);
     }
 
     /// Row `r` acts on the ZMP of sample `k` with coefficients `(dx, dy)`.
@@ -133,19 +148,21 @@ impl GramSource for WalkingGram {
         // a_x = Gamma (D_x' lam), a_y = Gamma (D_y' lam): one pass over a row
         // of Gamma per working row (2N flops), both axes at once.
         let n = self.n;
-        self.acc.iter_mut().for_each(|a| *a = 0.0);
+        let (ax, ay) = (&mut self.ax[..n], &mut self.ay[..n]);
+        ax.iter_mut().for_each(|a| *a = 0.0);
+        ay.iter_mut().for_each(|a| *a = 0.0);
         for (&r, &l) in rows.iter().zip(lam) {
             let (wx, wy) = (l * self.dx[r], l * self.dy[r]);
-            let g = &self.gamma[self.sample[r] * n..(self.sample[r] + 1) * n];
-            for (acc, &gk) in self.acc.chunks_exact_mut(2).zip(g) {
-                acc[0] += wx * gk;
-                acc[1] += wy * gk;
+            let k = self.sample[r];
+            let g = &self.gamma[k * n..(k + 1) * n];
+            for ((x, y), &gk) in ax.iter_mut().zip(ay.iter_mut()).zip(g) {
+                *x += wx * gk;
+                *y += wy * gk;
             }
         }
         // out_i = dx_i a_x[k_i] + dy_i a_y[k_i]: 2m flops.
-        for (i, o) in out.iter_mut().enumerate() {
-            let k = self.sample[i];
-            *o = self.dx[i] * self.acc[2 * k] + self.dy[i] * self.acc[2 * k + 1];
+        for (((o, &k), &dx), &dy) in out.iter_mut().zip(&self.sample).zip(&self.dx).zip(&self.dy) {
+            *o = dx * ax[k] + dy * ay[k];
         }
     }
 }
@@ -225,9 +242,10 @@ pub struct StructuredMpc {
     ws: Workspace,
     hz: Horizon,
     c: Vec<f64>,
-    lb: Vec<f64>,
-    ub: Vec<f64>,
     s0: Vec<f64>,
+    /// State of the last solve (the free response is filled lazily from it).
+    state: State,
+    free_valid: bool,
     /// Start ZMP trajectory (absolute).
     z0: [Vec<f64>; 2],
     /// Solution ZMP trajectory (absolute), valid if `z_full`.
@@ -242,7 +260,7 @@ impl StructuredMpc {
     pub fn new(cache: Arc<MpcCache>, options: SolveOptions) -> Self {
         let n = cache.n;
         let m = cache.num_rows();
-        let backend = GramCholesky::new(WalkingGram::new(&cache.gamma, m));
+        let backend = GramCholesky::new(WalkingGram::new(&cache.gamma));
         let ws = Workspace::new(m, backend.capacity());
         StructuredMpc {
             options,
@@ -251,9 +269,9 @@ impl StructuredMpc {
             ws,
             hz: Horizon::new(n),
             c: vec![0.0; m],
-            lb: vec![0.0; m],
-            ub: vec![0.0; m],
             s0: vec![0.0; m],
+            state: [[0.0; 3]; 2],
+            free_valid: false,
             z0: [vec![0.0; n], vec![0.0; n]],
             z: [vec![0.0; n], vec![0.0; n]],
             z_full: false,
@@ -279,14 +297,26 @@ impl StructuredMpc {
         &self.backend
     }
 
-    /// The horizon data of the last solve.
-    pub fn horizon(&self) -> &Horizon {
+    /// The horizon data of the last solve, free response included (filled
+    /// here on demand: the solve itself does not need it).
+    pub fn horizon(&mut self) -> &Horizon {
+        self.ensure_free();
         &self.hz
     }
 
-    /// LDP data of the last solve in constraint space: `(c, lb, ub, s0)`.
+    fn ensure_free(&mut self) {
+        if !self.free_valid {
+            self.hz.fill_free(&self.cache, &self.state);
+            self.free_valid = true;
+        }
+    }
+
+    /// LDP data of the last solve, `(c, lb, ub, s0)`, in absolute row values
+    /// `D Z`. The loop only ever uses differences of row values and bounds,
+    /// so it is invariant to a per-row offset; the LDP of the paper (row
+    /// values `M v = D (Z - Z_free)`) is this minus `D Z_free`.
     pub fn ldp(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
-        (&self.c, &self.lb, &self.ub, &self.s0)
+        (&self.c, &self.hz.lo, &self.hz.hi, &self.s0)
     }
 
     /// Final working set of the last solve, with multipliers.
@@ -309,8 +339,9 @@ impl StructuredMpc {
         let n = self.cache.n;
         let m = 2 * n;
         self.hz.fill_rows(table, tick);
-        self.hz.fill_free(&self.cache, state);
-        self.hz.fill_unconstrained(&self.cache, state);
+        self.hz.fill_unconstrained_absolute(&self.cache, state);
+        self.state = *state;
+        self.free_valid = false;
 
         let warm =
             self.options.start == Start::Warm && tick > 0 && self.prev_tick == Some(tick - 1);
@@ -327,24 +358,28 @@ impl StructuredMpc {
             self.warm.clear();
         }
 
-        // Rows into the Gram source; LDP data in constraint space, where a
-        // row value is D_r (Z - Z_free).
-        let src = self.backend.source_mut();
+        // Rows into the Gram source; LDP data in absolute row values D Z
+        // (bounds straight from the plan, no per-tick work): O(m).
         let hz = &self.hz;
-        for r in 0..m {
-            let k = r / 2;
-            let (dx, dy) = (hz.dx[r], hz.dy[r]);
-            src.set_row(r, k, dx, dy);
-            let free = dx * hz.zfree[0][k] + dy * hz.zfree[1][k];
-            self.lb[r] = hz.lo[r] - free;
-            self.ub[r] = hz.hi[r] - free;
-            self.c[r] = dx * hz.zu[0][k] + dy * hz.zu[1][k];
-            self.s0[r] = dx * self.z0[0][k] + dy * self.z0[1][k] - free;
+        self.backend.source_mut().set_coefficients(&hz.dx, &hz.dy);
+        {
+            let (c, s0) = (&mut self.c[..m], &mut self.s0[..m]);
+            let (dx, dy) = (&hz.dx[..m], &hz.dy[..m]);
+            let (ux, uy) = (&hz.zunc[0][..n], &hz.zunc[1][..n]);
+            let (z0x, z0y) = (&self.z0[0][..n], &self.z0[1][..n]);
+            for k in 0..n {
+                let (ux, uy, ex, ey) = (ux[k], uy[k], z0x[k], z0y[k]);
+                for r in 2 * k..2 * k + 2 {
+                    let (a, b) = (dx[r], dy[r]);
+                    c[r] = a * ux + b * uy;
+                    s0[r] = a * ex + b * ey;
+                }
+            }
         }
         let ldp = Ldp {
             c: &self.c,
-            lb: &self.lb,
-            ub: &self.ub,
+            lb: &self.hz.lo,
+            ub: &self.hz.hi,
         };
         let outcome = self.ws.solve(
             &mut self.backend,
@@ -354,29 +389,20 @@ impl StructuredMpc {
             &self.settings,
         )?;
 
-        // First jerk: P_zu(1,1) u_0 = Z_0 - Z_free,0 (one division), Z from
-        // the point combination v = theta0 v0 - (1 - theta0) p + M' mu,
-        // i.e. Z - Z_free = theta0 (Z0 - Z_free) + (1 - theta0) P_zu U_unc + Gamma D' mu.
+        // The loop returns the row values s = D Z of its point, and each
+        // sample's 2 x 2 block of D is invertible: Z comes back in O(1) per
+        // sample, without touching Gamma. First jerk: P_zu(1,1) u_0 =
+        // Z_0 - P_zs(1) x (one division).
         self.z_full = false;
-        let mut dz0 = [0.0; 2];
-        {
-            let pt = self.ws.point();
-            let src = self.backend.source();
-            for ax in 0..2 {
-                dz0[ax] = pt.theta0 * (self.z0[ax][0] - self.hz.zfree[ax][0])
-                    + (1.0 - pt.theta0) * self.hz.zu[ax][0];
-            }
-            for (r, &mu) in pt.mu.iter().enumerate() {
-                if mu != 0.0 {
-                    let (k, dx, dy) = src.row(r);
-                    let g = src.gamma_row(k)[0];
-                    dz0[0] += mu * dx * g;
-                    dz0[1] += mu * dy * g;
-                }
-            }
-        }
+        let z0 = self.row_values_to_zmp(0);
+        let zs = self.cache.pred.zs.row(0);
         let zu00 = self.cache.pred.zu.get(0, 0);
-        let jerk = [dz0[0] / zu00, dz0[1] / zu00];
+        let mut jerk = [0.0; 2];
+        for ax in 0..2 {
+            let x = &state[ax];
+            let free = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2];
+            jerk[ax] = (z0[ax] - free) / zu00;
+        }
         if self.options.start == Start::Warm {
             self.recover_trajectory();
             shift_working_set(self.ws.active(), &mut self.warm);
@@ -390,38 +416,60 @@ impl StructuredMpc {
         })
     }
 
-    /// Full ZMP trajectory of the last solution: `2 N` flops per touched row.
+    /// `Z_k` from the row values of sample `k`: solve the 2 x 2 block
+    /// `[dx dy]` of rows `2k, 2k + 1`.
+    #[inline]
+    fn row_values_to_zmp(&self, k: usize) -> [f64; 2] {
+        let s = self.ws.row_values();
+        let i = &self.hz.inv[k];
+        let (s0, s1) = (s[2 * k], s[2 * k + 1]);
+        [i[0] * s0 + i[1] * s1, i[2] * s0 + i[3] * s1]
+    }
+
+    /// Full ZMP trajectory of the last solution from the row values, `O(N)`.
     fn recover_trajectory(&mut self) {
         if self.z_full {
             return;
         }
+        let s = self.ws.row_values();
+        let [zx, zy] = &mut self.z;
+        for (((zx, zy), i), s) in zx
+            .iter_mut()
+            .zip(zy.iter_mut())
+            .zip(&self.hz.inv)
+            .zip(s.chunks_exact(2))
+        {
+            *zx = i[0] * s[0] + i[1] * s[1];
+            *zy = i[2] * s[0] + i[3] * s[1];
+        }
+        self.z_full = true;
+    }
+
+    /// The ZMP trajectory of the last solution rebuilt from the point
+    /// combination instead of the row values, `Z = theta0 Z0 + (1 - theta0)
+    /// Z_unc + Gamma D' mu` (from `v = theta0 v0 - (1 - theta0) p + M' mu`,
+    /// `Z = Z_free + R v`; `2 N` flops per touched row). The two must agree;
+    /// tests check it.
+    pub fn zmp_from_combination(&self) -> [Vec<f64>; 2] {
         let n = self.cache.n;
         let pt = self.ws.point();
         let src = self.backend.source();
-        let keep = 1.0 - pt.theta0;
-        for ax in 0..2 {
-            let (z, z0, zf, zu) = (
-                &mut self.z[ax],
-                &self.z0[ax],
-                &self.hz.zfree[ax],
-                &self.hz.zu[ax],
-            );
+        let mut z = [vec![0.0; n], vec![0.0; n]];
+        for (ax, zax) in z.iter_mut().enumerate() {
             for k in 0..n {
-                z[k] = zf[k] + pt.theta0 * (z0[k] - zf[k]) + keep * zu[k];
+                zax[k] = pt.theta0 * self.z0[ax][k] + (1.0 - pt.theta0) * self.hz.zunc[ax][k];
             }
         }
         for (r, &mu) in pt.mu.iter().enumerate() {
             if mu != 0.0 {
                 let (k, dx, dy) = src.row(r);
-                let g = src.gamma_row(k);
-                let [zx, zy] = &mut self.z;
-                for i in 0..n {
-                    zx[i] += mu * dx * g[i];
-                    zy[i] += mu * dy * g[i];
+                for (i, &g) in src.gamma_row(k).iter().enumerate() {
+                    z[0][i] += mu * dx * g;
+                    z[1][i] += mu * dy * g;
                 }
             }
         }
-        self.z_full = true;
+        z
     }
 
     /// The predicted ZMP trajectory of the last solution (absolute).
@@ -433,6 +481,7 @@ impl StructuredMpc {
     /// The jerks of the last solution (untimed diagnostics, `O(N^2)`).
     pub fn jerk_trajectory(&mut self, u: [&mut [f64]; 2]) {
         self.recover_trajectory();
+        self.ensure_free();
         let [ux, uy] = u;
         self.cache.jerk_from_zmp(&self.z[0], &self.hz.zfree[0], ux);
         self.cache.jerk_from_zmp(&self.z[1], &self.hz.zfree[1], uy);

@@ -225,6 +225,7 @@ pub struct Workspace {
     /// Rows refused as dependent at a point where nothing was pending; they
     /// sit out the ratio test until the next removal.
     ignored: Vec<bool>,
+    n_ignored: usize,
     /// Point combination.
     theta0: f64,
     mu: Vec<f64>,
@@ -273,6 +274,7 @@ impl Workspace {
             rhs: vec![0.0; capacity],
             lam: vec![0.0; capacity],
             ignored: vec![false; m],
+            n_ignored: 0,
             theta0: 1.0,
             mu: vec![0.0; m],
             touched: Vec::with_capacity(m),
@@ -329,17 +331,39 @@ impl Workspace {
         check_len("ub", ldp.ub.len(), m)?;
         check_len("s0", s0.len(), m)?;
         let tol = settings.feas_tol;
-        for j in 0..m {
-            let v = s0[j];
-            let (lo, hi) = (ldp.lb[j], ldp.ub[j]);
-            let viol = (lo - v).max(v - hi);
-            if !(viol <= tol * (1.0 + lo.abs().min(hi.abs()).min(1e10))) {
-                return Err(StartError::InfeasibleStart {
-                    row: j,
-                    violation: if viol.is_nan() { f64::NAN } else { viol },
-                });
+        // One pass: start feasibility, the copy of s0, and the problem scale
+        // (for the noise floor of direction components), with independent
+        // accumulators and plain comparisons.
+        let mut acc = [0.0f64; 4];
+        {
+            let (c, lb, ub, s) = (&ldp.c[..m], &ldp.lb[..m], &ldp.ub[..m], &mut self.s[..m]);
+            for j in 0..m {
+                let v = s0[j];
+                let (lo, hi) = (lb[j], ub[j]);
+                let viol = (lo - v).max(v - hi);
+                if !(viol <= tol * (1.0 + lo.abs().min(hi.abs()).min(1e10))) {
+                    return Err(StartError::InfeasibleStart {
+                        row: j,
+                        violation: if viol.is_nan() { f64::NAN } else { viol },
+                    });
+                }
+                s[j] = v;
+                let (ca, va, la, ha) = (c[j].abs(), v.abs(), lo.abs(), hi.abs());
+                if ca > acc[0] {
+                    acc[0] = ca;
+                }
+                if va > acc[1] {
+                    acc[1] = va;
+                }
+                if la > acc[2] && la < f64::INFINITY {
+                    acc[2] = la;
+                }
+                if ha > acc[3] && ha < f64::INFINITY {
+                    acc[3] = ha;
+                }
             }
         }
+        self.scale = acc[0].max(acc[1]).max(acc[2]).max(acc[3]);
         for &(row, side) in warm {
             let ok = row < m
                 && match side {
@@ -352,15 +376,13 @@ impl Workspace {
             }
         }
 
-        // Reset state.
-        self.s.copy_from_slice(s0);
-        for &r in backend.working_rows() {
-            self.pos[r] = NOT_IN_W;
+        // Reset state: only what the last solve set.
+        for a in &self.active {
+            self.pos[a.row] = NOT_IN_W;
         }
         backend.clear();
         self.sides.clear();
-        self.pos.iter_mut().for_each(|p| *p = NOT_IN_W);
-        self.ignored.iter_mut().for_each(|x| *x = false);
+        self.clear_ignored();
         for &r in &self.touched {
             self.mu[r] = 0.0;
             self.is_touched[r] = false;
@@ -384,17 +406,6 @@ impl Workspace {
         let max_iter = settings
             .max_iter
             .unwrap_or(10 * (m + backend.capacity()) + 100);
-        // Problem scale, for the noise floor of direction components.
-        let mut scale = 0.0f64;
-        for j in 0..m {
-            scale = scale.max(ldp.c[j].abs()).max(s0[j].abs());
-            for b in [ldp.lb[j], ldp.ub[j]] {
-                if b.is_finite() {
-                    scale = scale.max(b.abs());
-                }
-            }
-        }
-        self.scale = scale;
 
         let mut iterations = 0usize;
         // After a refused row the working set is unchanged, and so is v*:
@@ -486,11 +497,17 @@ impl Workspace {
         } else {
             self.md.iter_mut().for_each(|x| *x = 0.0);
         }
-        let mut big = self.scale;
-        for j in 0..self.m {
-            big = big.max(self.md[j].abs());
-            self.md[j] += ldp.c[j] - self.s[j];
+        let mut acc = [self.scale, 0.0];
+        let m = self.m;
+        let (md, c, s) = (&mut self.md[..m], &ldp.c[..m], &self.s[..m]);
+        for j in 0..m {
+            let a = md[j].abs();
+            if a > acc[j & 1] {
+                acc[j & 1] = a;
+            }
+            md[j] += c[j] - s[j];
         }
+        let big = acc[0].max(acc[1]);
         // md_j is a difference of numbers of size `big`: below this it is
         // rounding, and such a row cannot block.
         self.noise = 1e-12 * big;
@@ -501,32 +518,48 @@ impl Workspace {
     fn ratio_test(&self, ldp: &Ldp<'_>) -> (f64, Option<(usize, Side)>) {
         let thr = self.noise.max(f64::MIN_POSITIVE);
         let mut alpha = 1.0;
-        let mut blocking = None;
-        for j in 0..self.m {
-            if self.pos[j] != NOT_IN_W || self.ignored[j] {
-                continue;
-            }
-            let dj = self.md[j];
-            let (limit, side) = if dj > thr {
-                if !ldp.ub[j].is_finite() {
-                    continue;
+        let mut blocking: Option<(usize, Side)> = None;
+        let m = self.m;
+        let (md, s, pos, ign) = (
+            &self.md[..m],
+            &self.s[..m],
+            &self.pos[..m],
+            &self.ignored[..m],
+        );
+        let (lb, ub) = (&ldp.lb[..m], &ldp.ub[..m]);
+        // Compare gap <= alpha * d and divide only for a candidate. A row
+        // already past its bound by rounding gives alpha = 0. Among rows
+        // blocking at the same alpha (a degenerate vertex) the one with the
+        // largest |M_j d| joins: the best-conditioned choice.
+        let mut best = 0.0f64;
+        for j in 0..m {
+            let dj = md[j];
+            if dj > thr {
+                let gap = ub[j] - s[j];
+                if gap <= alpha * dj && pos[j] == NOT_IN_W && !ign[j] {
+                    let a = (gap / dj).max(0.0);
+                    if a < alpha || dj > best {
+                        alpha = a;
+                        best = dj;
+                        blocking = Some((j, Side::Upper));
+                    }
                 }
-                (ldp.ub[j], Side::Upper)
             } else if dj < -thr {
-                if !ldp.lb[j].is_finite() {
-                    continue;
+                let gap = lb[j] - s[j];
+                if gap >= alpha * dj && pos[j] == NOT_IN_W && !ign[j] {
+                    let a = (gap / dj).max(0.0);
+                    if a < alpha || -dj > best {
+                        alpha = a;
+                        best = -dj;
+                        blocking = Some((j, Side::Lower));
+                    }
                 }
-                (ldp.lb[j], Side::Lower)
-            } else {
-                continue;
-            };
-            let a = ((limit - self.s[j]) / dj).max(0.0);
-            if a < alpha {
-                alpha = a;
-                blocking = Some((j, normalise_side(side, ldp.lb[j], ldp.ub[j])));
             }
         }
-        (alpha, blocking)
+        (
+            alpha,
+            blocking.map(|(j, side)| (j, normalise_side(side, ldp.lb[j], ldp.ub[j]))),
+        )
     }
 
     fn take_step<B: RangeSpace + ?Sized>(&mut self, backend: &B, alpha: f64, k: usize) {
@@ -583,6 +616,7 @@ impl Workspace {
             self.sides.push(side);
         } else {
             self.ignored[j] = true;
+            self.n_ignored += 1;
         }
         if dropped || joined {
             Joined::Changed
@@ -612,6 +646,13 @@ impl Workspace {
         worst
     }
 
+    fn clear_ignored(&mut self) {
+        if self.n_ignored > 0 {
+            self.ignored.iter_mut().for_each(|x| *x = false);
+            self.n_ignored = 0;
+        }
+    }
+
     fn remove_at<B: RangeSpace + ?Sized>(&mut self, backend: &mut B, p: usize) {
         let r = backend.working_rows()[p];
         backend.remove(p);
@@ -621,7 +662,7 @@ impl Workspace {
             self.pos[row] = q;
         }
         // Dependence may have changed: every row may block again.
-        self.ignored.iter_mut().for_each(|x| *x = false);
+        self.clear_ignored();
     }
 }
 

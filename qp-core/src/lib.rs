@@ -44,6 +44,7 @@
 
 pub mod active_set;
 pub mod backend;
+mod dual;
 pub mod problem;
 pub mod solver;
 

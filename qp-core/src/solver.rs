@@ -5,6 +5,7 @@ use crate::active_set::{Ldp, Mode, Outcome, Settings, Side, StartError, Status, 
 use crate::backend::{
     axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
 };
+use crate::dual::{DualStatus, DualWorkspace};
 use crate::problem::{check_finite, check_len, clean_bounds, QpError, QpProblem};
 use std::time::Instant;
 
@@ -58,6 +59,21 @@ impl Backend {
             }
             BackendKind::GramSchmidt => Backend::GramSchmidt(GramSchmidt::new(m.clone())),
             BackendKind::Gram => Backend::Gram(GramCholesky::new(PrecomputedGram::new(m))),
+        }
+    }
+
+    /// The dual phase 1 on this backend.
+    fn dual(
+        &mut self,
+        ws: &mut DualWorkspace,
+        ldp: &Ldp<'_>,
+        tol: f64,
+        max_iter: usize,
+    ) -> (DualStatus, usize) {
+        match self {
+            Backend::Cholesky(b) => ws.solve(b, ldp, tol, max_iter),
+            Backend::GramSchmidt(b) => ws.solve(b, ldp, tol, max_iter),
+            Backend::Gram(b) => ws.solve(b, ldp, tol, max_iter),
         }
     }
 
@@ -189,6 +205,7 @@ pub struct QpSolver {
     backend: Backend,
     kind: BackendKind,
     ws: Workspace,
+    dual: DualWorkspace,
     phase1: Phase1,
     // Scratch.
     s0: Vec<f64>,
@@ -280,6 +297,7 @@ impl QpSolver {
             h: problem.h.clone(),
             l,
             ws: Workspace::new(mt, cap),
+            dual: DualWorkspace::new(mt, cap),
             phase1,
             backend,
             kind,
@@ -432,7 +450,7 @@ impl QpSolver {
                 self.warm.clear();
                 self.run_main();
             } else {
-                let infeasible = self.phase1_start(tol);
+                let infeasible = self.phase1(tol);
                 if let Some(iterations) = infeasible {
                     self.set_infeasible(iterations);
                 } else {
@@ -442,6 +460,43 @@ impl QpSolver {
         }
         self.last_time = t0.elapsed().as_secs_f64();
         &self.sol
+    }
+
+    /// Phase 1: the dual method on the main backend (fast, and it ends at
+    /// the optimum); when it gives no verdict, or to confirm an infeasible
+    /// verdict, the elastic phase 1 in x-space. On success `v0`, `s0` and
+    /// the warm set are ready for the main loop; else the iterations spent.
+    fn phase1(&mut self, tol: f64) -> Option<usize> {
+        let ldp = Ldp {
+            c: &self.c,
+            lb: &self.lb,
+            ub: &self.ub,
+        };
+        let guard = 10 * (self.c.len() + self.n) + 100;
+        let (status, it) = self.backend.dual(&mut self.dual, &ldp, tol, guard);
+        if status == DualStatus::Optimal {
+            // v0 = -p + M_W' lam over the dual's working set.
+            self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+            for (&(r, _), &l) in self.dual.warm.iter().zip(&self.dual.lam) {
+                axpy(l, self.mrows.row(r), &mut self.v0);
+            }
+            for i in 0..self.s0.len() {
+                self.s0[i] = self.dual.s[i].clamp(self.lb[i], self.ub[i]);
+            }
+            self.warm.clear();
+            self.warm.extend_from_slice(&self.dual.warm);
+            self.sol.phase1_iterations = it;
+            return None;
+        }
+        // Failed, or infeasible: the elastic problem decides (a feasible
+        // point it finds overrules the dual's verdict).
+        match self.phase1_start(tol) {
+            None => {
+                self.sol.phase1_iterations += it;
+                None
+            }
+            Some(it2) => Some(it + it2),
+        }
     }
 
     /// Phase 1 in x-space, where the rows are those of `C = [A; I]` and not of

@@ -209,4 +209,8 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {
         self.source.gram_times(&self.rows, lam, out);
     }
+
+    fn gram_column(&mut self, j: usize, out: &mut [f64]) {
+        self.source.gram_times(&[j], &[1.0], out);
+    }
 }

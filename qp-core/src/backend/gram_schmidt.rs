@@ -190,6 +190,11 @@ impl RangeSpace for GramSchmidt {
         }
     }
 
+    fn gram_column(&mut self, j: usize, out: &mut [f64]) {
+        self.e.copy_from_slice(self.m.row(j));
+        self.m.mul_vec(&self.e, out);
+    }
+
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {
         let k = self.rows.len();
         let cap = self.cap;

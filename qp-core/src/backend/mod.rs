@@ -107,6 +107,9 @@ pub trait RangeSpace {
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]);
     /// `out[j] = M_j M_W' lam` for every row `j` (length `m`).
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]);
+    /// `out[i] = M_i M_j'` for every row `i`: one column of `G = M M'`
+    /// (used by the dual phase 1).
+    fn gram_column(&mut self, j: usize, out: &mut [f64]);
 }
 
 /// Gram entries and products of a constraint matrix `M`, supplied by the

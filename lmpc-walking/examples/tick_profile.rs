@@ -1,0 +1,69 @@
+//! Where the time of one tick goes: run a structured variant's closed loop
+//! (default scenario) many times without any diagnostics, for `perf record`.
+//!
+//! `cargo run --release -p lmpc-walking --example tick_profile -- [warm|cold] [repeats]`
+
+// Numerical kernels index several arrays in step; index loops read better
+// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
+use std::time::Instant;
+
+use lmpc_walking::sim::{Scenario, Variant};
+use lmpc_walking::structured::StructuredMpc;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let variant = match args.get(1).map(String::as_str) {
+        Some("cold") => Variant::StructuredColdExact,
+        Some("2iter") => Variant::StructuredWarm2Iter,
+        _ => Variant::StructuredWarmExact,
+    };
+    let repeats: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
+    let scn = Scenario::default_walk();
+    let cache = lmpc_walking::sim::cache_for(&scn).expect("cache");
+    let table = scn.table();
+    if args.get(1).map(String::as_str) == Some("assembly") {
+        // The per-tick data work alone: rows from the plan, free response,
+        // unconstrained ZMP.
+        let mut hz = lmpc_walking::horizon::Horizon::new(cache.n);
+        let state = [[0.01, 0.1, 0.2], [0.02, -0.1, 0.3]];
+        let t0 = Instant::now();
+        let mut acc = 0.0;
+        for r in 0..repeats * 500 {
+            hz.fill_rows(&table, r % 400);
+            hz.fill_unconstrained_absolute(&cache, &state);
+            acc += hz.zunc[0][3];
+        }
+        let dt = t0.elapsed().as_secs_f64() / (repeats * 500) as f64;
+        println!("assembly: {:.3} us per tick ({acc:.1})", dt * 1e6);
+        return;
+    }
+    let lipm = cache.lipm;
+    let mut solver = StructuredMpc::new(cache.clone(), variant.options().expect("loop variant"));
+    let mut total = 0.0;
+    let mut count = 0usize;
+    for _ in 0..repeats {
+        solver.reset();
+        let mut state = [[0.0f64; 3]; 2];
+        for tick in 0..scn.ticks() {
+            if tick == 150 {
+                state[0][1] += 0.1;
+                state[1][1] += 0.1;
+            }
+            let t0 = Instant::now();
+            let out = solver.solve(&table, tick, &state).expect("solve");
+            total += t0.elapsed().as_secs_f64();
+            count += 1;
+            for ax in 0..2 {
+                state[ax] = lipm.step(&state[ax], out.jerk[ax]);
+            }
+        }
+    }
+    println!(
+        "{}: {} ticks, mean {:.3} us per tick",
+        variant.name(),
+        count,
+        total / count as f64 * 1e6
+    );
+}

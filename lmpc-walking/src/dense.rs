@@ -1,0 +1,251 @@
+//! The per-variant dense paths, for comparison with the structured one.
+//!
+//! Each tick rebuilds `M = D blockdiag(R, R)` (m x n, `n m` flops) into the
+//! backend's own matrix, forms `p = L_Q^-1 g`, `c = -M p` and `s0 = M v0`
+//! (`n m` each), runs the same qp-core loop, and maps the point back with
+//! `v = theta0 v0 - (1 - theta0) p + M' mu`, `U = L_Q^-T v`. This is the
+//! paper's PLDP (dense Cholesky) and the Gill et al. Gram-Schmidt variant,
+//! with everything a generic dense implementation has to do per QP.
+
+use std::sync::Arc;
+
+use qp_core::active_set::{ActiveRow, Ldp, Settings, Side, StartError, Workspace};
+use qp_core::backend::{DenseRows, GramCholesky, GramSchmidt, RangeSpace, RowMatrix};
+
+use crate::cache::{MpcCache, State};
+use crate::horizon::Horizon;
+use crate::linalg::{mul_lower_t, solve_lower, solve_lower_t};
+use crate::plan::PlanTable;
+use crate::structured::{shift_working_set, SolveOptions, Start, TickOutput};
+
+/// A range-space backend that owns a dense `M` the caller may rewrite
+/// between solves.
+pub trait DenseBackend: RangeSpace {
+    /// A backend over `m`.
+    fn from_matrix(m: RowMatrix) -> Self;
+    /// The matrix `M`.
+    fn matrix(&self) -> &RowMatrix;
+    /// The matrix `M`, mutable (only between solves).
+    fn matrix_mut(&mut self) -> &mut RowMatrix;
+}
+
+impl DenseBackend for GramCholesky<DenseRows> {
+    fn from_matrix(m: RowMatrix) -> Self {
+        GramCholesky::new(DenseRows::new(m))
+    }
+    fn matrix(&self) -> &RowMatrix {
+        self.source().matrix()
+    }
+    fn matrix_mut(&mut self) -> &mut RowMatrix {
+        self.source_mut().matrix_mut()
+    }
+}
+
+impl DenseBackend for GramSchmidt {
+    fn from_matrix(m: RowMatrix) -> Self {
+        GramSchmidt::new(m)
+    }
+    fn matrix(&self) -> &RowMatrix {
+        GramSchmidt::matrix(self)
+    }
+    fn matrix_mut(&mut self) -> &mut RowMatrix {
+        GramSchmidt::matrix_mut(self)
+    }
+}
+
+/// The dense Cholesky backend of the paper (PLDP).
+pub type CholeskyMpc = DenseMpc<GramCholesky<DenseRows>>;
+/// The Gram-Schmidt backend.
+pub type GramSchmidtMpc = DenseMpc<GramSchmidt>;
+
+/// The walking MPC on a dense backend.
+#[derive(Debug, Clone)]
+pub struct DenseMpc<B> {
+    cache: Arc<MpcCache>,
+    options: SolveOptions,
+    settings: Settings,
+    backend: B,
+    ws: Workspace,
+    hz: Horizon,
+    /// `p = L_Q^-1 g`, `[p_x; p_y]`.
+    p: Vec<f64>,
+    v0: Vec<f64>,
+    v: Vec<f64>,
+    c: Vec<f64>,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    s0: Vec<f64>,
+    /// Jerks of the solution `[U_x; U_y]`.
+    u: Vec<f64>,
+    z0: [Vec<f64>; 2],
+    z: [Vec<f64>; 2],
+    scratch: Vec<f64>,
+    warm: Vec<(usize, Side)>,
+    prev_tick: Option<usize>,
+}
+
+impl<B: DenseBackend> DenseMpc<B> {
+    /// Size every buffer once.
+    pub fn new(cache: Arc<MpcCache>, options: SolveOptions) -> Self {
+        let n = cache.n;
+        let (m, nv) = (cache.num_rows(), cache.num_vars());
+        let backend = B::from_matrix(RowMatrix::zeros(m, nv));
+        let ws = Workspace::new(m, backend.capacity());
+        DenseMpc {
+            options,
+            settings: options.settings(),
+            backend,
+            ws,
+            hz: Horizon::new(n),
+            p: vec![0.0; nv],
+            v0: vec![0.0; nv],
+            v: vec![0.0; nv],
+            c: vec![0.0; m],
+            lb: vec![0.0; m],
+            ub: vec![0.0; m],
+            s0: vec![0.0; m],
+            u: vec![0.0; nv],
+            z0: [vec![0.0; n], vec![0.0; n]],
+            z: [vec![0.0; n], vec![0.0; n]],
+            scratch: vec![0.0; n],
+            warm: Vec::with_capacity(m),
+            prev_tick: None,
+            cache,
+        }
+    }
+
+    /// Final working set of the last solve.
+    pub fn active(&self) -> &[ActiveRow] {
+        self.ws.active()
+    }
+
+    /// The matrix `M` of the last solve.
+    pub fn matrix(&self) -> &RowMatrix {
+        self.backend.matrix()
+    }
+
+    /// LDP data of the last solve: `(c, lb, ub, s0)`.
+    pub fn ldp(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
+        (&self.c, &self.lb, &self.ub, &self.s0)
+    }
+
+    /// Solve the QP of tick `tick` from `state`.
+    pub fn solve(
+        &mut self,
+        table: &PlanTable,
+        tick: usize,
+        state: &State,
+    ) -> Result<TickOutput, StartError> {
+        let cache = &*self.cache;
+        let n = cache.n;
+        let m = 2 * n;
+        self.hz.fill_rows(table, tick);
+        self.hz.fill_free(cache, state);
+
+        // M = D blockdiag(R, R): row r = [dx R_k, dy R_k].
+        let mat = self.backend.matrix_mut();
+        for r in 0..m {
+            let k = r / 2;
+            let (dx, dy) = (self.hz.dx[r], self.hz.dy[r]);
+            let rk = cache.r.row(k);
+            let row = mat.row_mut(r);
+            let (left, right) = row.split_at_mut(n);
+            for j in 0..n {
+                left[j] = dx * rk[j];
+                right[j] = dy * rk[j];
+            }
+        }
+
+        // p = L_Q^-1 g per axis, g = G_s x + G_r Z_ref.
+        for ax in 0..2 {
+            let p = &mut self.p[ax * n..(ax + 1) * n];
+            cache.linear_term(&state[ax], &self.hz.center[ax], p);
+            solve_lower(&cache.lq, p);
+        }
+
+        // Start: Z0 (centres, or shifted), U0 = P_zu^-1 (Z0 - Z_free), v0 = L_Q' U0.
+        let warm =
+            self.options.start == Start::Warm && tick > 0 && self.prev_tick == Some(tick - 1);
+        for ax in 0..2 {
+            if warm {
+                let len = n;
+                self.z0[ax][..len - 1].copy_from_slice(&self.z[ax][1..]);
+                self.z0[ax][n - 1] = self.hz.center[ax][n - 1];
+            } else {
+                self.z0[ax].copy_from_slice(&self.hz.center[ax]);
+            }
+            cache.jerk_from_zmp(&self.z0[ax], &self.hz.zfree[ax], &mut self.scratch);
+            mul_lower_t(&cache.lq, &self.scratch, &mut self.v0[ax * n..(ax + 1) * n]);
+        }
+        if !warm {
+            self.warm.clear();
+        }
+
+        // c = -M p, s0 = M v0, bounds shifted by the free response.
+        let mat = self.backend.matrix();
+        mat.mul_vec(&self.p, &mut self.c);
+        self.c.iter_mut().for_each(|x| *x = -*x);
+        mat.mul_vec(&self.v0, &mut self.s0);
+        for r in 0..m {
+            let k = r / 2;
+            let free = self.hz.dx[r] * self.hz.zfree[0][k] + self.hz.dy[r] * self.hz.zfree[1][k];
+            self.lb[r] = self.hz.lo[r] - free;
+            self.ub[r] = self.hz.hi[r] - free;
+        }
+
+        let ldp = Ldp {
+            c: &self.c,
+            lb: &self.lb,
+            ub: &self.ub,
+        };
+        let outcome = self.ws.solve(
+            &mut self.backend,
+            &ldp,
+            &self.s0,
+            &self.warm,
+            &self.settings,
+        )?;
+
+        // v = theta0 v0 - (1 - theta0) p + M' mu, U = L_Q^-T v.
+        let pt = self.ws.point();
+        for j in 0..2 * n {
+            self.v[j] = pt.theta0 * self.v0[j] - (1.0 - pt.theta0) * self.p[j];
+        }
+        let mat = self.backend.matrix();
+        for (r, &mu) in pt.mu.iter().enumerate() {
+            if mu != 0.0 {
+                for (vj, &mj) in self.v.iter_mut().zip(mat.row(r)) {
+                    *vj += mu * mj;
+                }
+            }
+        }
+        self.u.copy_from_slice(&self.v);
+        for ax in 0..2 {
+            solve_lower_t(&cache.lq, &mut self.u[ax * n..(ax + 1) * n]);
+        }
+        let jerk = [self.u[0], self.u[n]];
+        if self.options.start == Start::Warm {
+            for ax in 0..2 {
+                cache.zmp_from_jerk(&state[ax], &self.u[ax * n..(ax + 1) * n], &mut self.z[ax]);
+            }
+            shift_working_set(self.ws.active(), &mut self.warm);
+            self.prev_tick = Some(tick);
+        }
+        Ok(TickOutput {
+            jerk,
+            iterations: outcome.iterations,
+            active: self.ws.active().len(),
+            status: outcome.status,
+        })
+    }
+
+    /// The jerks of the last solution, `[U_x; U_y]`.
+    pub fn jerks(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The horizon data of the last solve.
+    pub fn horizon(&self) -> &Horizon {
+        &self.hz
+    }
+}

@@ -1,0 +1,168 @@
+//! `lmpc-walking simulate`: the closed-loop walking comparison of the paper.
+
+// Numerical kernels index several arrays in step; index loops read better
+// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use lmpc_walking::plan::FootstepPlan;
+use lmpc_walking::sim::{Push, Scenario, Variant};
+use lmpc_walking::simulate::{simulate, SimulateConfig};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "lmpc-walking",
+    version,
+    about = "Walking-pattern linear MPC on qp-core"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run the closed-loop walking simulation for several solver variants.
+    Simulate(SimulateArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct SimulateArgs {
+    /// Comma-separated variants (default: all): clarabel, cholesky-cold-add-only,
+    /// cholesky-warm-2iter, gram-schmidt-cold-add-only, structured-cold-exact,
+    /// structured-warm-exact, structured-warm-2iter.
+    #[arg(long, value_delimiter = ',')]
+    variants: Option<Vec<String>>,
+    /// Horizon N (samples).
+    #[arg(long, default_value_t = 75)]
+    horizon: usize,
+    /// Sample period T, s.
+    #[arg(long, default_value_t = 0.02)]
+    period: f64,
+    /// Simulated time, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Push `T,VX,VY` (s, m/s, m/s), repeatable; `none` for no push.
+    /// Default: 3,0.1,0.1.
+    #[arg(long, allow_hyphen_values = true)]
+    push: Vec<String>,
+    /// Heading change per step, rad.
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
+    turn: f64,
+    /// A footstep plan file (JSON `{"supports": [{"center", "yaw", "half_size", "start"}]}`)
+    /// instead of the default straight-and-turning walk.
+    #[arg(long)]
+    plan: Option<PathBuf>,
+    /// Capture point distance outside the support that counts as a fall, m.
+    #[arg(long, default_value_t = lmpc_walking::sim::DEFAULT_FALL_MARGIN)]
+    fall_margin: f64,
+    /// Output directory (summary.json, timings.csv, trajectory.csv, SVG plots).
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Dump the QPs of the first exact variant's loop as problem files into this directory.
+    #[arg(long)]
+    dump_qps: Option<PathBuf>,
+    /// With --dump-qps: dump every K-th QP.
+    #[arg(long, default_value_t = 1)]
+    dump_every: usize,
+    /// Solve each QP of the active-set variants R times from the same state
+    /// and keep the fastest (filters preemption on a shared machine); 1 = single shot.
+    #[arg(long, default_value_t = 5)]
+    repeat: usize,
+    /// The same for clarabel.
+    #[arg(long, default_value_t = 1)]
+    reference_repeat: usize,
+    /// Do not draw the SVG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+fn parse_push(s: &str) -> Result<Push, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("--push {s}: expected T,VX,VY"));
+    }
+    let nums: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
+    let nums = nums.map_err(|e| format!("--push {s}: {e}"))?;
+    if nums.iter().any(|x| !x.is_finite()) {
+        return Err(format!("--push {s}: numbers must be finite"));
+    }
+    Ok(Push {
+        time: nums[0],
+        dv: [nums[1], nums[2]],
+    })
+}
+
+fn run(args: SimulateArgs) -> Result<(), String> {
+    if args.horizon == 0 {
+        return Err("--horizon must be at least 1".into());
+    }
+    if !(args.period > 0.0 && args.period.is_finite()) {
+        return Err("--period must be positive".into());
+    }
+    if !(args.duration > 0.0 && args.duration.is_finite()) {
+        return Err("--duration must be positive".into());
+    }
+    if !args.turn.is_finite() {
+        return Err("--turn must be finite".into());
+    }
+    let variants = match &args.variants {
+        None => Variant::ALL.to_vec(),
+        Some(names) => names
+            .iter()
+            .map(|n| {
+                Variant::from_name(n.trim()).ok_or_else(|| {
+                    let all: Vec<&str> = Variant::ALL.iter().map(|v| v.name()).collect();
+                    format!("unknown variant {n}; expected one of {}", all.join(", "))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+    };
+    let mut scn = Scenario::walk(args.horizon, args.period, args.duration, args.turn);
+    scn.fall_margin = args.fall_margin;
+    if !args.push.is_empty() {
+        scn.pushes.clear();
+        for p in &args.push {
+            if p.trim() != "none" {
+                scn.pushes.push(parse_push(p)?);
+            }
+        }
+    }
+    if let Some(path) = &args.plan {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("--plan {}: {e}", path.display()))?;
+        scn.plan = FootstepPlan::from_json(&text)
+            .map_err(|e| format!("--plan {}: {e}", path.display()))?;
+    }
+    let config = SimulateConfig {
+        variants,
+        out: args.out,
+        dump_qps: args.dump_qps,
+        dump_every: args.dump_every.max(1),
+        plots: !args.no_plots,
+        timing: lmpc_walking::sim::Timing {
+            repeats: args.repeat.max(1),
+            reference_repeats: args.reference_repeat.max(1),
+        },
+    };
+    let table = simulate(&scn, &config)?;
+    print!("{table}");
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Simulate(args) => match run(args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("lmpc-walking: {e}");
+                ExitCode::from(2)
+            }
+        },
+    }
+}

@@ -1,0 +1,155 @@
+//! The `simulate` command as a library function: run every variant's
+//! closed loop, summarise, write the outputs.
+
+use std::io::{IsTerminal, Write as _};
+use std::path::PathBuf;
+
+use crate::report::{self, Summary};
+use crate::sim::{self, DumpRequest, Scenario, Variant, VariantRun};
+
+/// What `simulate` runs and where it writes.
+#[derive(Debug, Clone)]
+pub struct SimulateConfig {
+    /// Variants, in order.
+    pub variants: Vec<Variant>,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Dump directory for the first exact variant's QPs.
+    pub dump_qps: Option<PathBuf>,
+    /// Dump every K-th QP.
+    pub dump_every: usize,
+    /// Draw the SVG plots.
+    pub plots: bool,
+    /// How QPs are timed.
+    pub timing: sim::Timing,
+}
+
+/// Everything a simulation produced.
+#[derive(Debug, Clone)]
+pub struct SimulationResult {
+    /// The summary (also written as `summary.json`).
+    pub summary: Summary,
+    /// Each variant's run, in order.
+    pub runs: Vec<VariantRun>,
+    /// The reference (exact) run.
+    pub reference: VariantRun,
+}
+
+/// Run the variants' closed loops and summarise them (no files written).
+pub fn run_all(
+    scn: &Scenario,
+    variants: &[Variant],
+    dump: Option<(PathBuf, usize)>,
+    timing: sim::Timing,
+) -> Result<SimulationResult, String> {
+    let cache = sim::cache_for(scn).map_err(|e| e.to_string())?;
+    let table = scn.table();
+    let ticks = scn.ticks();
+    let dump_variant = variants
+        .iter()
+        .copied()
+        .find(|v| v.is_exact() && *v != Variant::Clarabel);
+    let dump_variant = dump_variant.or(Some(Variant::StructuredColdExact));
+    let mut runs = Vec::new();
+    let mut reference = None;
+    for &v in variants {
+        let want_dump = dump.is_some() && Some(v) == dump_variant;
+        let request = dump
+            .as_ref()
+            .filter(|_| want_dump)
+            .map(|(_, every)| DumpRequest { every: *every });
+        // clarabel takes tens of milliseconds per QP: show progress.
+        let show = v == Variant::Clarabel;
+        let tty = std::io::stderr().is_terminal();
+        let (run, dumps) = sim::run_variant(scn, &cache, &table, v, request, timing, |t| {
+            if show && tty && (t % 5 == 0 || t + 1 == ticks) {
+                let done = (t + 1) * 30 / ticks.max(1);
+                eprint!(
+                    "\r{} [{:<30}] QP {}/{}",
+                    v.name(),
+                    "#".repeat(done),
+                    t + 1,
+                    ticks
+                );
+                let _ = std::io::stderr().flush();
+            } else if show && !tty && ((t + 1) % 100 == 0 || t + 1 == ticks) {
+                eprintln!("{}: QP {}/{}", v.name(), t + 1, ticks);
+            }
+        });
+        if show && tty {
+            eprintln!();
+        }
+        if let Some((dir, _)) = dump.as_ref().filter(|_| want_dump) {
+            report::write_dumps(dir, v.name(), &dumps)
+                .map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        if v == Variant::StructuredColdExact {
+            reference = Some(run.clone());
+        }
+        runs.push(run);
+    }
+    let reference = match reference {
+        Some(r) => r,
+        None => {
+            // The exact path is the yardstick of every CoM deviation.
+            let request = dump
+                .as_ref()
+                .filter(|_| {
+                    !variants.contains(&Variant::StructuredColdExact)
+                        && dump_variant == Some(Variant::StructuredColdExact)
+                })
+                .map(|(_, every)| DumpRequest { every: *every });
+            let (run, dumps) = sim::run_variant(
+                scn,
+                &cache,
+                &table,
+                Variant::StructuredColdExact,
+                request,
+                timing,
+                |_| {},
+            );
+            if let (Some((dir, _)), Some(_)) = (dump.as_ref(), request) {
+                report::write_dumps(dir, Variant::StructuredColdExact.name(), &dumps)
+                    .map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            run
+        }
+    };
+    let summary = Summary {
+        qp_count: ticks,
+        n: cache.num_vars(),
+        m: cache.num_rows(),
+        horizon: scn.horizon,
+        period_s: scn.lipm.period,
+        duration_s: scn.duration,
+        reference: Variant::StructuredColdExact.name().to_string(),
+        variants: runs
+            .iter()
+            .map(|r| report::summarise(r, &reference))
+            .collect(),
+    };
+    Ok(SimulationResult {
+        summary,
+        runs,
+        reference,
+    })
+}
+
+/// Run, write `summary.json`, `timings.csv`, `trajectory.csv` and the plots
+/// into `config.out`; return the table for stdout.
+pub fn simulate(scn: &Scenario, config: &SimulateConfig) -> Result<String, String> {
+    let dump = config.dump_qps.clone().map(|d| (d, config.dump_every));
+    let result = run_all(scn, &config.variants, dump, config.timing)?;
+    let out = &config.out;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("summary.json"), json + "\n").map_err(io)?;
+    report::write_timings(&out.join("timings.csv"), &result.runs).map_err(io)?;
+    report::write_trajectory(&out.join("trajectory.csv"), &result.runs, scn.lipm.period)
+        .map_err(io)?;
+    if config.plots {
+        crate::plots::write_all(out, scn, &result).map_err(|e| format!("plots: {e}"))?;
+    }
+    Ok(report::table(&result.summary))
+}

@@ -1,0 +1,197 @@
+//! Phase 1 by the dual active-set method of Goldfarb and Idnani (1983) on
+//! the same LDP and the same range-space backend as the primal loop.
+//!
+//! Starting from the unconstrained minimiser `v = -p` (dual feasible,
+//! `lam = 0`), the most violated row is added; on the way, working rows whose
+//! multiplier would change sign leave. It needs no feasible start, ends at
+//! the LDP's optimum, and proves infeasibility when a violated row can be
+//! satisfied neither by a primal nor by a dual step. The primal loop then
+//! confirms that point in one iteration (and is what every warm start and
+//! every iteration-limited solve uses).
+//!
+//! An iteration (one step towards adding a row) costs what a primal one
+//! does: `G[:, j]`, one solve of eq. 21's system and one `G[:, W] r`.
+
+use crate::active_set::{Ldp, Side};
+use crate::backend::RangeSpace;
+
+/// How the dual phase ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum DualStatus {
+    /// Every row satisfied: the LDP optimum.
+    Optimal,
+    /// A violated row that no step can satisfy: no feasible point.
+    Infeasible,
+    /// The iteration guard or a numerical refusal stopped it: no verdict.
+    Failed,
+}
+
+/// Scratch of the dual phase, sized once.
+#[derive(Debug, Clone)]
+pub(crate) struct DualWorkspace {
+    m: usize,
+    /// Row values `s = c + G[:, W] lam`.
+    pub(crate) s: Vec<f64>,
+    /// Multipliers of the working rows, in backend order.
+    pub(crate) lam: Vec<f64>,
+    pub(crate) sides: Vec<Side>,
+    in_w: Vec<bool>,
+    gcol: Vec<f64>,
+    z: Vec<f64>,
+    rhs: Vec<f64>,
+    r: Vec<f64>,
+    /// Working set at the end, for the primal loop's warm start.
+    pub(crate) warm: Vec<(usize, Side)>,
+}
+
+impl DualWorkspace {
+    pub(crate) fn new(m: usize, cap: usize) -> Self {
+        DualWorkspace {
+            m,
+            s: vec![0.0; m],
+            lam: Vec::with_capacity(cap + 1),
+            sides: Vec::with_capacity(cap + 1),
+            in_w: vec![false; m],
+            gcol: vec![0.0; m],
+            z: vec![0.0; m],
+            rhs: vec![0.0; cap],
+            r: vec![0.0; cap],
+            warm: Vec::with_capacity(cap),
+        }
+    }
+
+    /// Solve the LDP from `v = -p`. `tol` is the primal tolerance (relative
+    /// to each bound's magnitude); `max_iter` guards against cycling.
+    pub(crate) fn solve<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        tol: f64,
+        max_iter: usize,
+    ) -> (DualStatus, usize) {
+        let m = self.m;
+        backend.clear();
+        self.s.copy_from_slice(ldp.c);
+        self.lam.clear();
+        self.sides.clear();
+        self.in_w.iter_mut().for_each(|x| *x = false);
+        self.warm.clear();
+        let mut iterations = 0usize;
+        loop {
+            // The most violated row not in W, scaled by its bound.
+            let mut best = None;
+            let mut best_viol = 0.0;
+            for j in 0..m {
+                if self.in_w[j] {
+                    continue;
+                }
+                let (lo, hi, v) = (ldp.lb[j], ldp.ub[j], self.s[j]);
+                let (viol, side) = if v < lo {
+                    (lo - v, Side::Lower)
+                } else if v > hi {
+                    (v - hi, Side::Upper)
+                } else {
+                    continue;
+                };
+                let b = if side == Side::Lower { lo } else { hi };
+                if viol <= tol * (1.0 + b.abs()) {
+                    continue;
+                }
+                let scaled = viol / (1.0 + b.abs());
+                if scaled > best_viol {
+                    best_viol = scaled;
+                    best = Some((j, if lo == hi { Side::Equal } else { side }));
+                }
+            }
+            let Some((j, side)) = best else {
+                break;
+            };
+            // sigma: the sign of j's multiplier (+ at a lower bound).
+            let b = if self.s[j] < ldp.lb[j] {
+                ldp.lb[j]
+            } else {
+                ldp.ub[j]
+            };
+            let sigma = if self.s[j] < b { 1.0 } else { -1.0 };
+            let mut lam_j = 0.0;
+            loop {
+                if iterations >= max_iter {
+                    return (DualStatus::Failed, iterations);
+                }
+                iterations += 1;
+                let k = backend.working_rows().len();
+                // z = G[:, j] - G[:, W] r,  r = G_WW^-1 G[W, j]
+                backend.gram_column(j, &mut self.gcol);
+                for (p, &w) in backend.working_rows().iter().enumerate() {
+                    self.rhs[p] = self.gcol[w];
+                }
+                if k > 0 {
+                    backend.solve(&self.rhs[..k], &mut self.r[..k]);
+                    backend.gram_times(&self.r[..k], &mut self.z);
+                } else {
+                    self.z.iter_mut().for_each(|x| *x = 0.0);
+                }
+                for i in 0..m {
+                    self.z[i] = self.gcol[i] - self.z[i];
+                }
+                let gjj = self.gcol[j];
+                let zj = self.z[j];
+                // Primal step: s_j reaches b at t1.
+                let t1 = if zj > 1e-10 * gjj {
+                    ((b - self.s[j]) / (sigma * zj)).max(0.0)
+                } else {
+                    f64::INFINITY
+                };
+                // Dual step: a working multiplier reaches zero at t2.
+                let mut t2 = f64::INFINITY;
+                let mut leave = None;
+                for p in 0..k {
+                    let dl = -sigma * self.r[p];
+                    let t = match self.sides[p] {
+                        Side::Lower if dl < 0.0 => (self.lam[p] / -dl).max(0.0),
+                        Side::Upper if dl > 0.0 => (-self.lam[p] / dl).max(0.0),
+                        _ => continue,
+                    };
+                    if t < t2 {
+                        t2 = t;
+                        leave = Some(p);
+                    }
+                }
+                if t1.is_infinite() && t2.is_infinite() {
+                    return (DualStatus::Infeasible, iterations);
+                }
+                let t = t1.min(t2);
+                for i in 0..m {
+                    self.s[i] += sigma * t * self.z[i];
+                }
+                for p in 0..k {
+                    self.lam[p] -= sigma * t * self.r[p];
+                }
+                lam_j += sigma * t;
+                if t2 < t1 {
+                    // Partial step: the row whose multiplier hit zero leaves.
+                    let p = leave.expect("t2 finite");
+                    let row = backend.working_rows()[p];
+                    backend.remove(p);
+                    self.lam.remove(p);
+                    self.sides.remove(p);
+                    self.in_w[row] = false;
+                    continue;
+                }
+                // Full step: j joins at its bound.
+                self.s[j] = b;
+                if backend.add(j).is_err() && backend.add_relaxed(j).is_err() {
+                    return (DualStatus::Failed, iterations);
+                }
+                self.lam.push(lam_j);
+                self.sides.push(side);
+                self.in_w[j] = true;
+                break;
+            }
+        }
+        for (p, &r) in backend.working_rows().iter().enumerate() {
+            self.warm.push((r, self.sides[p]));
+        }
+        (DualStatus::Optimal, iterations)
+    }
+}
