@@ -106,7 +106,7 @@ pub struct Settings {
     /// Stop once this much time has passed since the solve began.
     pub time_budget: Option<Duration>,
     /// Primal tolerance: a start may violate a row by this much (scaled by
-    /// the row's bound magnitude), and a row within it of its bound counts as
+    /// `1 + |M_j v0|`), and a working row within it of its bound counts as
     /// reached.
     pub feas_tol: f64,
     /// Dual tolerance, relative to the largest multiplier: a multiplier of
@@ -233,8 +233,6 @@ pub struct Workspace {
     is_touched: Vec<bool>,
     /// Working rows with sides and multipliers, filled at the end.
     active: Vec<ActiveRow>,
-    /// Largest bound, `|c|` or `|s0|` of this solve.
-    scale: f64,
     /// Direction components below this are rounding.
     noise: f64,
 }
@@ -280,7 +278,6 @@ impl Workspace {
             touched: Vec::with_capacity(m),
             is_touched: vec![false; m],
             active: Vec::with_capacity(capacity),
-            scale: 0.0,
             noise: 0.0,
         }
     }
@@ -323,7 +320,7 @@ impl Workspace {
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
-        let started = Instant::now();
+        let started = settings.time_budget.map(|_| Instant::now());
         let m = self.m;
         check_len("backend rows", backend.num_rows(), m)?;
         check_len("c", ldp.c.len(), m)?;
@@ -331,39 +328,33 @@ impl Workspace {
         check_len("ub", ldp.ub.len(), m)?;
         check_len("s0", s0.len(), m)?;
         let tol = settings.feas_tol;
-        // One pass: start feasibility, the copy of s0, and the problem scale
-        // (for the noise floor of direction components), with independent
-        // accumulators and plain comparisons.
-        let mut acc = [0.0f64; 4];
+        // One branch-free pass: start feasibility, the copy of s0, and the
+        // problem scale (for the noise floor of direction components).
+        // Only a refused start takes a second pass, to name the row.
+        let mut ok = true;
         {
-            let (c, lb, ub, s) = (&ldp.c[..m], &ldp.lb[..m], &ldp.ub[..m], &mut self.s[..m]);
+            let (lb, ub, s) = (&ldp.lb[..m], &ldp.ub[..m], &mut self.s[..m]);
+            let s0 = &s0[..m];
             for j in 0..m {
                 let v = s0[j];
-                let (lo, hi) = (lb[j], ub[j]);
-                let viol = (lo - v).max(v - hi);
-                if !(viol <= tol * (1.0 + lo.abs().min(hi.abs()).min(1e10))) {
+                let t = tol * (1.0 + v.abs());
+                ok &= (v >= lb[j] - t) & (v <= ub[j] + t);
+                s[j] = v;
+            }
+        }
+        if !ok {
+            for j in 0..m {
+                let v = s0[j];
+                let t = tol * (1.0 + v.abs());
+                if !((v >= ldp.lb[j] - t) & (v <= ldp.ub[j] + t)) {
+                    let viol = (ldp.lb[j] - v).max(v - ldp.ub[j]);
                     return Err(StartError::InfeasibleStart {
                         row: j,
                         violation: if viol.is_nan() { f64::NAN } else { viol },
                     });
                 }
-                s[j] = v;
-                let (ca, va, la, ha) = (c[j].abs(), v.abs(), lo.abs(), hi.abs());
-                if ca > acc[0] {
-                    acc[0] = ca;
-                }
-                if va > acc[1] {
-                    acc[1] = va;
-                }
-                if la > acc[2] && la < f64::INFINITY {
-                    acc[2] = la;
-                }
-                if ha > acc[3] && ha < f64::INFINITY {
-                    acc[3] = ha;
-                }
             }
         }
-        self.scale = acc[0].max(acc[1]).max(acc[2]).max(acc[3]);
         for &(row, side) in warm {
             let ok = row < m
                 && match side {
@@ -416,8 +407,8 @@ impl Workspace {
                 if iterations >= max_iter {
                     break Status::IterationLimit;
                 }
-                if let Some(budget) = settings.time_budget {
-                    if started.elapsed() >= budget {
+                if let (Some(budget), Some(t0)) = (settings.time_budget, started) {
+                    if t0.elapsed() >= budget {
                         break Status::TimeLimit;
                     }
                 }
@@ -497,17 +488,33 @@ impl Workspace {
         } else {
             self.md.iter_mut().for_each(|x| *x = 0.0);
         }
-        let mut acc = [self.scale, 0.0];
         let m = self.m;
         let (md, c, s) = (&mut self.md[..m], &ldp.c[..m], &self.s[..m]);
-        for j in 0..m {
-            let a = md[j].abs();
-            if a > acc[j & 1] {
-                acc[j & 1] = a;
-            }
-            md[j] += c[j] - s[j];
+        // big = max |G[:, W] lam|, |c|, |s| over the rows, four independent
+        // accumulators so that the pass vectorises.
+        let (mut a0, mut a1, mut a2, mut a3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut md4 = md.chunks_exact_mut(4);
+        let (mut c4, mut s4) = (c.chunks_exact(4), s.chunks_exact(4));
+        for ((d, c), s) in (&mut md4).zip(&mut c4).zip(&mut s4) {
+            a0 = fmax(fmax(fmax(a0, d[0].abs()), c[0].abs()), s[0].abs());
+            a1 = fmax(fmax(fmax(a1, d[1].abs()), c[1].abs()), s[1].abs());
+            a2 = fmax(fmax(fmax(a2, d[2].abs()), c[2].abs()), s[2].abs());
+            a3 = fmax(fmax(fmax(a3, d[3].abs()), c[3].abs()), s[3].abs());
+            d[0] += c[0] - s[0];
+            d[1] += c[1] - s[1];
+            d[2] += c[2] - s[2];
+            d[3] += c[3] - s[3];
         }
-        let big = acc[0].max(acc[1]);
+        for ((d, c), s) in md4
+            .into_remainder()
+            .iter_mut()
+            .zip(c4.remainder())
+            .zip(s4.remainder())
+        {
+            a0 = fmax(fmax(fmax(a0, d.abs()), c.abs()), s.abs());
+            *d += c - s;
+        }
+        let big = a0.max(a1).max(a2).max(a3);
         // md_j is a difference of numbers of size `big`: below this it is
         // rounding, and such a row cannot block.
         self.noise = 1e-12 * big;
@@ -663,6 +670,17 @@ impl Workspace {
         }
         // Dependence may have changed: every row may block again.
         self.clear_ignored();
+    }
+}
+
+/// `max(a, b)` as one compare-and-select (no NaN handling: a NaN `b` is
+/// skipped, which is what a noise floor wants).
+#[inline(always)]
+fn fmax(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
     }
 }
 
