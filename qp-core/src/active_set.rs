@@ -80,6 +80,8 @@ pub enum Status {
     TimeLimit,
     /// The constraints admit no point (reported by phase 1).
     Infeasible,
+    /// Magnitudes beyond double precision produced a NaN; no answer.
+    NumericalFailure,
 }
 
 impl Status {
@@ -89,6 +91,7 @@ impl Status {
             Status::Optimal => "optimal",
             Status::IterationLimit | Status::TimeLimit => "iteration_limit",
             Status::Infeasible => "infeasible",
+            Status::NumericalFailure => "numerical_failure",
         }
     }
 }

@@ -64,6 +64,12 @@ pub enum QpError {
         /// Row in the numbering of the output.
         row: usize,
     },
+    /// The data are finite but overflow double precision after the change
+    /// of variable (`L^-1 g`, for instance, with `|g|` near `f64::MAX`).
+    Overflow {
+        /// The field.
+        field: &'static str,
+    },
 }
 
 impl fmt::Display for QpError {
@@ -110,6 +116,10 @@ impl fmt::Display for QpError {
                     "x0: infeasible start, row {row} violated by {violation:e}"
                 )
             }
+            QpError::Overflow { field } => write!(
+                f,
+                "{field}: magnitudes too large for double precision (overflow in the change of variable)"
+            ),
             QpError::BadWarmStart { row } => write!(
                 f,
                 "warm start: row {row} does not exist or is held at an infinite bound"
@@ -317,6 +327,53 @@ fn check_finite_matrix(field: &'static str, a: &RowMatrix) -> Result<(), QpError
                 col: j,
             });
         }
+    }
+    Ok(())
+}
+
+/// [`clean_bounds`] without allocating: validates `lo`/`hi` completely, and
+/// only then writes the cleaned values into `out_lo`/`out_hi` (whose length
+/// is the required one). On error the outputs are untouched.
+pub(crate) fn clean_bounds_into(
+    (lo_name, hi_name, pair): (&'static str, &'static str, &'static str),
+    lo: &[f64],
+    hi: &[f64],
+    out_lo: &mut [f64],
+    out_hi: &mut [f64],
+) -> Result<(), QpError> {
+    let n = out_lo.len();
+    check_len(lo_name, lo, n)?;
+    check_len(hi_name, hi, n)?;
+    let clean = |v: f64| {
+        if v.abs() >= INFINITY_THRESHOLD {
+            v.signum() * f64::INFINITY
+        } else {
+            v
+        }
+    };
+    for i in 0..n {
+        for (v, name) in [(lo[i], lo_name), (hi[i], hi_name)] {
+            if v.is_nan() {
+                return Err(QpError::NonFinite {
+                    field: name,
+                    row: i,
+                    col: 0,
+                });
+            }
+        }
+        let (a, b) = (clean(lo[i]), clean(hi[i]));
+        if a > b || a == f64::INFINITY || b == f64::NEG_INFINITY {
+            return Err(QpError::BoundsCrossed {
+                field: pair,
+                index: i,
+                lb: a,
+                ub: b,
+            });
+        }
+    }
+    for i in 0..n {
+        out_lo[i] = clean(lo[i]);
+        out_hi[i] = clean(hi[i]);
     }
     Ok(())
 }

@@ -6,7 +6,7 @@ use crate::backend::{
     axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
 };
 use crate::dual::{DualStatus, DualWorkspace};
-use crate::problem::{check_finite, check_len, clean_bounds, QpError, QpProblem};
+use crate::problem::{check_finite, check_len, clean_bounds_into, QpError, QpProblem};
 use std::time::Instant;
 
 /// Which range-space backend a [`QpSolver`] uses.
@@ -196,6 +196,7 @@ pub struct QpSolver {
     zero_rows: Vec<usize>,
     // Per-QP data.
     g: Vec<f64>,
+    g_prev: Vec<f64>,
     lb_out: Vec<f64>,
     ub_out: Vec<f64>,
     p: Vec<f64>,
@@ -316,6 +317,7 @@ impl QpSolver {
             inv_norm,
             zero_rows,
             g: problem.g.clone(),
+            g_prev: problem.g.clone(),
             lb_out,
             ub_out,
             p: vec![0.0; n],
@@ -339,7 +341,7 @@ impl QpSolver {
             },
             last_time: 0.0,
         };
-        s.refresh_cost();
+        s.refresh_cost()?;
         s.refresh_bounds();
         Ok(s)
     }
@@ -368,16 +370,27 @@ impl QpSolver {
     pub fn set_linear_cost(&mut self, g: &[f64]) -> Result<(), QpError> {
         check_len("g", g, self.n)?;
         check_finite("g", g)?;
+        self.g_prev.copy_from_slice(&self.g);
         self.g.copy_from_slice(g);
-        self.refresh_cost();
+        if let Err(e) = self.refresh_cost() {
+            // Leave the solver as it was.
+            std::mem::swap(&mut self.g, &mut self.g_prev);
+            self.refresh_cost().expect("the previous g was accepted");
+            return Err(e);
+        }
         Ok(())
     }
 
     /// Replace the bounds of the rows of `A`.
     pub fn set_bounds(&mut self, lb: &[f64], ub: &[f64]) -> Result<(), QpError> {
-        let (lo, hi) = clean_bounds("lb", "ub", "lb/ub", lb.to_vec(), ub.to_vec(), self.m_a)?;
-        self.lb_out[..self.m_a].copy_from_slice(&lo);
-        self.ub_out[..self.m_a].copy_from_slice(&hi);
+        let m = self.m_a;
+        clean_bounds_into(
+            ("lb", "ub", "lb/ub"),
+            lb,
+            ub,
+            &mut self.lb_out[..m],
+            &mut self.ub_out[..m],
+        )?;
         self.refresh_bounds();
         Ok(())
     }
@@ -391,25 +404,29 @@ impl QpSolver {
                 got: x_lb.len(),
             });
         }
-        let (lo, hi) = clean_bounds(
-            "x_lb",
-            "x_ub",
-            "x_lb/x_ub",
-            x_lb.to_vec(),
-            x_ub.to_vec(),
-            self.n,
+        let m = self.m_a;
+        clean_bounds_into(
+            ("x_lb", "x_ub", "x_lb/x_ub"),
+            x_lb,
+            x_ub,
+            &mut self.lb_out[m..],
+            &mut self.ub_out[m..],
         )?;
-        self.lb_out[self.m_a..].copy_from_slice(&lo);
-        self.ub_out[self.m_a..].copy_from_slice(&hi);
         self.refresh_bounds();
         Ok(())
     }
 
-    fn refresh_cost(&mut self) {
+    /// `p = L^-1 g`, `c = -M p`; refuses a `g` whose image overflows.
+    fn refresh_cost(&mut self) -> Result<(), QpError> {
         self.p.copy_from_slice(&self.g);
         forward_subst(&self.l, &mut self.p);
         for (i, ci) in self.c.iter_mut().enumerate() {
             *ci = -dot(self.mrows.row(i), &self.p);
+        }
+        if self.p.iter().chain(&self.c).all(|x| x.is_finite()) {
+            Ok(())
+        } else {
+            Err(QpError::Overflow { field: "g" })
         }
     }
 
@@ -621,10 +638,15 @@ impl QpSolver {
     }
 
     fn run_main(&mut self) {
-        if let Err(e) = self.run_main_checked() {
-            // The start came from v0 = -p or phase 1: clamped into the
-            // bounds, so the loop cannot refuse it.
-            unreachable!("internal start refused: {e}");
+        // The start came from v0 = -p or phase 1, clamped into the bounds:
+        // the loop refuses it only if it holds a NaN, which magnitudes beyond
+        // double precision produce.
+        if self.run_main_checked().is_err() {
+            self.sol.status = Status::NumericalFailure;
+            self.sol.x.clear();
+            self.sol.objective = f64::NAN;
+            self.sol.iterations = 0;
+            self.sol.active.clear();
         }
     }
 
@@ -665,9 +687,21 @@ impl QpSolver {
             } else {
                 a.multiplier
             };
+            let row = self.ldp_to_out[a.row];
+            // Scaling can make distinct tiny bounds equal: report the side.
+            let side = match a.side {
+                Side::Equal if self.lb_out[row] != self.ub_out[row] => {
+                    if lam >= 0.0 {
+                        Side::Lower
+                    } else {
+                        Side::Upper
+                    }
+                }
+                side => side,
+            };
             self.sol.active.push(ActiveConstraint {
-                row: self.ldp_to_out[a.row],
-                side: a.side,
+                row,
+                side,
                 multiplier: lam * self.inv_norm[a.row],
             });
         }

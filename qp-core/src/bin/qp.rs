@@ -355,6 +355,13 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
     };
     let solve_time_s = t0.elapsed().as_secs_f64();
 
+    if sol.status == Status::NumericalFailure {
+        return Err(
+            "the solve produced a non-finite value; the magnitudes of H, g, A or the \
+                    bounds are too large for double precision"
+                .to_string(),
+        );
+    }
     let infeasible = sol.status == Status::Infeasible;
     let output = if infeasible {
         Output {
