@@ -32,6 +32,8 @@ pub struct Horizon {
     pub zfree: [Vec<f64>; 2],
     /// Absolute unconstrained ZMP, `P_zs x + P_zu U_unc`, per axis.
     pub zunc: [Vec<f64>; 2],
+    /// Scratch: the window's support segments `(first, end, centre)`.
+    segments: Vec<(usize, usize, [f64; 2])>,
 }
 
 impl Horizon {
@@ -50,6 +52,7 @@ impl Horizon {
             inv: vec![[0.0; 4]; n],
             zfree: [vec![0.0; n], vec![0.0; n]],
             zunc: [vec![0.0; n], vec![0.0; n]],
+            segments: Vec::with_capacity(n),
         }
     }
 
@@ -116,31 +119,35 @@ impl Horizon {
     /// Fill the absolute unconstrained ZMP `Z_unc = (P_zs + K_s) x + K_r Z_ref`
     /// (`3N` per axis and `2N` per support in the horizon): all the state
     /// work the structured solver needs, as it runs on absolute row values.
+    ///
+    /// One fused pass: the support segments of the window are found first,
+    /// then each block of `UNC_LANES` samples is built in registers (state
+    /// part, then each segment's `c (P[b] - P[a])`, in segment order, so the
+    /// sums are those of a pass per segment) and stored once.
     pub fn fill_unconstrained_absolute(&mut self, cache: &MpcCache, state: &State) {
         let n = self.n;
-        let [c0, c1, c2] = &cache.zunc_cols;
-        let [x, y] = state;
-        let [ux, uy] = &mut self.zunc;
-        let (c0, c1, c2, ux, uy) = (&c0[..n], &c1[..n], &c2[..n], &mut ux[..n], &mut uy[..n]);
-        for k in 0..n {
-            ux[k] = c0[k] * x[0] + c1[k] * x[1] + c2[k] * x[2];
-            uy[k] = c0[k] * y[0] + c1[k] * y[1] + c2[k] * y[2];
-        }
+        self.segments.clear();
         let mut a = 0;
         while a < n {
             let mut b = a + 1;
             while b < n && self.support[b] == self.support[a] {
                 b += 1;
             }
-            let (cx, cy) = (self.center[0][a], self.center[1][a]);
-            let hi = cache.kr_prefix.row(b);
-            let lo = cache.kr_prefix.row(a);
-            for (((zx, zy), h), l) in ux.iter_mut().zip(uy.iter_mut()).zip(hi).zip(lo) {
-                let w = h - l;
-                *zx += cx * w;
-                *zy += cy * w;
-            }
+            self.segments
+                .push((a, b, [self.center[0][a], self.center[1][a]]));
             a = b;
+        }
+        let [c0, c1, c2] = &cache.zunc_cols;
+        let cols = [&c0[..n], &c1[..n], &c2[..n]];
+        let prefix = cache.kr_prefix.as_slice();
+        let [ux, uy] = &mut self.zunc;
+        let (ux, uy) = (&mut ux[..n], &mut uy[..n]);
+        let full = n - n % UNC_LANES;
+        for k0 in (0..full).step_by(UNC_LANES) {
+            unc_block::<UNC_LANES>(k0, n, cols, prefix, &self.segments, state, ux, uy);
+        }
+        for k0 in full..n {
+            unc_block::<1>(k0, n, cols, prefix, &self.segments, state, ux, uy);
         }
     }
 
@@ -161,4 +168,41 @@ impl Horizon {
         }
         v
     }
+}
+
+/// Samples per register block of [`Horizon::fill_unconstrained_absolute`].
+const UNC_LANES: usize = 4;
+
+/// Samples `k0 .. k0 + L` of `Z_unc`: state part, then the segments in order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn unc_block<const L: usize>(
+    k0: usize,
+    n: usize,
+    cols: [&[f64]; 3],
+    prefix: &[f64],
+    segments: &[(usize, usize, [f64; 2])],
+    state: &State,
+    ux: &mut [f64],
+    uy: &mut [f64],
+) {
+    let [x, y] = state;
+    let (c0, c1, c2) = (
+        &cols[0][k0..k0 + L],
+        &cols[1][k0..k0 + L],
+        &cols[2][k0..k0 + L],
+    );
+    let mut zx: [f64; L] = std::array::from_fn(|i| c0[i] * x[0] + c1[i] * x[1] + c2[i] * x[2]);
+    let mut zy: [f64; L] = std::array::from_fn(|i| c0[i] * y[0] + c1[i] * y[1] + c2[i] * y[2]);
+    for &(a, b, [cx, cy]) in segments {
+        let hi = &prefix[b * n + k0..b * n + k0 + L];
+        let lo = &prefix[a * n + k0..a * n + k0 + L];
+        for i in 0..L {
+            let w = hi[i] - lo[i];
+            zx[i] += cx * w;
+            zy[i] += cy * w;
+        }
+    }
+    ux[k0..k0 + L].copy_from_slice(&zx);
+    uy[k0..k0 + L].copy_from_slice(&zy);
 }

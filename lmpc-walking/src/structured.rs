@@ -18,7 +18,7 @@
 //! | step                               | flops                    |
 //! |------------------------------------|--------------------------|
 //! | eq. 21: two triangular solves      | `m_a^2`                  |
-//! | `G[:, W] lam` ([`WalkingGram::gram_times`]): one pass over row `k_r` of `Gamma` per working row, accumulating both axes | `2 N m_a` |
+//! | `G[:, W] lam` ([`WalkingGram::gram_times`]): row `k_r` of `Gamma` per working row, both axes, rows 4 at a time in registers (`a_x, a_y` stored once per 4 rows) | `2 N m_a` |
 //! | combine per row: `dx a_x[k] + dy a_y[k]` | `2 m`             |
 //! | `M d = c + G[:,W] lam - s`, ratio test, step `s += alpha M d` (the loop) | `~4 m` |
 //! | append the blocking row (eq. 22): `m_a` O(1) Gram entries, forward substitution | `~3 m_a + m_a^2 / 2` |
@@ -30,9 +30,11 @@
 //!
 //! ## Per tick
 //!
-//! [`StructuredMpc::solve`] copies the plan window (`O(N)`), fills the
-//! absolute unconstrained ZMP `Z_unc = (P_zs + K_s) x + K_r Z_ref` (`~12 N`
-//! flops, `K_r Z_ref` by prefix sums per support), and hands the loop the LDP
+//! [`StructuredMpc::solve`] copies the plan window (`O(N)`; the row
+//! coefficients go to the Gram source by a buffer swap, not a second copy),
+//! fills the absolute unconstrained ZMP `Z_unc = (P_zs + K_s) x + K_r Z_ref`
+//! (`~12 N` flops, `K_r Z_ref` by prefix sums per support, one fused pass),
+//! and hands the loop the LDP
 //! in *absolute* row values `D Z`: `c = D Z_unc`, `s0 = D Z0`, bounds straight
 //! from the plan (`4 m` flops). The loop only uses differences of row values
 //! and bounds, so this per-row offset of the paper's `M v = D (Z - Z_free)`
@@ -62,6 +64,9 @@ pub struct WalkingGram {
     sample: Vec<usize>,
     dx: Vec<f64>,
     dy: Vec<f64>,
+    /// Whether row `r` is on sample `r / 2` for every row (the walking
+    /// layout; [`WalkingGram::set_row`] may break it).
+    paired: bool,
     /// Scratch `a_x = Gamma D_x' lam`, `N`.
     ax: Vec<f64>,
     /// Scratch `a_y = Gamma D_y' lam`, `N`.
@@ -81,6 +86,7 @@ impl WalkingGram {
             sample: (0..2 * n).map(|r| r / 2).collect(),
             dx: vec![0.0; 2 * n],
             dy: vec![0.0; 2 * n],
+            paired: true,
             ax: vec![0.0; n],
             ay: vec![0.0; n],
         }
@@ -93,11 +99,27 @@ impl WalkingGram {
         self.dy.copy_from_slice(dy);
     }
 
+    /// Exchange the coefficient buffers with `dx`, `dy` (`2N` each): the
+    /// rows just written there become the source's, in O(1).
+    #[inline]
+    pub fn swap_coefficients(&mut self, dx: &mut Vec<f64>, dy: &mut Vec<f64>) {
+        assert!(dx.len() == self.dx.len() && dy.len() == self.dy.len());
+        std::mem::swap(&mut self.dx, dx);
+        std::mem::swap(&mut self.dy, dy);
+    }
+
+    /// Row coefficients `(dx, dy)`, `2N` each.
+    #[inline]
+    pub fn coefficients(&self) -> (&[f64], &[f64]) {
+        (&self.dx, &self.dy)
+    }
+
     /// Row `r` acts on the ZMP of sample `k` with coefficients `(dx, dy)`.
     #[inline]
     pub fn set_row(&mut self, r: usize, k: usize, dx: f64, dy: f64) {
         debug_assert!(k < self.n);
         self.sample[r] = k;
+        self.paired = self.paired && k == r / 2;
         self.dx[r] = dx;
         self.dy[r] = dy;
     }
@@ -139,31 +161,102 @@ impl GramSource for WalkingGram {
     }
 
     fn cross(&mut self, rows: &[usize], j: usize, out: &mut [f64]) {
+        // Row j's data once; per working row three loads and one gather.
+        let (kj, xj, yj) = (self.sample[j], self.dx[j], self.dy[j]);
+        let n = self.n;
         for (o, &r) in out.iter_mut().zip(rows) {
-            *o = self.entry(r, j);
+            *o = (self.dx[r] * xj + self.dy[r] * yj) * self.gamma[self.sample[r] * n + kj];
         }
     }
 
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
-        // a_x = Gamma (D_x' lam), a_y = Gamma (D_y' lam): one pass over a row
-        // of Gamma per working row (2N flops), both axes at once.
+        // a_x = Gamma (D_x' lam), a_y = Gamma (D_y' lam): 2N flops per working
+        // row, both axes in one pass. The rows are taken `GT_BLOCK` at a time
+        // with the partial sums held in registers, so `a_x, a_y` are loaded
+        // and stored once per block instead of once per row. Each entry still
+        // adds the rows' terms in working-set order (starting from 0.0), so
+        // the result is bit-identical to the row-by-row accumulation.
         let n = self.n;
         let (ax, ay) = (&mut self.ax[..n], &mut self.ay[..n]);
-        ax.iter_mut().for_each(|a| *a = 0.0);
-        ay.iter_mut().for_each(|a| *a = 0.0);
-        for (&r, &l) in rows.iter().zip(lam) {
-            let (wx, wy) = (l * self.dx[r], l * self.dy[r]);
-            let k = self.sample[r];
-            let g = &self.gamma[k * n..(k + 1) * n];
-            for ((x, y), &gk) in ax.iter_mut().zip(ay.iter_mut()).zip(g) {
-                *x += wx * gk;
-                *y += wy * gk;
+        let k = rows.len().min(lam.len());
+        let (rows, lam) = (&rows[..k], &lam[..k]);
+        let mut first = true;
+        let mut b = 0;
+        while b < k {
+            let len = (k - b).min(GT_BLOCK);
+            let mut g: [&[f64]; GT_BLOCK] = [&[]; GT_BLOCK];
+            let (mut wx, mut wy) = ([0.0; GT_BLOCK], [0.0; GT_BLOCK]);
+            for j in 0..len {
+                let (r, l) = (rows[b + j], lam[b + j]);
+                let s = self.sample[r];
+                g[j] = &self.gamma[s * n..(s + 1) * n];
+                wx[j] = l * self.dx[r];
+                wy[j] = l * self.dy[r];
+            }
+            match len {
+                1 => accumulate::<1>(ax, ay, &g, &wx, &wy, first),
+                2 => accumulate::<2>(ax, ay, &g, &wx, &wy, first),
+                3 => accumulate::<3>(ax, ay, &g, &wx, &wy, first),
+                _ => accumulate::<GT_BLOCK>(ax, ay, &g, &wx, &wy, first),
+            }
+            first = false;
+            b += len;
+        }
+        if first {
+            ax.fill(0.0);
+            ay.fill(0.0);
+        }
+        // out_r = dx_r a_x[k_r] + dy_r a_y[k_r]: 2m flops.
+        let m = self.sample.len();
+        let out = &mut out[..m];
+        if self.paired {
+            // Rows 2k, 2k + 1 on sample k: a contiguous pass, no gather.
+            let (dx, dy) = (&self.dx[..m], &self.dy[..m]);
+            for ((((o, dx), dy), &x), &y) in out
+                .chunks_exact_mut(2)
+                .zip(dx.chunks_exact(2))
+                .zip(dy.chunks_exact(2))
+                .zip(ax.iter())
+                .zip(ay.iter())
+            {
+                o[0] = dx[0] * x + dy[0] * y;
+                o[1] = dx[1] * x + dy[1] * y;
+            }
+        } else {
+            for (((o, &k), &dx), &dy) in
+                out.iter_mut().zip(&self.sample).zip(&self.dx).zip(&self.dy)
+            {
+                *o = dx * ax[k] + dy * ay[k];
             }
         }
-        // out_i = dx_i a_x[k_i] + dy_i a_y[k_i]: 2m flops.
-        for (((o, &k), &dx), &dy) in out.iter_mut().zip(&self.sample).zip(&self.dx).zip(&self.dy) {
-            *o = dx * ax[k] + dy * ay[k];
+    }
+}
+
+/// Working rows per register block of [`WalkingGram::gram_times`].
+const GT_BLOCK: usize = 4;
+
+/// `a_x += sum_j wx[j] g[j]`, `a_y += sum_j wy[j] g[j]` over the first `B`
+/// rows of a block (from zero if `first`), terms added in order `j = 0..B`.
+#[inline(always)]
+fn accumulate<const B: usize>(
+    ax: &mut [f64],
+    ay: &mut [f64],
+    g: &[&[f64]; GT_BLOCK],
+    wx: &[f64; GT_BLOCK],
+    wy: &[f64; GT_BLOCK],
+    first: bool,
+) {
+    let n = ax.len().min(ay.len());
+    let (ax, ay) = (&mut ax[..n], &mut ay[..n]);
+    let g: [&[f64]; B] = std::array::from_fn(|j| &g[j][..n]);
+    for i in 0..n {
+        let (mut x, mut y) = if first { (0.0, 0.0) } else { (ax[i], ay[i]) };
+        for j in 0..B {
+            x += wx[j] * g[j][i];
+            y += wy[j] * g[j][i];
         }
+        ax[i] = x;
+        ay[i] = y;
     }
 }
 
@@ -246,6 +339,9 @@ pub struct StructuredMpc {
     /// State of the last solve (the free response is filled lazily from it).
     state: State,
     free_valid: bool,
+    /// Whether the row coefficients of the last solve live in the Gram
+    /// source only (`hz.dx`, `hz.dy` stale until `horizon` restores them).
+    rows_in_source: bool,
     /// Start ZMP trajectory (absolute).
     z0: [Vec<f64>; 2],
     /// Solution ZMP trajectory (absolute), valid if `z_full`.
@@ -272,6 +368,7 @@ impl StructuredMpc {
             s0: vec![0.0; m],
             state: [[0.0; 3]; 2],
             free_valid: false,
+            rows_in_source: false,
             z0: [vec![0.0; n], vec![0.0; n]],
             z: [vec![0.0; n], vec![0.0; n]],
             z_full: false,
@@ -305,6 +402,12 @@ impl StructuredMpc {
     }
 
     fn ensure_free(&mut self) {
+        if self.rows_in_source {
+            let (dx, dy) = self.backend.source().coefficients();
+            self.hz.dx.copy_from_slice(dx);
+            self.hz.dy.copy_from_slice(dy);
+            self.rows_in_source = false;
+        }
         if !self.free_valid {
             self.hz.fill_free(&self.cache, &self.state);
             self.free_valid = true;
@@ -358,22 +461,32 @@ impl StructuredMpc {
             self.warm.clear();
         }
 
-        // Rows into the Gram source; LDP data in absolute row values D Z
-        // (bounds straight from the plan, no per-tick work): O(m).
-        let hz = &self.hz;
-        self.backend.source_mut().set_coefficients(&hz.dx, &hz.dy);
+        // Rows into the Gram source (a buffer swap, no copy: the horizon's
+        // row coefficients are restored on demand by `horizon`); LDP data in
+        // absolute row values D Z (bounds straight from the plan, no per-tick
+        // work): O(m), one pass over the 2-row blocks.
+        let hz = &mut self.hz;
+        let src = self.backend.source_mut();
+        src.swap_coefficients(&mut hz.dx, &mut hz.dy);
+        self.rows_in_source = true;
         {
+            let (dx, dy) = src.coefficients();
             let (c, s0) = (&mut self.c[..m], &mut self.s0[..m]);
-            let (dx, dy) = (&hz.dx[..m], &hz.dy[..m]);
-            let (ux, uy) = (&hz.zunc[0][..n], &hz.zunc[1][..n]);
-            let (z0x, z0y) = (&self.z0[0][..n], &self.z0[1][..n]);
-            for k in 0..n {
-                let (ux, uy, ex, ey) = (ux[k], uy[k], z0x[k], z0y[k]);
-                for r in 2 * k..2 * k + 2 {
-                    let (a, b) = (dx[r], dy[r]);
-                    c[r] = a * ux + b * uy;
-                    s0[r] = a * ex + b * ey;
-                }
+            let (dx, dy) = (&dx[..m], &dy[..m]);
+            let unc = hz.zunc[0][..n].iter().zip(&hz.zunc[1][..n]);
+            let start = self.z0[0][..n].iter().zip(&self.z0[1][..n]);
+            for (((((c, s0), a), b), (&ux, &uy)), (&ex, &ey)) in c
+                .chunks_exact_mut(2)
+                .zip(s0.chunks_exact_mut(2))
+                .zip(dx.chunks_exact(2))
+                .zip(dy.chunks_exact(2))
+                .zip(unc)
+                .zip(start)
+            {
+                c[0] = a[0] * ux + b[0] * uy;
+                c[1] = a[1] * ux + b[1] * uy;
+                s0[0] = a[0] * ex + b[0] * ey;
+                s0[1] = a[1] * ex + b[1] * ey;
             }
         }
         let ldp = Ldp {

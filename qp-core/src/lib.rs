@@ -52,3 +52,8 @@ pub use active_set::{Mode, Settings, Side, Status};
 pub use backend::RowMatrix;
 pub use problem::{QpError, QpProblem};
 pub use solver::{ActiveConstraint, BackendKind, QpSolver, Solution};
+
+/// The examples of the workspace README, compiled as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+mod readme_doctests {}
