@@ -1,0 +1,443 @@
+//! The walking benchmarks: the QP sequence of `lmpc-walking simulate`'s
+//! closed loops, per variant, and the scaling of the structured solver
+//! with the horizon `N`.
+//!
+//! A [`WalkLoop`] is one variant's closed loop exactly as `simulate` runs it
+//! (`lmpc_walking::sim::run_variant`): per tick, the scenario's pushes, one
+//! solve from the current state (the timed online work, state in, first jerk
+//! out), then the LIPM stepped with the first jerk. The untimed diagnostics
+//! of `simulate` (exact reference solve, sub-optimality) are left out; the
+//! closed-loop ZMP is checked against the support after every tick.
+
+use lmpc_walking::cache::{MpcCache, State};
+use lmpc_walking::dense::{CholeskyMpc, GramSchmidtMpc};
+use lmpc_walking::plan::PlanTable;
+use lmpc_walking::reference::ClarabelMpc;
+use lmpc_walking::sim::{cache_for, Scenario, Variant};
+use lmpc_walking::structured::{SolveOptions, Start, StructuredMpc, TickOutput};
+use qp_core::Mode;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Horizons of the scaling sweep (`m = 2N` rows, `n = 2N` variables).
+pub const SCALING_HORIZONS: [usize; 5] = [16, 32, 75, 150, 300];
+
+/// The solvers of the scaling sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScalingSolver {
+    /// `structured-warm-exact`.
+    StructuredWarmExact,
+    /// `structured-cold-exact`.
+    StructuredColdExact,
+    /// Dense Cholesky (qp-core's `GramCholesky<DenseRows>` on `M = D
+    /// blockdiag(R, R)` rebuilt per tick), cold start, exact mode: the same
+    /// QP and answer as the structured exact variants.
+    CholeskyColdExact,
+}
+
+impl ScalingSolver {
+    /// All three, in table order.
+    pub const ALL: [ScalingSolver; 3] = [
+        ScalingSolver::StructuredWarmExact,
+        ScalingSolver::StructuredColdExact,
+        ScalingSolver::CholeskyColdExact,
+    ];
+
+    /// Name in tables and bench ids.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScalingSolver::StructuredWarmExact => "structured-warm-exact",
+            ScalingSolver::StructuredColdExact => "structured-cold-exact",
+            ScalingSolver::CholeskyColdExact => "cholesky-cold-exact",
+        }
+    }
+}
+
+/// One solver of the walking MPC, any variant.
+#[derive(Clone)]
+pub enum WalkSolver {
+    /// The structured Gram backend.
+    Structured(StructuredMpc),
+    /// Dense Cholesky.
+    Cholesky(CholeskyMpc),
+    /// Dense Gram-Schmidt.
+    GramSchmidt(GramSchmidtMpc),
+    /// clarabel (setup and solve per QP).
+    Clarabel(ClarabelMpc),
+}
+
+impl WalkSolver {
+    /// The solver `simulate` runs for `variant`.
+    pub fn for_variant(variant: Variant, cache: &Arc<MpcCache>) -> WalkSolver {
+        let cache = cache.clone();
+        match (variant, variant.options()) {
+            (_, None) => WalkSolver::Clarabel(ClarabelMpc::new(cache)),
+            (Variant::CholeskyColdAddOnly | Variant::CholeskyWarm2Iter, Some(o)) => {
+                WalkSolver::Cholesky(CholeskyMpc::new(cache, o))
+            }
+            (Variant::GramSchmidtColdAddOnly, Some(o)) => {
+                WalkSolver::GramSchmidt(GramSchmidtMpc::new(cache, o))
+            }
+            (_, Some(o)) => WalkSolver::Structured(StructuredMpc::new(cache, o)),
+        }
+    }
+
+    /// The solver of a scaling row.
+    pub fn for_scaling(which: ScalingSolver, cache: &Arc<MpcCache>) -> WalkSolver {
+        let exact = |start| SolveOptions {
+            start,
+            mode: Mode::Exact,
+            max_iter: None,
+        };
+        let cache = cache.clone();
+        match which {
+            ScalingSolver::StructuredWarmExact => {
+                WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Warm)))
+            }
+            ScalingSolver::StructuredColdExact => {
+                WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Cold)))
+            }
+            ScalingSolver::CholeskyColdExact => {
+                WalkSolver::Cholesky(CholeskyMpc::new(cache, exact(Start::Cold)))
+            }
+        }
+    }
+
+    /// Solve tick `tick` from `state`.
+    #[inline]
+    pub fn solve(
+        &mut self,
+        table: &PlanTable,
+        tick: usize,
+        state: &State,
+    ) -> Result<TickOutput, String> {
+        match self {
+            WalkSolver::Structured(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
+            WalkSolver::Cholesky(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
+            WalkSolver::GramSchmidt(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
+            WalkSolver::Clarabel(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
+        }
+    }
+}
+
+/// One variant's closed loop over a scenario, one tick per call.
+pub struct WalkLoop {
+    /// The scenario.
+    pub scn: Scenario,
+    cache: Arc<MpcCache>,
+    table: PlanTable,
+    solver: WalkSolver,
+    fresh: WalkSolver,
+    state: State,
+    tick: usize,
+    pushes_done: Vec<bool>,
+    /// Largest closed-loop ZMP violation seen, m.
+    pub zmp_violation: f64,
+    /// First time the capture point left the support by more than the
+    /// scenario's fall margin (`simulate` stops a variant there; this loop
+    /// carries on), s.
+    pub fell_at: Option<f64>,
+}
+
+/// What one tick did.
+#[derive(Debug, Clone, Copy)]
+pub struct TickSample {
+    /// The tick.
+    pub tick: usize,
+    /// State in to first jerk out, s.
+    pub seconds: f64,
+    /// The solver's report.
+    pub out: TickOutput,
+    /// The state the QP was solved from.
+    pub state: State,
+}
+
+impl WalkLoop {
+    /// A loop of `solver` over `scn` (cache and plan table built here).
+    pub fn new(scn: Scenario, make: impl FnOnce(&Arc<MpcCache>) -> WalkSolver) -> WalkLoop {
+        let cache = cache_for(&scn).expect("valid scenario");
+        let table = scn.table();
+        let solver = make(&cache);
+        WalkLoop {
+            pushes_done: vec![false; scn.pushes.len()],
+            fresh: solver.clone(),
+            solver,
+            cache,
+            table,
+            scn,
+            state: [[0.0; 3]; 2],
+            tick: 0,
+            zmp_violation: 0.0,
+            fell_at: None,
+        }
+    }
+
+    /// The loop of a `simulate` variant.
+    pub fn variant(scn: Scenario, variant: Variant) -> WalkLoop {
+        WalkLoop::new(scn, |c| WalkSolver::for_variant(variant, c))
+    }
+
+    /// The loop of a scaling solver.
+    pub fn scaling(scn: Scenario, which: ScalingSolver) -> WalkLoop {
+        WalkLoop::new(scn, |c| WalkSolver::for_scaling(which, c))
+    }
+
+    /// Number of QPs in a full run.
+    pub fn ticks(&self) -> usize {
+        self.scn.ticks()
+    }
+
+    /// The cache (for `n`, `m`).
+    pub fn cache(&self) -> &MpcCache {
+        &self.cache
+    }
+
+    /// Back to tick 0, initial state, a fresh solver (no warm start).
+    pub fn restart(&mut self) {
+        self.solver = self.fresh.clone();
+        self.state = [[0.0; 3]; 2];
+        self.tick = 0;
+        self.pushes_done.iter_mut().for_each(|d| *d = false);
+    }
+
+    /// Run the next tick (restarting after the last one): pushes, the timed
+    /// solve, then the LIPM step with the first jerk. Panics on a solver
+    /// error or a closed-loop ZMP outside the support by more than 1e-9 m.
+    pub fn step(&mut self) -> TickSample {
+        if self.tick >= self.ticks() {
+            self.restart();
+        }
+        let tick = self.tick;
+        let period = self.cache.lipm.period;
+        let t = tick as f64 * period;
+        for (p, done) in self.scn.pushes.iter().zip(self.pushes_done.iter_mut()) {
+            if !*done && t + 1e-9 >= p.time {
+                self.state[0][1] += p.dv[0];
+                self.state[1][1] += p.dv[1];
+                *done = true;
+            }
+        }
+        let state = self.state;
+        let started = Instant::now();
+        let out = self.solver.solve(&self.table, tick, &state);
+        let seconds = started.elapsed().as_secs_f64();
+        let out = out.unwrap_or_else(|e| panic!("tick {tick}: {e}"));
+        let lipm = self.cache.lipm;
+        for ax in 0..2 {
+            self.state[ax] = lipm.step(&self.state[ax], out.jerk[ax]);
+        }
+        let zmp = [lipm.zmp(&self.state[0]), lipm.zmp(&self.state[1])];
+        let v = self.table.rows_at(tick + 1).violation(zmp);
+        assert!(
+            v <= 1e-9,
+            "tick {tick}: closed-loop ZMP outside the support by {v:e}"
+        );
+        self.zmp_violation = self.zmp_violation.max(v);
+        let cp = [
+            lipm.capture_point(&self.state[0]),
+            lipm.capture_point(&self.state[1]),
+        ];
+        let margin = self.table.support_at_sample(tick + 1).distance_outside(cp);
+        if self.fell_at.is_none() && margin > self.scn.fall_margin {
+            self.fell_at = Some(t + period);
+        }
+        self.tick += 1;
+        TickSample {
+            tick,
+            seconds,
+            out,
+            state,
+        }
+    }
+
+    /// Solve tick `tick` from `state` with this loop's solver, timed,
+    /// without touching the loop (for clarabel on a subset of another
+    /// loop's QPs).
+    pub fn solve_at(&mut self, tick: usize, state: &State) -> (f64, TickOutput) {
+        let started = Instant::now();
+        let out = self.solver.solve(&self.table, tick, state);
+        let seconds = started.elapsed().as_secs_f64();
+        (seconds, out.unwrap_or_else(|e| panic!("tick {tick}: {e}")))
+    }
+}
+
+/// Per-QP statistics of a run.
+#[derive(Debug, Clone, Copy)]
+pub struct RunStats {
+    /// QPs timed.
+    pub count: usize,
+    /// Median, s.
+    pub median: f64,
+    /// Mean, s.
+    pub mean: f64,
+    /// 99th percentile (nearest rank), s.
+    pub p99: f64,
+    /// Maximum, s.
+    pub max: f64,
+    /// Mean iterations.
+    pub iterations: f64,
+    /// Mean active-set size.
+    pub active: f64,
+}
+
+impl RunStats {
+    /// From per-QP times and outputs.
+    pub fn new(samples: &[(f64, TickOutput)]) -> RunStats {
+        let mut t: Vec<f64> = samples.iter().map(|s| s.0).collect();
+        t.sort_by(|a, b| a.total_cmp(b));
+        let count = t.len();
+        let k = count.max(1) as f64;
+        let rank = |q: f64| t[((q * count as f64).ceil() as usize).clamp(1, count) - 1];
+        RunStats {
+            count,
+            median: crate::median(&t),
+            mean: t.iter().sum::<f64>() / k,
+            p99: rank(0.99),
+            max: *t.last().unwrap_or(&f64::NAN),
+            iterations: samples.iter().map(|s| s.1.iterations as f64).sum::<f64>() / k,
+            active: samples.iter().map(|s| s.1.active as f64).sum::<f64>() / k,
+        }
+    }
+}
+
+/// A whole closed loop, after an untimed pass over its first `warmup` ticks
+/// (then restarted from scratch): per-QP samples, the largest closed-loop
+/// ZMP violation and the fall time, if any.
+pub fn run_loop(mut lp: WalkLoop, warmup: usize) -> (Vec<(f64, TickOutput)>, f64, Option<f64>) {
+    for _ in 0..warmup.min(lp.ticks()) {
+        lp.step();
+    }
+    lp.restart();
+    lp.fell_at = None;
+    let samples = (0..lp.ticks())
+        .map(|_| {
+            let s = lp.step();
+            (s.seconds, s.out)
+        })
+        .collect();
+    (samples, lp.zmp_violation, lp.fell_at)
+}
+
+/// clarabel on every `every`-th QP of the `structured-cold-exact` loop of
+/// `scn` (the same QPs, states included, as the exact variant's loop).
+pub fn clarabel_subset(scn: &Scenario, every: usize) -> Vec<(f64, TickOutput)> {
+    let mut exact = WalkLoop::variant(scn.clone(), Variant::StructuredColdExact);
+    let mut clar = WalkLoop::variant(scn.clone(), Variant::Clarabel);
+    let mut out = Vec::new();
+    for _ in 0..exact.ticks() {
+        let s = exact.step();
+        if s.tick.is_multiple_of(every.max(1)) {
+            let (secs, o) = clar.solve_at(s.tick, &s.state);
+            // Same QP: the same first jerk, to the reference's accuracy.
+            for ax in 0..2 {
+                let d = (o.jerk[ax] - s.out.jerk[ax]).abs();
+                assert!(
+                    d <= 1e-4 * (1.0 + s.out.jerk[ax].abs()),
+                    "tick {}: clarabel jerk {:?} vs exact {:?}",
+                    s.tick,
+                    o.jerk,
+                    s.out.jerk
+                );
+            }
+            out.push((secs, o));
+        }
+    }
+    out
+}
+
+/// Least-squares slope of `log y` against `log x`.
+pub fn loglog_slope(points: &[(f64, f64)]) -> f64 {
+    let pts: Vec<(f64, f64)> = points.iter().map(|(x, y)| (x.ln(), y.ln())).collect();
+    let k = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / k;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / k;
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    sxy / sxx
+}
+
+/// The scenario of a scaling row: the default walk (T = 20 ms, turning
+/// steps, push at 3 s) with horizon `n`, over `duration` s.
+pub fn scaling_scenario(n: usize, duration: f64) -> Scenario {
+    let default = Scenario::default_walk();
+    let mut scn = Scenario::walk(n, default.lipm.period, duration, 0.1);
+    scn.pushes = default.pushes;
+    scn
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lmpc_walking::sim::{run_variant, Timing};
+
+    #[test]
+    fn loglog_slope_recovers_exponents() {
+        let pts: Vec<(f64, f64)> = [16.0, 32.0, 75.0, 150.0, 300.0]
+            .iter()
+            .map(|&n: &f64| (n, 3e-7 * n.powf(1.3)))
+            .collect();
+        assert!((loglog_slope(&pts) - 1.3).abs() < 1e-12);
+        let flat: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, 2.0)).collect();
+        assert!(loglog_slope(&flat).abs() < 1e-12);
+    }
+
+    #[test]
+    fn walk_loop_matches_simulate() {
+        // The bench loop must be the loop `simulate` runs: the same jerks,
+        // iterations and active sets tick by tick, push included.
+        // (A horizon of 20 samples falls at 2.2 s: too short to walk.)
+        let scn = Scenario::walk(50, 0.02, 3.4, 0.1);
+        assert_eq!(scn.pushes[0].time, 3.0);
+        let cache = cache_for(&scn).unwrap();
+        let table = scn.table();
+        for v in [
+            Variant::StructuredWarmExact,
+            Variant::CholeskyWarm2Iter,
+            Variant::GramSchmidtColdAddOnly,
+        ] {
+            let timing = Timing {
+                repeats: 1,
+                reference_repeats: 1,
+            };
+            let (run, _) = run_variant(&scn, &cache, &table, v, None, timing, |_| {});
+            assert!(
+                run.error.is_none() && run.fell_at.is_none(),
+                "{v:?}: {:?} {:?}",
+                run.error,
+                run.fell_at
+            );
+            let mut lp = WalkLoop::variant(scn.clone(), v);
+            assert_eq!(lp.ticks(), run.records.len());
+            for rec in &run.records {
+                let s = lp.step();
+                assert_eq!(s.tick, rec.tick);
+                assert_eq!(s.out.jerk, rec.jerk, "{v:?} tick {}", rec.tick);
+                assert_eq!(s.out.iterations, rec.iterations);
+                assert_eq!(s.out.active, rec.active);
+            }
+            // And it starts over, from scratch, after the last tick.
+            let again = lp.step();
+            assert_eq!(again.tick, 0);
+            assert_eq!(again.out.jerk, run.records[0].jerk);
+        }
+    }
+
+    #[test]
+    fn clarabel_subset_agrees_with_the_exact_loop() {
+        let scn = Scenario::walk(16, 0.02, 0.4, 0.1);
+        let s = clarabel_subset(&scn, 5);
+        assert_eq!(s.len(), 4);
+        let stats = RunStats::new(&s);
+        assert!(stats.iterations >= 3.0, "{stats:?}");
+    }
+
+    #[test]
+    fn scaling_scenarios_have_m_2n() {
+        for n in SCALING_HORIZONS {
+            let scn = scaling_scenario(n, 0.1);
+            let lp = WalkLoop::scaling(scn, ScalingSolver::StructuredWarmExact);
+            assert_eq!(lp.cache().num_rows(), 2 * n);
+            assert_eq!(lp.cache().num_vars(), 2 * n);
+        }
+    }
+}

@@ -1,0 +1,726 @@
+//! The oracle: what every solve of a fuzzed QP must satisfy.
+//!
+//! Tolerances are scaled the way the solver scales its own problem: in the
+//! LDP variable `v = L'x` (`H = L L'`), where a row `a` has length
+//! `||a||_{H^-1} = ||L^-1 a||`. A bound violation `viol` of row `a` is
+//! accepted if `viol <= 1e-7 (||a||_{H^-1} + |b| + sum_j |a_j x_j|)`
+//! (the solver works to 1e-9 of that); stationarity is checked as
+//! `||v + p - sum_i lam_i L^-1 a_i|| <= 1e-7 (||v|| + ||p|| + sum_i |lam_i|
+//! ||a_i||_{H^-1})`, and a wrongly signed multiplier counts by its weight
+//! `|lam_i| ||a_i||_{H^-1}` against the same scale.
+
+use crate::{Built, Raw};
+use qp_core::{
+    ActiveConstraint, BackendKind, Mode, QpError, QpProblem, QpSolver, Side, Solution, Status,
+};
+
+/// Relative tolerance of the checks.
+pub const TOL: f64 = 1e-7;
+/// Relative tolerance when two answers' objectives are compared.
+pub const OBJ_TOL: f64 = 1e-6;
+
+/// What the fuzz input adds to the QP: limits and starts.
+#[derive(Debug, Clone, Default)]
+pub struct Extra {
+    /// Iteration limit for every solve.
+    pub max_iter: Option<usize>,
+    /// A start point (arbitrary: may be infeasible, non-finite, wrong length).
+    pub x0: Vec<f64>,
+    /// A warm-start set: (row, side byte: 0 lower, 1 upper, 2 equal).
+    pub warm: Vec<(usize, u8)>,
+    /// A new linear cost to solve for after the first round.
+    pub new_g: Option<Vec<f64>>,
+    /// A point known to satisfy every constraint (the QP was built around it).
+    pub feasible_point: Option<Vec<f64>>,
+}
+
+/// The backends, in the order they are run.
+pub const BACKENDS: [BackendKind; 3] = [
+    BackendKind::Cholesky,
+    BackendKind::GramSchmidt,
+    BackendKind::Gram,
+];
+
+/// `H = L L'` and the norms the tolerances use.
+pub struct Metric {
+    n: usize,
+    l: Vec<f64>,
+}
+
+impl Metric {
+    /// Own Cholesky of `H` with the library's pivot test (`l_ii^2 >
+    /// 1e-14 h_ii`); `None` where it fails (the checks that need it are
+    /// then skipped).
+    pub fn new(qp: &QpProblem) -> Option<Metric> {
+        let n = qp.n();
+        let h = qp.h();
+        let mut l = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..=i {
+                let mut s = h.row(i)[j];
+                for k in 0..j {
+                    s -= l[i * n + k] * l[j * n + k];
+                }
+                if i == j {
+                    if s.is_nan() || s <= 1e-14 * h.row(i)[i].abs() || !s.is_finite() {
+                        return None;
+                    }
+                    l[i * n + i] = s.sqrt();
+                } else {
+                    l[i * n + j] = s / l[j * n + j];
+                }
+            }
+        }
+        l.iter().all(|x| x.is_finite()).then_some(Metric { n, l })
+    }
+
+    /// `L^-1 a`.
+    pub fn solve_l(&self, a: &[f64]) -> Vec<f64> {
+        let n = self.n;
+        let mut x = a.to_vec();
+        for i in 0..n {
+            let s: f64 = (0..i).map(|k| self.l[i * n + k] * x[k]).sum();
+            x[i] = (x[i] - s) / self.l[i * n + i];
+        }
+        x
+    }
+
+    /// `L' x`.
+    pub fn lt_times(&self, x: &[f64]) -> Vec<f64> {
+        let n = self.n;
+        (0..n)
+            .map(|i| (i..n).map(|j| self.l[j * n + i] * x[j]).sum())
+            .collect()
+    }
+
+    /// The smallest pivot squared over the largest diagonal of `H`: a cheap
+    /// lower estimate of how definite `H` is.
+    pub fn definiteness(&self) -> f64 {
+        let n = self.n;
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for i in 0..n {
+            let d = self.l[i * n + i] * self.l[i * n + i];
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+        lo / hi.max(f64::MIN_POSITIVE)
+    }
+}
+
+fn norm(x: &[f64]) -> f64 {
+    // Scaled to avoid overflow on huge entries.
+    let s = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if s == 0.0 || !s.is_finite() {
+        return s;
+    }
+    s * x.iter().map(|v| (v / s) * (v / s)).sum::<f64>().sqrt()
+}
+
+/// The constraint rows of a QP in the output numbering: rows of `A`, then
+/// simple bounds as unit rows.
+pub struct Rows {
+    /// Each row's coefficients, lower and upper bound (cleaned: infinities).
+    pub rows: Vec<(Vec<f64>, f64, f64)>,
+}
+
+impl Rows {
+    /// From the problem.
+    pub fn new(qp: &QpProblem) -> Rows {
+        let n = qp.n();
+        let mut rows = Vec::new();
+        for i in 0..qp.m() {
+            rows.push((qp.a().row(i).to_vec(), qp.lb()[i], qp.ub()[i]));
+        }
+        if let (Some(lo), Some(hi)) = (qp.x_lb(), qp.x_ub()) {
+            for j in 0..n {
+                let mut e = vec![0.0; n];
+                e[j] = 1.0;
+                rows.push((e, lo[j], hi[j]));
+            }
+        }
+        Rows { rows }
+    }
+}
+
+/// Scale of a row's feasibility tolerance at `x` for bound `b`.
+fn row_scale(a: &[f64], x: &[f64], b: f64, hnorm: f64) -> f64 {
+    let ax: f64 = a.iter().zip(x).map(|(u, v)| (u * v).abs()).sum();
+    hnorm + if b.is_finite() { b.abs() } else { 0.0 } + ax
+}
+
+/// The largest scaled violation of any row at `x` (0 when feasible).
+pub fn worst_violation(rows: &Rows, metric: Option<&Metric>, x: &[f64]) -> (f64, usize) {
+    let mut worst = (0.0f64, usize::MAX);
+    for (r, (a, lo, hi)) in rows.rows.iter().enumerate() {
+        let ax: f64 = a.iter().zip(x).map(|(u, v)| u * v).sum();
+        let hn = metric.map_or(0.0, |m| norm(&m.solve_l(a)));
+        for (viol, b) in [(lo - ax, *lo), (ax - hi, *hi)] {
+            if !b.is_finite() {
+                continue;
+            }
+            let scale = row_scale(a, x, b, hn).max(f64::MIN_POSITIVE);
+            let rel = if viol.is_nan() {
+                f64::INFINITY
+            } else {
+                viol / scale
+            };
+            if rel > worst.0 {
+                worst = (rel, r);
+            }
+        }
+    }
+    worst
+}
+
+/// The KKT conditions of an exact-mode answer, scaled as the module says.
+pub fn kkt(
+    qp: &QpProblem,
+    rows: &Rows,
+    metric: &Metric,
+    x: &[f64],
+    active: &[ActiveConstraint],
+) -> Result<(), String> {
+    let (viol, r) = worst_violation(rows, Some(metric), x);
+    if viol > TOL {
+        return Err(format!(
+            "infeasible answer: row {r} violated by {viol:e} (scaled)"
+        ));
+    }
+    let v = metric.lt_times(x);
+    let p = metric.solve_l(qp.g());
+    let mut res: Vec<f64> = v.iter().zip(&p).map(|(a, b)| a + b).collect();
+    let mut scale = norm(&v) + norm(&p);
+    let mut weights = Vec::with_capacity(active.len());
+    for c in active {
+        let Some((a, lo, hi)) = rows.rows.get(c.row) else {
+            return Err(format!("active row {} does not exist", c.row));
+        };
+        if !c.multiplier.is_finite() {
+            return Err(format!("multiplier of row {} is {}", c.row, c.multiplier));
+        }
+        let ma = metric.solve_l(a);
+        let w = c.multiplier.abs() * norm(&ma);
+        scale += w;
+        weights.push(w);
+        for (ri, mi) in res.iter_mut().zip(&ma) {
+            *ri -= c.multiplier * mi;
+        }
+        let b = match c.side {
+            Side::Lower => *lo,
+            Side::Upper => *hi,
+            Side::Equal => {
+                if lo != hi {
+                    return Err(format!("row {} held as equal but {lo} != {hi}", c.row));
+                }
+                *lo
+            }
+        };
+        if !b.is_finite() {
+            return Err(format!("row {} held at an infinite bound", c.row));
+        }
+        let ax: f64 = a.iter().zip(x).map(|(u, v)| u * v).sum();
+        let tol = TOL * row_scale(a, x, b, norm(&ma));
+        if (ax - b).abs() > tol.max(f64::MIN_POSITIVE) {
+            return Err(format!(
+                "active row {} not at its bound: a x = {ax:e}, bound {b:e}",
+                c.row
+            ));
+        }
+    }
+    let tiny = f64::MIN_POSITIVE;
+    let stat = norm(&res);
+    if stat.is_nan() || stat > TOL * scale + tiny {
+        return Err(format!(
+            "stationarity residual {stat:e} against scale {scale:e}"
+        ));
+    }
+    for (c, w) in active.iter().zip(&weights) {
+        let wrong = match c.side {
+            Side::Lower => c.multiplier < 0.0,
+            Side::Upper => c.multiplier > 0.0,
+            Side::Equal => false,
+        };
+        if wrong && *w > TOL * scale + tiny {
+            return Err(format!(
+                "row {} at its {:?} bound has multiplier {:e} (weight {w:e}, scale {scale:e})",
+                c.row, c.side, c.multiplier
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Scale of objective comparisons: `(||v|| + ||p||)^2`.
+fn obj_scale(qp: &QpProblem, metric: &Metric, x: &[f64]) -> f64 {
+    let v = metric.lt_times(x);
+    let p = metric.solve_l(qp.g());
+    let s = norm(&v) + norm(&p);
+    s * s
+}
+
+fn side_of(b: u8) -> Side {
+    match b % 3 {
+        0 => Side::Lower,
+        1 => Side::Upper,
+        _ => Side::Equal,
+    }
+}
+
+/// A refusal must be true of the data it refused.
+pub fn check_refusal(raw: &Raw, e: &QpError) {
+    let msg = e.to_string();
+    assert!(
+        !msg.is_empty() && !msg.contains('\n'),
+        "error message must be one line: {msg:?}"
+    );
+    let n = raw.n;
+    match e {
+        QpError::Dimension {
+            field,
+            expected,
+            got,
+        } => {
+            let len = match *field {
+                "g" => raw.g.len(),
+                "lb" => raw.lb.len(),
+                "ub" => raw.ub.len(),
+                "x_lb" => raw.bounds.as_ref().map_or(0, |b| b.0.len()),
+                "x_ub" => raw.bounds.as_ref().map_or(0, |b| b.1.len()),
+                other => panic!("unexpected Dimension field {other}: {e:?}"),
+            };
+            let want = if matches!(*field, "lb" | "ub") {
+                raw.m
+            } else {
+                n
+            };
+            assert!(
+                *got == len && *expected == want && len != want,
+                "untrue Dimension error {e:?}"
+            );
+        }
+        QpError::NonFinite { field, row, col } => {
+            let bad = match *field {
+                "H" => !raw.h[row * n + col].is_finite(),
+                "g" => !raw.g[*row].is_finite(),
+                "A" => !raw.a[row * n + col].is_finite(),
+                "lb" => raw.lb[*row].is_nan(),
+                "ub" => raw.ub[*row].is_nan(),
+                "x_lb" => raw.bounds.as_ref().is_some_and(|b| b.0[*row].is_nan()),
+                "x_ub" => raw.bounds.as_ref().is_some_and(|b| b.1[*row].is_nan()),
+                other => panic!("unexpected NonFinite field {other}: {e:?}"),
+            };
+            assert!(bad, "untrue NonFinite error {e:?}");
+        }
+        QpError::NotSymmetric { row, col } => {
+            let (a, b) = (raw.h[row * n + col], raw.h[col * n + row]);
+            assert!(a != b, "untrue NotSymmetric error {e:?}: {a} == {b}");
+        }
+        QpError::BoundsCrossed {
+            field,
+            index,
+            lb,
+            ub,
+            ..
+        } => {
+            let clean = |v: f64| {
+                if v.abs() >= 1e20 {
+                    v.signum() * f64::INFINITY
+                } else {
+                    v
+                }
+            };
+            let (lo, hi) = match *field {
+                "lb/ub" => (raw.lb[*index], raw.ub[*index]),
+                "x_lb/x_ub" => {
+                    let b = raw.bounds.as_ref().expect("bounds were given");
+                    (b.0[*index], b.1[*index])
+                }
+                other => panic!("unexpected BoundsCrossed field {other}: {e:?}"),
+            };
+            let (lo, hi) = (clean(lo), clean(hi));
+            assert!(
+                lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY,
+                "untrue BoundsCrossed error {e:?}: {lo} <= {hi}"
+            );
+            assert!(
+                lo.to_bits() == lb.to_bits() && hi.to_bits() == ub.to_bits(),
+                "BoundsCrossed reports {lb}, {ub} for {lo}, {hi}"
+            );
+        }
+        other => panic!("validation refused with a start error: {other:?}"),
+    }
+}
+
+/// Validation passed: the data must have been clean.
+fn check_accepted(raw: &Raw) {
+    let n = raw.n;
+    assert!(
+        raw.h
+            .iter()
+            .chain(&raw.g)
+            .chain(&raw.a)
+            .all(|x| x.is_finite()),
+        "non-finite H, g or A accepted"
+    );
+    let scale = raw.h.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    for i in 0..n {
+        for j in 0..i {
+            let (a, b) = (raw.h[i * n + j], raw.h[j * n + i]);
+            assert!(
+                (a - b).abs() <= 1e-9 * scale.max(f64::MIN_POSITIVE),
+                "non-symmetric H accepted: H[{i}][{j}] = {a}, H[{j}][{i}] = {b}"
+            );
+        }
+    }
+    let mut pairs: Vec<(f64, f64)> = raw.lb.iter().copied().zip(raw.ub.iter().copied()).collect();
+    if let Some((lo, hi)) = &raw.bounds {
+        pairs.extend(lo.iter().copied().zip(hi.iter().copied()));
+    }
+    for (lo, hi) in pairs {
+        assert!(!lo.is_nan() && !hi.is_nan(), "NaN bound accepted");
+        let lo_inf = lo >= 1e20;
+        let hi_inf = hi <= -1e20;
+        assert!(
+            lo <= hi && !lo_inf && !hi_inf,
+            "crossed bounds accepted: {lo} > {hi}"
+        );
+    }
+}
+
+/// One answer of the first round, kept for the cross checks.
+struct Answer {
+    kind: BackendKind,
+    mode: Mode,
+    sol: Solution,
+    kkt_ok: bool,
+}
+
+/// How far a fuzz input got (for tests that the decoders reach the solver).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reached {
+    /// Validation refused the data (the error was checked).
+    Refused,
+    /// `H` was refused as not positive definite at setup.
+    NotPositiveDefinite,
+    /// Solved; how many of the six cold answers were KKT-verified optima.
+    Solved {
+        /// Exact-mode answers whose KKT conditions were checked and hold.
+        verified: usize,
+    },
+}
+
+/// Every solve of `built` in every backend and mode, checked.
+pub fn check_problem(built: Built, extra: &Extra) -> Reached {
+    let qp = match built.result {
+        Err(e) => {
+            check_refusal(&built.raw, &e);
+            return Reached::Refused;
+        }
+        Ok(qp) => qp,
+    };
+    check_accepted(&built.raw);
+    // Answers are checked where H is not hopelessly ill-conditioned (the
+    // issue asks for correctness up to cond(H) = 1e8; this checks to about
+    // 1e12). Beyond, only: no panic, typed errors, finite answers.
+    let full_metric = Metric::new(&qp);
+    let metric = Metric::new(&qp).filter(|m| m.definiteness() >= 1e-12);
+    let rows = Rows::new(&qp);
+
+    let mut solvers = Vec::new();
+    let mut refused = Vec::new();
+    for kind in BACKENDS {
+        match QpSolver::new(&qp, kind) {
+            Ok(s) => solvers.push(s),
+            Err(QpError::NotPositiveDefinite { .. }) => refused.push(kind),
+            // Finite data whose change of variable overflows: a typed refusal
+            // (it does not depend on the backend).
+            Err(QpError::Overflow { .. }) => return Reached::Refused,
+            Err(e) => panic!("{kind:?}: setup refused a validated QP with {e:?}"),
+        }
+    }
+    assert!(
+        refused.is_empty() || solvers.is_empty(),
+        "backends disagree on H: {refused:?} refused it"
+    );
+    if solvers.is_empty() {
+        if let Some(m) = &full_metric {
+            assert!(
+                m.definiteness() < 1e-10,
+                "a clearly positive definite H was refused (pivot ratio {:e})",
+                m.definiteness()
+            );
+        }
+        return Reached::NotPositiveDefinite;
+    }
+
+    let feasible_known = metric.is_some()
+        && extra
+            .feasible_point
+            .as_ref()
+            .is_some_and(|xf| worst_violation(&rows, metric.as_ref(), xf).0 == 0.0);
+
+    // Round 1: cold solves.
+    let mut answers = Vec::new();
+    for s in solvers.iter_mut() {
+        for mode in [Mode::Exact, Mode::AddOnly] {
+            s.set_mode(mode);
+            s.settings.max_iter = extra.max_iter;
+            let sol = s.solve().clone();
+            let kind = s.backend();
+            let kkt_ok = check_answer(
+                &qp,
+                &rows,
+                (full_metric.as_ref(), metric.as_ref()),
+                &sol,
+                kind,
+                mode,
+                extra,
+            );
+            answers.push(Answer {
+                kind,
+                mode,
+                sol,
+                kkt_ok,
+            });
+        }
+    }
+    let verified = answers.iter().filter(|a| a.kkt_ok).count();
+    let proven_feasible = feasible_known || answers.iter().any(|a| a.kkt_ok);
+    for a in &answers {
+        assert!(
+            !(proven_feasible && a.sol.status == Status::Infeasible),
+            "{:?} {:?}: infeasible reported for a feasible QP",
+            a.kind,
+            a.mode
+        );
+    }
+    let mut reference: Option<(f64, f64)> = None;
+    if let Some(m) = &metric {
+        if let Some(r) = answers.iter().find(|a| a.kkt_ok) {
+            reference = Some((r.sol.objective, obj_scale(&qp, m, &r.sol.x)));
+        }
+    }
+    if let Some((f, scale)) = reference {
+        for a in &answers {
+            if a.sol.status == Status::Infeasible {
+                continue;
+            }
+            let d = a.sol.objective - f;
+            if a.kkt_ok {
+                assert!(
+                    d.abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
+                    "{:?}: optimal objective {} differs from {f} (scale {scale:e})",
+                    a.kind,
+                    a.sol.objective
+                );
+            } else {
+                assert!(
+                    d >= -OBJ_TOL * scale,
+                    "{:?} {:?} ({:?}): objective {} below the optimum {f}",
+                    a.kind,
+                    a.mode,
+                    a.sol.status,
+                    a.sol.objective
+                );
+            }
+        }
+    }
+
+    // Round 2: warm starts from an exact answer, and from the fuzzed start.
+    for s in solvers.iter_mut() {
+        let kind = s.backend();
+        s.set_mode(Mode::Exact);
+        s.settings.max_iter = extra.max_iter;
+        if let Some(a) = answers
+            .iter()
+            .find(|a| a.kkt_ok && a.mode == Mode::Exact && a.kind == kind)
+        {
+            let warm = a.sol.warm_start_set(1e-9);
+            let w = s
+                .solve_warm(&a.sol.x, &warm)
+                .unwrap_or_else(|e| panic!("{kind:?}: warm start from its own answer: {e}"))
+                .clone();
+            check_answer(
+                &qp,
+                &rows,
+                (full_metric.as_ref(), metric.as_ref()),
+                &w,
+                kind,
+                Mode::Exact,
+                extra,
+            );
+            if let Some((f, scale)) = reference {
+                if w.status == Status::Optimal {
+                    assert!(
+                        (w.objective - f).abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
+                        "{kind:?}: warm objective {} differs from {f}",
+                        w.objective
+                    );
+                }
+            }
+        }
+        let warm: Vec<(usize, Side)> = extra
+            .warm
+            .iter()
+            .map(|&(r, b)| (r % (rows.rows.len() + 2), side_of(b)))
+            .collect();
+        match s.solve_warm(&extra.x0, &warm) {
+            Ok(w) => {
+                let w = w.clone();
+                assert!(
+                    extra.x0.iter().all(|x| x.is_finite()),
+                    "{kind:?}: non-finite x0 accepted"
+                );
+                let (viol, r) = worst_violation(&rows, metric.as_ref(), &extra.x0);
+                assert!(
+                    metric.is_none() || viol <= 10.0 * TOL,
+                    "{kind:?}: infeasible x0 accepted (row {r}, {viol:e} scaled)"
+                );
+                assert!(
+                    w.status != Status::Infeasible,
+                    "{kind:?}: infeasible status from a feasible x0"
+                );
+                let ok = check_answer(
+                    &qp,
+                    &rows,
+                    (full_metric.as_ref(), metric.as_ref()),
+                    &w,
+                    kind,
+                    Mode::Exact,
+                    extra,
+                );
+                if let (true, Some((f, scale))) = (ok, reference) {
+                    assert!(
+                        (w.objective - f).abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
+                        "{kind:?}: objective {} from x0 differs from {f}",
+                        w.objective
+                    );
+                }
+            }
+            Err(QpError::NonFinite {
+                field: "x0", row, ..
+            }) => {
+                assert!(!extra.x0[row].is_finite(), "untrue NonFinite x0 at {row}");
+            }
+            Err(QpError::Dimension { field: "x0", .. }) => {
+                assert!(extra.x0.len() != qp.n(), "untrue x0 Dimension error");
+            }
+            Err(QpError::InfeasibleStart { row, violation }) => {
+                assert!(row < rows.rows.len(), "InfeasibleStart names row {row}");
+                let (a, lo, hi) = &rows.rows[row];
+                let ax: f64 = a.iter().zip(&extra.x0).map(|(u, v)| u * v).sum();
+                let real = (lo - ax).max(ax - hi);
+                assert!(
+                    metric.is_none() || real > 0.0 || !real.is_finite() || violation.is_nan(),
+                    "{kind:?}: x0 refused at row {row} ({violation:e}) but {lo} <= {ax} <= {hi}"
+                );
+            }
+            Err(QpError::BadWarmStart { row }) => {
+                assert!(
+                    warm.iter().any(|&(r, _)| r == row),
+                    "{kind:?}: BadWarmStart names row {row}, not in {warm:?}"
+                );
+            }
+            Err(e) => panic!("{kind:?}: solve_warm refused with {e:?}"),
+        }
+    }
+
+    // Round 3: a new linear cost on the same factorisation.
+    if let Some(g2) = &extra.new_g {
+        let qp2 = QpProblem::new(qp.h().clone(), g2.clone()).and_then(|q| {
+            let q = q.with_constraints(qp.a().clone(), qp.lb().to_vec(), qp.ub().to_vec())?;
+            match (qp.x_lb(), qp.x_ub()) {
+                (Some(lo), Some(hi)) => q.with_bounds(Some(lo.to_vec()), Some(hi.to_vec())),
+                _ => Ok(q),
+            }
+        });
+        for s in solvers.iter_mut() {
+            let kind = s.backend();
+            match (s.set_linear_cost(g2), &qp2) {
+                (Ok(()), Ok(qp2)) => {
+                    s.settings.max_iter = extra.max_iter;
+                    let sol = s.solve().clone();
+                    let full2 = Metric::new(qp2);
+                    let metric2 = Metric::new(qp2).filter(|m| m.definiteness() >= 1e-12);
+                    let metrics = (full2.as_ref(), metric2.as_ref());
+                    check_answer(qp2, &rows, metrics, &sol, kind, Mode::Exact, extra);
+                }
+                (Err(QpError::NonFinite { field: "g", .. }), Err(_)) => {}
+                (a, b) => panic!("{kind:?}: set_linear_cost gave {a:?}, QpProblem::new {b:?}"),
+            }
+        }
+    }
+    Reached::Solved { verified }
+}
+
+/// Check one answer; returns whether it is a KKT-verified optimum.
+fn check_answer(
+    qp: &QpProblem,
+    rows: &Rows,
+    (feas_metric, metric): (Option<&Metric>, Option<&Metric>),
+    sol: &Solution,
+    kind: BackendKind,
+    mode: Mode,
+    extra: &Extra,
+) -> bool {
+    let tag = format!("{kind:?} {mode:?} {:?}", sol.status);
+    if let Some(k) = extra.max_iter {
+        assert!(
+            sol.iterations <= k + sol.phase1_iterations,
+            "{tag}: {} iterations over the limit {k}",
+            sol.iterations
+        );
+    }
+    match sol.status {
+        Status::Infeasible => {
+            assert!(sol.x.is_empty(), "{tag}: a point with an infeasible status");
+            return false;
+        }
+        Status::Optimal | Status::IterationLimit | Status::TimeLimit => {}
+        other => panic!("{tag}: unknown status {other:?}"),
+    }
+    assert_eq!(sol.x.len(), qp.n(), "{tag}: x has the wrong length");
+    assert!(
+        sol.x.iter().all(|x| x.is_finite()),
+        "{tag}: non-finite x {:?}",
+        sol.x
+    );
+    let f = qp.objective(&sol.x);
+    assert!(
+        sol.objective.to_bits() == f.to_bits() || (sol.objective - f).abs() <= 1e-9 * f.abs(),
+        "{tag}: objective {} but 1/2 x'Hx + g'x = {f}",
+        sol.objective
+    );
+    if !f.is_finite() {
+        // The problem's numbers overflow f64 at its answer (e.g. g ~ 1e300):
+        // nothing is checkable beyond a finite x.
+        return false;
+    }
+    // Feasibility is checked whatever the conditioning of H (with the row
+    // lengths ||a||_{H^-1} of the solver's own scaling), KKT only where H is
+    // reasonably conditioned.
+    if let Some(fm) = feas_metric {
+        let (viol, r) = worst_violation(rows, Some(fm), &sol.x);
+        assert!(
+            viol <= TOL,
+            "{tag}: infeasible answer, row {r} violated by {viol:e} (scaled); x = {:?}",
+            sol.x
+        );
+    }
+    let Some(metric) = metric else {
+        return false;
+    };
+    if mode == Mode::Exact && sol.status == Status::Optimal {
+        if let Err(msg) = kkt(qp, rows, metric, &sol.x, &sol.active) {
+            panic!("{tag}: KKT fails: {msg}; x = {:?}", sol.x);
+        }
+        true
+    } else {
+        let (viol, r) = worst_violation(rows, Some(metric), &sol.x);
+        assert!(
+            viol <= TOL,
+            "{tag}: infeasible answer, row {r} violated by {viol:e} (scaled)"
+        );
+        false
+    }
+}
