@@ -36,6 +36,8 @@ pub(crate) struct DualWorkspace {
     pub(crate) lam: Vec<f64>,
     pub(crate) sides: Vec<Side>,
     in_w: Vec<bool>,
+    /// Rows whose violation is rounding and that no step can fix.
+    skip: Vec<bool>,
     gcol: Vec<f64>,
     z: Vec<f64>,
     rhs: Vec<f64>,
@@ -52,6 +54,7 @@ impl DualWorkspace {
             lam: Vec::with_capacity(cap + 1),
             sides: Vec::with_capacity(cap + 1),
             in_w: vec![false; m],
+            skip: vec![false; m],
             gcol: vec![0.0; m],
             z: vec![0.0; m],
             rhs: vec![0.0; cap],
@@ -75,6 +78,7 @@ impl DualWorkspace {
         self.lam.clear();
         self.sides.clear();
         self.in_w.iter_mut().for_each(|x| *x = false);
+        self.skip.iter_mut().for_each(|x| *x = false);
         self.warm.clear();
         let mut iterations = 0usize;
         loop {
@@ -82,7 +86,7 @@ impl DualWorkspace {
             let mut best = None;
             let mut best_viol = 0.0;
             for j in 0..m {
-                if self.in_w[j] {
+                if self.in_w[j] || self.skip[j] {
                     continue;
                 }
                 let (lo, hi, v) = (ldp.lb[j], ldp.ub[j], self.s[j]);
@@ -136,8 +140,12 @@ impl DualWorkspace {
                 }
                 let gjj = self.gcol[j];
                 let zj = self.z[j];
-                // Primal step: s_j reaches b at t1.
-                let t1 = if zj > 1e-10 * gjj {
+                // Primal step: s_j reaches b at t1, if j can join: the
+                // factor itself decides (it is appended now, and taken out
+                // again if a dual step comes first).
+                let joined =
+                    zj > 1e-12 * gjj && (backend.add(j).is_ok() || backend.add_relaxed(j).is_ok());
+                let t1 = if joined {
                     ((b - self.s[j]) / (sigma * zj)).max(0.0)
                 } else {
                     f64::INFINITY
@@ -158,6 +166,14 @@ impl DualWorkspace {
                     }
                 }
                 if t1.is_infinite() && t2.is_infinite() {
+                    // No step can satisfy j. A violation within rounding of
+                    // the working rows (j dependent on them, as at a vertex
+                    // of an ill-conditioned problem) is noise: j sits out.
+                    let viol = (b - self.s[j]).abs();
+                    if viol <= 1e-6 * (1.0 + b.abs()) {
+                        self.skip[j] = true;
+                        break;
+                    }
                     return (DualStatus::Infeasible, iterations);
                 }
                 let t = t1.min(t2);
@@ -170,6 +186,9 @@ impl DualWorkspace {
                 lam_j += sigma * t;
                 if t2 < t1 {
                     // Partial step: the row whose multiplier hit zero leaves.
+                    if joined {
+                        backend.remove(k);
+                    }
                     let p = leave.expect("t2 finite");
                     let row = backend.working_rows()[p];
                     backend.remove(p);
@@ -178,11 +197,8 @@ impl DualWorkspace {
                     self.in_w[row] = false;
                     continue;
                 }
-                // Full step: j joins at its bound.
+                // Full step: j, already appended, is at its bound.
                 self.s[j] = b;
-                if backend.add(j).is_err() && backend.add_relaxed(j).is_err() {
-                    return (DualStatus::Failed, iterations);
-                }
                 self.lam.push(lam_j);
                 self.sides.push(side);
                 self.in_w[j] = true;
