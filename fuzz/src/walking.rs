@@ -30,8 +30,8 @@ use lmpc_walking::dense::{CholeskyMpc, GramSchmidtMpc};
 use lmpc_walking::horizon::Horizon;
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanError, PlanTable, Support};
+use lmpc_walking::structured::SolveError;
 use lmpc_walking::structured::{SolveOptions, Start, StructuredMpc, TickOutput};
-use qp_core::active_set::StartError;
 use qp_core::{Mode, Status};
 use std::sync::Arc;
 
@@ -259,6 +259,14 @@ pub fn expected_plan_error(supports: &[Support]) -> Option<PlanError> {
         if !finite || !sizes {
             return Some(PlanError::BadSupport { index: i });
         }
+        if let Some(&value) = s
+            .center
+            .iter()
+            .chain(&s.half_size)
+            .find(|x| !(x.abs() <= 1e6))
+        {
+            return Some(PlanError::OutOfRange { index: i, value });
+        }
         if i > 0 && !(s.start > supports[i - 1].start) {
             return Some(PlanError::NotIncreasing { index: i });
         }
@@ -336,6 +344,36 @@ pub fn check_walking(input: &WalkingInput) -> WalkReached {
                         && (1e-2..=1e2).contains(&lipm.height);
                     assert!(!sane, "Q' refused for {w:?}, {lipm:?}");
                 }
+                CacheError::BadPendulum { field, value } => {
+                    let v = match field {
+                        "period" => lipm.period,
+                        "height" => lipm.height,
+                        _ => lipm.gravity,
+                    };
+                    assert!(v.to_bits() == value.to_bits());
+                    let (lo, hi) = match field {
+                        "period" => lmpc_walking::cache::PERIOD_RANGE,
+                        "height" => lmpc_walking::cache::HEIGHT_RANGE,
+                        _ => lmpc_walking::cache::GRAVITY_RANGE,
+                    };
+                    assert!(!(lo <= v && v <= hi), "{e}");
+                }
+                CacheError::BadWeights { field, value } => {
+                    let w = input.weights;
+                    let v = match field {
+                        "jerk" => w.jerk,
+                        "velocity" => w.velocity,
+                        _ => w.position,
+                    };
+                    assert!(v.to_bits() == value.to_bits());
+                    let (lo, hi) = if field == "jerk" {
+                        lmpc_walking::cache::JERK_WEIGHT_RANGE
+                    } else {
+                        (0.0, lmpc_walking::cache::MAX_TRACKING_WEIGHT)
+                    };
+                    assert!(!(lo <= v && v <= hi), "{e}");
+                }
+                CacheError::NonFinite { .. } => {}
             }
             return WalkReached::CacheRefused;
         }
@@ -364,7 +402,7 @@ impl Walker {
         table: &PlanTable,
         tick: usize,
         state: &State,
-    ) -> Result<TickOutput, StartError> {
+    ) -> Result<TickOutput, SolveError> {
         match self {
             Walker::Structured(s) => s.solve(table, tick, state),
             Walker::Cholesky(s) => s.solve(table, tick, state),
@@ -521,7 +559,7 @@ fn run_loop(input: &WalkingInput, plan: &FootstepPlan, cache: &Arc<MpcCache>) ->
             }
         }
         let state_mag = state.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
-        let state_ok = state_mag.is_finite() && state_mag <= 1e100;
+        let state_ok = state.iter().flatten().all(|x| x.is_finite()) && state_mag <= 1e100;
         // Beyond a physical range (1e6 m, m/s, m/s^2) a typed error is an
         // acceptable answer too; an `Ok` must still be feasible.
         let error_allowed = !state_ok || state_mag > 1e6 || !bounds_finite || plan_scale > 1e6;

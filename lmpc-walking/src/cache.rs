@@ -43,13 +43,111 @@ impl Default for Weights {
     }
 }
 
+/// Largest accepted `|x|` of a state component, m (position).
+pub const MAX_STATE_POSITION: f64 = 1e6;
+/// Largest accepted `|x'|` of a state component, m/s.
+pub const MAX_STATE_VELOCITY: f64 = 1e6;
+/// Largest accepted `|x''|` of a state component, m/s^2.
+pub const MAX_STATE_ACCELERATION: f64 = 1e6;
+
+/// Accepted sample periods `T`, s (inclusive).
+pub const PERIOD_RANGE: (f64, f64) = (1e-4, 0.25);
+/// Accepted CoM heights `h`, m (inclusive).
+pub const HEIGHT_RANGE: (f64, f64) = (1e-2, 1e2);
+/// Accepted gravities `g`, m/s^2 (inclusive).
+pub const GRAVITY_RANGE: (f64, f64) = (1e-2, 1e3);
+/// Accepted jerk weights `a` (inclusive; `a > 0` keeps `Q'` positive definite).
+pub const JERK_WEIGHT_RANGE: (f64, f64) = (1e-6, 1e6);
+/// Largest accepted velocity and position weights `b`, `c` (`>= 0`).
+pub const MAX_TRACKING_WEIGHT: f64 = 1e6;
+
+/// A state component that is not finite or beyond the physical bounds
+/// ([`MAX_STATE_POSITION`], [`MAX_STATE_VELOCITY`], [`MAX_STATE_ACCELERATION`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateError {
+    /// Axis: 0 for `x`, 1 for `y`.
+    pub axis: usize,
+    /// Component: 0 position, 1 velocity, 2 acceleration.
+    pub index: usize,
+    /// The offending value.
+    pub value: f64,
+}
+
+impl StateError {
+    /// The bound of component `index` (0 position, 1 velocity, 2 acceleration).
+    pub fn bound(index: usize) -> f64 {
+        [
+            MAX_STATE_POSITION,
+            MAX_STATE_VELOCITY,
+            MAX_STATE_ACCELERATION,
+        ][index.min(2)]
+    }
+}
+
+impl std::fmt::Display for StateError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let axis = ["x", "y"][self.axis.min(1)];
+        let (what, unit) = [
+            ("position", "m"),
+            ("velocity", "m/s"),
+            ("acceleration", "m/s^2"),
+        ][self.index.min(2)];
+        write!(
+            f,
+            "state {axis} {what} {} is not finite or beyond {:e} {unit}",
+            self.value,
+            StateError::bound(self.index)
+        )
+    }
+}
+
+impl std::error::Error for StateError {}
+
+/// Check that every state component is finite and within its physical
+/// bound; the first offending component (x axis first, then position,
+/// velocity, acceleration) is reported.
+pub fn check_state(state: &State) -> Result<(), StateError> {
+    for (axis, x) in state.iter().enumerate() {
+        for (index, &value) in x.iter().enumerate() {
+            if !(value.abs() <= StateError::bound(index)) {
+                return Err(StateError { axis, index, value });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Why a cache could not be built.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CacheError {
-    /// `N = 0`, or a non-positive period or height.
+    /// `N = 0`, or a non-positive (or NaN) period, height or gravity.
     BadDimensions,
     /// `Q'` is not positive definite (non-positive weights).
     NotPositiveDefinite,
+    /// A positive period, height or gravity that is not finite or outside
+    /// its documented range ([`PERIOD_RANGE`], [`HEIGHT_RANGE`],
+    /// [`GRAVITY_RANGE`]).
+    BadPendulum {
+        /// `"period"`, `"height"` or `"gravity"`.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A weight that is not finite or outside its documented range
+    /// ([`JERK_WEIGHT_RANGE`]; velocity and position in
+    /// `[0, MAX_TRACKING_WEIGHT]`).
+    BadWeights {
+        /// `"jerk"`, `"velocity"` or `"position"`.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A precomputed matrix has a non-finite entry (an ill-conditioned
+    /// pendulum and horizon).
+    NonFinite {
+        /// Name of the matrix (`"gamma"`, `"r"`, ...).
+        matrix: &'static str,
+    },
 }
 
 impl std::fmt::Display for CacheError {
@@ -59,6 +157,25 @@ impl std::fmt::Display for CacheError {
                 write!(f, "horizon must be >= 1, period and height > 0")
             }
             CacheError::NotPositiveDefinite => write!(f, "Q' is not positive definite"),
+            CacheError::BadPendulum { field, value } => {
+                let (lo, hi, unit) = match *field {
+                    "period" => (PERIOD_RANGE.0, PERIOD_RANGE.1, "s"),
+                    "height" => (HEIGHT_RANGE.0, HEIGHT_RANGE.1, "m"),
+                    _ => (GRAVITY_RANGE.0, GRAVITY_RANGE.1, "m/s^2"),
+                };
+                write!(f, "{field} {value} outside [{lo:e}, {hi:e}] {unit}")
+            }
+            CacheError::BadWeights { field, value } => {
+                let (lo, hi) = if *field == "jerk" {
+                    JERK_WEIGHT_RANGE
+                } else {
+                    (0.0, MAX_TRACKING_WEIGHT)
+                };
+                write!(f, "{field} weight {value} outside [{lo:e}, {hi:e}]")
+            }
+            CacheError::NonFinite { matrix } => {
+                write!(f, "precomputed matrix {matrix} has a non-finite entry")
+            }
         }
     }
 }
@@ -108,6 +225,24 @@ impl MpcCache {
         if n == 0 || !(lipm.period > 0.0) || !(lipm.height > 0.0) || !(lipm.gravity > 0.0) {
             return Err(CacheError::BadDimensions);
         }
+        for (field, value, (lo, hi)) in [
+            ("period", lipm.period, PERIOD_RANGE),
+            ("height", lipm.height, HEIGHT_RANGE),
+            ("gravity", lipm.gravity, GRAVITY_RANGE),
+        ] {
+            if !(lo <= value && value <= hi) {
+                return Err(CacheError::BadPendulum { field, value });
+            }
+        }
+        for (field, value, (lo, hi)) in [
+            ("jerk", weights.jerk, JERK_WEIGHT_RANGE),
+            ("velocity", weights.velocity, (0.0, MAX_TRACKING_WEIGHT)),
+            ("position", weights.position, (0.0, MAX_TRACKING_WEIGHT)),
+        ] {
+            if !(lo <= value && value <= hi) {
+                return Err(CacheError::BadWeights { field, value });
+            }
+        }
         let pred = Prediction::new(&lipm, n);
         let (a, b, c) = (weights.jerk, weights.velocity, weights.position);
         let put = pred.pu.transpose();
@@ -141,6 +276,27 @@ impl MpcCache {
             |a: &Mat| -> [Vec<f64>; 3] { [0, 1, 2].map(|j| (0..n).map(|i| a.get(i, j)).collect()) };
         let zs_cols = cols(&pred.zs);
         let zunc_cols = cols(&pred.zs.lin_comb(1.0, &ks, 1.0));
+        let finite = |m: &Mat| m.as_slice().iter().all(|x| x.is_finite());
+        for (matrix, m) in [
+            ("pred.zu", &pred.zu),
+            ("pred.zs", &pred.zs),
+            ("q", &q),
+            ("lq", &lq),
+            ("r", &r),
+            ("gamma", &gamma),
+            ("gs", &gs),
+            ("gr", &gr),
+            ("ks", &ks),
+            ("kr", &kr),
+            ("kr_prefix", &kr_prefix),
+        ] {
+            if !finite(m) {
+                return Err(CacheError::NonFinite { matrix });
+            }
+        }
+        if !zunc_cols.iter().flatten().all(|x| x.is_finite()) {
+            return Err(CacheError::NonFinite { matrix: "zunc" });
+        }
         Ok(MpcCache {
             zunc_cols,
             zs_cols,

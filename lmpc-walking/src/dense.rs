@@ -9,14 +9,14 @@
 
 use std::sync::Arc;
 
-use qp_core::active_set::{ActiveRow, Ldp, Settings, Side, StartError, Workspace};
+use qp_core::active_set::{ActiveRow, Ldp, Settings, Side, Workspace};
 use qp_core::backend::{DenseRows, GramCholesky, GramSchmidt, RangeSpace, RowMatrix};
 
-use crate::cache::{MpcCache, State};
+use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
 use crate::linalg::{mul_lower_t, solve_lower, solve_lower_t};
 use crate::plan::PlanTable;
-use crate::structured::{shift_working_set, SolveOptions, Start, TickOutput};
+use crate::structured::{shift_working_set, SolveError, SolveOptions, Start, TickOutput};
 
 /// A range-space backend that owns a dense `M` the caller may rewrite
 /// between solves.
@@ -114,6 +114,12 @@ impl<B: DenseBackend> DenseMpc<B> {
         }
     }
 
+    /// Forget the warm start.
+    pub fn reset(&mut self) {
+        self.prev_tick = None;
+        self.warm.clear();
+    }
+
     /// Final working set of the last solve.
     pub fn active(&self) -> &[ActiveRow] {
         self.ws.active()
@@ -130,12 +136,24 @@ impl<B: DenseBackend> DenseMpc<B> {
     }
 
     /// Solve the QP of tick `tick` from `state`.
+    ///
+    /// # Errors
+    ///
+    /// As [`crate::structured::StructuredMpc::solve`]: [`SolveError::BadState`]
+    /// for a state that is not finite or beyond 1e6 (m, m/s, m/s^2),
+    /// [`SolveError::Start`] when the loop refuses its start,
+    /// [`SolveError::NonFinite`] if the answer is not finite. Any error
+    /// forgets the warm start.
     pub fn solve(
         &mut self,
         table: &PlanTable,
         tick: usize,
         state: &State,
-    ) -> Result<TickOutput, StartError> {
+    ) -> Result<TickOutput, SolveError> {
+        if let Err(e) = check_state(state) {
+            self.reset();
+            return Err(e.into());
+        }
         let cache = &*self.cache;
         let n = cache.n;
         let m = 2 * n;
@@ -198,13 +216,19 @@ impl<B: DenseBackend> DenseMpc<B> {
             lb: &self.lb,
             ub: &self.ub,
         };
-        let outcome = self.ws.solve(
+        let outcome = match self.ws.solve(
             &mut self.backend,
             &ldp,
             &self.s0,
             &self.warm,
             &self.settings,
-        )?;
+        ) {
+            Ok(o) => o,
+            Err(e) => {
+                self.reset();
+                return Err(e.into());
+            }
+        };
 
         // v = theta0 v0 - (1 - theta0) p + M' mu, U = L_Q^-T v.
         let pt = self.ws.point();
@@ -224,6 +248,10 @@ impl<B: DenseBackend> DenseMpc<B> {
             solve_lower_t(&cache.lq, &mut self.u[ax * n..(ax + 1) * n]);
         }
         let jerk = [self.u[0], self.u[n]];
+        if !(jerk[0].is_finite() && jerk[1].is_finite()) {
+            self.reset();
+            return Err(SolveError::NonFinite { jerk });
+        }
         if self.options.start == Start::Warm {
             for ax in 0..2 {
                 cache.zmp_from_jerk(&state[ax], &self.u[ax * n..(ax + 1) * n], &mut self.z[ax]);

@@ -120,7 +120,18 @@ pub enum PlanError {
         /// Index of the offending support.
         index: usize,
     },
+    /// A centre coordinate or half size is beyond [`MAX_COORDINATE`] in
+    /// magnitude (finite, but not a physical plan).
+    OutOfRange {
+        /// Index of the offending support.
+        index: usize,
+        /// The offending value, m.
+        value: f64,
+    },
 }
+
+/// Largest accepted `|centre coordinate|` and half size of a support, m.
+pub const MAX_COORDINATE: f64 = 1e6;
 
 impl std::fmt::Display for PlanError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -135,6 +146,10 @@ impl std::fmt::Display for PlanError {
             PlanError::BadSupport { index } => write!(
                 f,
                 "support {index} has a non-positive half size or a non-finite number"
+            ),
+            PlanError::OutOfRange { index, value } => write!(
+                f,
+                "support {index} has a coordinate or half size {value} m beyond {MAX_COORDINATE:e} m"
             ),
         }
     }
@@ -181,7 +196,11 @@ pub struct FootstepPlan {
 }
 
 impl FootstepPlan {
-    /// A user-given plan, validated.
+    /// A user-given plan, validated. Per support, in order: finite numbers
+    /// and positive half sizes ([`PlanError::BadSupport`]), centre
+    /// coordinates and half sizes within [`MAX_COORDINATE`]
+    /// ([`PlanError::OutOfRange`]), then strictly increasing start times
+    /// ([`PlanError::NotIncreasing`]).
     pub fn new(supports: Vec<Support>) -> Result<Self, PlanError> {
         let first = supports.first().ok_or(PlanError::Empty)?;
         if first.start != 0.0 {
@@ -192,6 +211,14 @@ impl FootstepPlan {
                 s.center.iter().all(|x| x.is_finite()) && s.yaw.is_finite() && s.start.is_finite();
             if !(finite && s.half_size[0] > 0.0 && s.half_size[1] > 0.0) {
                 return Err(PlanError::BadSupport { index: i });
+            }
+            if let Some(&value) = s
+                .center
+                .iter()
+                .chain(&s.half_size)
+                .find(|x| !(x.abs() <= MAX_COORDINATE))
+            {
+                return Err(PlanError::OutOfRange { index: i, value });
             }
             if i > 0 && !(s.start > supports[i - 1].start) {
                 return Err(PlanError::NotIncreasing { index: i });

@@ -13,7 +13,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use crate::cache::{MpcCache, State};
+use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
 use crate::linalg::Mat;
 use crate::plan::PlanTable;
@@ -95,6 +95,16 @@ pub enum ClarabelError {
     Setup(String),
     /// The solve ended without a solution.
     Status(String),
+    /// A state component is not finite or beyond its physical bound
+    /// (1e6 m, m/s, m/s^2; see [`crate::cache::check_state`]).
+    BadState {
+        /// Axis: 0 for `x`, 1 for `y`.
+        axis: usize,
+        /// Component: 0 position, 1 velocity, 2 acceleration.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
 }
 
 impl std::fmt::Display for ClarabelError {
@@ -102,6 +112,12 @@ impl std::fmt::Display for ClarabelError {
         match self {
             ClarabelError::Setup(s) => write!(f, "clarabel setup failed: {s}"),
             ClarabelError::Status(s) => write!(f, "clarabel ended with status {s}"),
+            ClarabelError::BadState { axis, index, value } => crate::cache::StateError {
+                axis: *axis,
+                index: *index,
+                value: *value,
+            }
+            .fmt(f),
         }
     }
 }
@@ -176,6 +192,13 @@ impl ClarabelMpc {
         tick: usize,
         state: &State,
     ) -> Result<TickOutput, ClarabelError> {
+        if let Err(e) = check_state(state) {
+            return Err(ClarabelError::BadState {
+                axis: e.axis,
+                index: e.index,
+                value: e.value,
+            });
+        }
         let cache = &*self.cache;
         let n = cache.n;
         let (nv, m) = (2 * n, 2 * n);

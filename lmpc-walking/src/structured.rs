@@ -49,7 +49,7 @@ use std::sync::Arc;
 use qp_core::active_set::{ActiveRow, Ldp, Mode, Settings, Side, StartError, Status, Workspace};
 use qp_core::backend::{GramCholesky, GramSource, RangeSpace};
 
-use crate::cache::{MpcCache, State};
+use crate::cache::{check_state, MpcCache, State, StateError};
 use crate::horizon::Horizon;
 use crate::linalg::Mat;
 use crate::plan::PlanTable;
@@ -306,6 +306,70 @@ pub struct TickOutput {
     pub status: Status,
 }
 
+/// Why a per-tick solve (structured or dense) gave no answer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolveError {
+    /// A state component is not finite or beyond its physical bound
+    /// ([`crate::cache::MAX_STATE_POSITION`] and siblings, 1e6 m, m/s, m/s^2).
+    BadState {
+        /// Axis: 0 for `x`, 1 for `y`.
+        axis: usize,
+        /// Component: 0 position, 1 velocity, 2 acceleration.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// The qp-core loop refused its start.
+    Start(StartError),
+    /// The loop ended on a non-finite first jerk (numerical breakdown).
+    NonFinite {
+        /// The jerk `[x, y]`.
+        jerk: [f64; 2],
+    },
+}
+
+impl std::fmt::Display for SolveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolveError::BadState { axis, index, value } => StateError {
+                axis: *axis,
+                index: *index,
+                value: *value,
+            }
+            .fmt(f),
+            SolveError::Start(e) => write!(f, "{e}"),
+            SolveError::NonFinite { jerk } => {
+                write!(f, "the solve ended on a non-finite jerk {jerk:?}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for SolveError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SolveError::Start(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<StartError> for SolveError {
+    fn from(e: StartError) -> Self {
+        SolveError::Start(e)
+    }
+}
+
+impl From<StateError> for SolveError {
+    fn from(e: StateError) -> Self {
+        SolveError::BadState {
+            axis: e.axis,
+            index: e.index,
+            value: e.value,
+        }
+    }
+}
+
 /// Relative tolerance on the multiplier sign when passing a working set on.
 pub(crate) const WARM_SIGN_TOL: f64 = 1e-9;
 
@@ -318,8 +382,20 @@ pub(crate) fn shift_working_set(active: &[ActiveRow], out: &mut Vec<(usize, Side
         .fold(0.0f64, |a, r| a.max(r.multiplier.abs()))
         .max(f64::MIN_POSITIVE);
     for a in active {
-        if a.row >= 2 && a.side.sign_ok(a.multiplier, WARM_SIGN_TOL * scale) {
-            out.push((a.row - 2, a.side));
+        if a.row < 2 {
+            continue;
+        }
+        // An equality (`lb == ub` at this tick) need not be one at the
+        // next: pass it on as the side its multiplier's sign supports, which
+        // qp-core turns back into an equality if the bounds still coincide.
+        let side = match a.side {
+            Side::Equal if a.multiplier >= 0.0 => Side::Lower,
+            Side::Equal if a.multiplier < 0.0 => Side::Upper,
+            Side::Equal => continue, // NaN multiplier
+            s => s,
+        };
+        if side.sign_ok(a.multiplier, WARM_SIGN_TOL * scale) {
+            out.push((a.row - 2, side));
         }
     }
 }
@@ -433,12 +509,23 @@ impl StructuredMpc {
     }
 
     /// Solve the QP of tick `tick` (time `tick * T`) from `state`.
+    ///
+    /// # Errors
+    ///
+    /// [`SolveError::BadState`] for a state that is not finite or beyond
+    /// 1e6 (m, m/s, m/s^2) (checked first; the warm start is then
+    /// forgotten), [`SolveError::Start`] when the loop refuses its start,
+    /// [`SolveError::NonFinite`] if the answer is not finite.
     pub fn solve(
         &mut self,
         table: &PlanTable,
         tick: usize,
         state: &State,
-    ) -> Result<TickOutput, StartError> {
+    ) -> Result<TickOutput, SolveError> {
+        if let Err(e) = check_state(state) {
+            self.reset();
+            return Err(e.into());
+        }
         let n = self.cache.n;
         let m = 2 * n;
         self.hz.fill_rows(table, tick);
@@ -494,13 +581,19 @@ impl StructuredMpc {
             lb: &self.hz.lo,
             ub: &self.hz.hi,
         };
-        let outcome = self.ws.solve(
+        let outcome = match self.ws.solve(
             &mut self.backend,
             &ldp,
             &self.s0,
             &self.warm,
             &self.settings,
-        )?;
+        ) {
+            Ok(o) => o,
+            Err(e) => {
+                self.reset();
+                return Err(e.into());
+            }
+        };
 
         // The loop returns the row values s = D Z of its point, and each
         // sample's 2 x 2 block of D is invertible: Z comes back in O(1) per
@@ -515,6 +608,10 @@ impl StructuredMpc {
             let x = &state[ax];
             let free = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2];
             jerk[ax] = (z0[ax] - free) / zu00;
+        }
+        if !(jerk[0].is_finite() && jerk[1].is_finite()) {
+            self.reset();
+            return Err(SolveError::NonFinite { jerk });
         }
         if self.options.start == Start::Warm {
             self.recover_trajectory();
@@ -610,5 +707,44 @@ impl CopyWithinFrom for Vec<f64> {
     fn copy_within_from(&mut self, src: &[f64], by: usize) {
         let len = self.len();
         self[..len - by].copy_from_slice(&src[by..len]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row held as an equality at one tick (`lb == ub` there) is passed on
+    /// as the side its multiplier's sign supports, never as `Equal`: the
+    /// next tick's bounds may differ, and qp-core refuses an `Equal` warm row
+    /// whose bounds do not coincide (`BadWarmRow`).
+    #[test]
+    fn shift_maps_equalities_to_signed_sides() {
+        let row = |row, side, multiplier| ActiveRow {
+            row,
+            side,
+            multiplier,
+        };
+        let active = [
+            row(0, Side::Equal, 1.0),
+            row(3, Side::Equal, 2.0),
+            row(4, Side::Equal, -0.5),
+            row(5, Side::Equal, 0.0),
+            row(6, Side::Lower, 1.0),
+            row(7, Side::Upper, 1.0),
+            row(8, Side::Equal, f64::NAN),
+        ];
+        let mut out = Vec::new();
+        shift_working_set(&active, &mut out);
+        assert_eq!(
+            out,
+            vec![
+                (1, Side::Lower),
+                (2, Side::Upper),
+                (3, Side::Lower),
+                (4, Side::Lower),
+            ]
+        );
+        assert!(out.iter().all(|(_, s)| *s != Side::Equal));
     }
 }
