@@ -221,6 +221,9 @@ pub struct Workspace {
     md: Vec<f64>,
     /// Sides of the working rows, parallel to the backend's `working_rows`.
     sides: Vec<Side>,
+    /// Working rows not yet at their bound (warm-start rows until the point
+    /// reaches them). Every other working row is held exactly at its bound.
+    pending: Vec<bool>,
     /// Position in the working set of each row, or `usize::MAX`.
     pos: Vec<usize>,
     rhs: Vec<f64>,
@@ -271,6 +274,7 @@ impl Workspace {
             s: vec![0.0; m],
             md: vec![0.0; m],
             sides: Vec::with_capacity(capacity),
+            pending: vec![false; m],
             pos: vec![NOT_IN_W; m],
             rhs: vec![0.0; capacity],
             lam: vec![0.0; capacity],
@@ -373,6 +377,7 @@ impl Workspace {
         // Reset state: only what the last solve set.
         for a in &self.active {
             self.pos[a.row] = NOT_IN_W;
+            self.pending[a.row] = false;
         }
         backend.clear();
         self.sides.clear();
@@ -394,6 +399,12 @@ impl Workspace {
             if backend.add(row).is_ok() {
                 self.pos[row] = self.sides.len();
                 self.sides.push(side);
+                let b = bound(ldp, row, side);
+                if (self.s[row] - b).abs() <= tol * (1.0 + b.abs()) {
+                    self.s[row] = b;
+                } else {
+                    self.pending[row] = true;
+                }
             }
         }
 
@@ -429,12 +440,12 @@ impl Workspace {
             let (alpha, blocking) = self.ratio_test(ldp);
 
             // (4) Step (24): s <- s + alpha M d, and the point combination.
-            self.take_step(backend, alpha, k);
+            self.take_step(backend, ldp, alpha, k);
 
             if let Some((j, side)) = blocking {
                 // (3) A row blocks: it joins the working set at its bound.
                 self.s[j] = bound(ldp, j, side);
-                match self.add_blocking(backend, ldp, j, side, tol) {
+                match self.add_blocking(backend, j, side) {
                     Joined::Changed => {}
                     Joined::Ignored => {
                         let keep = 1.0 - alpha;
@@ -448,6 +459,7 @@ impl Workspace {
             // Full step: the working rows are at their bounds.
             for (p, &r) in backend.working_rows().iter().enumerate() {
                 self.s[r] = bound(ldp, r, self.sides[p]);
+                self.pending[r] = false;
             }
             if settings.mode == Mode::AddOnly {
                 break Status::Optimal;
@@ -572,9 +584,22 @@ impl Workspace {
         )
     }
 
-    fn take_step<B: RangeSpace + ?Sized>(&mut self, backend: &B, alpha: f64, k: usize) {
+    fn take_step<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &B,
+        ldp: &Ldp<'_>,
+        alpha: f64,
+        k: usize,
+    ) {
         for j in 0..self.m {
             self.s[j] += alpha * self.md[j];
+        }
+        // Working rows at their bound stay there exactly: along d they move
+        // by rounding only, which would otherwise accumulate.
+        for (p, &r) in backend.working_rows()[..k].iter().enumerate() {
+            if !self.pending[r] {
+                self.s[r] = bound(ldp, r, self.sides[p]);
+            }
         }
         // v <- (1 - alpha) v + alpha (-p + M_W' lam)
         let keep = 1.0 - alpha;
@@ -597,10 +622,8 @@ impl Workspace {
     fn add_blocking<B: RangeSpace + ?Sized>(
         &mut self,
         backend: &mut B,
-        ldp: &Ldp<'_>,
         j: usize,
         side: Side,
-        tol: f64,
     ) -> Joined {
         if backend.add(j).is_ok() {
             self.pos[j] = self.sides.len();
@@ -612,8 +635,7 @@ impl Workspace {
         while p > 0 {
             p -= 1;
             let r = backend.working_rows()[p];
-            let b = bound(ldp, r, self.sides[p]);
-            if (self.s[r] - b).abs() > tol * (1.0 + b.abs()) {
+            if self.pending[r] {
                 self.remove_at(backend, p);
                 dropped = true;
             }
@@ -668,6 +690,7 @@ impl Workspace {
         backend.remove(p);
         self.sides.remove(p);
         self.pos[r] = NOT_IN_W;
+        self.pending[r] = false;
         for (q, &row) in backend.working_rows().iter().enumerate().skip(p) {
             self.pos[row] = q;
         }
