@@ -19,6 +19,30 @@ const CHOL_DEP_FLOOR: f64 = 1e-14;
 /// knows it must hold (an ill-conditioned but independent working set).
 const CHOL_DEP_KAPPA: f64 = 64.0 * f64::EPSILON;
 
+/// Solve `L L' lam = rhs` (eq. 23b-c) with `L` the leading `k x k` block of
+/// a row-major `cap x cap` lower triangle. The same memory read column-major
+/// is an upper triangle `R = L'`, so Gram-Schmidt's `R'R lam = rhs` is this
+/// very solve.
+pub(crate) fn solve_llt(l: &[f64], cap: usize, k: usize, rhs: &[f64], lam: &mut [f64]) {
+    // L w2 = w1 (23b)
+    for i in 0..k {
+        let li = &l[i * cap..i * cap + i + 1];
+        let mut v = rhs[i];
+        for j in 0..i {
+            v -= li[j] * lam[j];
+        }
+        lam[i] = v / li[i];
+    }
+    // L' lam = w2 (23c)
+    for i in (0..k).rev() {
+        let mut v = lam[i];
+        for j in i + 1..k {
+            v -= l[j * cap + i] * lam[j];
+        }
+        lam[i] = v / l[i * cap + i];
+    }
+}
+
 /// `L L' = M_W M_W'`, kept as the working set changes one row at a time,
 /// over any [`GramSource`].
 ///
@@ -185,25 +209,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
     }
 
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
-        let k = self.rows.len();
-        let cap = self.cap;
-        // L w2 = w1 (23b)
-        for i in 0..k {
-            let li = &self.l[i * cap..i * cap + i + 1];
-            let mut v = rhs[i];
-            for j in 0..i {
-                v -= li[j] * lam[j];
-            }
-            lam[i] = v / li[i];
-        }
-        // L' lam = w2 (23c)
-        for i in (0..k).rev() {
-            let mut v = lam[i];
-            for j in i + 1..k {
-                v -= self.l[j * cap + i] * lam[j];
-            }
-            lam[i] = v / self.l[i * cap + i];
-        }
+        solve_llt(&self.l, self.cap, self.rows.len(), rhs, lam);
     }
 
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {

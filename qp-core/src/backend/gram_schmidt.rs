@@ -1,7 +1,7 @@
 //! Gram-Schmidt range space in the style of Gill, Gould, Murray, Saunders and
 //! Wright (1984): `M_W' = Q R` with `Q` orthonormal (n x m_a).
 
-use super::cholesky::DEP_TOL;
+use super::cholesky::{solve_llt, DEP_TOL};
 use super::dense::{axpy, dot};
 use super::{DependentRow, RangeSpace, RowMatrix};
 
@@ -169,25 +169,8 @@ impl RangeSpace for GramSchmidt {
     }
 
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
-        let k = self.rows.len();
-        let cap = self.cap;
-        // R' w = rhs (forward: R' lower).
-        for i in 0..k {
-            let ri = &self.r[i * cap..i * cap + i + 1];
-            let mut v = rhs[i];
-            for j in 0..i {
-                v -= ri[j] * lam[j];
-            }
-            lam[i] = v / ri[i];
-        }
-        // R lam = w (backward).
-        for i in (0..k).rev() {
-            let mut v = lam[i];
-            for j in i + 1..k {
-                v -= self.r[j * cap + i] * lam[j];
-            }
-            lam[i] = v / self.r[i * cap + i];
-        }
+        // R' R lam = rhs; R (column-major upper) is L' (row-major lower).
+        solve_llt(&self.r, self.cap, self.rows.len(), rhs, lam);
     }
 
     fn gram_column(&mut self, j: usize, out: &mut [f64]) {
