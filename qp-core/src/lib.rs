@@ -45,6 +45,7 @@
 pub mod active_set;
 pub mod backend;
 mod dual;
+pub mod format;
 pub mod problem;
 pub mod solver;
 

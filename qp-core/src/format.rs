@@ -1,0 +1,335 @@
+//! The problem file of `problem-format.md`: reading and checking it.
+//!
+//! Shared by the `qp` command and the fuzz target that feeds it arbitrary
+//! text, so that both exercise the same parser. Values are checked by hand
+//! from a [`serde_json::Value`], so each problem gets a one-line message
+//! naming the field; the numerical checks (symmetry, definiteness, bound
+//! order) are [`crate::QpProblem`]'s.
+
+use serde_json::Value;
+use std::path::Path;
+
+/// The data of a problem file, checked for shape and numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProblemData {
+    /// Number of variables.
+    pub n: usize,
+    /// `H`, row-major `n x n`.
+    pub h: Vec<f64>,
+    /// `g`.
+    pub g: Vec<f64>,
+    /// `A`, `lb`, `ub`, if `A` has rows.
+    pub constraints: Option<Constraints>,
+    /// Simple lower bounds (`null` entries are `-inf`).
+    pub x_lb: Option<Vec<f64>>,
+    /// Simple upper bounds (`null` entries are `+inf`).
+    pub x_ub: Option<Vec<f64>>,
+    /// The start point, if given.
+    pub x0: Option<Vec<f64>>,
+}
+
+/// The rows `lb <= A x <= ub`: `A` row-major, `m x n`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Constraints {
+    /// Number of rows.
+    pub m: usize,
+    /// `A`, row-major `m x n`.
+    pub a: Vec<f64>,
+    /// Row lower bounds (`null` entries are `-inf`).
+    pub lb: Vec<f64>,
+    /// Row upper bounds (`null` entries are `+inf`).
+    pub ub: Vec<f64>,
+}
+
+/// Read and check the problem file at `path` (the file name starts the
+/// messages about the file itself).
+pub fn read_problem(path: &Path) -> Result<ProblemData, String> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+    parse_problem(&bytes, &path.display().to_string())
+}
+
+/// Check the text of a problem file: JSON, shapes, numbers (`null` only in
+/// bounds, `|bound| >= 1e20` left to [`crate::QpProblem`], which makes it
+/// infinite). `source` names the text in messages about the JSON itself.
+/// Every error is one line naming the field.
+pub fn parse_problem(bytes: &[u8], source: &str) -> Result<ProblemData, String> {
+    let shown = source;
+    let root: Value = serde_json::from_slice(bytes).map_err(|e| json_error(bytes, &e, source))?;
+    let obj = root.as_object().ok_or_else(|| {
+        format!(
+            "{shown}: the problem must be a JSON object, got {}",
+            kind(&root)
+        )
+    })?;
+    let present = |key: &str| obj.get(key).filter(|v| !v.is_null());
+
+    if let Some(name) = present("name") {
+        if !name.is_string() {
+            return Err(format!("name: expected a string, got {}", kind(name)));
+        }
+    }
+
+    // H fixes n.
+    let hv = obj
+        .get("H")
+        .ok_or("H: missing (the n x n Hessian is required)")?;
+    let hrows = hv
+        .as_array()
+        .ok_or_else(|| format!("H: expected an array of rows, got {}", kind(hv)))?;
+    let n = hrows.len();
+    if n == 0 {
+        return Err("H: empty (the problem needs at least one variable)".to_string());
+    }
+    let h = matrix(hrows, "H", n, "H must be n x n with n = its number of rows")?;
+
+    let gv = obj
+        .get("g")
+        .ok_or("g: missing (the linear cost is required)")?;
+    let g = vector(gv, "g", n, "n, the size of H", None)?;
+
+    let constraints = match present("A") {
+        Some(av) => {
+            let arows = av
+                .as_array()
+                .ok_or_else(|| format!("A: expected an array of rows, got {}", kind(av)))?;
+            let m = arows.len();
+            let a = matrix(arows, "A", n, "A must have n columns, n = the size of H")?;
+            let bound = |key: &'static str, inf: f64| -> Result<Vec<f64>, String> {
+                match present(key) {
+                    Some(v) => vector(v, key, m, "m, the number of rows of A", Some(inf)),
+                    None if m == 0 => Ok(Vec::new()),
+                    None => Err(format!(
+                        "{key}: missing (required with A; use null entries for rows without \
+                         this bound)"
+                    )),
+                }
+            };
+            let lb = bound("lb", f64::NEG_INFINITY)?;
+            let ub = bound("ub", f64::INFINITY)?;
+            if m == 0 {
+                None
+            } else {
+                Some(Constraints { m, a, lb, ub })
+            }
+        }
+        None => {
+            for key in ["lb", "ub"] {
+                if let Some(v) = present(key) {
+                    let empty = v.as_array().is_some_and(|a| a.is_empty());
+                    if !empty {
+                        return Err(format!(
+                            "{key}: given without A (bounds on rows need the rows A)"
+                        ));
+                    }
+                }
+            }
+            None
+        }
+    };
+
+    let x_lb = present("x_lb")
+        .map(|v| vector(v, "x_lb", n, "n, the size of H", Some(f64::NEG_INFINITY)))
+        .transpose()?;
+    let x_ub = present("x_ub")
+        .map(|v| vector(v, "x_ub", n, "n, the size of H", Some(f64::INFINITY)))
+        .transpose()?;
+    let x0 = present("x0")
+        .map(|v| vector(v, "x0", n, "n, the size of H", None))
+        .transpose()?;
+
+    Ok(ProblemData {
+        n,
+        h,
+        g,
+        constraints,
+        x_lb,
+        x_ub,
+        x0,
+    })
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// A finite number; `null` only where `null_as` says what it stands for.
+fn number(v: &Value, field: &dyn Fn() -> String, null_as: Option<f64>) -> Result<f64, String> {
+    match v {
+        Value::Number(x) => match x.as_f64() {
+            Some(f) if f.is_finite() => Ok(f),
+            _ => Err(format!("{}: {x} is not a finite number", field())),
+        },
+        Value::Null => null_as.ok_or_else(|| {
+            format!(
+                "{}: expected a number, got null (null is allowed only in lb, ub, x_lb, x_ub)",
+                field()
+            )
+        }),
+        Value::String(s) if looks_non_finite(s) => Err(format!(
+            "{}: non-finite number {s:?} (the problem must be finite; use null for an infinite \
+             bound)",
+            field()
+        )),
+        other => Err(format!(
+            "{}: expected a number, got {}",
+            field(),
+            kind(other)
+        )),
+    }
+}
+
+fn looks_non_finite(s: &str) -> bool {
+    let t = s.trim().trim_start_matches(['+', '-']).to_ascii_lowercase();
+    matches!(t.as_str(), "nan" | "inf" | "infinity")
+}
+
+/// A vector of `len` numbers.
+fn vector(
+    v: &Value,
+    field: &'static str,
+    len: usize,
+    why: &str,
+    null_as: Option<f64>,
+) -> Result<Vec<f64>, String> {
+    let arr = v
+        .as_array()
+        .ok_or_else(|| format!("{field}: expected an array of numbers, got {}", kind(v)))?;
+    if arr.len() != len {
+        return Err(format!(
+            "{field}: wrong length, expected {len} ({why}), got {}",
+            arr.len()
+        ));
+    }
+    arr.iter()
+        .enumerate()
+        .map(|(i, x)| number(x, &|| format!("{field}[{i}]"), null_as))
+        .collect()
+}
+
+/// Rows of `cols` numbers each, row-major.
+fn matrix(rows: &[Value], field: &'static str, cols: usize, why: &str) -> Result<Vec<f64>, String> {
+    let mut data = Vec::with_capacity(rows.len().saturating_mul(cols));
+    for (i, row) in rows.iter().enumerate() {
+        let r = row.as_array().ok_or_else(|| {
+            format!(
+                "{field}[{i}]: expected a row (an array of numbers), got {}",
+                kind(row)
+            )
+        })?;
+        if r.len() != cols {
+            return Err(format!(
+                "{field}[{i}]: wrong row length, expected {cols} ({why}), got {}",
+                r.len()
+            ));
+        }
+        for (j, x) in r.iter().enumerate() {
+            data.push(number(x, &|| format!("{field}[{i}][{j}]"), None)?);
+        }
+    }
+    Ok(data)
+}
+
+/// A one-line message for a JSON syntax error, naming the top-level field
+/// it lies in when there is one.
+fn json_error(text: &[u8], e: &serde_json::Error, source: &str) -> String {
+    let offset = byte_offset(text, e.line(), e.column());
+    let field = top_level_key(text, offset);
+    let token = token_at(text, offset);
+    let where_ = match &field {
+        Some(k) => format!("{k}: "),
+        None => format!("{source}: "),
+    };
+    if looks_non_finite(&token) {
+        return format!(
+            "{where_}non-finite number {token} at line {} column {} (JSON has no NaN or \
+             infinity; the problem must be finite, use null for an infinite bound)",
+            e.line(),
+            e.column()
+        );
+    }
+    if e.to_string().starts_with("number out of range") {
+        return format!(
+            "{where_}number out of range at line {} column {} (not a finite double)",
+            e.line(),
+            e.column()
+        );
+    }
+    let what = match e.classify() {
+        serde_json::error::Category::Eof => "malformed JSON (unexpected end of file)",
+        serde_json::error::Category::Io => "cannot read the file",
+        _ => "malformed JSON",
+    };
+    format!("{where_}{what}: {e}")
+}
+
+/// Byte offset of a 1-based line and column (serde_json counts bytes).
+fn byte_offset(text: &[u8], line: usize, column: usize) -> usize {
+    let mut start = 0;
+    let mut l = 1;
+    while l < line {
+        match text[start..].iter().position(|&b| b == b'\n') {
+            Some(p) => start += p + 1,
+            None => return text.len(),
+        }
+        l += 1;
+    }
+    (start + column.saturating_sub(1)).min(text.len())
+}
+
+/// The identifier-like token around `offset` (for NaN/Infinity detection).
+fn token_at(text: &[u8], offset: usize) -> String {
+    let is_tok = |b: u8| b.is_ascii_alphanumeric() || matches!(b, b'+' | b'-' | b'.');
+    let mut s = offset.min(text.len());
+    while s > 0 && is_tok(text[s - 1]) {
+        s -= 1;
+    }
+    let mut e = offset.min(text.len());
+    while e < text.len() && is_tok(text[e]) {
+        e += 1;
+    }
+    String::from_utf8_lossy(&text[s..e]).into_owned()
+}
+
+/// The key of the top-level object member that contains `offset`, if any.
+fn top_level_key(text: &[u8], offset: usize) -> Option<String> {
+    let end = offset.min(text.len());
+    let mut depth = 0usize;
+    let mut key: Option<(usize, usize)> = None;
+    let mut last_string: Option<(usize, usize)> = None;
+    let mut i = 0;
+    while i < end {
+        match text[i] {
+            b'"' => {
+                let start = i + 1;
+                i += 1;
+                while i < end && text[i] != b'"' {
+                    if text[i] == b'\\' {
+                        i += 1;
+                    }
+                    i += 1;
+                }
+                if depth == 1 {
+                    last_string = Some((start, i.min(end)));
+                }
+            }
+            b':' if depth == 1 => key = last_string.take(),
+            b',' if depth == 1 => key = None,
+            b'{' | b'[' => depth += 1,
+            b'}' | b']' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        i += 1;
+    }
+    if depth == 0 {
+        return None;
+    }
+    key.map(|(s, e)| String::from_utf8_lossy(&text[s..e]).into_owned())
+}
