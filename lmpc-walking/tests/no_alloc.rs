@@ -1,8 +1,7 @@
-//! Allocation proof for the structured walking solve (lmpc-walking's
-//! per-tick `StructuredMpc::solve`), kept here because lmpc-walking's
-//! tests belong to its own issue: after setup and two warm-up ticks, a
-//! whole closed loop of ticks (solve, read the jerk, step the LIPM) makes
-//! no heap allocation, cold and warm, exact and iteration-limited.
+//! Allocation proof for the structured walking solve (the per-tick
+//! `StructuredMpc::solve`): after setup, a whole closed loop of ticks (solve,
+//! read the jerk, step the LIPM), a push included, makes no heap allocation,
+//! from the first tick on, cold and warm, exact and iteration-limited.
 //! `QP_ALLOC_TRACE=1` prints a backtrace of the first allocations.
 
 use lmpc_walking::sim::{cache_for, Scenario};
@@ -99,6 +98,11 @@ fn check_walking(options: SolveOptions) {
     let mut worst = 0;
     let mut iterations = 0;
     for tick in 0..ticks {
+        if tick == 150 {
+            // A push: the warm start then has to remove and add rows.
+            state[0][1] += 0.1;
+            state[1][1] += 0.1;
+        }
         let (out, count) = count_allocs(|| mpc.solve(&table, tick, &state));
         let out = out.unwrap_or_else(|e| panic!("{options:?} tick {tick}: {e}"));
         assert!(
@@ -106,13 +110,11 @@ fn check_walking(options: SolveOptions) {
             "{options:?} tick {tick}: {:?}",
             out.status
         );
-        if tick >= 2 {
-            worst = worst.max(count);
-            assert_eq!(
-                count, 0,
-                "{options:?} tick {tick}: solve allocated {count} times"
-            );
-        }
+        worst = worst.max(count);
+        assert_eq!(
+            count, 0,
+            "{options:?} tick {tick}: solve allocated {count} times"
+        );
         iterations += out.iterations;
         for (st, jerk) in state.iter_mut().zip(out.jerk) {
             *st = lipm.step(st, jerk);
