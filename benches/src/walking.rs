@@ -10,9 +10,8 @@
 //! closed-loop ZMP is checked against the support after every tick.
 
 use lmpc_walking::cache::{MpcCache, State};
-use lmpc_walking::dense::{CholeskyMpc, GramSchmidtMpc};
+use lmpc_walking::dense::CholeskyMpc;
 use lmpc_walking::plan::PlanTable;
-use lmpc_walking::reference::ClarabelMpc;
 use lmpc_walking::sim::{cache_for, Scenario, Variant};
 use lmpc_walking::structured::{SolveOptions, Start, StructuredMpc, TickOutput};
 use qp_core::Mode;
@@ -53,69 +52,26 @@ impl ScalingSolver {
     }
 }
 
-/// One solver of the walking MPC, any variant.
-#[derive(Clone)]
-pub enum WalkSolver {
-    /// The structured Gram backend.
-    Structured(StructuredMpc),
-    /// Dense Cholesky.
-    Cholesky(CholeskyMpc),
-    /// Dense Gram-Schmidt.
-    GramSchmidt(GramSchmidtMpc),
-    /// clarabel (setup and solve per QP).
-    Clarabel(ClarabelMpc),
-}
+/// A per-tick solver of any variant: the one `simulate` runs.
+pub use lmpc_walking::sim::Solver as WalkSolver;
 
-impl WalkSolver {
-    /// The solver `simulate` runs for `variant`.
-    pub fn for_variant(variant: Variant, cache: &Arc<MpcCache>) -> WalkSolver {
-        let cache = cache.clone();
-        match (variant, variant.options()) {
-            (_, None) => WalkSolver::Clarabel(ClarabelMpc::new(cache)),
-            (Variant::CholeskyColdAddOnly | Variant::CholeskyWarm2Iter, Some(o)) => {
-                WalkSolver::Cholesky(CholeskyMpc::new(cache, o))
-            }
-            (Variant::GramSchmidtColdAddOnly, Some(o)) => {
-                WalkSolver::GramSchmidt(GramSchmidtMpc::new(cache, o))
-            }
-            (_, Some(o)) => WalkSolver::Structured(StructuredMpc::new(cache, o)),
+/// The solver of a scaling row.
+pub fn for_scaling(which: ScalingSolver, cache: &Arc<MpcCache>) -> WalkSolver {
+    let exact = |start| SolveOptions {
+        start,
+        mode: Mode::Exact,
+        max_iter: None,
+    };
+    let cache = cache.clone();
+    match which {
+        ScalingSolver::StructuredWarmExact => {
+            WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Warm)))
         }
-    }
-
-    /// The solver of a scaling row.
-    pub fn for_scaling(which: ScalingSolver, cache: &Arc<MpcCache>) -> WalkSolver {
-        let exact = |start| SolveOptions {
-            start,
-            mode: Mode::Exact,
-            max_iter: None,
-        };
-        let cache = cache.clone();
-        match which {
-            ScalingSolver::StructuredWarmExact => {
-                WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Warm)))
-            }
-            ScalingSolver::StructuredColdExact => {
-                WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Cold)))
-            }
-            ScalingSolver::CholeskyColdExact => {
-                WalkSolver::Cholesky(CholeskyMpc::new(cache, exact(Start::Cold)))
-            }
+        ScalingSolver::StructuredColdExact => {
+            WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Cold)))
         }
-    }
-
-    /// Solve tick `tick` from `state`.
-    #[inline]
-    pub fn solve(
-        &mut self,
-        table: &PlanTable,
-        tick: usize,
-        state: &State,
-    ) -> Result<TickOutput, String> {
-        match self {
-            WalkSolver::Structured(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
-            WalkSolver::Cholesky(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
-            WalkSolver::GramSchmidt(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
-            WalkSolver::Clarabel(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
+        ScalingSolver::CholeskyColdExact => {
+            WalkSolver::Cholesky(CholeskyMpc::new(cache, exact(Start::Cold)))
         }
     }
 }
@@ -174,12 +130,12 @@ impl WalkLoop {
 
     /// The loop of a `simulate` variant.
     pub fn variant(scn: Scenario, variant: Variant) -> WalkLoop {
-        WalkLoop::new(scn, |c| WalkSolver::for_variant(variant, c))
+        WalkLoop::new(scn, |c| WalkSolver::new(variant, c))
     }
 
     /// The loop of a scaling solver.
     pub fn scaling(scn: Scenario, which: ScalingSolver) -> WalkLoop {
-        WalkLoop::new(scn, |c| WalkSolver::for_scaling(which, c))
+        WalkLoop::new(scn, |c| for_scaling(which, c))
     }
 
     /// Number of QPs in a full run.

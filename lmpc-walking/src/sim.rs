@@ -228,16 +228,23 @@ pub struct DumpedQp {
     pub active: Vec<ActiveRow>,
 }
 
+/// One per-tick solver of any variant, for closed loops (this one's and the
+/// benchmarks').
 #[derive(Clone)]
-enum Solver {
+pub enum Solver {
+    /// The structured Gram backend.
     Structured(StructuredMpc),
+    /// Dense Cholesky, `M` rebuilt per tick.
     Cholesky(CholeskyMpc),
+    /// Dense Gram-Schmidt, `M` rebuilt per tick.
     GramSchmidt(GramSchmidtMpc),
+    /// clarabel (setup and solve per QP).
     Clarabel(ClarabelMpc),
 }
 
 impl Solver {
-    fn new(variant: Variant, cache: &Arc<MpcCache>) -> Self {
+    /// The solver `simulate` runs for `variant`.
+    pub fn new(variant: Variant, cache: &Arc<MpcCache>) -> Self {
         match (variant, variant.options()) {
             (Variant::Clarabel, _) | (_, None) => Solver::Clarabel(ClarabelMpc::new(cache.clone())),
             (Variant::CholeskyColdAddOnly | Variant::CholeskyWarm2Iter, Some(o)) => {
@@ -250,8 +257,9 @@ impl Solver {
         }
     }
 
+    /// Solve tick `tick` from `state` (errors as one-line text).
     #[inline]
-    fn solve(
+    pub fn solve(
         &mut self,
         table: &PlanTable,
         tick: usize,
