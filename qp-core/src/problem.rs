@@ -258,11 +258,7 @@ impl QpProblem {
 
     /// `1/2 x'Hx + g'x`.
     pub fn objective(&self, x: &[f64]) -> f64 {
-        let mut v = 0.0;
-        for i in 0..self.n() {
-            v += x[i] * (0.5 * crate::backend::dot_pub(self.h.row(i), x) + self.g[i]);
-        }
-        v
+        objective(&self.h, &self.g, x)
     }
 
     /// The Hessian.
@@ -293,6 +289,15 @@ impl QpProblem {
     pub fn x_ub(&self) -> Option<&[f64]> {
         self.x_ub.as_deref()
     }
+}
+
+/// `1/2 x'Hx + g'x`.
+pub(crate) fn objective(h: &RowMatrix, g: &[f64], x: &[f64]) -> f64 {
+    let mut v = 0.0;
+    for i in 0..g.len() {
+        v += x[i] * (0.5 * crate::backend::dot(h.row(i), x) + g[i]);
+    }
+    v
 }
 
 pub(crate) fn check_len(field: &'static str, v: &[f64], n: usize) -> Result<(), QpError> {

@@ -6,7 +6,7 @@ use crate::backend::{
     axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
 };
 use crate::dual::{DualStatus, DualWorkspace};
-use crate::problem::{check_finite, check_len, clean_bounds_into, QpError, QpProblem};
+use crate::problem::{check_finite, check_len, clean_bounds_into, objective, QpError, QpProblem};
 use std::time::Instant;
 
 /// Which range-space backend a [`QpSolver`] uses.
@@ -757,14 +757,6 @@ fn scale_bound(b: f64, inv: f64) -> f64 {
     } else {
         (b * inv).clamp(-f64::MAX, f64::MAX)
     }
-}
-
-fn objective(h: &RowMatrix, g: &[f64], x: &[f64]) -> f64 {
-    let mut v = 0.0;
-    for i in 0..g.len() {
-        v += x[i] * (0.5 * dot(h.row(i), x) + g[i]);
-    }
-    v
 }
 
 /// `H = L L'` by faer; a pivot that is not positive, or numerically zero

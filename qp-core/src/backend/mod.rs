@@ -64,7 +64,6 @@ mod dense;
 mod gram_schmidt;
 
 pub use cholesky::GramCholesky;
-pub(crate) use dense::dot as dot_pub;
 pub(crate) use dense::{axpy, dot};
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;
