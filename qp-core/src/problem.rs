@@ -389,33 +389,11 @@ pub(crate) fn clean_bounds(
     lo_name: &'static str,
     hi_name: &'static str,
     pair: &'static str,
-    mut lo: Vec<f64>,
-    mut hi: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
     n: usize,
 ) -> Result<(Vec<f64>, Vec<f64>), QpError> {
-    check_len(lo_name, &lo, n)?;
-    check_len(hi_name, &hi, n)?;
-    for i in 0..n {
-        for (v, name) in [(&mut lo[i], lo_name), (&mut hi[i], hi_name)] {
-            if v.is_nan() {
-                return Err(QpError::NonFinite {
-                    field: name,
-                    row: i,
-                    col: 0,
-                });
-            }
-            if v.abs() >= INFINITY_THRESHOLD {
-                *v = v.signum() * f64::INFINITY;
-            }
-        }
-        if lo[i] > hi[i] || lo[i] == f64::INFINITY || hi[i] == f64::NEG_INFINITY {
-            return Err(QpError::BoundsCrossed {
-                field: pair,
-                index: i,
-                lb: lo[i],
-                ub: hi[i],
-            });
-        }
-    }
-    Ok((lo, hi))
+    let (mut out_lo, mut out_hi) = (vec![0.0; n], vec![0.0; n]);
+    clean_bounds_into((lo_name, hi_name, pair), &lo, &hi, &mut out_lo, &mut out_hi)?;
+    Ok((out_lo, out_hi))
 }
