@@ -81,6 +81,15 @@ impl Horizon {
             self.inv.copy_from_slice(inv);
             self.center[0].copy_from_slice(cx);
             self.center[1].copy_from_slice(cy);
+            // Support segments in O(segments) from the table.
+            self.segments.clear();
+            let first = tick + 1;
+            let mut a = 0;
+            while a < n {
+                let b = (table.segment_end(first + a) - first).min(n);
+                self.segments.push((a, b, [cx[a], cy[a]]));
+                a = b;
+            }
             return;
         }
         for k in 0..n {
@@ -104,6 +113,17 @@ impl Horizon {
                 sr.d[0][0] / det,
             ];
         }
+        self.segments.clear();
+        let mut a = 0;
+        while a < n {
+            let mut b = a + 1;
+            while b < n && self.support[b] == self.support[a] {
+                b += 1;
+            }
+            self.segments
+                .push((a, b, [self.center[0][a], self.center[1][a]]));
+            a = b;
+        }
     }
 
     /// Fill the free response `P_zs x_hat` from the state: `3N` flops per axis.
@@ -120,35 +140,21 @@ impl Horizon {
     /// (`3N` per axis and `2N` per support in the horizon): all the state
     /// work the structured solver needs, as it runs on absolute row values.
     ///
-    /// One fused pass: the support segments of the window are found first,
-    /// then each block of `UNC_LANES` samples is built in registers (state
-    /// part, then each segment's `c (P[b] - P[a])`, in segment order, so the
-    /// sums are those of a pass per segment) and stored once.
+    /// Uses the support segments [`Horizon::fill_rows`] found: the state
+    /// part and one vector pass per segment (`c (P[b] - P[a])`) add up.
     pub fn fill_unconstrained_absolute(&mut self, cache: &MpcCache, state: &State) {
         let n = self.n;
-        self.segments.clear();
-        let mut a = 0;
-        while a < n {
-            let mut b = a + 1;
-            while b < n && self.support[b] == self.support[a] {
-                b += 1;
-            }
-            self.segments
-                .push((a, b, [self.center[0][a], self.center[1][a]]));
-            a = b;
-        }
         let [c0, c1, c2] = &cache.zunc_cols;
-        let cols = [&c0[..n], &c1[..n], &c2[..n]];
-        let prefix = cache.kr_prefix.as_slice();
         let [ux, uy] = &mut self.zunc;
-        let (ux, uy) = (&mut ux[..n], &mut uy[..n]);
-        let full = n - n % UNC_LANES;
-        for k0 in (0..full).step_by(UNC_LANES) {
-            unc_block::<UNC_LANES>(k0, n, cols, prefix, &self.segments, state, ux, uy);
-        }
-        for k0 in full..n {
-            unc_block::<1>(k0, n, cols, prefix, &self.segments, state, ux, uy);
-        }
+        unconstrained_kernel(
+            n,
+            [c0, c1, c2],
+            cache.kr_prefix.as_slice(),
+            &self.segments,
+            state,
+            ux,
+            uy,
+        );
     }
 
     /// Sample of row `r`.
@@ -170,39 +176,34 @@ impl Horizon {
     }
 }
 
-/// Samples per register block of [`Horizon::fill_unconstrained_absolute`].
-const UNC_LANES: usize = 4;
-
-/// Samples `k0 .. k0 + L` of `Z_unc`: state part, then the segments in order.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn unc_block<const L: usize>(
-    k0: usize,
-    n: usize,
-    cols: [&[f64]; 3],
-    prefix: &[f64],
-    segments: &[(usize, usize, [f64; 2])],
-    state: &State,
-    ux: &mut [f64],
-    uy: &mut [f64],
-) {
-    let [x, y] = state;
-    let (c0, c1, c2) = (
-        &cols[0][k0..k0 + L],
-        &cols[1][k0..k0 + L],
-        &cols[2][k0..k0 + L],
-    );
-    let mut zx: [f64; L] = std::array::from_fn(|i| c0[i] * x[0] + c1[i] * x[1] + c2[i] * x[2]);
-    let mut zy: [f64; L] = std::array::from_fn(|i| c0[i] * y[0] + c1[i] * y[1] + c2[i] * y[2]);
-    for &(a, b, [cx, cy]) in segments {
-        let hi = &prefix[b * n + k0..b * n + k0 + L];
-        let lo = &prefix[a * n + k0..a * n + k0 + L];
-        for i in 0..L {
-            let w = hi[i] - lo[i];
-            zx[i] += cx * w;
-            zy[i] += cy * w;
+qp_core::avx2_dispatch! {
+    /// The passes of [`Horizon::fill_unconstrained_absolute`]: the state
+    /// part, then one pass per support segment (compiled for the baseline and
+    /// for AVX2, see `qp_core::simd`).
+    fn unconstrained_kernel(
+        n: usize,
+        cols: [&[f64]; 3],
+        prefix: &[f64],
+        segments: &[(usize, usize, [f64; 2])],
+        state: &State,
+        ux: &mut [f64],
+        uy: &mut [f64],
+    ) {
+        let [x, y] = state;
+        let (c0, c1, c2) = (&cols[0][..n], &cols[1][..n], &cols[2][..n]);
+        let (ux, uy) = (&mut ux[..n], &mut uy[..n]);
+        for i in 0..n {
+            ux[i] = c0[i] * x[0] + c1[i] * x[1] + c2[i] * x[2];
+            uy[i] = c0[i] * y[0] + c1[i] * y[1] + c2[i] * y[2];
+        }
+        for &(a, b, [cx, cy]) in segments {
+            let hi = &prefix[b * n..(b + 1) * n];
+            let lo = &prefix[a * n..(a + 1) * n];
+            for i in 0..n {
+                let w = hi[i] - lo[i];
+                ux[i] += cx * w;
+                uy[i] += cy * w;
+            }
         }
     }
-    ux[k0..k0 + L].copy_from_slice(&zx);
-    uy[k0..k0 + L].copy_from_slice(&zy);
 }

@@ -318,6 +318,9 @@ pub struct PlanTable {
     /// Per sample `[i00, i01, i10, i11]`: `[z_x; z_y] = I [row 0; row 1]`.
     inv: Vec<[f64; 4]>,
     center: [Vec<f64>; 2],
+    /// Per sample `j`, the first sample after `j` on another support (or
+    /// `samples`): the support segments of a window in `O(segments)`.
+    segment_end: Vec<usize>,
     rows: Vec<SupportRows>,
     supports: Vec<Support>,
 }
@@ -338,10 +341,18 @@ impl PlanTable {
             hi: Vec::with_capacity(2 * samples),
             inv: Vec::with_capacity(samples),
             center: [Vec::with_capacity(samples), Vec::with_capacity(samples)],
+            segment_end: vec![samples; samples],
             support_of_sample,
             rows,
             supports: plan.supports().to_vec(),
         };
+        for j in (0..samples.saturating_sub(1)).rev() {
+            t.segment_end[j] = if t.support_of_sample[j + 1] == t.support_of_sample[j] {
+                t.segment_end[j + 1]
+            } else {
+                j + 1
+            };
+        }
         for j in 0..samples {
             let r = t.rows[t.support_of_sample[j]];
             for a in 0..2 {
@@ -396,6 +407,13 @@ impl PlanTable {
     /// All supports of the plan.
     pub fn supports(&self) -> &[Support] {
         &self.supports
+    }
+
+    /// The first sample after `j` (`j < samples`) on another support than
+    /// `j`'s, or [`PlanTable::samples`] if none.
+    #[inline]
+    pub fn segment_end(&self, j: usize) -> usize {
+        self.segment_end[j]
     }
 
     /// The flat window of samples `first .. first + len`, if inside the table:

@@ -170,14 +170,46 @@ impl GramSource for WalkingGram {
     }
 
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
+        gram_times_kernel(
+            self.n,
+            &self.gamma,
+            &self.sample,
+            &self.dx,
+            &self.dy,
+            self.paired,
+            rows,
+            lam,
+            &mut self.ax,
+            &mut self.ay,
+            out,
+        );
+    }
+}
+
+qp_core::avx2_dispatch! {
+    /// [`WalkingGram::gram_times`] on the source's fields (compiled for the
+    /// baseline and for AVX2, see `qp_core::simd`).
+    #[allow(clippy::too_many_arguments)]
+    fn gram_times_kernel(
+        n: usize,
+        gamma: &[f64],
+        sample: &[usize],
+        dx: &[f64],
+        dy: &[f64],
+        paired: bool,
+        rows: &[usize],
+        lam: &[f64],
+        ax: &mut [f64],
+        ay: &mut [f64],
+        out: &mut [f64],
+    ) {
         // a_x = Gamma (D_x' lam), a_y = Gamma (D_y' lam): 2N flops per working
         // row, both axes in one pass. The rows are taken `GT_BLOCK` at a time
         // with the partial sums held in registers, so `a_x, a_y` are loaded
         // and stored once per block instead of once per row. Each entry still
         // adds the rows' terms in working-set order (starting from 0.0), so
         // the result is bit-identical to the row-by-row accumulation.
-        let n = self.n;
-        let (ax, ay) = (&mut self.ax[..n], &mut self.ay[..n]);
+        let (ax, ay) = (&mut ax[..n], &mut ay[..n]);
         let k = rows.len().min(lam.len());
         let (rows, lam) = (&rows[..k], &lam[..k]);
         let mut first = true;
@@ -188,10 +220,10 @@ impl GramSource for WalkingGram {
             let (mut wx, mut wy) = ([0.0; GT_BLOCK], [0.0; GT_BLOCK]);
             for j in 0..len {
                 let (r, l) = (rows[b + j], lam[b + j]);
-                let s = self.sample[r];
-                g[j] = &self.gamma[s * n..(s + 1) * n];
-                wx[j] = l * self.dx[r];
-                wy[j] = l * self.dy[r];
+                let s = sample[r];
+                g[j] = &gamma[s * n..(s + 1) * n];
+                wx[j] = l * dx[r];
+                wy[j] = l * dy[r];
             }
             match len {
                 1 => accumulate::<1>(ax, ay, &g, &wx, &wy, first),
@@ -207,11 +239,11 @@ impl GramSource for WalkingGram {
             ay.fill(0.0);
         }
         // out_r = dx_r a_x[k_r] + dy_r a_y[k_r]: 2m flops.
-        let m = self.sample.len();
+        let m = sample.len();
         let out = &mut out[..m];
-        if self.paired {
+        if paired {
             // Rows 2k, 2k + 1 on sample k: a contiguous pass, no gather.
-            let (dx, dy) = (&self.dx[..m], &self.dy[..m]);
+            let (dx, dy) = (&dx[..m], &dy[..m]);
             for ((((o, dx), dy), &x), &y) in out
                 .chunks_exact_mut(2)
                 .zip(dx.chunks_exact(2))
@@ -223,9 +255,7 @@ impl GramSource for WalkingGram {
                 o[1] = dx[1] * x + dy[1] * y;
             }
         } else {
-            for (((o, &k), &dx), &dy) in
-                out.iter_mut().zip(&self.sample).zip(&self.dx).zip(&self.dy)
-            {
+            for (((o, &k), &dx), &dy) in out.iter_mut().zip(sample).zip(dx).zip(dy) {
                 *o = dx * ax[k] + dy * ay[k];
             }
         }
@@ -249,7 +279,32 @@ fn accumulate<const B: usize>(
     let n = ax.len().min(ay.len());
     let (ax, ay) = (&mut ax[..n], &mut ay[..n]);
     let g: [&[f64]; B] = std::array::from_fn(|j| &g[j][..n]);
-    for i in 0..n {
+    // Samples `LANES` at a time, so that the compiler vectorises along the
+    // samples (one vector multiply-add per row and axis) rather than across
+    // the two axes.
+    const LANES: usize = 4;
+    let full = n - n % LANES;
+    for i0 in (0..full).step_by(LANES) {
+        let (mut x, mut y) = if first {
+            ([0.0; LANES], [0.0; LANES])
+        } else {
+            let (x, y): (&[f64; LANES], &[f64; LANES]) = (
+                ax[i0..i0 + LANES].try_into().expect("lanes"),
+                ay[i0..i0 + LANES].try_into().expect("lanes"),
+            );
+            (*x, *y)
+        };
+        for j in 0..B {
+            let gj: &[f64; LANES] = g[j][i0..i0 + LANES].try_into().expect("lanes");
+            for l in 0..LANES {
+                x[l] += wx[j] * gj[l];
+                y[l] += wy[j] * gj[l];
+            }
+        }
+        ax[i0..i0 + LANES].copy_from_slice(&x);
+        ay[i0..i0 + LANES].copy_from_slice(&y);
+    }
+    for i in full..n {
         let (mut x, mut y) = if first { (0.0, 0.0) } else { (ax[i], ay[i]) };
         for j in 0..B {
             x += wx[j] * g[j][i];
@@ -527,7 +582,6 @@ impl StructuredMpc {
             return Err(e.into());
         }
         let n = self.cache.n;
-        let m = 2 * n;
         self.hz.fill_rows(table, tick);
         self.hz.fill_unconstrained_absolute(&self.cache, state);
         self.state = *state;
@@ -558,23 +612,15 @@ impl StructuredMpc {
         self.rows_in_source = true;
         {
             let (dx, dy) = src.coefficients();
-            let (c, s0) = (&mut self.c[..m], &mut self.s0[..m]);
-            let (dx, dy) = (&dx[..m], &dy[..m]);
-            let unc = hz.zunc[0][..n].iter().zip(&hz.zunc[1][..n]);
-            let start = self.z0[0][..n].iter().zip(&self.z0[1][..n]);
-            for (((((c, s0), a), b), (&ux, &uy)), (&ex, &ey)) in c
-                .chunks_exact_mut(2)
-                .zip(s0.chunks_exact_mut(2))
-                .zip(dx.chunks_exact(2))
-                .zip(dy.chunks_exact(2))
-                .zip(unc)
-                .zip(start)
-            {
-                c[0] = a[0] * ux + b[0] * uy;
-                c[1] = a[1] * ux + b[1] * uy;
-                s0[0] = a[0] * ex + b[0] * ey;
-                s0[1] = a[1] * ex + b[1] * ey;
-            }
+            ldp_rows_kernel(
+                n,
+                dx,
+                dy,
+                [&hz.zunc[0], &hz.zunc[1]],
+                [&self.z0[0], &self.z0[1]],
+                &mut self.c,
+                &mut self.s0,
+            );
         }
         let ldp = Ldp {
             c: &self.c,
@@ -641,17 +687,8 @@ impl StructuredMpc {
         if self.z_full {
             return;
         }
-        let s = self.ws.row_values();
         let [zx, zy] = &mut self.z;
-        for (((zx, zy), i), s) in zx
-            .iter_mut()
-            .zip(zy.iter_mut())
-            .zip(&self.hz.inv)
-            .zip(s.chunks_exact(2))
-        {
-            *zx = i[0] * s[0] + i[1] * s[1];
-            *zy = i[2] * s[0] + i[3] * s[1];
-        }
+        zmp_from_rows_kernel(self.ws.row_values(), &self.hz.inv, zx, zy);
         self.z_full = true;
     }
 
@@ -695,6 +732,55 @@ impl StructuredMpc {
         let [ux, uy] = u;
         self.cache.jerk_from_zmp(&self.z[0], &self.hz.zfree[0], ux);
         self.cache.jerk_from_zmp(&self.z[1], &self.hz.zfree[1], uy);
+    }
+}
+
+qp_core::avx2_dispatch! {
+    /// `c = D Z_unc`, `s0 = D Z0` over the 2-row blocks of the `N` samples
+    /// (compiled for the baseline and for AVX2, see `qp_core::simd`).
+    fn ldp_rows_kernel(
+        n: usize,
+        dx: &[f64],
+        dy: &[f64],
+        unc: [&[f64]; 2],
+        start: [&[f64]; 2],
+        c: &mut [f64],
+        s0: &mut [f64],
+    ) {
+        let m = 2 * n;
+        let (c, s0) = (&mut c[..m], &mut s0[..m]);
+        let (dx, dy) = (&dx[..m], &dy[..m]);
+        let unc = unc[0][..n].iter().zip(&unc[1][..n]);
+        let start = start[0][..n].iter().zip(&start[1][..n]);
+        for (((((c, s0), a), b), (&ux, &uy)), (&ex, &ey)) in c
+            .chunks_exact_mut(2)
+            .zip(s0.chunks_exact_mut(2))
+            .zip(dx.chunks_exact(2))
+            .zip(dy.chunks_exact(2))
+            .zip(unc)
+            .zip(start)
+        {
+            c[0] = a[0] * ux + b[0] * uy;
+            c[1] = a[1] * ux + b[1] * uy;
+            s0[0] = a[0] * ex + b[0] * ey;
+            s0[1] = a[1] * ex + b[1] * ey;
+        }
+    }
+}
+
+qp_core::avx2_dispatch! {
+    /// `Z` from the row values `s = D Z` by each sample's inverted 2 x 2
+    /// block (compiled for the baseline and for AVX2).
+    fn zmp_from_rows_kernel(s: &[f64], inv: &[[f64; 4]], zx: &mut [f64], zy: &mut [f64]) {
+        for (((zx, zy), i), s) in zx
+            .iter_mut()
+            .zip(zy.iter_mut())
+            .zip(inv)
+            .zip(s.chunks_exact(2))
+        {
+            *zx = i[0] * s[0] + i[1] * s[1];
+            *zy = i[2] * s[0] + i[3] * s[1];
+        }
     }
 }
 

@@ -319,7 +319,43 @@ impl Workspace {
     /// Warm rows that are linearly dependent on earlier ones are skipped;
     /// duplicates are skipped. Returns how the solve ended; the point, the
     /// working set and the multipliers stay in the workspace.
+    ///
+    /// The loop's passes over the rows are compiled for the baseline and
+    /// with AVX2, the AVX2 copy running where the CPU has it (bit-identical
+    /// results, see [`crate::simd`]).
     pub fn solve<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        s0: &[f64],
+        warm: &[(usize, Side)],
+        settings: &Settings,
+    ) -> Result<Outcome, StartError> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2_enabled() {
+            // SAFETY: the CPU supports AVX2 (checked at run time).
+            return unsafe { self.solve_avx2(backend, ldp, s0, warm, settings) };
+        }
+        self.solve_body(backend, ldp, s0, warm, settings)
+    }
+
+    /// [`Workspace::solve`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn solve_avx2<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        s0: &[f64],
+        warm: &[(usize, Side)],
+        settings: &Settings,
+    ) -> Result<Outcome, StartError> {
+        self.solve_body(backend, ldp, s0, warm, settings)
+    }
+
+    /// The loop itself (one body for both copies of [`Workspace::solve`]).
+    #[inline(always)]
+    fn solve_body<B: RangeSpace + ?Sized>(
         &mut self,
         backend: &mut B,
         ldp: &Ldp<'_>,
@@ -338,16 +374,18 @@ impl Workspace {
         // One branch-free pass: start feasibility, the copy of s0, and the
         // problem scale (for the noise floor of direction components).
         // Only a refused start takes a second pass, to name the row.
-        let mut ok = true;
+        let ok;
         {
             let (lb, ub, s) = (&ldp.lb[..m], &ldp.ub[..m], &mut self.s[..m]);
             let s0 = &s0[..m];
+            let mut bad = 0u64;
             for j in 0..m {
                 let v = s0[j];
                 let t = tol * (1.0 + v.abs());
-                ok &= (v >= lb[j] - t) & (v <= ub[j] + t);
+                bad += !((v >= lb[j] - t) & (v <= ub[j] + t)) as u64;
                 s[j] = v;
             }
+            ok = bad == 0;
         }
         if !ok {
             for j in 0..m {
@@ -416,6 +454,7 @@ impl Workspace {
         // After a refused row the working set is unchanged, and so is v*:
         // the remaining direction is (1 - alpha) of the last one.
         let mut reuse_direction = false;
+        let mut last_blocked = false;
         let status = loop {
             if !reuse_direction {
                 if iterations >= max_iter {
@@ -437,7 +476,10 @@ impl Workspace {
             reuse_direction = false;
 
             // (2) Step length by the ratio test (26).
-            let (alpha, blocking) = self.ratio_test(ldp);
+            // The full-step check pays off when a full step is likely: not
+            // right after a blocked step.
+            let (alpha, blocking) = self.ratio_test(ldp, !last_blocked);
+            last_blocked = blocking.is_some();
 
             // (4) Step (24): s <- s + alpha M d, and the point combination.
             self.take_step(backend, ldp, alpha, k);
@@ -491,6 +533,7 @@ impl Workspace {
     }
 
     /// Solve (21) for `lam` and fill `md = c + G[:, W] lam - s` (eq. 20, 25).
+    #[inline(always)]
     fn compute_direction<B: RangeSpace + ?Sized>(&mut self, backend: &mut B, ldp: &Ldp<'_>) {
         let k = self.sides.len();
         for (p, &r) in backend.working_rows().iter().enumerate() {
@@ -537,7 +580,8 @@ impl Workspace {
 
     /// The first row hit along `d` (26), with the side it hits. Rows already
     /// past a bound by rounding count as being on it.
-    fn ratio_test(&self, ldp: &Ldp<'_>) -> (f64, Option<(usize, Side)>) {
+    #[inline(always)]
+    fn ratio_test(&self, ldp: &Ldp<'_>, full_step_check: bool) -> (f64, Option<(usize, Side)>) {
         let thr = self.noise.max(f64::MIN_POSITIVE);
         let mut alpha = 1.0;
         let mut blocking: Option<(usize, Side)> = None;
@@ -549,6 +593,12 @@ impl Workspace {
             &self.ignored[..m],
         );
         let (lb, ub) = (&ldp.lb[..m], &ldp.ub[..m]);
+        // First, if asked, a branch-free pass that vectorises: does any row
+        // block a full step? On a "yes" the exact pass below decides. The
+        // common last iteration of a warm start takes only this pass.
+        if full_step_check && !blocks_full_step(md, s, lb, ub, thr) {
+            return (1.0, None);
+        }
         // Compare gap <= alpha * d and divide only for a candidate. A row
         // already past its bound by rounding gives alpha = 0. Among rows
         // blocking at the same alpha (a degenerate vertex) the one with the
@@ -584,6 +634,7 @@ impl Workspace {
         )
     }
 
+    #[inline(always)]
     fn take_step<B: RangeSpace + ?Sized>(
         &mut self,
         backend: &B,
@@ -697,6 +748,22 @@ impl Workspace {
         // Dependence may have changed: every row may block again.
         self.clear_ignored();
     }
+}
+
+/// Whether any row would pass a bound on a full step (`alpha = 1`) along a
+/// direction component beyond `thr`: one branch-free pass that vectorises.
+/// Working and ignored rows count too, so a "no" is certain.
+#[inline(always)]
+fn blocks_full_step(md: &[f64], s: &[f64], lb: &[f64], ub: &[f64], thr: f64) -> bool {
+    let m = md.len().min(s.len()).min(lb.len()).min(ub.len());
+    let mut any = 0u64;
+    for j in 0..m {
+        let (d, sj) = (md[j], s[j]);
+        let up = (d > thr) & (ub[j] - sj <= d);
+        let down = (d < -thr) & (lb[j] - sj >= d);
+        any += (up | down) as u64;
+    }
+    any != 0
 }
 
 /// `max(a, b)` as one compare-and-select (no NaN handling: a NaN `b` is

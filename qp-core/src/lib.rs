@@ -47,6 +47,7 @@ pub mod backend;
 mod dual;
 pub mod format;
 pub mod problem;
+pub mod simd;
 pub mod solver;
 
 pub use active_set::{Mode, Settings, Side, Status};
