@@ -473,8 +473,6 @@ pub struct StructuredMpc {
     /// Whether the row coefficients of the last solve live in the Gram
     /// source only (`hz.dx`, `hz.dy` stale until `horizon` restores them).
     rows_in_source: bool,
-    /// Start ZMP trajectory (absolute).
-    z0: [Vec<f64>; 2],
     /// Solution ZMP trajectory (absolute), valid if `z_full`.
     z: [Vec<f64>; 2],
     z_full: bool,
@@ -500,7 +498,6 @@ impl StructuredMpc {
             state: [[0.0; 3]; 2],
             free_valid: false,
             rows_in_source: false,
-            z0: [vec![0.0; n], vec![0.0; n]],
             z: [vec![0.0; n], vec![0.0; n]],
             z_full: false,
             warm: Vec::with_capacity(m),
@@ -589,17 +586,17 @@ impl StructuredMpc {
 
         let warm =
             self.options.start == Start::Warm && tick > 0 && self.prev_tick == Some(tick - 1);
-        // Start trajectory: shifted previous one, or the centres (eq. 15).
-        for ax in 0..2 {
-            if warm {
-                self.z0[ax].copy_within_from(&self.z[ax], 1);
-                self.z0[ax][n - 1] = self.hz.center[ax][n - 1];
-            } else {
-                self.z0[ax].copy_from_slice(&self.hz.center[ax]);
-            }
-        }
         if !warm {
             self.warm.clear();
+        }
+        let m = 2 * n;
+        if warm {
+            // Start: the previous solution shifted one sample. The rows are
+            // on absolute ZMP positions of a fixed plan, so its row values
+            // `D Z` shifted by two rows are this tick's start row values,
+            // feasible whatever the state did; the new last sample starts at
+            // its support centre (below).
+            self.s0[..m - 2].copy_from_slice(&self.ws.row_values()[2..m]);
         }
 
         // Rows into the Gram source (a buffer swap, no copy: the horizon's
@@ -612,15 +609,24 @@ impl StructuredMpc {
         self.rows_in_source = true;
         {
             let (dx, dy) = src.coefficients();
+            // c = D Z_unc, and for a cold start s0 = D Z0 with Z0 at the
+            // support centres (eq. 15).
             ldp_rows_kernel(
                 n,
                 dx,
                 dy,
                 [&hz.zunc[0], &hz.zunc[1]],
-                [&self.z0[0], &self.z0[1]],
+                [&hz.center[0], &hz.center[1]],
+                !warm,
                 &mut self.c,
                 &mut self.s0,
             );
+            if warm {
+                let (cx, cy) = (hz.center[0][n - 1], hz.center[1][n - 1]);
+                for r in m - 2..m {
+                    self.s0[r] = dx[r] * cx + dy[r] * cy;
+                }
+            }
         }
         let ldp = Ldp {
             c: &self.c,
@@ -660,7 +666,6 @@ impl StructuredMpc {
             return Err(SolveError::NonFinite { jerk });
         }
         if self.options.start == Start::Warm {
-            self.recover_trajectory();
             shift_working_set(self.ws.active(), &mut self.warm);
             self.prev_tick = Some(tick);
         }
@@ -702,9 +707,11 @@ impl StructuredMpc {
         let pt = self.ws.point();
         let src = self.backend.source();
         let mut z = [vec![0.0; n], vec![0.0; n]];
+        let [zx, zy] = &mut z;
+        zmp_from_rows_kernel(&self.s0, &self.hz.inv, zx, zy);
         for (ax, zax) in z.iter_mut().enumerate() {
             for k in 0..n {
-                zax[k] = pt.theta0 * self.z0[ax][k] + (1.0 - pt.theta0) * self.hz.zunc[ax][k];
+                zax[k] = pt.theta0 * zax[k] + (1.0 - pt.theta0) * self.hz.zunc[ax][k];
             }
         }
         for (r, &mu) in pt.mu.iter().enumerate() {
@@ -736,34 +743,37 @@ impl StructuredMpc {
 }
 
 qp_core::avx2_dispatch! {
-    /// `c = D Z_unc`, `s0 = D Z0` over the 2-row blocks of the `N` samples
-    /// (compiled for the baseline and for AVX2, see `qp_core::simd`).
+    /// `c = D Z_unc` and, if `with_start`, `s0 = D Z0` over the 2-row blocks
+    /// of the `N` samples (compiled for the baseline and for AVX2, see
+    /// `qp_core::simd`).
+    #[allow(clippy::too_many_arguments)]
     fn ldp_rows_kernel(
         n: usize,
         dx: &[f64],
         dy: &[f64],
         unc: [&[f64]; 2],
         start: [&[f64]; 2],
+        with_start: bool,
         c: &mut [f64],
         s0: &mut [f64],
     ) {
         let m = 2 * n;
-        let (c, s0) = (&mut c[..m], &mut s0[..m]);
         let (dx, dy) = (&dx[..m], &dy[..m]);
-        let unc = unc[0][..n].iter().zip(&unc[1][..n]);
-        let start = start[0][..n].iter().zip(&start[1][..n]);
-        for (((((c, s0), a), b), (&ux, &uy)), (&ex, &ey)) in c
-            .chunks_exact_mut(2)
-            .zip(s0.chunks_exact_mut(2))
-            .zip(dx.chunks_exact(2))
-            .zip(dy.chunks_exact(2))
-            .zip(unc)
-            .zip(start)
-        {
-            c[0] = a[0] * ux + b[0] * uy;
-            c[1] = a[1] * ux + b[1] * uy;
-            s0[0] = a[0] * ex + b[0] * ey;
-            s0[1] = a[1] * ex + b[1] * ey;
+        let rows = |out: &mut [f64], z: [&[f64]; 2]| {
+            let z = z[0][..n].iter().zip(&z[1][..n]);
+            for (((o, a), b), (&zx, &zy)) in out[..m]
+                .chunks_exact_mut(2)
+                .zip(dx.chunks_exact(2))
+                .zip(dy.chunks_exact(2))
+                .zip(z)
+            {
+                o[0] = a[0] * zx + b[0] * zy;
+                o[1] = a[1] * zx + b[1] * zy;
+            }
+        };
+        rows(c, unc);
+        if with_start {
+            rows(s0, start);
         }
     }
 }
@@ -781,18 +791,6 @@ qp_core::avx2_dispatch! {
             *zx = i[0] * s[0] + i[1] * s[1];
             *zy = i[2] * s[0] + i[3] * s[1];
         }
-    }
-}
-
-/// `dst[k] = src[k + by]` for `k < len - by`.
-trait CopyWithinFrom {
-    fn copy_within_from(&mut self, src: &[f64], by: usize);
-}
-
-impl CopyWithinFrom for Vec<f64> {
-    fn copy_within_from(&mut self, src: &[f64], by: usize) {
-        let len = self.len();
-        self[..len - by].copy_from_slice(&src[by..len]);
     }
 }
 
