@@ -11,7 +11,7 @@ use clap::{Parser, Subcommand};
 
 use lmpc_walking::plan::FootstepPlan;
 use lmpc_walking::sim::{Push, Scenario, Variant};
-use lmpc_walking::simulate::{simulate, SimulateConfig};
+use lmpc_walking::simulate::{horizon_and_period, simulate, SimulateConfig};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -37,12 +37,16 @@ struct SimulateArgs {
     /// structured-warm-exact, structured-warm-2iter.
     #[arg(long, value_delimiter = ',')]
     variants: Option<Vec<String>>,
-    /// Horizon N (samples).
-    #[arg(long, default_value_t = 75)]
-    horizon: usize,
-    /// Sample period T, s.
-    #[arg(long, default_value_t = 0.02)]
-    period: f64,
+    /// Horizon N (samples, 1..=2000). Alone, it keeps the default 1.5 s
+    /// preview: T = 1.5 s / N. Default: 75, or round(1.5 s / T) with
+    /// --period alone.
+    #[arg(long)]
+    horizon: Option<usize>,
+    /// Sample period T, s. Alone, it keeps the default 1.5 s preview:
+    /// N = round(1.5 s / T). Default: 0.02, or 1.5 s / N with --horizon
+    /// alone. Both options given: both used as given.
+    #[arg(long, allow_hyphen_values = true)]
+    period: Option<f64>,
     /// Simulated time, s.
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
@@ -98,12 +102,7 @@ fn parse_push(s: &str) -> Result<Push, String> {
 }
 
 fn run(args: SimulateArgs) -> Result<(), String> {
-    if args.horizon == 0 {
-        return Err("--horizon must be at least 1".into());
-    }
-    if !(args.period > 0.0 && args.period.is_finite()) {
-        return Err("--period must be positive".into());
-    }
+    let (horizon, period) = horizon_and_period(args.horizon, args.period)?;
     if !(args.duration > 0.0 && args.duration.is_finite()) {
         return Err("--duration must be positive".into());
     }
@@ -122,7 +121,7 @@ fn run(args: SimulateArgs) -> Result<(), String> {
             })
             .collect::<Result<Vec<_>, _>>()?,
     };
-    let mut scn = Scenario::walk(args.horizon, args.period, args.duration, args.turn);
+    let mut scn = Scenario::walk(horizon, period, args.duration, args.turn);
     scn.fall_margin = args.fall_margin;
     if !args.push.is_empty() {
         scn.pushes.clear();

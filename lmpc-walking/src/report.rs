@@ -105,6 +105,8 @@ pub struct Summary {
     pub horizon: usize,
     /// Sample period, s.
     pub period_s: f64,
+    /// Preview `N T`, s.
+    pub preview_s: f64,
     /// Simulated time, s.
     pub duration_s: f64,
     /// Variant whose CoM path is the reference.

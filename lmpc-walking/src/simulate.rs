@@ -1,11 +1,91 @@
 //! The `simulate` command as a library function: run every variant's
-//! closed loop, summarise, write the outputs.
+//! closed loop, summarise, write the outputs; and how its `--horizon` and
+//! `--period` options become a horizon and a period
+//! ([`horizon_and_period`]).
 
 use std::io::{IsTerminal, Write as _};
 use std::path::PathBuf;
 
+use crate::cache::PERIOD_RANGE;
 use crate::report::{self, Summary};
 use crate::sim::{self, DumpRequest, Scenario, Variant, VariantRun};
+
+/// Horizon `N` of the default scenario ([`Scenario::default_walk`]).
+pub const DEFAULT_HORIZON: usize = 75;
+/// Sample period `T` of the default scenario, s.
+pub const DEFAULT_PERIOD_S: f64 = 0.02;
+/// Preview `N T` of the default scenario, s: what `--horizon` or
+/// `--period` alone keeps.
+pub const DEFAULT_PREVIEW_S: f64 = 1.5;
+/// Largest horizon `simulate` accepts. The offline cache holds several
+/// `N x N` matrices and is built in `O(N^3)`: at N = 1000 that is about
+/// 130 MB and 3 s, at 2000 about half a gigabyte and half a minute.
+pub const MAX_HORIZON: usize = 2000;
+
+/// Horizon and period of `simulate` from its optional `--horizon` and
+/// `--period`: both given, both used; one alone, the other keeps the
+/// default preview `N T` = [`DEFAULT_PREVIEW_S`] (`T = 1.5 s / N`, or
+/// `N = round(1.5 s / T)`); neither, the default scenario's N = 75,
+/// T = 20 ms. Errors for a non-positive period, a horizon of 0 or above
+/// [`MAX_HORIZON`], and a derived period outside the cache's
+/// [`PERIOD_RANGE`]. (An explicit period outside that range is refused by
+/// the cache.)
+pub fn horizon_and_period(
+    horizon: Option<usize>,
+    period: Option<f64>,
+) -> Result<(usize, f64), String> {
+    if let Some(t) = period {
+        if !(t > 0.0 && t.is_finite()) {
+            return Err("--period must be positive".into());
+        }
+    }
+    let (n, t) = match (horizon, period) {
+        (None, None) => (DEFAULT_HORIZON, DEFAULT_PERIOD_S),
+        (Some(n), Some(t)) => (n, t),
+        (Some(n), None) => {
+            if n == 0 {
+                return Err("--horizon must be at least 1".into());
+            }
+            let t = DEFAULT_PREVIEW_S / n as f64;
+            let (lo, hi) = PERIOD_RANGE;
+            if !(lo <= t && t <= hi) {
+                return Err(format!(
+                    "--horizon {n} alone sets T = {DEFAULT_PREVIEW_S} s / {n} = {t} s, \
+                     outside the period range [{lo:e}, {hi}] s; give --period too"
+                ));
+            }
+            (n, t)
+        }
+        (None, Some(t)) => {
+            let exact = DEFAULT_PREVIEW_S / t;
+            if !(exact.round() >= 1.0) {
+                return Err(format!(
+                    "--period {t} alone sets N = round({DEFAULT_PREVIEW_S} s / {t} s) = 0 \
+                     samples; give --horizon too"
+                ));
+            }
+            if !(exact.round() <= MAX_HORIZON as f64) {
+                return Err(format!(
+                    "--period {t} alone sets N = round({DEFAULT_PREVIEW_S} s / {t} s) = {:.0} \
+                     samples, above the limit of {MAX_HORIZON}; use a longer --period or \
+                     give a smaller --horizon too",
+                    exact.round()
+                ));
+            }
+            (exact.round() as usize, t)
+        }
+    };
+    if n == 0 {
+        return Err("--horizon must be at least 1".into());
+    }
+    if n > MAX_HORIZON {
+        return Err(format!(
+            "--horizon {n} is above the limit of {MAX_HORIZON} samples (the offline cache \
+             grows as N^2 in memory and N^3 in time)"
+        ));
+    }
+    Ok((n, t))
+}
 
 /// What `simulate` runs and where it writes.
 #[derive(Debug, Clone)]
@@ -121,6 +201,7 @@ pub fn run_all(
         m: cache.num_rows(),
         horizon: scn.horizon,
         period_s: scn.lipm.period,
+        preview_s: scn.horizon as f64 * scn.lipm.period,
         duration_s: scn.duration,
         reference: Variant::StructuredColdExact.name().to_string(),
         variants: runs

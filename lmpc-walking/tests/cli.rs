@@ -58,6 +58,10 @@ fn simulate_writes_summary_csv_plots_and_dumps() {
     assert_eq!(s["qp_count"], 50);
     assert_eq!(s["n"], 150);
     assert_eq!(s["m"], 150);
+    // Neither --horizon nor --period: the default scenario, exactly.
+    assert_eq!(s["horizon"], 75);
+    assert_eq!(s["period_s"], 0.02);
+    assert_eq!(s["preview_s"], 1.5);
     let vs = s["variants"].as_array().unwrap();
     assert_eq!(vs.len(), 4);
     for v in vs {
@@ -237,11 +241,150 @@ fn bad_options_exit_2() {
         vec!["simulate", "--horizon", "0"],
         vec!["simulate", "--push", "1,2"],
         vec!["simulate", "--period", "-1"],
+        vec!["simulate", "--period", "0"],
+        // T = 1.5 s / 5 = 0.3 s: beyond the largest period (0.25 s).
+        vec!["simulate", "--horizon", "5"],
+        // N = round(1.5 / 1e-4) = 15000 > MAX_HORIZON.
+        vec!["simulate", "--period", "0.0001"],
+        // N = round(1.5 / 4) = 0.
+        vec!["simulate", "--period", "4"],
+        vec!["simulate", "--horizon", "2001", "--period", "0.001"],
     ] {
         let o = bin().args(&args).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(o.stdout.is_empty());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("lmpc-walking: ") || err.contains("error:"),
+            "{err}"
+        );
     }
+}
+
+/// `simulate` with `--horizon`, `--period`, both or neither, as options
+/// become (N, T): the summary's `horizon`, `period_s`, `preview_s`, `n`,
+/// `m` and `qp_count`, the table's header, the fall time of
+/// `structured-warm-exact`.
+fn run_horizon_period(name: &str, args: &[&str]) -> (serde_json::Value, String) {
+    let out = tmp(name);
+    let o = bin()
+        .args([
+            "simulate",
+            "--variants",
+            "structured-warm-exact",
+            "--repeat",
+            "1",
+        ])
+        .args(["--no-plots", "--push", "3,0.1,0.1"])
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (s, String::from_utf8(o.stdout).unwrap())
+}
+
+#[test]
+fn horizon_alone_keeps_the_default_preview() {
+    // N = 16, T = 1.5 s / 16 = 93.75 ms: the same 1.5 s preview as the
+    // default scenario, and the robot walks the whole 10 s, push included.
+    let (s, table) = run_horizon_period("h16", &["--horizon", "16"]);
+    assert_eq!(s["horizon"], 16);
+    assert_eq!(s["n"], 32);
+    assert_eq!(s["m"], 32);
+    assert_eq!(s["period_s"], 0.09375);
+    assert_eq!(s["preview_s"], 1.5);
+    assert_eq!(s["qp_count"], 106); // floor(10 s / 93.75 ms)
+    let v = &s["variants"][0];
+    assert!(v["fell_at_s"].is_null(), "{v}");
+    assert_eq!(v["qps_solved"], 106);
+    assert!(v["error"].is_null());
+    assert!(
+        table.contains("n = 32, m = 32 (N = 16, T = 0.09375 s)"),
+        "{table}"
+    );
+
+    // N = 300, T = 5 ms (1 s is enough to check the options).
+    let (s, _) = run_horizon_period("h300", &["--horizon", "300", "--duration", "1"]);
+    assert_eq!(
+        (s["horizon"].as_u64(), s["n"].as_u64()),
+        (Some(300), Some(600))
+    );
+    assert_eq!(s["period_s"], 0.005);
+    assert_eq!(s["qp_count"], 200);
+}
+
+#[test]
+fn horizon_and_period_together_are_used_as_given() {
+    // N = 16 with T = 20 ms: a 0.32 s preview, too short to walk.
+    let (s, table) = run_horizon_period("h16p", &["--horizon", "16", "--period", "0.02"]);
+    assert_eq!(s["horizon"], 16);
+    assert_eq!(s["n"], 32);
+    assert_eq!(s["period_s"], 0.02);
+    assert!((s["preview_s"].as_f64().unwrap() - 0.32).abs() < 1e-12);
+    assert_eq!(s["qp_count"], 500);
+    assert!(table.contains("(N = 16, T = 0.02 s)"), "{table}");
+    let t = s["variants"][0]["fell_at_s"].as_f64().expect("a fall");
+    assert!(t < 3.0, "fell at {t} s, before the push");
+}
+
+#[test]
+fn period_alone_keeps_the_default_preview() {
+    // N = round(1.5 s / 0.1 s) = 15 (the paper's T = 0.1 s).
+    let (s, _) = run_horizon_period("p01", &["--period", "0.1"]);
+    assert_eq!(s["horizon"], 15);
+    assert_eq!(s["n"], 30);
+    assert_eq!(s["period_s"], 0.1);
+    assert_eq!(s["qp_count"], 100);
+    assert!(s["variants"][0]["fell_at_s"].is_null());
+    // N = round(1.5 / 0.007) = round(214.3) = 214.
+    let (s, _) = run_horizon_period("p007", &["--period", "0.007", "--duration", "0.5"]);
+    assert_eq!(s["horizon"], 214);
+    assert_eq!(s["period_s"], 0.007);
+}
+
+#[test]
+fn horizon_and_period_resolution() {
+    use lmpc_walking::simulate::{horizon_and_period, MAX_HORIZON};
+    assert_eq!(horizon_and_period(None, None), Ok((75, 0.02)));
+    assert_eq!(horizon_and_period(Some(16), None), Ok((16, 0.09375)));
+    assert_eq!(horizon_and_period(Some(300), None), Ok((300, 0.005)));
+    assert_eq!(horizon_and_period(Some(16), Some(0.02)), Ok((16, 0.02)));
+    assert_eq!(horizon_and_period(None, Some(0.1)), Ok((15, 0.1)));
+    assert_eq!(horizon_and_period(None, Some(0.02)), Ok((75, 0.02)));
+    // Round to nearest: 1.5 / 0.0061 = 245.9.
+    assert_eq!(horizon_and_period(None, Some(0.0061)), Ok((246, 0.0061)));
+    assert_eq!(
+        horizon_and_period(Some(MAX_HORIZON), None),
+        Ok((MAX_HORIZON, 1.5 / MAX_HORIZON as f64))
+    );
+    for (h, p) in [
+        (Some(0), None),
+        (Some(0), Some(0.02)),
+        (Some(5), None),
+        (Some(MAX_HORIZON + 1), None),
+        (Some(MAX_HORIZON + 1), Some(0.02)),
+        (None, Some(0.0001)),
+        (None, Some(4.0)),
+        (None, Some(0.0)),
+        (None, Some(f64::NAN)),
+        (Some(16), Some(-0.02)),
+        (None, Some(f64::INFINITY)),
+    ] {
+        let e = horizon_and_period(h, p).expect_err(&format!("{h:?} {p:?}"));
+        assert!(e.starts_with("--"), "{e}");
+    }
+    let e = horizon_and_period(Some(5), None).unwrap_err();
+    assert!(e.contains("0.3 s") && e.contains("--period"), "{e}");
+    let e = horizon_and_period(None, Some(0.0001)).unwrap_err();
+    assert!(e.contains("15000") && e.contains("2000"), "{e}");
 }
 
 #[test]
