@@ -1,6 +1,8 @@
 //! The walking benchmarks: the QP sequence of `lmpc-walking simulate`'s
 //! closed loops, per variant, and the scaling of the structured solver
-//! with the horizon `N`.
+//! with the horizon `N`, in two families ([`Preview`]): the default 1.5 s
+//! preview at every N (`T = 1.5 s / N`, what `simulate --horizon N` runs),
+//! and `T = 20 ms` at every N (the preview grows with N).
 //!
 //! A [`WalkLoop`] is one variant's closed loop exactly as `simulate` runs it
 //! (`lmpc_walking::sim::run_variant`): per tick, the scenario's pushes, one
@@ -20,6 +22,37 @@ use std::time::Instant;
 
 /// Horizons of the scaling sweep (`m = 2N` rows, `n = 2N` variables).
 pub const SCALING_HORIZONS: [usize; 5] = [16, 32, 75, 150, 300];
+
+/// How the sample period of a scaling row follows its horizon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Preview {
+    /// The default scenario's preview `N T = 1.5 s` at every N:
+    /// `T = 1.5 s / N`, exactly what `lmpc-walking simulate --horizon N`
+    /// runs. The same walk at every N; N only sets the time resolution and
+    /// the QP size.
+    Constant,
+    /// `T = 20 ms` at every N (the default scenario's period): the preview
+    /// `N T` grows from 0.32 s (N = 16, too short to walk) to 6 s (N = 300,
+    /// more future steps in view, more active rows).
+    FixedPeriod,
+}
+
+impl Preview {
+    /// Both, in table order (the primary family first).
+    pub const ALL: [Preview; 2] = [Preview::Constant, Preview::FixedPeriod];
+
+    /// Sample period of horizon `n` in this family, s.
+    pub fn period(self, n: usize) -> f64 {
+        match self {
+            Preview::Constant => {
+                lmpc_walking::simulate::horizon_and_period(Some(n), None)
+                    .expect("scaling horizon within simulate's limits")
+                    .1
+            }
+            Preview::FixedPeriod => lmpc_walking::simulate::DEFAULT_PERIOD_S,
+        }
+    }
+}
 
 /// The solvers of the scaling sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -93,6 +126,11 @@ pub struct WalkLoop {
     /// scenario's fall margin (`simulate` stops a variant there; this loop
     /// carries on), s.
     pub fell_at: Option<f64>,
+    /// Each tick's QP is solved this many times, `repeats - 1` of them on
+    /// clones of the solver (made outside the timed region) and the last on
+    /// the loop's own solver; the fastest time is reported (as
+    /// `simulate --repeat`). 1 (the default) = single shot.
+    pub repeats: usize,
 }
 
 /// What one tick did.
@@ -125,7 +163,14 @@ impl WalkLoop {
             tick: 0,
             zmp_violation: 0.0,
             fell_at: None,
+            repeats: 1,
         }
+    }
+
+    /// The same loop, each QP timed as the best of `repeats` solves.
+    pub fn with_repeats(mut self, repeats: usize) -> WalkLoop {
+        self.repeats = repeats.max(1);
+        self
     }
 
     /// The loop of a `simulate` variant.
@@ -174,9 +219,17 @@ impl WalkLoop {
             }
         }
         let state = self.state;
+        let mut best = f64::INFINITY;
+        for _ in 1..self.repeats {
+            let mut trial = self.solver.clone();
+            let started = Instant::now();
+            let out = trial.solve(&self.table, tick, &state);
+            best = best.min(started.elapsed().as_secs_f64());
+            std::hint::black_box(&out);
+        }
         let started = Instant::now();
         let out = self.solver.solve(&self.table, tick, &state);
-        let seconds = started.elapsed().as_secs_f64();
+        let seconds = best.min(started.elapsed().as_secs_f64());
         let out = out.unwrap_or_else(|e| panic!("tick {tick}: {e}"));
         let lipm = self.cache.lipm;
         for ax in 0..2 {
@@ -312,11 +365,12 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
-/// The scenario of a scaling row: the default walk (T = 20 ms, turning
-/// steps, push at 3 s) with horizon `n`, over `duration` s.
-pub fn scaling_scenario(n: usize, duration: f64) -> Scenario {
+/// The scenario of a scaling row: the default walk (turning steps, push
+/// at 3 s) with horizon `n` and the period `preview` gives it, over
+/// `duration` s.
+pub fn scaling_scenario(n: usize, preview: Preview, duration: f64) -> Scenario {
     let default = Scenario::default_walk();
-    let mut scn = Scenario::walk(n, default.lipm.period, duration, 0.1);
+    let mut scn = Scenario::walk(n, preview.period(n), duration, 0.1);
     scn.pushes = default.pushes;
     scn
 }
@@ -390,10 +444,58 @@ mod tests {
     #[test]
     fn scaling_scenarios_have_m_2n() {
         for n in SCALING_HORIZONS {
-            let scn = scaling_scenario(n, 0.1);
-            let lp = WalkLoop::scaling(scn, ScalingSolver::StructuredWarmExact);
-            assert_eq!(lp.cache().num_rows(), 2 * n);
-            assert_eq!(lp.cache().num_vars(), 2 * n);
+            for preview in Preview::ALL {
+                let scn = scaling_scenario(n, preview, 0.1);
+                let lp = WalkLoop::scaling(scn, ScalingSolver::StructuredWarmExact);
+                assert_eq!(lp.cache().num_rows(), 2 * n);
+                assert_eq!(lp.cache().num_vars(), 2 * n);
+            }
+        }
+    }
+
+    #[test]
+    fn scaling_families_set_the_period() {
+        let default = Scenario::default_walk();
+        for n in SCALING_HORIZONS {
+            let c = scaling_scenario(n, Preview::Constant, 10.0);
+            assert!(
+                (c.horizon as f64 * c.lipm.period - 1.5).abs() < 1e-12,
+                "N = {n}"
+            );
+            let f = scaling_scenario(n, Preview::FixedPeriod, 10.0);
+            assert_eq!(f.lipm.period, default.lipm.period);
+            for scn in [c, f] {
+                assert_eq!(scn.horizon, n);
+                assert_eq!(scn.pushes, default.pushes);
+            }
+        }
+        // N = 75 is the default scenario in both families.
+        let c = scaling_scenario(75, Preview::Constant, 10.0);
+        assert_eq!(c.lipm.period, default.lipm.period);
+        assert_eq!(c.ticks(), default.ticks());
+        // The same period as `simulate --horizon 16`: 93.75 ms.
+        assert_eq!(Preview::Constant.period(16), 0.09375);
+    }
+
+    #[test]
+    fn repeats_time_clones_and_leave_the_loop_unchanged() {
+        // Best-of-3 timing must run the same closed loop as single shots:
+        // the same jerks, iterations and active sets tick by tick (a warm
+        // solver solving twice on itself would change its warm start).
+        let scn = scaling_scenario(32, Preview::Constant, 3.5);
+        for which in ScalingSolver::ALL {
+            let mut one = WalkLoop::scaling(scn.clone(), which);
+            let mut three = WalkLoop::scaling(scn.clone(), which).with_repeats(3);
+            assert_eq!(three.repeats, 3);
+            for _ in 0..one.ticks() {
+                let (a, b) = (one.step(), three.step());
+                assert_eq!(a.tick, b.tick);
+                assert_eq!(a.out.jerk, b.out.jerk, "{which:?} tick {}", a.tick);
+                assert_eq!(a.out.iterations, b.out.iterations);
+                assert_eq!(a.out.active, b.out.active);
+                assert!(b.seconds > 0.0 && b.seconds.is_finite());
+            }
+            assert!(one.fell_at.is_none() && three.fell_at.is_none());
         }
     }
 }

@@ -6,8 +6,8 @@
 //!     cargo run --release -p qp-benches --bin bench-table -- --quick
 
 use qp_benches::walking::{
-    clarabel_subset, loglog_slope, run_loop, scaling_scenario, RunStats, ScalingSolver, WalkLoop,
-    SCALING_HORIZONS,
+    clarabel_subset, loglog_slope, run_loop, scaling_scenario, Preview, RunStats, ScalingSolver,
+    WalkLoop, SCALING_HORIZONS,
 };
 use qp_benches::{
     cost_sequence, machine, median, mode_name, random_qp, time_calls, ClarabelQp, Runner, BACKENDS,
@@ -229,48 +229,93 @@ fn walking(quick: bool) {
     println!();
 }
 
-/// Structured warm/cold exact vs dense Cholesky cold exact over N.
+/// Structured warm/cold exact vs dense Cholesky cold exact over N, in
+/// both families: the constant 1.5 s preview (primary), then T = 20 ms.
 fn scaling(quick: bool) {
-    let duration: f64 = if quick { 4.0 } else { 10.0 };
+    // (b) stops at 4 s: after their fall (N = 16, 32) the loops diverge
+    // (state beyond the cache's 1e6 bounds by 5 s).
+    let duration = |p| match p {
+        Preview::Constant => 10.0,
+        Preview::FixedPeriod => 4.0,
+    };
+    let repeats = if quick { 3 } else { 5 };
     println!("## Scaling with the horizon N (m = 2N)\n");
     println!(
-        "The default walk (T = 20 ms, turning steps, push at 3 s) with horizon N, \
-         {duration} s = {} QPs per solver, each solver in its own closed loop; median \
-         per-QP time (state in, first jerk out, one shot) after an untimed warm-up pass \
-         over 20 ticks. `cholesky-cold-exact` is qp-core's dense `GramCholesky` on \
-         `M = D blockdiag(R, R)` rebuilt per tick, cold, exact mode (same QPs and answers \
-         as the structured exact solvers). The exponent is the least-squares slope of \
-         log(median time) against log N over the five horizons (1 = linear), and over \
-         N = 75..300 alone. `falls at`: when the capture point of the \
-         `structured-warm-exact` loop first left the support by more than 0.5 m (`simulate` \
-         would stop that variant there; this loop carries on, the ZMP still inside its \
-         supports): at N = 16 and 32 the horizon (0.32 s, 0.64 s) is too short to walk, \
-         those QPs are saturated ones with more active rows and iterations, which \
-         flattens the five-point fit.\n",
-        (duration / 0.02 + 1e-9).floor() as usize
+        "The default walk (turning steps, push (0.1, 0.1) m/s at 3 s) with horizon N, in two \
+         families: (a) the default preview N T = 1.5 s at every N (T = 1.5 s / N, what \
+         `lmpc-walking simulate --horizon N` runs: the same walk, N only sets the time \
+         resolution and the QP size), over {} s; (b) T = 20 ms at every N (the preview grows \
+         from 0.32 s to 6 s), over {} s (the loops that fell diverge later). Each solver runs its own closed loop; a QP's time is the \
+         online work from state in to first jerk out, the best of {repeats} solves from the \
+         same solver state (clones made outside the timed region, as `simulate --repeat`), \
+         after an untimed warm-up pass over 20 ticks. `cholesky-cold-exact` is qp-core's \
+         dense `GramCholesky` on `M = D blockdiag(R, R)` rebuilt per tick, cold, exact mode \
+         (same QPs and answers as the structured exact solvers). Columns: medians per QP \
+         (`warm mean` = mean), `active` = mean active rows of the warm loop, `warm / row` = \
+         warm mean time / mean active rows. Exponents: least-squares slope of log(time) \
+         against log N (1 = linear), over the five horizons and over N = 75..300. \
+         `falls at`: when the capture point of the `structured-warm-exact` loop first left \
+         the support by more than 0.5 m (`simulate` would stop that variant there; this \
+         loop carries on, the ZMP still inside its supports).\n",
+        duration(Preview::Constant),
+        duration(Preview::FixedPeriod)
     );
-    println!("| N | m | structured-warm-exact us | structured-cold-exact us | cholesky-cold-exact us | cold / warm | cholesky / warm | its warm / cold | active | falls at |");
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for preview in Preview::ALL {
+        scaling_family(preview, duration(preview), repeats);
+    }
+}
+
+/// `x` with 3 decimals, trailing zeros dropped (93.75, 46.875, 20).
+fn trim(x: f64) -> String {
+    let s = format!("{x:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+fn scaling_family(preview: Preview, duration: f64, repeats: usize) {
+    match preview {
+        Preview::Constant => {
+            println!("### (a) Constant preview N T = 1.5 s (T = 1.5 s / N)\n")
+        }
+        Preview::FixedPeriod => println!("### (b) Fixed period T = 20 ms (preview N T grows)\n"),
+    }
+    println!("| N | m | T ms | preview s | QPs | structured-warm-exact us | warm mean us | structured-cold-exact us | cholesky-cold-exact us | cold / warm | cholesky / warm | its warm / cold | active | warm / row us | falls at |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    // Per solver: (N, median), (N, mean); then warm mean per active row.
     let mut medians: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 3];
     let mut means: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 3];
-    let mut falls = Vec::new();
+    let mut per_row = Vec::new();
+    let mut fell = Vec::new();
+    let mut active = Vec::new();
     for n in SCALING_HORIZONS {
+        let scn = scaling_scenario(n, preview, duration);
+        let period = scn.lipm.period;
         let mut st = Vec::new();
+        let mut falls = None;
         for (i, which) in ScalingSolver::ALL.into_iter().enumerate() {
-            let lp = WalkLoop::scaling(scaling_scenario(n, duration), which);
-            let (s, _, fell) = run_loop(lp, 20);
+            let lp = WalkLoop::scaling(scn.clone(), which).with_repeats(repeats);
+            let (s, _, f) = run_loop(lp, 20);
             if i == 0 {
-                falls.push(fell);
+                falls = f;
             }
             let r = RunStats::new(&s);
             medians[i].push((n as f64, r.median));
             means[i].push((n as f64, r.mean));
             st.push(r);
         }
+        let row = st[0].mean / st[0].active.max(1.0);
+        per_row.push((n as f64, row));
+        active.push(st[0].active);
+        if let Some(t) = falls {
+            fell.push((n, n as f64 * period, t));
+        }
         println!(
-            "| {n} | {} | {} | {} | {} | {:.2} | {:.1} | {:.1} / {:.1} | {:.1} | {} |",
+            "| {n} | {} | {} | {:.2} | {} | {} | {} | {} | {} | {:.2} | {:.1} | {:.1} / {:.1} | {:.1} | {:.3} | {} |",
             2 * n,
+            trim(period * 1e3),
+            n as f64 * period,
+            st[0].count,
             us(st[0].median),
+            us(st[0].mean),
             us(st[1].median),
             us(st[2].median),
             st[1].median / st[0].median,
@@ -278,24 +323,51 @@ fn scaling(quick: bool) {
             st[0].iterations,
             st[1].iterations,
             st[0].active,
-            falls
-                .last()
-                .copied()
-                .flatten()
-                .map_or("-".to_string(), |t| format!("{t:.2} s"))
+            row * 1e6,
+            falls.map_or("-".to_string(), |t| format!("{t:.2} s"))
         );
     }
     println!();
-    println!("| solver | exponent, medians, N = 16..300 | exponent, means, N = 16..300 | exponent, medians, N = 75..300 |");
-    println!("|---|---:|---:|---:|");
+    println!("| solver | medians, N = 16..300 | means, N = 16..300 | medians, N = 75..300 | means, N = 75..300 |");
+    println!("|---|---:|---:|---:|---:|");
     for (i, which) in ScalingSolver::ALL.into_iter().enumerate() {
         println!(
-            "| {} | {:.2} | {:.2} | {:.2} |",
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} |",
             which.name(),
             loglog_slope(&medians[i]),
             loglog_slope(&means[i]),
-            loglog_slope(&medians[i][2..])
+            loglog_slope(&medians[i][2..]),
+            loglog_slope(&means[i][2..])
         );
     }
+    println!(
+        "| structured-warm-exact per active row (mean / active) | - | {:.2} | - | {:.2} |",
+        loglog_slope(&per_row),
+        loglog_slope(&per_row[2..])
+    );
     println!();
+    let list = |xs: &[f64]| {
+        xs.iter()
+            .map(|a| format!("{a:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if fell.is_empty() {
+        println!(
+            "No fall at any N. Mean active rows of the warm loop over N = 16..300: {}.\n",
+            list(&active)
+        );
+    } else {
+        let which: Vec<String> = fell
+            .iter()
+            .map(|(n, p, t)| format!("N = {n} (preview {p:.2} s, falls at {t:.2} s)"))
+            .collect();
+        println!(
+            "Falls: {}: a preview that short cannot keep the robot up, and the QPs after the \
+             fall are saturated ones with more active rows and iterations, which flattens \
+             the five-point fit. Mean active rows of the warm loop over N = 16..300: {}.\n",
+            which.join(", "),
+            list(&active)
+        );
+    }
 }
