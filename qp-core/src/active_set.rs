@@ -219,6 +219,11 @@ pub struct Workspace {
     s: Vec<f64>,
     /// `M d` for every row, then scratch.
     md: Vec<f64>,
+    /// Scratch of the ratio test: each row's step to its bound.
+    ratio: Vec<f64>,
+    /// `INFINITY` for rows that cannot block (working or ignored), else 0:
+    /// the ratio test's mask, as a float so that its pass vectorises.
+    blocked: Vec<f64>,
     /// Sides of the working rows, parallel to the backend's `working_rows`.
     sides: Vec<Side>,
     /// Working rows not yet at their bound (warm-start rows until the point
@@ -273,6 +278,8 @@ impl Workspace {
             m,
             s: vec![0.0; m],
             md: vec![0.0; m],
+            ratio: vec![0.0; m],
+            blocked: vec![0.0; m],
             sides: Vec::with_capacity(capacity),
             pending: vec![false; m],
             pos: vec![NOT_IN_W; m],
@@ -415,6 +422,7 @@ impl Workspace {
         // Reset state: only what the last solve set.
         for a in &self.active {
             self.pos[a.row] = NOT_IN_W;
+            self.blocked[a.row] = 0.0;
             self.pending[a.row] = false;
         }
         backend.clear();
@@ -436,6 +444,7 @@ impl Workspace {
             let side = normalise_side(side, ldp.lb[row], ldp.ub[row]);
             if backend.add(row).is_ok() {
                 self.pos[row] = self.sides.len();
+                self.blocked[row] = f64::INFINITY;
                 self.sides.push(side);
                 let b = bound(ldp, row, side);
                 if (self.s[row] - b).abs() <= tol * (1.0 + b.abs()) {
@@ -548,31 +557,7 @@ impl Workspace {
         }
         let m = self.m;
         let (md, c, s) = (&mut self.md[..m], &ldp.c[..m], &self.s[..m]);
-        // big = max |G[:, W] lam|, |c|, |s| over the rows, four independent
-        // accumulators so that the pass vectorises.
-        let (mut a0, mut a1, mut a2, mut a3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-        let mut md4 = md.chunks_exact_mut(4);
-        let (mut c4, mut s4) = (c.chunks_exact(4), s.chunks_exact(4));
-        for ((d, c), s) in (&mut md4).zip(&mut c4).zip(&mut s4) {
-            a0 = fmax(fmax(fmax(a0, d[0].abs()), c[0].abs()), s[0].abs());
-            a1 = fmax(fmax(fmax(a1, d[1].abs()), c[1].abs()), s[1].abs());
-            a2 = fmax(fmax(fmax(a2, d[2].abs()), c[2].abs()), s[2].abs());
-            a3 = fmax(fmax(fmax(a3, d[3].abs()), c[3].abs()), s[3].abs());
-            d[0] += c[0] - s[0];
-            d[1] += c[1] - s[1];
-            d[2] += c[2] - s[2];
-            d[3] += c[3] - s[3];
-        }
-        for ((d, c), s) in md4
-            .into_remainder()
-            .iter_mut()
-            .zip(c4.remainder())
-            .zip(s4.remainder())
-        {
-            a0 = fmax(fmax(fmax(a0, d.abs()), c.abs()), s.abs());
-            *d += c - s;
-        }
-        let big = a0.max(a1).max(a2).max(a3);
+        let big = combine_direction(md, c, s);
         // md_j is a difference of numbers of size `big`: below this it is
         // rounding, and such a row cannot block.
         self.noise = 1e-12 * big;
@@ -580,54 +565,41 @@ impl Workspace {
 
     /// The first row hit along `d` (26), with the side it hits. Rows already
     /// past a bound by rounding count as being on it.
+    ///
+    /// Compare `gap <= alpha d` and divide only for a candidate. A row
+    /// already past its bound by rounding gives alpha = 0. Among rows
+    /// blocking at the same alpha (a degenerate vertex) the one with the
+    /// largest `|M_j d|` joins: the best-conditioned choice. That is the
+    /// sequential scan [`scan_rows`]; it runs only over the rows whose step
+    /// is within a relative `1e-12` of the smallest, which a branch-free pass
+    /// that vectorises finds first. Rows farther away can never be the last
+    /// one the scan takes (each of them, if taken, leaves a step larger than
+    /// a later candidate's), so the answer is the full scan's.
     #[inline(always)]
-    fn ratio_test(&self, ldp: &Ldp<'_>, full_step_check: bool) -> (f64, Option<(usize, Side)>) {
+    fn ratio_test(&mut self, ldp: &Ldp<'_>, full_step_check: bool) -> (f64, Option<(usize, Side)>) {
         let thr = self.noise.max(f64::MIN_POSITIVE);
-        let mut alpha = 1.0;
-        let mut blocking: Option<(usize, Side)> = None;
         let m = self.m;
-        let (md, s, pos, ign) = (
+        let (md, s, blocked, ratio) = (
             &self.md[..m],
             &self.s[..m],
-            &self.pos[..m],
-            &self.ignored[..m],
+            &self.blocked[..m],
+            &mut self.ratio[..m],
         );
         let (lb, ub) = (&ldp.lb[..m], &ldp.ub[..m]);
-        // First, if asked, a branch-free pass that vectorises: does any row
-        // block a full step? On a "yes" the exact pass below decides. The
-        // common last iteration of a warm start takes only this pass.
+        // First, if asked, a cheaper branch-free pass: does any row block a
+        // full step? The common last iteration of a warm start ends here.
         if full_step_check && !blocks_full_step(md, s, lb, ub, thr) {
             return (1.0, None);
         }
-        // Compare gap <= alpha * d and divide only for a candidate. A row
-        // already past its bound by rounding gives alpha = 0. Among rows
-        // blocking at the same alpha (a degenerate vertex) the one with the
-        // largest |M_j d| joins: the best-conditioned choice.
-        let mut best = 0.0f64;
-        for j in 0..m {
-            let dj = md[j];
-            if dj > thr {
-                let gap = ub[j] - s[j];
-                if gap <= alpha * dj && pos[j] == NOT_IN_W && !ign[j] {
-                    let a = (gap / dj).max(0.0);
-                    if a < alpha || dj > best {
-                        alpha = a;
-                        best = dj;
-                        blocking = Some((j, Side::Upper));
-                    }
-                }
-            } else if dj < -thr {
-                let gap = lb[j] - s[j];
-                if gap >= alpha * dj && pos[j] == NOT_IN_W && !ign[j] {
-                    let a = (gap / dj).max(0.0);
-                    if a < alpha || -dj > best {
-                        alpha = a;
-                        best = -dj;
-                        blocking = Some((j, Side::Lower));
-                    }
-                }
-            }
+        // Pass 1 (branch-free, explicit vectors where the CPU has AVX2):
+        // each row's step to the bound it moves to if it is a candidate for
+        // a full step (INFINITY otherwise), and the smallest.
+        let amin = step_lengths(md, s, lb, ub, blocked, thr, ratio);
+        if amin == f64::INFINITY {
+            return (1.0, None);
         }
+        let cut = amin * (1.0 + 1e-12);
+        let (alpha, blocking) = scan_rows((0..m).filter(|&j| ratio[j] <= cut), thr, md, s, lb, ub);
         (
             alpha,
             blocking.map(|(j, side)| (j, normalise_side(side, ldp.lb[j], ldp.ub[j]))),
@@ -678,6 +650,7 @@ impl Workspace {
     ) -> Joined {
         if backend.add(j).is_ok() {
             self.pos[j] = self.sides.len();
+            self.blocked[j] = f64::INFINITY;
             self.sides.push(side);
             return Joined::Changed;
         }
@@ -696,9 +669,11 @@ impl Workspace {
         let joined = backend.add(j).is_ok() || backend.add_relaxed(j).is_ok();
         if joined {
             self.pos[j] = self.sides.len();
+            self.blocked[j] = f64::INFINITY;
             self.sides.push(side);
         } else {
             self.ignored[j] = true;
+            self.blocked[j] = f64::INFINITY;
             self.n_ignored += 1;
         }
         if dropped || joined {
@@ -732,6 +707,9 @@ impl Workspace {
     fn clear_ignored(&mut self) {
         if self.n_ignored > 0 {
             self.ignored.iter_mut().for_each(|x| *x = false);
+            for (b, &p) in self.blocked.iter_mut().zip(&self.pos) {
+                *b = if p == NOT_IN_W { 0.0 } else { f64::INFINITY };
+            }
             self.n_ignored = 0;
         }
     }
@@ -741,6 +719,7 @@ impl Workspace {
         backend.remove(p);
         self.sides.remove(p);
         self.pos[r] = NOT_IN_W;
+        self.blocked[r] = 0.0;
         self.pending[r] = false;
         for (q, &row) in backend.working_rows().iter().enumerate().skip(p) {
             self.pos[row] = q;
@@ -764,6 +743,238 @@ fn blocks_full_step(md: &[f64], s: &[f64], lb: &[f64], ub: &[f64], thr: f64) -> 
         any += (up | down) as u64;
     }
     any != 0
+}
+
+/// `md += c - s` and return `big = max |md_in|, |c|, |s|` over the rows
+/// (NaN skipped). The maximum of a set does not depend on the order it is
+/// taken in, so the AVX2 copy (independent per-vector maxima, then one max
+/// per accumulator) gives the same bits.
+#[inline]
+fn combine_direction(md: &mut [f64], c: &[f64], s: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { combine_direction_avx2(md, c, s) };
+    }
+    // Four independent accumulators so that the pass vectorises.
+    let (mut a0, mut a1, mut a2, mut a3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut md4 = md.chunks_exact_mut(4);
+    let (mut c4, mut s4) = (c.chunks_exact(4), s.chunks_exact(4));
+    for ((d, c), s) in (&mut md4).zip(&mut c4).zip(&mut s4) {
+        a0 = fmax(fmax(fmax(a0, d[0].abs()), c[0].abs()), s[0].abs());
+        a1 = fmax(fmax(fmax(a1, d[1].abs()), c[1].abs()), s[1].abs());
+        a2 = fmax(fmax(fmax(a2, d[2].abs()), c[2].abs()), s[2].abs());
+        a3 = fmax(fmax(fmax(a3, d[3].abs()), c[3].abs()), s[3].abs());
+        d[0] += c[0] - s[0];
+        d[1] += c[1] - s[1];
+        d[2] += c[2] - s[2];
+        d[3] += c[3] - s[3];
+    }
+    for ((d, c), s) in md4
+        .into_remainder()
+        .iter_mut()
+        .zip(c4.remainder())
+        .zip(s4.remainder())
+    {
+        a0 = fmax(fmax(fmax(a0, d.abs()), c.abs()), s.abs());
+        *d += c - s;
+    }
+    a0.max(a1).max(a2).max(a3)
+}
+
+/// [`combine_direction`] with AVX2: per 4 rows the maximum of the three
+/// magnitudes (no loop-carried chain), then one max into one of two
+/// accumulators. `max_pd(b, a)` is `b > a ? b : a`, [`fmax`]`(a, b)`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn combine_direction_avx2(md: &mut [f64], c: &[f64], s: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    let m = md.len();
+    let (c, s) = (&c[..m], &s[..m]);
+    let full = m - m % 4;
+    let sign = _mm256_set1_pd(-0.0);
+    let (mut acc0, mut acc1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+    let mut j = 0;
+    while j < full {
+        // SAFETY: j + 4 <= m for every slice (all cut to m above).
+        unsafe {
+            let d = _mm256_loadu_pd(md.as_ptr().add(j));
+            let cv = _mm256_loadu_pd(c.as_ptr().add(j));
+            let sv = _mm256_loadu_pd(s.as_ptr().add(j));
+            let t = _mm256_max_pd(_mm256_andnot_pd(sign, d), _mm256_setzero_pd());
+            let t = _mm256_max_pd(_mm256_andnot_pd(sign, cv), t);
+            let t = _mm256_max_pd(_mm256_andnot_pd(sign, sv), t);
+            if (j / 4) % 2 == 0 {
+                acc0 = _mm256_max_pd(t, acc0);
+            } else {
+                acc1 = _mm256_max_pd(t, acc1);
+            }
+            _mm256_storeu_pd(
+                md.as_mut_ptr().add(j),
+                _mm256_add_pd(d, _mm256_sub_pd(cv, sv)),
+            );
+        }
+        j += 4;
+    }
+    let mut lanes = [0.0f64; 8];
+    // SAFETY: two times four lanes into an eight-element array.
+    unsafe {
+        _mm256_storeu_pd(lanes.as_mut_ptr(), acc0);
+        _mm256_storeu_pd(lanes.as_mut_ptr().add(4), acc1);
+    }
+    let mut big = lanes.iter().fold(0.0f64, |a, &x| fmax(a, x));
+    for j in full..m {
+        big = fmax(fmax(fmax(big, md[j].abs()), c[j].abs()), s[j].abs());
+        md[j] += c[j] - s[j];
+    }
+    big
+}
+
+/// One row's step length for [`step_lengths`]: `max(gap / d, 0)` if the
+/// row moves toward a bound (`|d| > thr`) within a full step and may block
+/// (`blocked == 0`), else `INFINITY`. Written as the compare-and-selects the
+/// AVX2 copy does, so that both give the same bits.
+#[inline(always)]
+fn step_length(d: f64, sj: f64, lb: f64, ub: f64, blocked: f64, thr: f64) -> f64 {
+    let (up, down) = (d > thr, d < -thr);
+    let gap = if up { ub - sj } else { lb - sj };
+    let within = (up & (gap <= d)) | (down & (gap >= d));
+    let q = gap / d;
+    let q = if q > 0.0 { q } else { 0.0 };
+    let r = if within { q } else { f64::INFINITY };
+    if blocked > r {
+        blocked
+    } else {
+        r
+    }
+}
+
+/// Fill `ratio` with [`step_length`] of every row and return the smallest
+/// (`INFINITY` if no row blocks a full step). The values are never NaN, so
+/// the minimum does not depend on the order it is taken in.
+#[inline]
+fn step_lengths(
+    md: &[f64],
+    s: &[f64],
+    lb: &[f64],
+    ub: &[f64],
+    blocked: &[f64],
+    thr: f64,
+    ratio: &mut [f64],
+) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { step_lengths_avx2(md, s, lb, ub, blocked, thr, ratio) };
+    }
+    let m = md.len();
+    let (s, lb, ub, blocked, ratio) = (&s[..m], &lb[..m], &ub[..m], &blocked[..m], &mut ratio[..m]);
+    let mut amin = f64::INFINITY;
+    for j in 0..m {
+        let r = step_length(md[j], s[j], lb[j], ub[j], blocked[j], thr);
+        ratio[j] = r;
+        amin = if r < amin { r } else { amin };
+    }
+    amin
+}
+
+/// [`step_lengths`] four rows at a time with AVX2: the same IEEE operations
+/// and selects lane by lane (`max_pd(a, b)` is `a > b ? a : b`, `min_pd(a,
+/// b)` is `a < b ? a : b`, ordered compares are false on NaN, as in Rust).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_lengths_avx2(
+    md: &[f64],
+    s: &[f64],
+    lb: &[f64],
+    ub: &[f64],
+    blocked: &[f64],
+    thr: f64,
+    ratio: &mut [f64],
+) -> f64 {
+    use std::arch::x86_64::*;
+    let m = md.len();
+    let (s, lb, ub, blocked, ratio) = (&s[..m], &lb[..m], &ub[..m], &blocked[..m], &mut ratio[..m]);
+    let full = m - m % 4;
+    let mut acc = _mm256_set1_pd(f64::INFINITY);
+    let (thr_v, mthr_v) = (_mm256_set1_pd(thr), _mm256_set1_pd(-thr));
+    let (zero, inf) = (_mm256_setzero_pd(), _mm256_set1_pd(f64::INFINITY));
+    let mut j = 0;
+    while j < full {
+        // SAFETY: j + 4 <= m for every slice (all cut to m above).
+        unsafe {
+            let d = _mm256_loadu_pd(md.as_ptr().add(j));
+            let sv = _mm256_loadu_pd(s.as_ptr().add(j));
+            let lbv = _mm256_loadu_pd(lb.as_ptr().add(j));
+            let ubv = _mm256_loadu_pd(ub.as_ptr().add(j));
+            let bl = _mm256_loadu_pd(blocked.as_ptr().add(j));
+            let up = _mm256_cmp_pd::<_CMP_GT_OQ>(d, thr_v);
+            let down = _mm256_cmp_pd::<_CMP_LT_OQ>(d, mthr_v);
+            let gap = _mm256_blendv_pd(_mm256_sub_pd(lbv, sv), _mm256_sub_pd(ubv, sv), up);
+            let within = _mm256_or_pd(
+                _mm256_and_pd(up, _mm256_cmp_pd::<_CMP_LE_OQ>(gap, d)),
+                _mm256_and_pd(down, _mm256_cmp_pd::<_CMP_GE_OQ>(gap, d)),
+            );
+            let q = _mm256_max_pd(_mm256_div_pd(gap, d), zero);
+            let r = _mm256_max_pd(bl, _mm256_blendv_pd(inf, q, within));
+            _mm256_storeu_pd(ratio.as_mut_ptr().add(j), r);
+            acc = _mm256_min_pd(r, acc);
+        }
+        j += 4;
+    }
+    let mut lanes = [0.0f64; 4];
+    // SAFETY: four lanes into a four-element array.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
+    let mut amin = lanes
+        .iter()
+        .fold(f64::INFINITY, |a, &x| if x < a { x } else { a });
+    for j in full..m {
+        let r = step_length(md[j], s[j], lb[j], ub[j], blocked[j], thr);
+        ratio[j] = r;
+        amin = if r < amin { r } else { amin };
+    }
+    amin
+}
+
+/// The sequential ratio scan (26) over `rows` (in increasing order, all
+/// free to join: not working, not ignored).
+#[inline(always)]
+fn scan_rows(
+    rows: impl Iterator<Item = usize>,
+    thr: f64,
+    md: &[f64],
+    s: &[f64],
+    lb: &[f64],
+    ub: &[f64],
+) -> (f64, Option<(usize, Side)>) {
+    let mut alpha = 1.0;
+    let mut blocking: Option<(usize, Side)> = None;
+    let mut best = 0.0f64;
+    for j in rows {
+        let dj = md[j];
+        if dj > thr {
+            let gap = ub[j] - s[j];
+            if gap <= alpha * dj {
+                let a = (gap / dj).max(0.0);
+                if a < alpha || dj > best {
+                    alpha = a;
+                    best = dj;
+                    blocking = Some((j, Side::Upper));
+                }
+            }
+        } else if dj < -thr {
+            let gap = lb[j] - s[j];
+            if gap >= alpha * dj {
+                let a = (gap / dj).max(0.0);
+                if a < alpha || -dj > best {
+                    alpha = a;
+                    best = -dj;
+                    blocking = Some((j, Side::Lower));
+                }
+            }
+        }
+    }
+    (alpha, blocking)
 }
 
 /// `max(a, b)` as one compare-and-select (no NaN handling: a NaN `b` is
