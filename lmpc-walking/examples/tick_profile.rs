@@ -1,7 +1,10 @@
 //! Where the time of one tick goes: run a structured variant's closed loop
 //! (default scenario) many times without any diagnostics, for `perf record`.
 //!
-//! `cargo run --release -p lmpc-walking --example tick_profile -- [warm|cold] [repeats]`
+//! `cargo run --release -p lmpc-walking --example tick_profile -- [warm|cold|2iter|assembly|push] [repeats]`
+//!
+//! `push` times the warm exact solve of the push tick (tick 150) alone,
+//! `repeats * 500` times from the same solver state.
 
 // Numerical kernels index several arrays in step; index loops read better
 // there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
@@ -40,6 +43,38 @@ fn main() {
         return;
     }
     let lipm = cache.lipm;
+    if args.get(1).map(String::as_str) == Some("push") {
+        let mut solver =
+            StructuredMpc::new(cache.clone(), variant.options().expect("loop variant"));
+        let mut state = [[0.0f64; 3]; 2];
+        for tick in 0..150 {
+            let out = solver.solve(&table, tick, &state).expect("solve");
+            for ax in 0..2 {
+                state[ax] = lipm.step(&state[ax], out.jerk[ax]);
+            }
+        }
+        state[0][1] += 0.1;
+        state[1][1] += 0.1;
+        let mut best = f64::INFINITY;
+        let mut total = 0.0;
+        let mut iters = 0;
+        let runs = repeats * 500;
+        for _ in 0..runs {
+            let mut trial = solver.clone();
+            let t0 = Instant::now();
+            let out = trial.solve(&table, 150, &state).expect("solve");
+            let dt = t0.elapsed().as_secs_f64();
+            best = best.min(dt);
+            total += dt;
+            iters = out.iterations;
+        }
+        println!(
+            "push tick: {iters} iterations, best {:.3} us, mean {:.3} us",
+            best * 1e6,
+            total / runs as f64 * 1e6
+        );
+        return;
+    }
     let mut solver = StructuredMpc::new(cache.clone(), variant.options().expect("loop variant"));
     let mut total = 0.0;
     let mut count = 0usize;

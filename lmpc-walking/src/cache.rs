@@ -201,6 +201,9 @@ pub struct MpcCache {
     pub r: Mat,
     /// `Gamma = R R' = P_zu Q'^-1 P_zu'` (N x N, symmetric).
     pub gamma: Mat,
+    /// `Gamma`'s entries (row-major), shared by every structured solver
+    /// built on this cache.
+    pub gamma_shared: std::sync::Arc<[f64]>,
     /// `G_s` (N x 3): linear cost term from the state.
     pub gs: Mat,
     /// `G_r` (N x N): linear cost term from the ZMP reference.
@@ -307,6 +310,7 @@ impl MpcCache {
             q,
             lq,
             r,
+            gamma_shared: gamma.as_slice().into(),
             gamma,
             gs,
             gr,

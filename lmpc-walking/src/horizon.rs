@@ -6,7 +6,7 @@
 //! `2 i + 1` (across it).
 
 use crate::cache::{MpcCache, State};
-use crate::plan::PlanTable;
+use crate::plan::{FlatRows, PlanTable, Window};
 
 /// Rows, bounds, references and free responses of one tick.
 #[derive(Debug, Clone)]
@@ -72,24 +72,9 @@ impl Horizon {
     pub fn fill_rows(&mut self, table: &PlanTable, tick: usize) {
         self.tick = tick;
         let n = self.n;
-        if let Some((sup, dx, dy, lo, hi, inv, cx, cy)) = table.window(tick + 1, n) {
-            self.support.copy_from_slice(sup);
-            self.dx.copy_from_slice(dx);
-            self.dy.copy_from_slice(dy);
-            self.lo.copy_from_slice(lo);
-            self.hi.copy_from_slice(hi);
-            self.inv.copy_from_slice(inv);
-            self.center[0].copy_from_slice(cx);
-            self.center[1].copy_from_slice(cy);
-            // Support segments in O(segments) from the table.
-            self.segments.clear();
-            let first = tick + 1;
-            let mut a = 0;
-            while a < n {
-                let b = (table.segment_end(first + a) - first).min(n);
-                self.segments.push((a, b, [cx[a], cy[a]]));
-                a = b;
-            }
+        if let Some(w) = table.window(tick + 1, n) {
+            self.fill_window(w);
+            self.set_segments(table.flat(), tick + 1);
             return;
         }
         for k in 0..n {
@@ -122,6 +107,36 @@ impl Horizon {
             }
             self.segments
                 .push((a, b, [self.center[0][a], self.center[1][a]]));
+            a = b;
+        }
+    }
+
+    /// Copy the rows and references of a window of the sampled plan
+    /// (everything [`Horizon::fill_rows`] fills but the support segments).
+    pub(crate) fn fill_window(&mut self, w: Window<'_>) {
+        let (sup, dx, dy, lo, hi, inv, cx, cy) = w;
+        self.support.copy_from_slice(sup);
+        self.dx.copy_from_slice(dx);
+        self.dy.copy_from_slice(dy);
+        self.lo.copy_from_slice(lo);
+        self.hi.copy_from_slice(hi);
+        self.inv.copy_from_slice(inv);
+        self.center[0].copy_from_slice(cx);
+        self.center[1].copy_from_slice(cy);
+    }
+
+    /// The support segments of the window starting at sample `first` (inside
+    /// the table), in `O(segments)`, for
+    /// [`Horizon::fill_unconstrained_absolute`]: all it needs of the rows.
+    pub(crate) fn set_segments(&mut self, flat: &FlatRows, first: usize) {
+        let n = self.n;
+        self.segments.clear();
+        let mut a = 0;
+        while a < n {
+            let j = first + a;
+            let b = (flat.segment_end[j] - first).min(n);
+            self.segments
+                .push((a, b, [flat.center[0][j], flat.center[1][j]]));
             a = b;
         }
     }

@@ -11,6 +11,7 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// One support polygon: a rectangle in the ground plane.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -310,19 +311,63 @@ impl FootstepPlan {
 pub struct PlanTable {
     period: f64,
     samples: usize,
-    support_of_sample: Vec<usize>,
-    dx: Vec<f64>,
-    dy: Vec<f64>,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
-    /// Per sample `[i00, i01, i10, i11]`: `[z_x; z_y] = I [row 0; row 1]`.
-    inv: Vec<[f64; 4]>,
-    center: [Vec<f64>; 2],
-    /// Per sample `j`, the first sample after `j` on another support (or
-    /// `samples`): the support segments of a window in `O(segments)`.
-    segment_end: Vec<usize>,
+    /// The per-sample data, shared: solvers keep a handle to it instead of
+    /// copying their window every tick.
+    flat: Arc<FlatRows>,
     rows: Vec<SupportRows>,
     supports: Vec<Support>,
+}
+
+/// The flat per-sample data of a [`PlanTable`].
+#[derive(Debug)]
+pub(crate) struct FlatRows {
+    pub(crate) samples: usize,
+    pub(crate) support_of_sample: Vec<usize>,
+    pub(crate) dx: Vec<f64>,
+    pub(crate) dy: Vec<f64>,
+    pub(crate) lo: Vec<f64>,
+    pub(crate) hi: Vec<f64>,
+    /// Per sample `[i00, i01, i10, i11]`: `[z_x; z_y] = I [row 0; row 1]`.
+    pub(crate) inv: Vec<[f64; 4]>,
+    pub(crate) center: [Vec<f64>; 2],
+    /// Per sample `j`, the first sample after `j` on another support (or
+    /// `samples`): the support segments of a window in `O(segments)`.
+    pub(crate) segment_end: Vec<usize>,
+}
+
+/// Samples `first .. first + len` of a sampled plan:
+/// `(support, dx, dy, lo, hi, inv, center_x, center_y)`.
+pub type Window<'a> = (
+    &'a [usize],
+    &'a [f64],
+    &'a [f64],
+    &'a [f64],
+    &'a [f64],
+    &'a [[f64; 4]],
+    &'a [f64],
+    &'a [f64],
+);
+
+impl FlatRows {
+    /// The window of samples `first .. first + len`, if inside.
+    #[inline]
+    pub(crate) fn window(&self, first: usize, len: usize) -> Option<Window<'_>> {
+        let end = first.checked_add(len)?;
+        if end > self.samples {
+            return None;
+        }
+        let (r0, r1) = (2 * first, 2 * end);
+        Some((
+            &self.support_of_sample[first..end],
+            &self.dx[r0..r1],
+            &self.dy[r0..r1],
+            &self.lo[r0..r1],
+            &self.hi[r0..r1],
+            &self.inv[first..end],
+            &self.center[0][first..end],
+            &self.center[1][first..end],
+        ))
+    }
 }
 
 impl PlanTable {
@@ -332,8 +377,7 @@ impl PlanTable {
         let support_of_sample: Vec<usize> = (0..samples)
             .map(|j| plan.index_at(j as f64 * period))
             .collect();
-        let mut t = PlanTable {
-            period,
+        let mut t = FlatRows {
             samples,
             dx: Vec::with_capacity(2 * samples),
             dy: Vec::with_capacity(2 * samples),
@@ -343,8 +387,6 @@ impl PlanTable {
             center: [Vec::with_capacity(samples), Vec::with_capacity(samples)],
             segment_end: vec![samples; samples],
             support_of_sample,
-            rows,
-            supports: plan.supports().to_vec(),
         };
         for j in (0..samples.saturating_sub(1)).rev() {
             t.segment_end[j] = if t.support_of_sample[j + 1] == t.support_of_sample[j] {
@@ -354,7 +396,7 @@ impl PlanTable {
             };
         }
         for j in 0..samples {
-            let r = t.rows[t.support_of_sample[j]];
+            let r = rows[t.support_of_sample[j]];
             for a in 0..2 {
                 t.dx.push(r.d[a][0]);
                 t.dy.push(r.d[a][1]);
@@ -371,7 +413,19 @@ impl PlanTable {
             t.center[0].push(r.center[0]);
             t.center[1].push(r.center[1]);
         }
-        t
+        PlanTable {
+            period,
+            samples,
+            flat: Arc::new(t),
+            rows,
+            supports: plan.supports().to_vec(),
+        }
+    }
+
+    /// The shared per-sample data.
+    #[inline]
+    pub(crate) fn flat(&self) -> &Arc<FlatRows> {
+        &self.flat
     }
 
     /// The sample period.
@@ -387,7 +441,7 @@ impl PlanTable {
     /// Index of the support at sample `j` (the last support beyond the table).
     #[inline]
     pub fn support_index(&self, j: usize) -> usize {
-        match self.support_of_sample.get(j) {
+        match self.flat.support_of_sample.get(j) {
             Some(&s) => s,
             None => self.rows.len() - 1,
         }
@@ -413,41 +467,13 @@ impl PlanTable {
     /// `j`'s, or [`PlanTable::samples`] if none.
     #[inline]
     pub fn segment_end(&self, j: usize) -> usize {
-        self.segment_end[j]
+        self.flat.segment_end[j]
     }
 
     /// The flat window of samples `first .. first + len`, if inside the table:
     /// `(support, dx, dy, lo, hi, inv, center_x, center_y)`.
-    #[allow(clippy::type_complexity)]
     #[inline]
-    pub fn window(
-        &self,
-        first: usize,
-        len: usize,
-    ) -> Option<(
-        &[usize],
-        &[f64],
-        &[f64],
-        &[f64],
-        &[f64],
-        &[[f64; 4]],
-        &[f64],
-        &[f64],
-    )> {
-        let end = first.checked_add(len)?;
-        if end > self.samples {
-            return None;
-        }
-        let (r0, r1) = (2 * first, 2 * end);
-        Some((
-            &self.support_of_sample[first..end],
-            &self.dx[r0..r1],
-            &self.dy[r0..r1],
-            &self.lo[r0..r1],
-            &self.hi[r0..r1],
-            &self.inv[first..end],
-            &self.center[0][first..end],
-            &self.center[1][first..end],
-        ))
+    pub fn window(&self, first: usize, len: usize) -> Option<Window<'_>> {
+        self.flat.window(first, len)
     }
 }

@@ -52,15 +52,17 @@ use qp_core::backend::{GramCholesky, GramSource, RangeSpace};
 use crate::cache::{check_state, MpcCache, State, StateError};
 use crate::horizon::Horizon;
 use crate::linalg::Mat;
-use crate::plan::PlanTable;
+use crate::plan::{FlatRows, PlanTable};
 
 /// Gram entries and products of the walking constraints, in O(1) and
 /// `O(N m_a + m)` from `Gamma` and the per-row `(sample, dx, dy)`.
 #[derive(Debug, Clone)]
 pub struct WalkingGram {
     n: usize,
-    /// `Gamma`, `N x N` row-major (symmetric: row `k` is column `k`).
-    gamma: Vec<f64>,
+    /// `Gamma`, `N x N` row-major (symmetric: row `k` is column `k`),
+    /// shared: clones of a solver (and solvers from one cache) read the same
+    /// copy.
+    gamma: Arc<[f64]>,
     sample: Vec<usize>,
     dx: Vec<f64>,
     dy: Vec<f64>,
@@ -80,9 +82,19 @@ impl WalkingGram {
     pub fn new(gamma: &Mat) -> Self {
         let n = gamma.rows();
         assert_eq!(n, gamma.cols(), "Gamma must be square");
+        Self::shared(n, gamma.as_slice().into())
+    }
+
+    /// A source over `gamma` (`N x N` row-major) without copying it.
+    ///
+    /// # Panics
+    ///
+    /// If `gamma` does not have `n * n` entries.
+    pub fn shared(n: usize, gamma: Arc<[f64]>) -> Self {
+        assert_eq!(gamma.len(), n * n, "Gamma must be N x N");
         WalkingGram {
             n,
-            gamma: gamma.as_slice().to_vec(),
+            gamma,
             sample: (0..2 * n).map(|r| r / 2).collect(),
             dx: vec![0.0; 2 * n],
             dy: vec![0.0; 2 * n],
@@ -470,9 +482,13 @@ pub struct StructuredMpc {
     /// State of the last solve (the free response is filled lazily from it).
     state: State,
     free_valid: bool,
-    /// Whether the row coefficients of the last solve live in the Gram
-    /// source only (`hz.dx`, `hz.dy` stale until `horizon` restores them).
-    rows_in_source: bool,
+    /// The sampled plan of the last solve (shared, not copied) and the first
+    /// sample of its window, when the window lies inside the table; the
+    /// rows are then read there in place and `hz`'s rows are filled only on
+    /// demand ([`StructuredMpc::horizon`]). `None`: `hz` holds them.
+    plan: Option<(Arc<FlatRows>, usize)>,
+    /// Whether `hz`'s rows are those of the last solve.
+    hz_rows: bool,
     /// Solution ZMP trajectory (absolute), valid if `z_full`.
     z: [Vec<f64>; 2],
     z_full: bool,
@@ -485,7 +501,7 @@ impl StructuredMpc {
     pub fn new(cache: Arc<MpcCache>, options: SolveOptions) -> Self {
         let n = cache.n;
         let m = cache.num_rows();
-        let backend = GramCholesky::new(WalkingGram::new(&cache.gamma));
+        let backend = GramCholesky::new(WalkingGram::shared(n, cache.gamma_shared.clone()));
         let ws = Workspace::new(m, backend.capacity());
         StructuredMpc {
             options,
@@ -497,7 +513,8 @@ impl StructuredMpc {
             s0: vec![0.0; m],
             state: [[0.0; 3]; 2],
             free_valid: false,
-            rows_in_source: false,
+            plan: None,
+            hz_rows: false,
             z: [vec![0.0; n], vec![0.0; n]],
             z_full: false,
             warm: Vec::with_capacity(m),
@@ -530,11 +547,13 @@ impl StructuredMpc {
     }
 
     fn ensure_free(&mut self) {
-        if self.rows_in_source {
-            let (dx, dy) = self.backend.source().coefficients();
-            self.hz.dx.copy_from_slice(dx);
-            self.hz.dy.copy_from_slice(dy);
-            self.rows_in_source = false;
+        if !self.hz_rows {
+            if let Some((flat, first)) = &self.plan {
+                if let Some(w) = flat.window(*first, self.cache.n) {
+                    self.hz.fill_window(w);
+                }
+            }
+            self.hz_rows = true;
         }
         if !self.free_valid {
             self.hz.fill_free(&self.cache, &self.state);
@@ -547,7 +566,8 @@ impl StructuredMpc {
     /// so it is invariant to a per-row offset; the LDP of the paper (row
     /// values `M v = D (Z - Z_free)`) is this minus `D Z_free`.
     pub fn ldp(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
-        (&self.c, &self.hz.lo, &self.hz.hi, &self.s0)
+        let r = rows_view(&self.plan, &self.hz, self.cache.n);
+        (&self.c, r.lo, r.hi, &self.s0)
     }
 
     /// Final working set of the last solve, with multipliers.
@@ -579,7 +599,23 @@ impl StructuredMpc {
             return Err(e.into());
         }
         let n = self.cache.n;
-        self.hz.fill_rows(table, tick);
+        // The rows of samples tick + 1 ..= tick + N: read in place in the
+        // sampled plan when the window lies inside it (the usual case: no
+        // per-tick copy but the Gram source's coefficients), else copied
+        // into `hz` with the last support repeated.
+        let first = tick + 1;
+        if table.window(first, n).is_some() {
+            match &mut self.plan {
+                Some((flat, f)) if Arc::ptr_eq(flat, table.flat()) => *f = first,
+                slot => *slot = Some((table.flat().clone(), first)),
+            }
+            self.hz.set_segments(table.flat(), first);
+            self.hz_rows = false;
+        } else {
+            self.plan = None;
+            self.hz.fill_rows(table, tick);
+            self.hz_rows = true;
+        }
         self.hz.fill_unconstrained_absolute(&self.cache, state);
         self.state = *state;
         self.free_valid = false;
@@ -599,16 +635,15 @@ impl StructuredMpc {
             self.s0[..m - 2].copy_from_slice(&self.ws.row_values()[2..m]);
         }
 
-        // Rows into the Gram source (a buffer swap, no copy: the horizon's
-        // row coefficients are restored on demand by `horizon`); LDP data in
-        // absolute row values D Z (bounds straight from the plan, no per-tick
-        // work): O(m), one pass over the 2-row blocks.
-        let hz = &mut self.hz;
+        // Rows into the Gram source; LDP data in absolute row values D Z
+        // (bounds straight from the plan, no per-tick work): O(m), one pass
+        // over the 2-row blocks.
+        let rows = rows_view(&self.plan, &self.hz, n);
+        let hz = &self.hz;
         let src = self.backend.source_mut();
-        src.swap_coefficients(&mut hz.dx, &mut hz.dy);
-        self.rows_in_source = true;
+        src.set_coefficients(rows.dx, rows.dy);
         {
-            let (dx, dy) = src.coefficients();
+            let (dx, dy) = (rows.dx, rows.dy);
             // c = D Z_unc, and for a cold start s0 = D Z0 with Z0 at the
             // support centres (eq. 15).
             ldp_rows_kernel(
@@ -616,13 +651,13 @@ impl StructuredMpc {
                 dx,
                 dy,
                 [&hz.zunc[0], &hz.zunc[1]],
-                [&hz.center[0], &hz.center[1]],
+                [rows.cx, rows.cy],
                 !warm,
                 &mut self.c,
                 &mut self.s0,
             );
             if warm {
-                let (cx, cy) = (hz.center[0][n - 1], hz.center[1][n - 1]);
+                let (cx, cy) = (rows.cx[n - 1], rows.cy[n - 1]);
                 for r in m - 2..m {
                     self.s0[r] = dx[r] * cx + dy[r] * cy;
                 }
@@ -630,8 +665,8 @@ impl StructuredMpc {
         }
         let ldp = Ldp {
             c: &self.c,
-            lb: &self.hz.lo,
-            ub: &self.hz.hi,
+            lb: rows.lo,
+            ub: rows.hi,
         };
         let outcome = match self.ws.solve(
             &mut self.backend,
@@ -682,7 +717,7 @@ impl StructuredMpc {
     #[inline]
     fn row_values_to_zmp(&self, k: usize) -> [f64; 2] {
         let s = self.ws.row_values();
-        let i = &self.hz.inv[k];
+        let i = &rows_view(&self.plan, &self.hz, self.cache.n).inv[k];
         let (s0, s1) = (s[2 * k], s[2 * k + 1]);
         [i[0] * s0 + i[1] * s1, i[2] * s0 + i[3] * s1]
     }
@@ -693,7 +728,8 @@ impl StructuredMpc {
             return;
         }
         let [zx, zy] = &mut self.z;
-        zmp_from_rows_kernel(self.ws.row_values(), &self.hz.inv, zx, zy);
+        let inv = rows_view(&self.plan, &self.hz, self.cache.n).inv;
+        zmp_from_rows_kernel(self.ws.row_values(), inv, zx, zy);
         self.z_full = true;
     }
 
@@ -708,7 +744,8 @@ impl StructuredMpc {
         let src = self.backend.source();
         let mut z = [vec![0.0; n], vec![0.0; n]];
         let [zx, zy] = &mut z;
-        zmp_from_rows_kernel(&self.s0, &self.hz.inv, zx, zy);
+        let inv = rows_view(&self.plan, &self.hz, self.cache.n).inv;
+        zmp_from_rows_kernel(&self.s0, inv, zx, zy);
         for (ax, zax) in z.iter_mut().enumerate() {
             for k in 0..n {
                 zax[k] = pt.theta0 * zax[k] + (1.0 - pt.theta0) * self.hz.zunc[ax][k];
@@ -739,6 +776,47 @@ impl StructuredMpc {
         let [ux, uy] = u;
         self.cache.jerk_from_zmp(&self.z[0], &self.hz.zfree[0], ux);
         self.cache.jerk_from_zmp(&self.z[1], &self.hz.zfree[1], uy);
+    }
+}
+
+/// The rows of the last solve's window: in the shared plan or in `hz`.
+struct RowsView<'a> {
+    dx: &'a [f64],
+    dy: &'a [f64],
+    lo: &'a [f64],
+    hi: &'a [f64],
+    inv: &'a [[f64; 4]],
+    cx: &'a [f64],
+    cy: &'a [f64],
+}
+
+#[inline]
+fn rows_view<'a>(
+    plan: &'a Option<(Arc<FlatRows>, usize)>,
+    hz: &'a Horizon,
+    n: usize,
+) -> RowsView<'a> {
+    if let Some((flat, first)) = plan {
+        if let Some((_, dx, dy, lo, hi, inv, cx, cy)) = flat.window(*first, n) {
+            return RowsView {
+                dx,
+                dy,
+                lo,
+                hi,
+                inv,
+                cx,
+                cy,
+            };
+        }
+    }
+    RowsView {
+        dx: &hz.dx,
+        dy: &hz.dy,
+        lo: &hz.lo,
+        hi: &hz.hi,
+        inv: &hz.inv,
+        cx: &hz.center[0],
+        cy: &hz.center[1],
     }
 }
 
