@@ -23,24 +23,57 @@ const CHOL_DEP_KAPPA: f64 = 64.0 * f64::EPSILON;
 /// a row-major `cap x cap` lower triangle. The same memory read column-major
 /// is an upper triangle `R = L'`, so Gram-Schmidt's `R'R lam = rhs` is this
 /// very solve.
-pub(crate) fn solve_llt(l: &[f64], cap: usize, k: usize, rhs: &[f64], lam: &mut [f64]) {
+///
+/// Written for short dependency chains: the `k` divisions first (they do not
+/// depend on each other, so they overlap), then multiplications by the
+/// reciprocals; the forward solve takes each row's dot product in four
+/// partial sums, the backward solve goes by rows of `L` (`lam[..i] -= lam[i]
+/// L[i, ..i]`: contiguous, no chain). The order of operations is fixed by
+/// the code, not by the CPU. `recip` is scratch of at least `k`.
+pub(crate) fn solve_llt(
+    l: &[f64],
+    cap: usize,
+    k: usize,
+    rhs: &[f64],
+    lam: &mut [f64],
+    recip: &mut [f64],
+) {
+    let recip = &mut recip[..k];
+    for (i, r) in recip.iter_mut().enumerate() {
+        *r = 1.0 / l[i * cap + i];
+    }
     // L w2 = w1 (23b)
     for i in 0..k {
-        let li = &l[i * cap..i * cap + i + 1];
-        let mut v = rhs[i];
-        for j in 0..i {
-            v -= li[j] * lam[j];
-        }
-        lam[i] = v / li[i];
+        let li = &l[i * cap..i * cap + i];
+        lam[i] = (rhs[i] - dot4(li, &lam[..i])) * recip[i];
     }
-    // L' lam = w2 (23c)
+    // L' lam = w2 (23c), by rows of L.
     for i in (0..k).rev() {
-        let mut v = lam[i];
-        for j in i + 1..k {
-            v -= l[j * cap + i] * lam[j];
+        let li = &l[i * cap..i * cap + i];
+        let x = lam[i] * recip[i];
+        lam[i] = x;
+        for (t, &lij) in lam[..i].iter_mut().zip(li) {
+            *t -= lij * x;
         }
-        lam[i] = v / l[i * cap + i];
     }
+}
+
+/// `a . b` in four interleaved partial sums, added as `(s0 + s1) + (s2 + s3)`.
+#[inline(always)]
+pub(crate) fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let full = n - n % 4;
+    for j0 in (0..full).step_by(4) {
+        for l in 0..4 {
+            acc[l] += a[j0 + l] * b[j0 + l];
+        }
+    }
+    for j in full..n {
+        acc[j - full] += a[j] * b[j];
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// `L L' = M_W M_W'`, kept as the working set changes one row at a time,
@@ -209,7 +242,14 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
     }
 
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
-        solve_llt(&self.l, self.cap, self.rows.len(), rhs, lam);
+        solve_llt(
+            &self.l,
+            self.cap,
+            self.rows.len(),
+            rhs,
+            lam,
+            &mut self.scratch,
+        );
     }
 
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {

@@ -170,7 +170,7 @@ impl RangeSpace for GramSchmidt {
 
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
         // R' R lam = rhs; R (column-major upper) is L' (row-major lower).
-        solve_llt(&self.r, self.cap, self.rows.len(), rhs, lam);
+        solve_llt(&self.r, self.cap, self.rows.len(), rhs, lam, &mut self.t);
     }
 
     fn gram_column(&mut self, j: usize, out: &mut [f64]) {
