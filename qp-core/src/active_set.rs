@@ -570,7 +570,7 @@ impl Workspace {
     /// already past its bound by rounding gives alpha = 0. Among rows
     /// blocking at the same alpha (a degenerate vertex) the one with the
     /// largest `|M_j d|` joins: the best-conditioned choice. That is the
-    /// sequential scan [`scan_rows`]; it runs only over the rows whose step
+    /// sequential scan [`Scan`]; it runs only over the rows whose step
     /// is within a relative `1e-12` of the smallest, which a branch-free pass
     /// that vectorises finds first. Rows farther away can never be the last
     /// one the scan takes (each of them, if taken, leaves a step larger than
@@ -599,7 +599,28 @@ impl Workspace {
             return (1.0, None);
         }
         let cut = amin * (1.0 + 1e-12);
-        let (alpha, blocking) = scan_rows((0..m).filter(|&j| ratio[j] <= cut), thr, md, s, lb, ub);
+        // The rows within the cut, looked for four at a time (one branch per
+        // four rows; usually a single row passes), scanned in order.
+        let mut scan = Scan::new(thr);
+        let full = m - m % 4;
+        let mut j0 = 0;
+        while j0 < full {
+            let r = &ratio[j0..j0 + 4];
+            if (r[0] <= cut) | (r[1] <= cut) | (r[2] <= cut) | (r[3] <= cut) {
+                for j in j0..j0 + 4 {
+                    if ratio[j] <= cut {
+                        scan.row(j, md, s, lb, ub);
+                    }
+                }
+            }
+            j0 += 4;
+        }
+        for j in full..m {
+            if ratio[j] <= cut {
+                scan.row(j, md, s, lb, ub);
+            }
+        }
+        let (alpha, blocking) = (scan.alpha, scan.blocking);
         (
             alpha,
             blocking.map(|(j, side)| (j, normalise_side(side, ldp.lb[j], ldp.ub[j]))),
@@ -936,45 +957,51 @@ fn step_lengths_avx2(
     amin
 }
 
-/// The sequential ratio scan (26) over `rows` (in increasing order, all
+/// The sequential ratio scan (26), fed the rows in increasing order (all
 /// free to join: not working, not ignored).
-#[inline(always)]
-fn scan_rows(
-    rows: impl Iterator<Item = usize>,
+struct Scan {
     thr: f64,
-    md: &[f64],
-    s: &[f64],
-    lb: &[f64],
-    ub: &[f64],
-) -> (f64, Option<(usize, Side)>) {
-    let mut alpha = 1.0;
-    let mut blocking: Option<(usize, Side)> = None;
-    let mut best = 0.0f64;
-    for j in rows {
+    alpha: f64,
+    best: f64,
+    blocking: Option<(usize, Side)>,
+}
+
+impl Scan {
+    #[inline(always)]
+    fn new(thr: f64) -> Self {
+        Scan {
+            thr,
+            alpha: 1.0,
+            best: 0.0,
+            blocking: None,
+        }
+    }
+
+    #[inline(always)]
+    fn row(&mut self, j: usize, md: &[f64], s: &[f64], lb: &[f64], ub: &[f64]) {
         let dj = md[j];
-        if dj > thr {
+        if dj > self.thr {
             let gap = ub[j] - s[j];
-            if gap <= alpha * dj {
+            if gap <= self.alpha * dj {
                 let a = (gap / dj).max(0.0);
-                if a < alpha || dj > best {
-                    alpha = a;
-                    best = dj;
-                    blocking = Some((j, Side::Upper));
+                if a < self.alpha || dj > self.best {
+                    self.alpha = a;
+                    self.best = dj;
+                    self.blocking = Some((j, Side::Upper));
                 }
             }
-        } else if dj < -thr {
+        } else if dj < -self.thr {
             let gap = lb[j] - s[j];
-            if gap >= alpha * dj {
+            if gap >= self.alpha * dj {
                 let a = (gap / dj).max(0.0);
-                if a < alpha || -dj > best {
-                    alpha = a;
-                    best = -dj;
-                    blocking = Some((j, Side::Lower));
+                if a < self.alpha || -dj > self.best {
+                    self.alpha = a;
+                    self.best = -dj;
+                    self.blocking = Some((j, Side::Lower));
                 }
             }
         }
     }
-    (alpha, blocking)
 }
 
 /// `max(a, b)` as one compare-and-select (no NaN handling: a NaN `b` is
