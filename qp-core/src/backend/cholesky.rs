@@ -38,22 +38,48 @@ pub(crate) fn solve_llt(
     lam: &mut [f64],
     recip: &mut [f64],
 ) {
-    let recip = &mut recip[..k];
-    for (i, r) in recip.iter_mut().enumerate() {
+    reciprocals(l, cap, k, recip);
+    // L w2 = w1 (23b)
+    forward_rows(l, cap, 0, k, rhs, lam, recip);
+    // L' lam = w2 (23c)
+    backward_rows(l, cap, k, lam, recip);
+}
+
+/// `recip[i] = 1 / L[i, i]` for `i < k`: independent divisions.
+#[inline(always)]
+fn reciprocals(l: &[f64], cap: usize, k: usize, recip: &mut [f64]) {
+    for (i, r) in recip[..k].iter_mut().enumerate() {
         *r = 1.0 / l[i * cap + i];
     }
-    // L w2 = w1 (23b)
-    for i in 0..k {
+}
+
+/// Rows `from..k` of the forward solve `L y = rhs` (rows `..from` of `y`
+/// already solved), each row's dot product in four partial sums.
+#[inline(always)]
+fn forward_rows(
+    l: &[f64],
+    cap: usize,
+    from: usize,
+    k: usize,
+    rhs: &[f64],
+    y: &mut [f64],
+    recip: &[f64],
+) {
+    for i in from..k {
         let li = &l[i * cap..i * cap + i];
-        lam[i] = (rhs[i] - dot4(li, &lam[..i])) * recip[i];
+        y[i] = (rhs[i] - dot4(li, &y[..i])) * recip[i];
     }
-    // L' lam = w2 (23c), by rows of L.
+}
+
+/// `L' x = y` in place, by rows of `L` (`x[..i] -= x[i] L[i, ..i]`).
+#[inline(always)]
+fn backward_rows(l: &[f64], cap: usize, k: usize, x: &mut [f64], recip: &[f64]) {
     for i in (0..k).rev() {
         let li = &l[i * cap..i * cap + i];
-        let x = lam[i] * recip[i];
-        lam[i] = x;
-        for (t, &lij) in lam[..i].iter_mut().zip(li) {
-            *t -= lij * x;
+        let xi = x[i] * recip[i];
+        x[i] = xi;
+        for (t, &lij) in x[..i].iter_mut().zip(li) {
+            *t -= lij * xi;
         }
     }
 }
@@ -92,6 +118,14 @@ pub struct GramCholesky<S> {
     l: Vec<f64>,
     rows: Vec<usize>,
     scratch: Vec<f64>,
+    /// Forward solution `y = L^-1 rhs` of the last solve, valid for its
+    /// first `fwd_valid` rows as long as those rows of `L` and of `rhs` are
+    /// unchanged: an append keeps them, a removal at `pos` keeps `..pos`.
+    /// The primal loop solves with the same right-hand side on a working set
+    /// that grew by one row, so the forward half costs `O(m_a)` then.
+    fwd: Vec<f64>,
+    fwd_rhs: Vec<f64>,
+    fwd_valid: usize,
     /// Dependence test of the current `add` call.
     relaxed: bool,
 }
@@ -111,6 +145,9 @@ impl<S: GramSource> GramCholesky<S> {
             l: vec![0.0; cap * cap],
             rows: Vec::with_capacity(cap),
             scratch: vec![0.0; cap],
+            fwd: vec![0.0; cap],
+            fwd_rhs: vec![0.0; cap],
+            fwd_valid: 0,
             relaxed: false,
         }
     }
@@ -151,6 +188,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
 
     fn clear(&mut self) {
         self.rows.clear();
+        self.fwd_valid = 0;
     }
 
     fn add(&mut self, row: usize) -> Result<(), DependentRow> {
@@ -207,6 +245,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         if pos >= k {
             return;
         }
+        self.fwd_valid = self.fwd_valid.min(pos);
         let cap = self.cap;
         // Trailing block rank-one update with x = old column `pos` below it.
         let r = k - pos - 1;
@@ -242,14 +281,22 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
     }
 
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
-        solve_llt(
-            &self.l,
-            self.cap,
-            self.rows.len(),
-            rhs,
-            lam,
-            &mut self.scratch,
-        );
+        let (k, cap) = (self.rows.len(), self.cap);
+        let rhs = &rhs[..k];
+        // Reuse the forward solution's leading rows where the right-hand
+        // side is unchanged (bit for bit: the result is the one a full solve
+        // gives).
+        let mut from = 0;
+        let valid = self.fwd_valid.min(k);
+        while from < valid && rhs[from].to_bits() == self.fwd_rhs[from].to_bits() {
+            from += 1;
+        }
+        self.fwd_rhs[from..k].copy_from_slice(&rhs[from..k]);
+        reciprocals(&self.l, cap, k, &mut self.scratch);
+        forward_rows(&self.l, cap, from, k, rhs, &mut self.fwd, &self.scratch);
+        self.fwd_valid = k;
+        lam[..k].copy_from_slice(&self.fwd[..k]);
+        backward_rows(&self.l, cap, k, lam, &self.scratch);
     }
 
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {
