@@ -936,8 +936,14 @@ fn step_lengths_avx2(
                 _mm256_and_pd(up, _mm256_cmp_pd::<_CMP_LE_OQ>(gap, d)),
                 _mm256_and_pd(down, _mm256_cmp_pd::<_CMP_GE_OQ>(gap, d)),
             );
-            let q = _mm256_max_pd(_mm256_div_pd(gap, d), zero);
-            let r = _mm256_max_pd(bl, _mm256_blendv_pd(inf, q, within));
+            // Most rows are not within a full step of a bound: divide only
+            // for four rows of which one is.
+            let r = if _mm256_movemask_pd(within) == 0 {
+                inf
+            } else {
+                let q = _mm256_max_pd(_mm256_div_pd(gap, d), zero);
+                _mm256_max_pd(bl, _mm256_blendv_pd(inf, q, within))
+            };
             _mm256_storeu_pd(ratio.as_mut_ptr().add(j), r);
             acc = _mm256_min_pd(r, acc);
         }
