@@ -47,7 +47,7 @@
 use std::sync::Arc;
 
 use qp_core::active_set::{ActiveRow, Ldp, Mode, Settings, Side, StartError, Status, Workspace};
-use qp_core::backend::{GramCholesky, GramSource, RangeSpace};
+use qp_core::backend::{fmax, GramCholesky, GramSource, RangeSpace};
 
 use crate::cache::{check_state, MpcCache, State, StateError};
 use crate::horizon::Horizon;
@@ -193,14 +193,43 @@ impl GramSource for WalkingGram {
             lam,
             &mut self.ax,
             &mut self.ay,
+            None,
             out,
         );
+    }
+
+    fn direction(
+        &mut self,
+        rows: &[usize],
+        lam: &[f64],
+        c: &[f64],
+        s: &[f64],
+        out: &mut [f64],
+    ) -> f64 {
+        // The product's output pass and the loop's combine pass in one.
+        gram_times_kernel(
+            self.n,
+            &self.gamma,
+            &self.sample,
+            &self.dx,
+            &self.dy,
+            self.paired,
+            rows,
+            lam,
+            &mut self.ax,
+            &mut self.ay,
+            Some((c, s)),
+            out,
+        )
     }
 }
 
 qp_core::avx2_dispatch! {
-    /// [`WalkingGram::gram_times`] on the source's fields (compiled for the
-    /// baseline and for AVX2, see `qp_core::simd`).
+    /// [`WalkingGram::gram_times`] on the source's fields; with `combine =
+    /// Some((c, s))` it is [`GramSource::direction`] instead: `out = c +
+    /// G[:, W] lam - s`, returning the largest of `|G[:, W] lam|, |c|, |s|`
+    /// (the same values as `qp_core::backend::combine_direction`), else 0.
+    /// Compiled for the baseline and for AVX2 (see `qp_core::simd`).
     #[allow(clippy::too_many_arguments)]
     fn gram_times_kernel(
         n: usize,
@@ -213,8 +242,9 @@ qp_core::avx2_dispatch! {
         lam: &[f64],
         ax: &mut [f64],
         ay: &mut [f64],
+        combine: Option<(&[f64], &[f64])>,
         out: &mut [f64],
-    ) {
+    ) -> f64 {
         // a_x = Gamma (D_x' lam), a_y = Gamma (D_y' lam): 2N flops per working
         // row, both axes in one pass. The rows are taken `GT_BLOCK` at a time
         // with the partial sums held in registers, so `a_x, a_y` are loaded
@@ -253,25 +283,119 @@ qp_core::avx2_dispatch! {
         // out_r = dx_r a_x[k_r] + dy_r a_y[k_r]: 2m flops.
         let m = sample.len();
         let out = &mut out[..m];
-        if paired {
-            // Rows 2k, 2k + 1 on sample k: a contiguous pass, no gather.
-            let (dx, dy) = (&dx[..m], &dy[..m]);
-            for ((((o, dx), dy), &x), &y) in out
-                .chunks_exact_mut(2)
-                .zip(dx.chunks_exact(2))
-                .zip(dy.chunks_exact(2))
-                .zip(ax.iter())
-                .zip(ay.iter())
-            {
-                o[0] = dx[0] * x + dy[0] * y;
-                o[1] = dx[1] * x + dy[1] * y;
+        if let Some((c, s)) = combine {
+            #[cfg(target_arch = "x86_64")]
+            if paired && qp_core::simd::avx2_enabled() {
+                // SAFETY: the CPU supports AVX2 (checked at run time).
+                return unsafe { fused_direction_avx2(dx, dy, ax, ay, c, s, out) };
             }
-        } else {
-            for (((o, &k), &dx), &dy) in out.iter_mut().zip(sample).zip(dx).zip(dy) {
-                *o = dx * ax[k] + dy * ay[k];
-            }
+            // Two passes: the product's output, then qp-core's combine.
+            gram_out(sample, dx, dy, paired, ax, ay, out);
+            return qp_core::backend::combine_direction(out, c, s);
+        }
+        gram_out(sample, dx, dy, paired, ax, ay, out);
+        0.0
+    }
+}
+
+/// The output pass of [`WalkingGram::gram_times`]: `out_r = dx_r a_x[k_r] +
+/// dy_r a_y[k_r]`, `2m` flops.
+#[inline(always)]
+fn gram_out(
+    sample: &[usize],
+    dx: &[f64],
+    dy: &[f64],
+    paired: bool,
+    ax: &[f64],
+    ay: &[f64],
+    out: &mut [f64],
+) {
+    let m = sample.len();
+    let out = &mut out[..m];
+    if paired {
+        // Rows 2k, 2k + 1 on sample k: a contiguous pass, no gather.
+        let (dx, dy) = (&dx[..m], &dy[..m]);
+        for ((((o, dx), dy), &x), &y) in out
+            .chunks_exact_mut(2)
+            .zip(dx.chunks_exact(2))
+            .zip(dy.chunks_exact(2))
+            .zip(ax.iter())
+            .zip(ay.iter())
+        {
+            o[0] = dx[0] * x + dy[0] * y;
+            o[1] = dx[1] * x + dy[1] * y;
+        }
+    } else {
+        for (((o, &k), &dx), &dy) in out.iter_mut().zip(sample).zip(dx).zip(dy) {
+            *o = dx * ax[k] + dy * ay[k];
         }
     }
+}
+
+/// [`WalkingGram`]'s fused direction pass for the paired layout (rows `2k`,
+/// `2k + 1` on sample `k`), two samples (four rows) per step with AVX2: the
+/// same operations as [`gram_out`] then `qp_core::backend::combine_direction`
+/// (`t = dx x + dy y`, `out = t + (c - s)`, maximum of `|t|, |c|, |s|`), so
+/// the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn fused_direction_avx2(
+    dx: &[f64],
+    dy: &[f64],
+    ax: &[f64],
+    ay: &[f64],
+    c: &[f64],
+    s: &[f64],
+    out: &mut [f64],
+) -> f64 {
+    use std::arch::x86_64::*;
+    let n = ax.len().min(ay.len());
+    let m = 2 * n;
+    let (dx, dy, c, s, out) = (&dx[..m], &dy[..m], &c[..m], &s[..m], &mut out[..m]);
+    let sign = _mm256_set1_pd(-0.0);
+    let mut acc = _mm256_setzero_pd();
+    let full = n - n % 2;
+    let mut k = 0;
+    while k < full {
+        let r = 2 * k;
+        // SAFETY: k + 2 <= n and r + 4 <= m for every slice (cut above).
+        unsafe {
+            // [a_k, a_k, a_k+1, a_k+1]
+            let x = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
+                ax.as_ptr().add(k),
+            )));
+            let y = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
+                ay.as_ptr().add(k),
+            )));
+            let t = _mm256_add_pd(
+                _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), x),
+                _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), y),
+            );
+            let cv = _mm256_loadu_pd(c.as_ptr().add(r));
+            let sv = _mm256_loadu_pd(s.as_ptr().add(r));
+            let a = _mm256_max_pd(_mm256_andnot_pd(sign, t), _mm256_setzero_pd());
+            let a = _mm256_max_pd(_mm256_andnot_pd(sign, cv), a);
+            let a = _mm256_max_pd(_mm256_andnot_pd(sign, sv), a);
+            acc = _mm256_max_pd(a, acc);
+            _mm256_storeu_pd(
+                out.as_mut_ptr().add(r),
+                _mm256_add_pd(t, _mm256_sub_pd(cv, sv)),
+            );
+        }
+        k += 2;
+    }
+    let mut lanes = [0.0f64; 4];
+    // SAFETY: four lanes into a four-element array.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
+    let mut big = lanes.iter().fold(0.0f64, |a, &x| fmax(a, x));
+    for k in full..n {
+        for r in [2 * k, 2 * k + 1] {
+            let t = dx[r] * ax[k] + dy[r] * ay[k];
+            big = fmax(fmax(fmax(big, t.abs()), c[r].abs()), s[r].abs());
+            out[r] = t + (c[r] - s[r]);
+        }
+    }
+    big
 }
 
 /// Working rows per register block of [`WalkingGram::gram_times`].

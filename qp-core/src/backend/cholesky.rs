@@ -303,6 +303,10 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         self.source.gram_times(&self.rows, lam, out);
     }
 
+    fn direction(&mut self, lam: &[f64], c: &[f64], s: &[f64], out: &mut [f64]) -> f64 {
+        self.source.direction(&self.rows, lam, c, s, out)
+    }
+
     fn gram_column(&mut self, j: usize, out: &mut [f64]) {
         self.source.gram_times(&[j], &[1.0], out);
     }

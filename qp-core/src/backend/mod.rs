@@ -109,6 +109,15 @@ pub trait RangeSpace {
     /// `out[i] = M_i M_j'` for every row `i`: one column of `G = M M'`
     /// (used by the dual phase 1).
     fn gram_column(&mut self, j: usize, out: &mut [f64]);
+    /// The loop's direction in row space, `out = c + G[:, W] lam - s`
+    /// (eq. 20, 25), returning the largest magnitude among the entries of
+    /// `G[:, W] lam`, `c` and `s` (NaN skipped; the loop's noise floor).
+    /// By default [`RangeSpace::gram_times`] then [`combine_direction`]; a
+    /// backend may fuse the two passes, with the same result.
+    fn direction(&mut self, lam: &[f64], c: &[f64], s: &[f64], out: &mut [f64]) -> f64 {
+        self.gram_times(lam, out);
+        combine_direction(out, c, s)
+    }
 }
 
 /// Gram entries and products of a constraint matrix `M`, supplied by the
@@ -128,4 +137,114 @@ pub trait GramSource {
     fn cross(&mut self, rows: &[usize], j: usize, out: &mut [f64]);
     /// `out[i] = M_i M_rows' lam = sum_k G[i, rows[k]] lam[k]` for every row `i`.
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]);
+    /// [`RangeSpace::direction`] over the working rows `rows`: by default
+    /// [`GramSource::gram_times`] then [`combine_direction`].
+    fn direction(
+        &mut self,
+        rows: &[usize],
+        lam: &[f64],
+        c: &[f64],
+        s: &[f64],
+        out: &mut [f64],
+    ) -> f64 {
+        self.gram_times(rows, lam, out);
+        combine_direction(out, c, s)
+    }
+}
+
+/// The loop's direction from `md = G[:, W] lam`: `md += c - s` (eq. 20,
+/// 25), and return `big = max |md_in|, |c|, |s|` over the rows
+/// (NaN skipped). The maximum of a set does not depend on the order it is
+/// taken in, so the AVX2 copy (independent per-vector maxima, then one max
+/// per accumulator) gives the same bits.
+#[inline]
+pub fn combine_direction(md: &mut [f64], c: &[f64], s: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { combine_direction_avx2(md, c, s) };
+    }
+    // Four independent accumulators so that the pass vectorises.
+    let (mut a0, mut a1, mut a2, mut a3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut md4 = md.chunks_exact_mut(4);
+    let (mut c4, mut s4) = (c.chunks_exact(4), s.chunks_exact(4));
+    for ((d, c), s) in (&mut md4).zip(&mut c4).zip(&mut s4) {
+        a0 = fmax(fmax(fmax(a0, d[0].abs()), c[0].abs()), s[0].abs());
+        a1 = fmax(fmax(fmax(a1, d[1].abs()), c[1].abs()), s[1].abs());
+        a2 = fmax(fmax(fmax(a2, d[2].abs()), c[2].abs()), s[2].abs());
+        a3 = fmax(fmax(fmax(a3, d[3].abs()), c[3].abs()), s[3].abs());
+        d[0] += c[0] - s[0];
+        d[1] += c[1] - s[1];
+        d[2] += c[2] - s[2];
+        d[3] += c[3] - s[3];
+    }
+    for ((d, c), s) in md4
+        .into_remainder()
+        .iter_mut()
+        .zip(c4.remainder())
+        .zip(s4.remainder())
+    {
+        a0 = fmax(fmax(fmax(a0, d.abs()), c.abs()), s.abs());
+        *d += c - s;
+    }
+    a0.max(a1).max(a2).max(a3)
+}
+
+/// [`combine_direction`] with AVX2: per 4 rows the maximum of the three
+/// magnitudes (no loop-carried chain), then one max into one of two
+/// accumulators. `max_pd(b, a)` is `b > a ? b : a`, [`fmax`]`(a, b)`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn combine_direction_avx2(md: &mut [f64], c: &[f64], s: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    let m = md.len();
+    let (c, s) = (&c[..m], &s[..m]);
+    let full = m - m % 4;
+    let sign = _mm256_set1_pd(-0.0);
+    let (mut acc0, mut acc1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+    let mut j = 0;
+    while j < full {
+        // SAFETY: j + 4 <= m for every slice (all cut to m above).
+        unsafe {
+            let d = _mm256_loadu_pd(md.as_ptr().add(j));
+            let cv = _mm256_loadu_pd(c.as_ptr().add(j));
+            let sv = _mm256_loadu_pd(s.as_ptr().add(j));
+            let t = _mm256_max_pd(_mm256_andnot_pd(sign, d), _mm256_setzero_pd());
+            let t = _mm256_max_pd(_mm256_andnot_pd(sign, cv), t);
+            let t = _mm256_max_pd(_mm256_andnot_pd(sign, sv), t);
+            if (j / 4) % 2 == 0 {
+                acc0 = _mm256_max_pd(t, acc0);
+            } else {
+                acc1 = _mm256_max_pd(t, acc1);
+            }
+            _mm256_storeu_pd(
+                md.as_mut_ptr().add(j),
+                _mm256_add_pd(d, _mm256_sub_pd(cv, sv)),
+            );
+        }
+        j += 4;
+    }
+    let mut lanes = [0.0f64; 8];
+    // SAFETY: two times four lanes into an eight-element array.
+    unsafe {
+        _mm256_storeu_pd(lanes.as_mut_ptr(), acc0);
+        _mm256_storeu_pd(lanes.as_mut_ptr().add(4), acc1);
+    }
+    let mut big = lanes.iter().fold(0.0f64, |a, &x| fmax(a, x));
+    for j in full..m {
+        big = fmax(fmax(fmax(big, md[j].abs()), c[j].abs()), s[j].abs());
+        md[j] += c[j] - s[j];
+    }
+    big
+}
+
+/// `max(a, b)` as one compare-and-select (no NaN handling: a NaN `b` is
+/// skipped, which is what a noise floor wants).
+#[inline(always)]
+pub fn fmax(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
 }
