@@ -18,30 +18,33 @@
 //! | step                               | flops                    |
 //! |------------------------------------|--------------------------|
 //! | eq. 21: two triangular solves      | `m_a^2`                  |
-//! | `G[:, W] lam` ([`WalkingGram::gram_times`]): row `k_r` of `Gamma` per working row, both axes, rows 4 at a time in registers (`a_x, a_y` stored once per 4 rows) | `2 N m_a` |
-//! | combine per row: `dx a_x[k] + dy a_y[k]` | `2 m`             |
-//! | `M d = c + G[:,W] lam - s`, ratio test, step `s += alpha M d` (the loop) | `~4 m` |
+//! | `G[:, W] lam` ([`WalkingGram::gram_times`]): row `k_r` of `Gamma` per working row, both axes, rows 4 at a time in registers (`a_x, a_y` stored once per 4 rows), vectorised along the samples | `2 N m_a` |
+//! | per row `dx a_x[k] + dy a_y[k]`, fused with the loop's `M d = c + G[:,W] lam - s` and its noise scale ([`GramSource::direction`]) | `~4 m` |
+//! | ratio test (step lengths, a scan of the rows within `1e-12` of the smallest), step `s += alpha M d` (the loop) | `~4 m` |
 //! | append the blocking row (eq. 22): `m_a` O(1) Gram entries, forward substitution | `~3 m_a + m_a^2 / 2` |
 //!
-//! In total about `2 N m_a + 1.5 m_a^2 + 6 m`: for the default `N = 75`,
-//! `m_a = 6`, some 1.9 kflop, against `n m = 22.5` kflop for the ratio test
+//! In total about `2 N m_a + 1.5 m_a^2 + 8 m`: for the default `N = 75`,
+//! `m_a = 6`, some 2.1 kflop, against `n m = 22.5` kflop for the ratio test
 //! alone of the dense backends. Nothing of size `n x n` or `n x m` is
-//! touched.
+//! touched. The passes over the rows and the product run as AVX2 copies
+//! where the CPU has AVX2 (`qp_core::simd`: same bits as the baseline).
 //!
 //! ## Per tick
 //!
-//! [`StructuredMpc::solve`] copies the plan window (`O(N)`; the row
-//! coefficients go to the Gram source by a buffer swap, not a second copy),
-//! fills the absolute unconstrained ZMP `Z_unc = (P_zs + K_s) x + K_r Z_ref`
-//! (`~12 N` flops, `K_r Z_ref` by prefix sums per support, one fused pass),
-//! and hands the loop the LDP
-//! in *absolute* row values `D Z`: `c = D Z_unc`, `s0 = D Z0`, bounds straight
-//! from the plan (`4 m` flops). The loop only uses differences of row values
-//! and bounds, so this per-row offset of the paper's `M v = D (Z - Z_free)`
-//! changes nothing but saves the per-tick bound shift. The loop's final row
-//! values give `Z` back through each sample's 2 x 2 row block (`O(1)` per
-//! sample, no pass over `Gamma`); the first jerk is one division. Warm-started
-//! solvers recover the whole trajectory (`6 N`) and shift the working set.
+//! [`StructuredMpc::solve`] reads the plan window in place (the sampled
+//! plan is shared, not copied; only the row coefficients are copied into
+//! the Gram source, `2 m` words), fills the absolute unconstrained ZMP
+//! `Z_unc = (P_zs + K_s) x + K_r Z_ref` (`6 N` flops for the state, `2 N`
+//! per support segment in the window for `K_r Z_ref` by prefix sums), and
+//! hands the loop the LDP in *absolute* row values `D Z`: `c = D Z_unc`,
+//! `s0 = D Z0`, bounds straight from the plan (`4 m` flops). The loop only
+//! uses differences of row values and bounds, so this per-row offset of the
+//! paper's `M v = D (Z - Z_free)` changes nothing but saves the per-tick
+//! bound shift. A warm start's `s0` is the previous answer's row values
+//! shifted by two rows (one sample) and the new last sample at its centre:
+//! no trajectory round trip. The first jerk comes from the row values of
+//! sample 0 through its 2 x 2 row block (one division); the whole ZMP
+//! trajectory is recovered only when asked ([`StructuredMpc::zmp_trajectory`]).
 //! No allocation after construction.
 
 use std::sync::Arc;
