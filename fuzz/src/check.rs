@@ -142,6 +142,14 @@ impl Rows {
     }
 }
 
+/// `a / s` and `s`, with `s` the largest magnitude of `a` (1 for a zero
+/// row).
+fn unit_row(a: &[f64]) -> (Vec<f64>, f64) {
+    let s = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let s = if s > 0.0 && s.is_finite() { s } else { 1.0 };
+    (a.iter().map(|v| v / s).collect(), s)
+}
+
 /// Scale of a row's feasibility tolerance at `x` for bound `b`.
 fn row_scale(a: &[f64], x: &[f64], b: f64, hnorm: f64) -> f64 {
     let ax: f64 = a.iter().zip(x).map(|(u, v)| (u * v).abs()).sum();
@@ -152,13 +160,17 @@ fn row_scale(a: &[f64], x: &[f64], b: f64, hnorm: f64) -> f64 {
 pub fn worst_violation(rows: &Rows, metric: Option<&Metric>, x: &[f64]) -> (f64, usize) {
     let mut worst = (0.0f64, usize::MAX);
     for (r, (a, lo, hi)) in rows.rows.iter().enumerate() {
+        // Relative violations do not change when a row and its bounds are
+        // scaled: scaled to largest entry 1, `a x` cannot overflow.
+        let (a, rs) = unit_row(a);
+        let (lo, hi) = (lo / rs, hi / rs);
         let ax: f64 = a.iter().zip(x).map(|(u, v)| u * v).sum();
-        let hn = metric.map_or(0.0, |m| norm(&m.solve_l(a)));
-        for (viol, b) in [(lo - ax, *lo), (ax - hi, *hi)] {
+        let hn = metric.map_or(0.0, |m| norm(&m.solve_l(&a)));
+        for (viol, b) in [(lo - ax, lo), (ax - hi, hi)] {
             if !b.is_finite() {
                 continue;
             }
-            let scale = row_scale(a, x, b, hn).max(f64::MIN_POSITIVE);
+            let scale = row_scale(&a, x, b, hn).max(f64::MIN_POSITIVE);
             let rel = if viol.is_nan() {
                 f64::INFINITY
             } else {
@@ -198,12 +210,17 @@ pub fn kkt(
         if !c.multiplier.is_finite() {
             return Err(format!("multiplier of row {} is {}", c.row, c.multiplier));
         }
-        let ma = metric.solve_l(a);
-        let w = c.multiplier.abs() * norm(&ma);
+        // In units of the row scaled to largest entry 1 (rows of entries
+        // near f64::MAX would overflow `a x` and `L^-1 a` otherwise).
+        let (a, rs) = unit_row(a);
+        let (lo, hi) = (&(lo / rs), &(hi / rs));
+        let lam = c.multiplier * rs;
+        let ma = metric.solve_l(&a);
+        let w = lam.abs() * norm(&ma);
         scale += w;
         weights.push(w);
         for (ri, mi) in res.iter_mut().zip(&ma) {
-            *ri -= c.multiplier * mi;
+            *ri -= lam * mi;
         }
         let b = match c.side {
             Side::Lower => *lo,
@@ -219,7 +236,7 @@ pub fn kkt(
             return Err(format!("row {} held at an infinite bound", c.row));
         }
         let ax: f64 = a.iter().zip(x).map(|(u, v)| u * v).sum();
-        let tol = TOL * row_scale(a, x, b, norm(&ma));
+        let tol = TOL * row_scale(&a, x, b, norm(&ma));
         if (ax - b).abs() > tol.max(f64::MIN_POSITIVE) {
             return Err(format!(
                 "active row {} not at its bound: a x = {ax:e}, bound {b:e}",
@@ -425,6 +442,12 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
     let full_metric = Metric::new(&qp);
     let metric = Metric::new(&qp).filter(|m| m.definiteness() >= 1e-12);
     let rows = Rows::new(&qp);
+    // Data of ordinary scale, H within the conditioning the issue asks
+    // for: the solver must answer (a NumericalFailure there is a bug).
+    let ordinary = full_metric
+        .as_ref()
+        .is_some_and(|m| m.definiteness() >= 1e-8)
+        && well_scaled(&built.raw);
 
     let mut solvers = Vec::new();
     let mut refused = Vec::new();
@@ -435,6 +458,24 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             // Finite data whose change of variable overflows: a typed refusal
             // (it does not depend on the backend).
             Err(QpError::Overflow { .. }) => return Reached::Refused,
+            // H too ill-conditioned for double precision: true only of an H
+            // whose pivots (by this module's own factorisation) spread as
+            // far; the limit is the library's, within a factor 10.
+            Err(QpError::IllConditioned { estimate }) => {
+                assert!(
+                    estimate > qp_core::MAX_CONDITION_ESTIMATE,
+                    "IllConditioned below the limit: {estimate:e}"
+                );
+                if let Some(m) = &full_metric {
+                    assert!(
+                        m.definiteness() < 10.0 / qp_core::MAX_CONDITION_ESTIMATE,
+                        "{kind:?}: H refused as ill-conditioned ({estimate:e}) but its pivots \
+                         spread by {:e} only",
+                        1.0 / m.definiteness()
+                    );
+                }
+                return Reached::Refused;
+            }
             Err(e) => panic!("{kind:?}: setup refused a validated QP with {e:?}"),
         }
     }
@@ -472,8 +513,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                 &rows,
                 (full_metric.as_ref(), metric.as_ref()),
                 &sol,
-                kind,
-                mode,
+                (kind, mode, ordinary),
                 extra,
             );
             answers.push(Answer {
@@ -502,7 +542,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
     }
     if let Some((f, scale)) = reference {
         for a in &answers {
-            if a.sol.status == Status::Infeasible {
+            if matches!(a.sol.status, Status::Infeasible | Status::NumericalFailure) {
                 continue;
             }
             let d = a.sol.objective - f;
@@ -545,8 +585,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                 &rows,
                 (full_metric.as_ref(), metric.as_ref()),
                 &w,
-                kind,
-                Mode::Exact,
+                (kind, Mode::Exact, ordinary),
                 extra,
             );
             if let Some((f, scale)) = reference {
@@ -585,8 +624,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     &rows,
                     (full_metric.as_ref(), metric.as_ref()),
                     &w,
-                    kind,
-                    Mode::Exact,
+                    (kind, Mode::Exact, ordinary && well_scaled_values(&extra.x0)),
                     extra,
                 );
                 if let (true, Some((f, scale))) = (ok, reference) {
@@ -643,14 +681,47 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     let full2 = Metric::new(qp2);
                     let metric2 = Metric::new(qp2).filter(|m| m.definiteness() >= 1e-12);
                     let metrics = (full2.as_ref(), metric2.as_ref());
-                    check_answer(qp2, &rows, metrics, &sol, kind, Mode::Exact, extra);
+                    let ord = ordinary && well_scaled_values(g2);
+                    check_answer(qp2, &rows, metrics, &sol, (kind, Mode::Exact, ord), extra);
                 }
                 (Err(QpError::NonFinite { field: "g", .. }), Err(_)) => {}
+                // A finite g whose image L^-1 g overflows: refused the same
+                // way by a solver set up afresh with it (`QpProblem::new`
+                // does not factor H, so it cannot know).
+                (Err(QpError::Overflow { field: "g" }), Ok(qp2)) => {
+                    let fresh = QpSolver::new(qp2, kind).map(|_| ());
+                    assert!(
+                        fresh == Err(QpError::Overflow { field: "g" }),
+                        "{kind:?}: set_linear_cost refused g as an overflow, QpSolver::new \
+                         gave {fresh:?}"
+                    );
+                }
                 (a, b) => panic!("{kind:?}: set_linear_cost gave {a:?}, QpProblem::new {b:?}"),
             }
         }
     }
     Reached::Solved { verified }
+}
+
+/// Whether every number is 0, infinite (a missing bound) or of magnitude
+/// in `[1e-6, 1e6]`.
+fn well_scaled_values(v: &[f64]) -> bool {
+    v.iter()
+        .all(|x| *x == 0.0 || x.is_infinite() || (1e-6..=1e6).contains(&x.abs()))
+}
+
+/// Data of ordinary scale: `H`, `g`, `A` and the finite bounds are
+/// [`well_scaled_values`] (bounds of magnitude 1e20 and more are infinite).
+fn well_scaled(raw: &Raw) -> bool {
+    let bound = |b: &f64| if b.abs() >= 1e20 { f64::INFINITY } else { *b };
+    let mut bounds: Vec<f64> = raw.lb.iter().chain(&raw.ub).map(bound).collect();
+    if let Some((lo, hi)) = &raw.bounds {
+        bounds.extend(lo.iter().chain(hi).map(bound));
+    }
+    well_scaled_values(&raw.h)
+        && well_scaled_values(&raw.g)
+        && well_scaled_values(&raw.a)
+        && well_scaled_values(&bounds)
 }
 
 /// Check one answer; returns whether it is a KKT-verified optimum.
@@ -659,8 +730,7 @@ fn check_answer(
     rows: &Rows,
     (feas_metric, metric): (Option<&Metric>, Option<&Metric>),
     sol: &Solution,
-    kind: BackendKind,
-    mode: Mode,
+    (kind, mode, ordinary): (BackendKind, Mode, bool),
     extra: &Extra,
 ) -> bool {
     let tag = format!("{kind:?} {mode:?} {:?}", sol.status);
@@ -674,6 +744,19 @@ fn check_answer(
     match sol.status {
         Status::Infeasible => {
             assert!(sol.x.is_empty(), "{tag}: a point with an infeasible status");
+            return false;
+        }
+        Status::NumericalFailure => {
+            // The solver's certificate refused its own answer: honest only
+            // where double precision cannot carry the problem.
+            assert!(
+                !ordinary,
+                "{tag}: numerical failure on a well-scaled, well-conditioned problem"
+            );
+            assert!(
+                sol.x.is_empty() && sol.objective.is_nan() && sol.active.is_empty(),
+                "{tag}: a numerical failure must come without an answer"
+            );
             return false;
         }
         Status::Optimal | Status::IterationLimit | Status::TimeLimit => {}

@@ -4,6 +4,7 @@
 //! 2, never an internal error), agreement with the library path of the
 //! `qp_text` fuzz body on what is invalid, and feasible answers.
 
+use qp_core::{BackendKind, QpSolver};
 use qp_fuzz::check::{worst_violation, Metric, Rows};
 use qp_fuzz::{files_in, text};
 use std::path::{Path, PathBuf};
@@ -73,7 +74,21 @@ fn qp_cli_over_text_corpus() {
                         ));
                     }
                     if let Ok(p) = &lib {
+                        // Data the library accepts may still be refused at
+                        // setup (H not positive definite, or too
+                        // ill-conditioned): with the library's own message.
+                        let setup = p
+                            .built
+                            .result
+                            .as_ref()
+                            .ok()
+                            .map(|qp| QpSolver::new(qp, BackendKind::Cholesky).map(|_| ()));
+                        let refused_at_setup = matches!(
+                            &setup,
+                            Some(Err(e)) if stderr.contains(&e.to_string())
+                        );
                         if p.built.result.is_ok()
+                            && !refused_at_setup
                             && !stderr.contains("positive definite")
                             && !stderr.contains("x0:")
                         {

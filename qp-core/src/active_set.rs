@@ -65,8 +65,8 @@ pub enum Mode {
     AddOnly,
 }
 
-/// How a solve ended. Every status but [`Status::Infeasible`] comes with a
-/// feasible point.
+/// How a solve ended. Every status but [`Status::Infeasible`] and
+/// [`Status::NumericalFailure`] comes with a feasible point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Status {
@@ -80,7 +80,11 @@ pub enum Status {
     TimeLimit,
     /// The constraints admit no point (reported by phase 1).
     Infeasible,
-    /// Magnitudes beyond double precision produced a NaN; no answer.
+    /// Magnitudes beyond double precision produced a NaN, or (dense front
+    /// end) the answer failed its end-of-solve certificate: a point that
+    /// violates a row, or an exact-mode optimum whose KKT conditions do not
+    /// hold, beyond the tolerance of [`Settings::feas_tol`], even after a
+    /// refinement step. No answer: the point is empty.
     NumericalFailure,
 }
 
@@ -110,7 +114,10 @@ pub struct Settings {
     pub time_budget: Option<Duration>,
     /// Primal tolerance: a start may violate a row by this much (scaled by
     /// `1 + |M_j v0|`), and a working row within it of its bound counts as
-    /// reached.
+    /// reached. The dense front end ([`crate::QpSolver`]) checks a given
+    /// start, and certifies every answer, in x-space at `10 feas_tol`
+    /// relative to `||a||_{H^-1} + |b| + sum_j |a_j x_j|` for a row `a x`
+    /// with bound `b`; an answer that fails is [`Status::NumericalFailure`].
     pub feas_tol: f64,
     /// Dual tolerance, relative to the largest multiplier: a multiplier of
     /// the wrong sign smaller than this is accepted in exact mode.

@@ -51,7 +51,7 @@ pub mod solver;
 
 pub use active_set::{Mode, Settings, Side, Status};
 pub use backend::RowMatrix;
-pub use problem::{QpError, QpProblem};
+pub use problem::{QpError, QpProblem, MAX_CONDITION_ESTIMATE};
 pub use solver::{ActiveConstraint, BackendKind, QpSolver, Solution};
 
 /// The examples of the workspace README, compiled as doctests.

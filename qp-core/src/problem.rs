@@ -6,6 +6,20 @@ use std::fmt;
 /// Bounds of magnitude at least this count as infinite (problem-format.md).
 pub const INFINITY_THRESHOLD: f64 = 1e20;
 
+/// The largest accepted estimate of the condition number of `H`, the ratio
+/// of the largest to the smallest squared pivot of its Cholesky factor
+/// (a lower bound on the true condition number, computed in `O(n)` from the
+/// factor a solver forms anyway). Beyond it the change of variable
+/// `v = L'x` loses more than 10 of the 16 digits of double precision: two
+/// correct Cholesky factorisations of the same `H` then differ in their
+/// small pivots by more than the tolerance the solver promises, so the
+/// answer could not be certified. [`QpSolver::new`] refuses such an `H`
+/// with [`QpError::IllConditioned`]. Ordinary problems (the tests solve
+/// `cond(H) = 1e8`) are far below it.
+///
+/// [`QpSolver::new`]: crate::QpSolver::new
+pub const MAX_CONDITION_ESTIMATE: f64 = 1e10;
+
 /// Why problem data, or a start, was refused. Each variant names the field.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
@@ -64,6 +78,13 @@ pub enum QpError {
         /// Row in the numbering of the output.
         row: usize,
     },
+    /// `H` is positive definite but too ill-conditioned for double
+    /// precision: the estimate of its condition number from the Cholesky
+    /// pivots exceeds [`MAX_CONDITION_ESTIMATE`].
+    IllConditioned {
+        /// The estimate: largest over smallest squared Cholesky pivot.
+        estimate: f64,
+    },
     /// The data are finite but overflow double precision after the change
     /// of variable (`L^-1 g`, for instance, with `|g|` near `f64::MAX`).
     Overflow {
@@ -116,6 +137,10 @@ impl fmt::Display for QpError {
                     "x0: infeasible start, row {row} violated by {violation:e}"
                 )
             }
+            QpError::IllConditioned { estimate } => write!(
+                f,
+                "H: too ill-conditioned for double precision (condition number estimate {estimate:e} from the Cholesky pivots, limit {MAX_CONDITION_ESTIMATE:e})"
+            ),
             QpError::Overflow { field } => write!(
                 f,
                 "{field}: magnitudes too large for double precision (overflow in the change of variable)"

@@ -6,7 +6,10 @@ use crate::backend::{
     axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
 };
 use crate::dual::{DualStatus, DualWorkspace};
-use crate::problem::{check_finite, check_len, clean_bounds_into, objective, QpError, QpProblem};
+use crate::problem::{
+    check_finite, check_len, clean_bounds_into, objective, QpError, QpProblem,
+    MAX_CONDITION_ESTIMATE,
+};
 use std::time::Instant;
 
 /// Which range-space backend a [`QpSolver`] uses.
@@ -194,6 +197,9 @@ pub struct QpSolver {
     inv_norm: Vec<f64>,
     /// Output rows that are zero in `A` (bounds checked directly).
     zero_rows: Vec<usize>,
+    /// Their coefficients, one row each (for the start check and the
+    /// certificate: a subnormal row is zero only at moderate `x`).
+    zero_data: RowMatrix,
     // Per-QP data.
     g: Vec<f64>,
     g_prev: Vec<f64>,
@@ -215,6 +221,11 @@ pub struct QpSolver {
     warm: Vec<(usize, Side)>,
     refine_r: Vec<f64>,
     refine_d: Vec<f64>,
+    refine_t: Vec<f64>,
+    /// LDP multipliers of the reported working set (certificate).
+    cert_lam: Vec<f64>,
+    /// Scratch of length n (certificate).
+    cert_v: Vec<f64>,
     /// Settings used by `solve`.
     pub settings: Settings,
     sol: Solution,
@@ -231,12 +242,17 @@ impl QpSolver {
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
         let l = cholesky(&problem.h)?;
+        let estimate = condition_estimate(&l);
+        if !(estimate <= MAX_CONDITION_ESTIMATE) {
+            return Err(QpError::IllConditioned { estimate });
+        }
 
         // Rows of C L^-T: solve L X = C' column by column (rows of C).
         let mut ldp_to_out = Vec::with_capacity(m_out);
         let mut out_to_ldp = vec![NONE; m_out];
         let mut inv_norm = Vec::with_capacity(m_out);
         let mut zero_rows = Vec::new();
+        let mut zero_data = Vec::new();
         let mut data = Vec::with_capacity(m_out * n);
         let mut xdata = Vec::with_capacity(m_out * n);
         let mut x_to_v = Vec::with_capacity(m_out);
@@ -248,6 +264,7 @@ impl QpSolver {
                 // bounds are checked against 0 directly.
                 if max_abs(&row) < f64::MIN_POSITIVE {
                     zero_rows.push(r);
+                    zero_data.extend_from_slice(&row);
                     continue;
                 }
             } else {
@@ -267,6 +284,11 @@ impl QpSolver {
             if !(norm_scaled > 0.0 && norm_scaled.is_finite()) {
                 xdata.truncate(xrow_start);
                 zero_rows.push(r);
+                if r < m_a {
+                    zero_data.extend_from_slice(problem.a.row(r));
+                } else {
+                    zero_data.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
+                }
                 continue;
             }
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
@@ -281,6 +303,8 @@ impl QpSolver {
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
         let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
+        let zero_data =
+            RowMatrix::from_row_major(zero_rows.len(), n, zero_data).expect("sized above");
         let backend = Backend::new(kind, &mrows);
         let cap = mt.min(n);
         let mut lb_out = problem.lb.clone();
@@ -316,6 +340,7 @@ impl QpSolver {
             out_to_ldp,
             inv_norm,
             zero_rows,
+            zero_data,
             g: problem.g.clone(),
             g_prev: problem.g.clone(),
             lb_out,
@@ -330,6 +355,9 @@ impl QpSolver {
             warm: Vec::with_capacity(mt),
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
+            refine_t: vec![0.0; cap],
+            cert_lam: vec![0.0; cap],
+            cert_v: vec![0.0; n],
             settings: Settings::default(),
             sol: Solution {
                 status: Status::Optimal,
@@ -582,26 +610,23 @@ impl QpSolver {
         check_len("x0", x0, self.n)?;
         check_finite("x0", x0)?;
         self.sol.phase1_iterations = 0;
-        // Zero rows: checked against x0 directly (A x0 = 0 there).
-        if let Some(&r) = self.zero_rows.iter().find(|&&r| {
-            self.lb_out[r] > self.settings.feas_tol * (1.0 + self.lb_out[r].abs())
-                || self.ub_out[r] < -self.settings.feas_tol * (1.0 + self.ub_out[r].abs())
-        }) {
-            return Err(QpError::InfeasibleStart {
-                row: r,
-                violation: self.lb_out[r].max(-self.ub_out[r]),
-            });
+        // The start check, in x-space on the scale of the certificate (so
+        // that the solver's own answers are always accepted back), zero
+        // rows included.
+        let (row, rel, violation) = self.worst_row(x0);
+        if rel > self.cert_tol() {
+            return Err(QpError::InfeasibleStart { row, violation });
         }
-        // v0 = L' x0.
-        for i in 0..self.n {
-            let mut acc = 0.0;
-            for j in i..self.n {
-                acc += self.l.row(j)[i] * x0[j];
-            }
-            self.v0[i] = acc;
-        }
+        // v0 = L' x0; s0 = M v0 from x0 directly, within the tolerance of
+        // the bounds: held at them (the loop's own start check then passes).
+        lt_times(&self.l, x0, &mut self.v0);
         for i in 0..self.s0.len() {
-            self.s0[i] = dot(self.xrows.row(i), x0) * self.x_to_v[i];
+            let s = dot(self.xrows.row(i), x0) * self.x_to_v[i];
+            self.s0[i] = if s.is_nan() {
+                s
+            } else {
+                s.clamp(self.lb[i], self.ub[i])
+            };
         }
         self.warm.clear();
         for &(row, side) in warm {
@@ -671,9 +696,35 @@ impl QpSolver {
             }
         }
         let k = self.ws.active().len();
-        if out.status == Status::Optimal && k > 0 {
+        let optimal = out.status == Status::Optimal;
+        self.refine_d[..k].iter_mut().for_each(|d| *d = 0.0);
+        if optimal && k > 0 {
             self.refine(k);
         }
+        self.finish(out);
+        // The certificate: the answer is checked in x-space, where the user
+        // reads it. An optimum that fails gets one more refinement step from
+        // its own x; what still fails is reported, not returned.
+        let kkt = optimal && self.settings.mode == Mode::Exact;
+        let mut ok = self.certify(kkt);
+        if !ok && optimal && k > 0 {
+            lt_times(&self.l, &self.sol.x, &mut self.v);
+            self.refine(k);
+            self.finish(out);
+            ok = self.certify(kkt);
+        }
+        if !ok {
+            self.sol.status = Status::NumericalFailure;
+            self.sol.x.clear();
+            self.sol.objective = f64::NAN;
+            self.sol.active.clear();
+        }
+        Ok(())
+    }
+
+    /// `x = L^-T v` and the solution from the loop's outcome (multipliers
+    /// corrected by the refinement when optimal). Overwrites `v` with `x`.
+    fn finish(&mut self, out: Outcome) {
         back_subst_t(&self.l, &mut self.v);
         self.sol.x.clear();
         self.sol.x.extend_from_slice(&self.v);
@@ -687,6 +738,7 @@ impl QpSolver {
             } else {
                 a.multiplier
             };
+            self.cert_lam[p] = lam;
             let row = self.ldp_to_out[a.row];
             // Scaling can make distinct tiny bounds equal: report the side.
             let side = match a.side {
@@ -705,13 +757,13 @@ impl QpSolver {
                 multiplier: lam * self.inv_norm[a.row],
             });
         }
-        Ok(())
     }
 
     /// One step of iterative refinement on the final working set: the point
     /// `v = -p + M_W' lam` loses digits when `|p|` is much larger than `|v|`;
     /// project it back onto the working rows, `v += M_W' d` with
-    /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`.
+    /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`
+    /// (accumulated in `refine_d`).
     fn refine(&mut self, k: usize) {
         for (p, a) in self.ws.active().iter().enumerate() {
             let b = match a.side {
@@ -721,10 +773,128 @@ impl QpSolver {
             self.refine_r[p] = b - dot(self.mrows.row(a.row), &self.v);
         }
         self.backend
-            .solve_working(&self.refine_r[..k], &mut self.refine_d[..k]);
+            .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
         for (p, a) in self.ws.active().iter().enumerate() {
-            axpy(self.refine_d[p], self.mrows.row(a.row), &mut self.v);
+            axpy(self.refine_t[p], self.mrows.row(a.row), &mut self.v);
+            self.refine_d[p] += self.refine_t[p];
         }
+    }
+
+    /// Tolerance of the certificate and of the start check of
+    /// [`QpSolver::solve_warm`]: `10 feas_tol`, relative to the scale of
+    /// [`QpSolver::worst_row`].
+    fn cert_tol(&self) -> f64 {
+        10.0 * self.settings.feas_tol
+    }
+
+    /// The most violated row at `x`, in x-space: `(output row, violation
+    /// relative to its scale, violation in the units of the row)`, the
+    /// relative one `0` when `x` is feasible. A row `a` with bound `b` is
+    /// violated by `viol` relative to `||a||_{H^-1} + |b| + sum_j |a_j x_j|`
+    /// (the rounding scale of `a x` and of the LDP row `L^-1 a`); NaN counts
+    /// as infinitely violated. `O(n m)`, no allocation.
+    fn worst_row(&self, x: &[f64]) -> (usize, f64, f64) {
+        let mut worst = (NONE, 0.0f64, 0.0f64);
+        let mut judge = |r: usize, t: f64, sabs: f64, hn: f64, lo: f64, hi: f64, unit: f64| {
+            for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
+                if !b.is_finite() {
+                    continue;
+                }
+                let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
+                let rel = if viol.is_nan() || t.is_nan() {
+                    f64::INFINITY
+                } else {
+                    viol / scale
+                };
+                if rel > worst.1 {
+                    worst = (r, rel, viol * unit);
+                }
+            }
+        };
+        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+            // The row normalised in x-space, a / ||a||: its bounds are
+            // b / ||a|| and its H^-1 length is 1 / x_to_v.
+            let row = self.xrows.row(i);
+            let (mut t, mut sabs) = (0.0, 0.0);
+            for (a, xj) in row.iter().zip(x) {
+                let y = a * xj;
+                t += y;
+                sabs += y.abs();
+            }
+            let xinv = self.inv_norm[i] / self.x_to_v[i];
+            let lo = scale_bound(self.lb_out[r], xinv);
+            let hi = scale_bound(self.ub_out[r], xinv);
+            judge(r, t, sabs, 1.0 / self.x_to_v[i], lo, hi, 1.0 / xinv);
+        }
+        for (k, &r) in self.zero_rows.iter().enumerate() {
+            let row = self.zero_data.row(k);
+            let (mut t, mut sabs) = (0.0, 0.0);
+            for (a, xj) in row.iter().zip(x) {
+                let y = a * xj;
+                t += y;
+                sabs += y.abs();
+            }
+            judge(r, t, sabs, 0.0, self.lb_out[r], self.ub_out[r], 1.0);
+        }
+        worst
+    }
+
+    /// Whether the solution holds what its status promises, checked once at
+    /// the end in x-space (`O(n m + n^2)`, no allocation): a finite `x`
+    /// satisfying every row to [`QpSolver::cert_tol`]; with `kkt` (an
+    /// exact-mode optimum) also the KKT conditions in the metric of the LDP:
+    /// every working row at its bound, `||L'x + p - sum_i lam_i M_i||` within
+    /// the tolerance of `||L'x|| + ||p|| + sum_i |lam_i|`, and no multiplier
+    /// of the wrong sign with a weight beyond it.
+    fn certify(&mut self, kkt: bool) -> bool {
+        let tol = self.cert_tol();
+        let x = &self.sol.x;
+        if x.len() != self.n || !x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        if self.worst_row(x).1 > tol {
+            return false;
+        }
+        if !kkt {
+            return true;
+        }
+        let x = &self.sol.x;
+        let r = &mut self.cert_v;
+        lt_times(&self.l, x, r);
+        let mut scale = norm2(r) + norm2(&self.p);
+        for (ri, pi) in r.iter_mut().zip(&self.p) {
+            *ri += pi;
+        }
+        let mut wrong = 0.0f64;
+        for (p, a) in self.ws.active().iter().enumerate() {
+            let lam = self.cert_lam[p];
+            scale += lam.abs();
+            axpy(-lam, self.mrows.row(a.row), r);
+            let side = self.sol.active[p].side;
+            if !side.sign_ok(lam, 0.0) {
+                wrong = wrong.max(lam.abs());
+            }
+            // At its bound, on the scale of the feasibility check.
+            let r_out = self.ldp_to_out[a.row];
+            let xinv = self.inv_norm[a.row] / self.x_to_v[a.row];
+            let b = match side {
+                Side::Lower | Side::Equal => scale_bound(self.lb_out[r_out], xinv),
+                Side::Upper => scale_bound(self.ub_out[r_out], xinv),
+            };
+            let (mut t, mut sabs) = (0.0, 0.0);
+            for (c, xj) in self.xrows.row(a.row).iter().zip(x) {
+                let y = c * xj;
+                t += y;
+                sabs += y.abs();
+            }
+            let scale_row = 1.0 / self.x_to_v[a.row] + b.abs() + sabs;
+            if !((t - b).abs() <= tol * scale_row) {
+                return false;
+            }
+        }
+        let stat = norm2(r);
+        let limit = tol * scale + f64::MIN_POSITIVE;
+        stat <= limit && wrong <= limit
     }
 
     fn set_infeasible(&mut self, iterations: usize) {
@@ -745,6 +915,43 @@ impl QpSolver {
     pub fn set_mode(&mut self, mode: Mode) {
         self.settings.mode = mode;
     }
+}
+
+/// `max_i l_ii^2 / min_i l_ii^2` for `H = L L'`: the ratio of the extreme
+/// pivots, a lower bound on `cond(H)` (see [`MAX_CONDITION_ESTIMATE`]).
+fn condition_estimate(l: &RowMatrix) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for i in 0..l.rows() {
+        let d = l.row(i)[i];
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    if l.rows() == 0 {
+        return 1.0;
+    }
+    let r = hi / lo;
+    r * r
+}
+
+/// `out = L' x`.
+fn lt_times(l: &RowMatrix, x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    for i in 0..n {
+        let mut acc = 0.0;
+        for j in i..n {
+            acc += l.row(j)[i] * x[j];
+        }
+        out[i] = acc;
+    }
+}
+
+/// Euclidean norm, scaled so that it neither overflows nor underflows.
+fn norm2(x: &[f64]) -> f64 {
+    let s = max_abs(x);
+    if s == 0.0 || !s.is_finite() {
+        return s;
+    }
+    s * x.iter().map(|v| (v / s) * (v / s)).sum::<f64>().sqrt()
 }
 
 fn max_abs(x: &[f64]) -> f64 {

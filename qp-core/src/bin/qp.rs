@@ -8,6 +8,10 @@
 //! * exit 1: `infeasible`, the JSON still printed;
 //! * exit 2: anything invalid (file, JSON, data, options): one line on stderr
 //!   starting with `qp: error: ` and naming the field, nothing on stdout.
+//!   Among the data refused: an `H` too ill-conditioned for double precision
+//!   (`H: too ill-conditioned ...`, see [`qp_core::MAX_CONDITION_ESTIMATE`]);
+//!   and a solve whose answer fails the solver's end-of-solve certificate
+//!   (`numerical failure: ...`, [`Status::NumericalFailure`]) exits 2 too.
 //!
 //! The file is read and checked by [`qp_core::format`] (shared with the
 //! fuzz target), so that each problem gets its own message naming the field. Nothing is printed on
@@ -341,8 +345,9 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
 
     if sol.status == Status::NumericalFailure {
         return Err(
-            "the solve produced a non-finite value; the magnitudes of H, g, A or the \
-                    bounds are too large for double precision"
+            "numerical failure: the solve produced a non-finite value, or an answer that \
+             fails its end-of-solve check (a violated row or KKT condition beyond the \
+             tolerance); the magnitudes of H, g, A or the bounds are beyond double precision"
                 .to_string(),
         );
     }
