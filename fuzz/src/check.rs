@@ -16,6 +16,8 @@ use qp_core::{
 
 /// Relative tolerance of the checks.
 pub const TOL: f64 = 1e-7;
+/// The largest condition number of `H` at which answers are KKT-checked.
+pub const KKT_COND: f64 = 1e9;
 /// Relative tolerance when two answers' objectives are compared.
 pub const OBJ_TOL: f64 = 1e-6;
 
@@ -436,18 +438,24 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
         Ok(qp) => qp,
     };
     check_accepted(&built.raw);
-    // Answers are checked where H is not hopelessly ill-conditioned (the
-    // issue asks for correctness up to cond(H) = 1e8; this checks to about
-    // 1e12). Beyond, only: no panic, typed errors, finite answers.
+    // Feasibility is checked whatever H; KKT where this module's own
+    // factorisation of H agrees with the solver's to within the tolerance:
+    // they differ by about eps cond(H), 1e-7 at cond(H) = 1e9 (the issue
+    // asks for correctness up to 1e8). Beyond, only: no panic, typed
+    // errors, finite and feasible answers.
+    let cond = condition_number(qp.h());
     let full_metric = Metric::new(&qp);
-    let metric = Metric::new(&qp).filter(|m| m.definiteness() >= 1e-12);
+    let metric = Metric::new(&qp).filter(|_| cond <= KKT_COND);
     let rows = Rows::new(&qp);
     // Data of ordinary scale, H within the conditioning the issue asks
-    // for: the solver must answer (a NumericalFailure there is a bug).
-    let ordinary = full_metric
-        .as_ref()
-        .is_some_and(|m| m.definiteness() >= 1e-8)
-        && well_scaled(&built.raw);
+    // for (its true condition number, not the pivots' lower bound): the
+    // solver must answer (a NumericalFailure there is a bug).
+    // A numerical failure is also honest where the QP may be infeasible by
+    // a hair (phase 1 finds a point within its tolerance that the end
+    // certificate, stricter, refuses): so the solver must answer where the
+    // QP is also known to be feasible (built around a point, or an answer
+    // was KKT-verified; the latter is checked after the first round).
+    let ordinary = well_scaled(&built.raw) && cond <= 1e8;
 
     let mut solvers = Vec::new();
     let mut refused = Vec::new();
@@ -499,6 +507,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             .feasible_point
             .as_ref()
             .is_some_and(|xf| worst_violation(&rows, metric.as_ref(), xf).0 == 0.0);
+    let must_answer = ordinary && feasible_known;
 
     // Round 1: cold solves.
     let mut answers = Vec::new();
@@ -513,7 +522,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                 &rows,
                 (full_metric.as_ref(), metric.as_ref()),
                 &sol,
-                (kind, mode, ordinary),
+                (kind, mode, must_answer),
                 extra,
             );
             answers.push(Answer {
@@ -530,6 +539,12 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
         assert!(
             !(proven_feasible && a.sol.status == Status::Infeasible),
             "{:?} {:?}: infeasible reported for a feasible QP",
+            a.kind,
+            a.mode
+        );
+        assert!(
+            !(ordinary && proven_feasible && a.sol.status == Status::NumericalFailure),
+            "{:?} {:?}: numerical failure on a well-scaled, well-conditioned feasible QP",
             a.kind,
             a.mode
         );
@@ -679,9 +694,9 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     s.settings.max_iter = extra.max_iter;
                     let sol = s.solve().clone();
                     let full2 = Metric::new(qp2);
-                    let metric2 = Metric::new(qp2).filter(|m| m.definiteness() >= 1e-12);
+                    let metric2 = Metric::new(qp2).filter(|_| cond <= KKT_COND);
                     let metrics = (full2.as_ref(), metric2.as_ref());
-                    let ord = ordinary && well_scaled_values(g2);
+                    let ord = ordinary && proven_feasible && well_scaled_values(g2);
                     check_answer(qp2, &rows, metrics, &sol, (kind, Mode::Exact, ord), extra);
                 }
                 (Err(QpError::NonFinite { field: "g", .. }), Err(_)) => {}
@@ -701,6 +716,59 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
         }
     }
     Reached::Solved { verified }
+}
+
+/// The condition number of the symmetric `H`, `|lambda|_max / |lambda|_min`,
+/// from its eigenvalues by cyclic Jacobi rotations (`n <= 6` here; infinite
+/// for a singular `H`).
+pub fn condition_number(h: &qp_core::RowMatrix) -> f64 {
+    let n = h.rows();
+    let mut a: Vec<f64> = h.as_slice().to_vec();
+    for _sweep in 0..50 {
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * n + j] * a[i * n + j])
+            .sum();
+        let diag: f64 = (0..n).map(|i| a[i * n + i] * a[i * n + i]).sum();
+        if !(off > 1e-32 * diag) {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[p * n + q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                // A <- J' A J on rows and columns p, q.
+                for k in 0..n {
+                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+            }
+        }
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for i in 0..n {
+        let d = a[i * n + i].abs();
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    if n == 0 {
+        1.0
+    } else {
+        hi / lo
+    }
 }
 
 /// Whether every number is 0, infinite (a missing bound) or of magnitude
@@ -730,7 +798,7 @@ fn check_answer(
     rows: &Rows,
     (feas_metric, metric): (Option<&Metric>, Option<&Metric>),
     sol: &Solution,
-    (kind, mode, ordinary): (BackendKind, Mode, bool),
+    (kind, mode, must_answer): (BackendKind, Mode, bool),
     extra: &Extra,
 ) -> bool {
     let tag = format!("{kind:?} {mode:?} {:?}", sol.status);
@@ -748,10 +816,11 @@ fn check_answer(
         }
         Status::NumericalFailure => {
             // The solver's certificate refused its own answer: honest only
-            // where double precision cannot carry the problem.
+            // where double precision cannot carry the problem (or it may be
+            // infeasible by a hair: see `ordinary` in `check_problem`).
             assert!(
-                !ordinary,
-                "{tag}: numerical failure on a well-scaled, well-conditioned problem"
+                !must_answer,
+                "{tag}: numerical failure on a well-scaled, well-conditioned feasible QP"
             );
             assert!(
                 sol.x.is_empty() && sol.objective.is_nan() && sol.active.is_empty(),
@@ -805,5 +874,61 @@ fn check_answer(
             "{tag}: infeasible answer, row {r} violated by {viol:e} (scaled)"
         );
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::condition_number;
+    use qp_core::RowMatrix;
+
+    #[test]
+    fn condition_number_of_known_matrices() {
+        // R diag(2, 2e-8, 1) R' with R a rotation in the (0, 1) plane.
+        let (c, s) = (0.6f64, 0.8f64);
+        let (d0, d1) = (2.0, 2e-8);
+        let h = vec![
+            c * c * d0 + s * s * d1,
+            c * s * (d0 - d1),
+            0.0,
+            c * s * (d0 - d1),
+            s * s * d0 + c * c * d1,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        ];
+        let k = condition_number(&RowMatrix::from_row_major(3, 3, h).unwrap());
+        assert!((k / 1e8 - 1.0).abs() < 1e-6, "{k:e}");
+        // A fuzz-found H = B B' + 1e-7 I whose pivots spread by 4.8e7 only.
+        let h = vec![
+            62.9921876,
+            2.375000000001,
+            17.125,
+            -5.4375,
+            -8.3125,
+            2.375000000001,
+            4.0000001,
+            -9.4999999999965,
+            -13.999999999997126,
+            -14.0,
+            17.125,
+            -9.4999999999965,
+            50.0000001,
+            43.3125,
+            33.25,
+            -5.4375,
+            -13.999999999997126,
+            43.3125,
+            57.2656251,
+            49.0,
+            -8.3125,
+            -14.0,
+            33.25,
+            49.0,
+            49.0000001,
+        ];
+        let k = condition_number(&RowMatrix::from_row_major(5, 5, h).unwrap());
+        assert!((k / 1.4004717e9 - 1.0).abs() < 1e-4, "{k:e}");
     }
 }

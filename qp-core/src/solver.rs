@@ -197,9 +197,11 @@ pub struct QpSolver {
     inv_norm: Vec<f64>,
     /// Output rows that are zero in `A` (bounds checked directly).
     zero_rows: Vec<usize>,
-    /// Their coefficients, one row each (for the start check and the
-    /// certificate: a subnormal row is zero only at moderate `x`).
+    /// Their coefficients scaled to largest magnitude 1, one row each (for
+    /// the start check and the certificate: a subnormal row is zero only at
+    /// moderate `x`), and the scale (0 for a row that is exactly zero).
     zero_data: RowMatrix,
+    zero_scale: Vec<f64>,
     // Per-QP data.
     g: Vec<f64>,
     g_prev: Vec<f64>,
@@ -222,8 +224,6 @@ pub struct QpSolver {
     refine_r: Vec<f64>,
     refine_d: Vec<f64>,
     refine_t: Vec<f64>,
-    /// LDP multipliers of the reported working set (certificate).
-    cert_lam: Vec<f64>,
     /// Scratch of length n (certificate).
     cert_v: Vec<f64>,
     /// Settings used by `solve`.
@@ -253,6 +253,7 @@ impl QpSolver {
         let mut inv_norm = Vec::with_capacity(m_out);
         let mut zero_rows = Vec::new();
         let mut zero_data = Vec::new();
+        let mut zero_scale = Vec::new();
         let mut data = Vec::with_capacity(m_out * n);
         let mut xdata = Vec::with_capacity(m_out * n);
         let mut x_to_v = Vec::with_capacity(m_out);
@@ -264,7 +265,7 @@ impl QpSolver {
                 // bounds are checked against 0 directly.
                 if max_abs(&row) < f64::MIN_POSITIVE {
                     zero_rows.push(r);
-                    zero_data.extend_from_slice(&row);
+                    push_unit_row(&row, &mut zero_data, &mut zero_scale);
                     continue;
                 }
             } else {
@@ -281,13 +282,24 @@ impl QpSolver {
             forward_subst(&l, &mut row);
             let big = max_abs(&row);
             let norm_scaled = big * (dot(&row, &row) / (big * big)).sqrt();
-            if !(norm_scaled > 0.0 && norm_scaled.is_finite()) {
+            // The scale factors between x-space, the LDP and the QP's units
+            // must be representable: else the row is beyond the LDP (a row
+            // of entries near f64::MIN_POSITIVE, say) and is left, like a
+            // zero row, to the start check and the certificate.
+            let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
+            let fits = norm_scaled > 0.0
+                && norm_scaled.is_finite()
+                && representable(xnorm / norm_scaled)
+                && representable(pre / norm_scaled)
+                && representable(pre / xnorm);
+            if !fits {
                 xdata.truncate(xrow_start);
                 zero_rows.push(r);
                 if r < m_a {
-                    zero_data.extend_from_slice(problem.a.row(r));
+                    push_unit_row(problem.a.row(r), &mut zero_data, &mut zero_scale);
                 } else {
                     zero_data.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
+                    zero_scale.push(1.0);
                 }
                 continue;
             }
@@ -341,6 +353,7 @@ impl QpSolver {
             inv_norm,
             zero_rows,
             zero_data,
+            zero_scale,
             g: problem.g.clone(),
             g_prev: problem.g.clone(),
             lb_out,
@@ -356,7 +369,6 @@ impl QpSolver {
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
             refine_t: vec![0.0; cap],
-            cert_lam: vec![0.0; cap],
             cert_v: vec![0.0; n],
             settings: Settings::default(),
             sol: Solution {
@@ -467,11 +479,15 @@ impl QpSolver {
     }
 
     /// Zero rows of `A` whose bounds exclude 0 make the problem infeasible.
+    /// (Rows that are tiny but not zero, whose LDP row is not representable,
+    /// are left to the certificate: feasible only at a huge `x`, they end in
+    /// a numerical failure if the answer violates them.)
     fn zero_rows_infeasible(&self) -> bool {
         let tol = self.settings.feas_tol;
-        self.zero_rows.iter().any(|&r| {
-            self.lb_out[r] > tol * (1.0 + self.lb_out[r].abs())
-                || self.ub_out[r] < -tol * (1.0 + self.ub_out[r].abs())
+        self.zero_rows.iter().zip(&self.zero_scale).any(|(&r, &s)| {
+            s == 0.0
+                && (self.lb_out[r] > tol * (1.0 + self.lb_out[r].abs())
+                    || self.ub_out[r] < -tol * (1.0 + self.ub_out[r].abs()))
         })
     }
 
@@ -738,7 +754,6 @@ impl QpSolver {
             } else {
                 a.multiplier
             };
-            self.cert_lam[p] = lam;
             let row = self.ldp_to_out[a.row];
             // Scaling can make distinct tiny bounds equal: report the side.
             let side = match a.side {
@@ -828,20 +843,28 @@ impl QpSolver {
         }
         for (k, &r) in self.zero_rows.iter().enumerate() {
             let row = self.zero_data.row(k);
+            let rs = self.zero_scale[k];
+            // In units of the row scaled to largest entry 1.
+            let (lo, hi, unit) = if rs > 0.0 {
+                (self.lb_out[r] / rs, self.ub_out[r] / rs, rs)
+            } else {
+                (self.lb_out[r], self.ub_out[r], 1.0)
+            };
             let (mut t, mut sabs) = (0.0, 0.0);
             for (a, xj) in row.iter().zip(x) {
                 let y = a * xj;
                 t += y;
                 sabs += y.abs();
             }
-            judge(r, t, sabs, 0.0, self.lb_out[r], self.ub_out[r], 1.0);
+            judge(r, t, sabs, 0.0, lo, hi, unit);
         }
         worst
     }
 
     /// Whether the solution holds what its status promises, checked once at
     /// the end in x-space (`O(n m + n^2)`, no allocation): a finite `x`
-    /// satisfying every row to [`QpSolver::cert_tol`]; with `kkt` (an
+    /// satisfying every row to [`QpSolver::cert_tol`], finite multipliers;
+    /// with `kkt` (an
     /// exact-mode optimum) also the KKT conditions in the metric of the LDP:
     /// every working row at its bound, `||L'x + p - sum_i lam_i M_i||` within
     /// the tolerance of `||L'x|| + ||p|| + sum_i |lam_i|`, and no multiplier
@@ -850,6 +873,11 @@ impl QpSolver {
         let tol = self.cert_tol();
         let x = &self.sol.x;
         if x.len() != self.n || !x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // Multipliers in the QP's units (those of the LDP over the length of
+        // a tiny row can overflow).
+        if !self.sol.active.iter().all(|a| a.multiplier.is_finite()) {
             return false;
         }
         if self.worst_row(x).1 > tol {
@@ -867,7 +895,9 @@ impl QpSolver {
         }
         let mut wrong = 0.0f64;
         for (p, a) in self.ws.active().iter().enumerate() {
-            let lam = self.cert_lam[p];
+            // The multiplier as reported (in the QP's units), back in the
+            // LDP's: one that underflowed there no longer balances `g`.
+            let lam = self.sol.active[p].multiplier / self.inv_norm[a.row];
             scale += lam.abs();
             axpy(-lam, self.mrows.row(a.row), r);
             let side = self.sol.active[p].side;
@@ -952,6 +982,19 @@ fn norm2(x: &[f64]) -> f64 {
         return s;
     }
     s * x.iter().map(|v| (v / s) * (v / s)).sum::<f64>().sqrt()
+}
+
+/// Append `a / max|a|` to `data` and `max|a|` to `scale` (a zero row as it
+/// is, with scale 0).
+fn push_unit_row(a: &[f64], data: &mut Vec<f64>, scale: &mut Vec<f64>) {
+    let s = max_abs(a);
+    if s > 0.0 && s.is_finite() {
+        data.extend(a.iter().map(|x| x / s));
+        scale.push(s);
+    } else {
+        data.extend_from_slice(a);
+        scale.push(0.0);
+    }
 }
 
 fn max_abs(x: &[f64]) -> f64 {
@@ -1161,6 +1204,11 @@ impl Phase1 {
             // smallest achievable violation. Call it infeasible once tau*
             // stops shrinking with rho already large.
             let stalled = round >= 2 && tau >= 0.9 * prev_tau;
+            // Stalled within the tolerance: feasible up to rounding (a larger
+            // penalty would only amplify the rounding of the elastic rows).
+            if stalled && tau <= tol * scale {
+                return Phase1Result::Feasible { iterations };
+            }
             if stalled && tau > 1e-6 * scale {
                 return Phase1Result::Infeasible { iterations };
             }
