@@ -661,6 +661,10 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             Err(QpError::InfeasibleStart { row, violation }) => {
                 assert!(row < rows.rows.len(), "InfeasibleStart names row {row}");
                 let (a, lo, hi) = &rows.rows[row];
+                // Scaled to largest entry 1, as `worst_violation` does: a
+                // row of subnormal entries has no digits left otherwise.
+                let (a, rs) = unit_row(a);
+                let (lo, hi) = (lo / rs, hi / rs);
                 let ax: f64 = a.iter().zip(&extra.x0).map(|(u, v)| u * v).sum();
                 let real = (lo - ax).max(ax - hi);
                 assert!(
