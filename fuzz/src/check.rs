@@ -269,6 +269,27 @@ pub fn kkt(
     Ok(())
 }
 
+/// What the row tolerance lets an objective move to first order at an
+/// answer: `sum_i |lam_i| TOL row_scale_i` over its working rows (rows
+/// scaled to largest entry 1, the multiplier scaled inversely).
+fn row_slack(rows: &Rows, metric: &Metric, sol: &Solution) -> f64 {
+    let mut total = 0.0;
+    for c in &sol.active {
+        let Some((a, lo, hi)) = rows.rows.get(c.row) else {
+            continue;
+        };
+        let (a, rs) = unit_row(a);
+        let b = match c.side {
+            Side::Lower | Side::Equal => lo / rs,
+            Side::Upper => hi / rs,
+        };
+        let b = if b.is_finite() { b } else { 0.0 };
+        let hn = norm(&metric.solve_l(&a));
+        total += (c.multiplier * rs).abs() * TOL * row_scale(&a, &sol.x, b, hn);
+    }
+    total
+}
+
 /// Scale of objective comparisons: `(||v|| + ||p||)^2`.
 fn obj_scale(qp: &QpProblem, metric: &Metric, x: &[f64]) -> f64 {
     let v = metric.lt_times(x);
@@ -549,10 +570,16 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             a.mode
         );
     }
+    // The reference optimum, and how far another answer's objective may
+    // be from it: OBJ_TOL of the objective's scale, plus what the
+    // tolerance on the rows allows to first order (multiplier times the
+    // violation the row may have), for the reference and for the answer.
     let mut reference: Option<(f64, f64)> = None;
+    let slack = |sol: &Solution| metric.as_ref().map_or(0.0, |m| row_slack(&rows, m, sol));
     if let Some(m) = &metric {
         if let Some(r) = answers.iter().find(|a| a.kkt_ok) {
-            reference = Some((r.sol.objective, obj_scale(&qp, m, &r.sol.x)));
+            let tol = OBJ_TOL * obj_scale(&qp, m, &r.sol.x) + slack(&r.sol);
+            reference = Some((r.sol.objective, tol + f64::MIN_POSITIVE));
         }
     }
     if let Some((f, scale)) = reference {
@@ -563,14 +590,14 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             let d = a.sol.objective - f;
             if a.kkt_ok {
                 assert!(
-                    d.abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
-                    "{:?}: optimal objective {} differs from {f} (scale {scale:e})",
+                    d.abs() <= scale + slack(&a.sol),
+                    "{:?}: optimal objective {} differs from {f} (tolerance {scale:e})",
                     a.kind,
                     a.sol.objective
                 );
             } else {
                 assert!(
-                    d >= -OBJ_TOL * scale,
+                    d >= -scale,
                     "{:?} {:?} ({:?}): objective {} below the optimum {f}",
                     a.kind,
                     a.mode,
@@ -606,7 +633,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             if let Some((f, scale)) = reference {
                 if w.status == Status::Optimal {
                     assert!(
-                        (w.objective - f).abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
+                        (w.objective - f).abs() <= scale + slack(&w),
                         "{kind:?}: warm objective {} differs from {f}",
                         w.objective
                     );
@@ -644,7 +671,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                 );
                 if let (true, Some((f, scale))) = (ok, reference) {
                     assert!(
-                        (w.objective - f).abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
+                        (w.objective - f).abs() <= scale + slack(&w),
                         "{kind:?}: objective {} from x0 differs from {f}",
                         w.objective
                     );
