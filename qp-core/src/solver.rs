@@ -164,6 +164,10 @@ impl Solution {
 
 const NONE: usize = usize::MAX;
 
+/// Restarts of the main loop when its optimum fails the certificate on a
+/// row (see `QpSolver::run_main_checked`).
+const MAX_RESTARTS: usize = 2;
+
 /// A dense QP prepared for repeated solves.
 ///
 /// `new` does all the offline work: `H = L L'`, `M = A L^-T` with its rows
@@ -692,14 +696,73 @@ impl QpSolver {
     }
 
     fn run_main_checked(&mut self) -> Result<(), StartError> {
-        let ldp = Ldp {
-            c: &self.c,
-            lb: &self.lb,
-            ub: &self.ub,
-        };
-        let out = self
-            .backend
-            .run(&mut self.ws, &ldp, &self.s0, &self.warm, &self.settings)?;
+        let mut settings = self.settings;
+        let mut used = 0usize;
+        for attempt in 0..=MAX_RESTARTS {
+            let ldp = Ldp {
+                c: &self.c,
+                lb: &self.lb,
+                ub: &self.ub,
+            };
+            let mut out = self
+                .backend
+                .run(&mut self.ws, &ldp, &self.s0, &self.warm, &settings)?;
+            used += out.iterations;
+            out.iterations = used;
+            if self.form_answer(out) {
+                return Ok(());
+            }
+            // An optimum that violates a row: near-dependent working rows
+            // (rank-deficient equalities, say) let the loop step along a
+            // row it had set aside as dependent. Restart from the same
+            // start with that row first in the warm set (the row it is
+            // nearly dependent on is then the one set aside), within what
+            // is left of the iteration limit.
+            if attempt == MAX_RESTARTS || out.status != Status::Optimal {
+                break;
+            }
+            let (row, rel, _) = self.worst_row(&self.sol.x);
+            let i = if row < self.m_out {
+                self.out_to_ldp[row]
+            } else {
+                NONE
+            };
+            if !(rel > self.cert_tol()) || i == NONE {
+                break;
+            }
+            settings.max_iter = match self.settings.max_iter {
+                Some(k) if k <= used => break,
+                Some(k) => Some(k - used),
+                None => None,
+            };
+            // The side it violates, in LDP units.
+            let t = dot(self.xrows.row(i), &self.sol.x) * self.x_to_v[i];
+            let side = if self.lb[i] == self.ub[i] {
+                Side::Equal
+            } else if t < self.lb[i] {
+                Side::Lower
+            } else {
+                Side::Upper
+            };
+            self.warm.clear();
+            self.warm.push((i, side));
+            for a in self.ws.active() {
+                if a.row != i {
+                    self.warm.push((a.row, a.side));
+                }
+            }
+        }
+        self.sol.status = Status::NumericalFailure;
+        self.sol.x.clear();
+        self.sol.objective = f64::NAN;
+        self.sol.active.clear();
+        Ok(())
+    }
+
+    /// The answer from the loop's state: `v`, `x`, the solution, and its
+    /// certificate (an optimum that fails gets one more refinement step from
+    /// its own `x`). Whether it passed.
+    fn form_answer(&mut self, out: Outcome) -> bool {
         // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
         let pt = self.ws.point();
         let th = pt.theta0;
@@ -719,8 +782,7 @@ impl QpSolver {
         }
         self.finish(out);
         // The certificate: the answer is checked in x-space, where the user
-        // reads it. An optimum that fails gets one more refinement step from
-        // its own x; what still fails is reported, not returned.
+        // reads it.
         let kkt = optimal && self.settings.mode == Mode::Exact;
         let mut ok = self.certify(kkt);
         if !ok && optimal && k > 0 {
@@ -729,13 +791,7 @@ impl QpSolver {
             self.finish(out);
             ok = self.certify(kkt);
         }
-        if !ok {
-            self.sol.status = Status::NumericalFailure;
-            self.sol.x.clear();
-            self.sol.objective = f64::NAN;
-            self.sol.active.clear();
-        }
-        Ok(())
+        ok
     }
 
     /// `x = L^-T v` and the solution from the loop's outcome (multipliers
