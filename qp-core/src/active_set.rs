@@ -84,7 +84,8 @@ pub enum Status {
     /// end) the answer failed its end-of-solve certificate: a point that
     /// violates a row, or an exact-mode optimum whose KKT conditions do not
     /// hold, beyond the tolerance of [`Settings::feas_tol`], even after a
-    /// refinement step. No answer: the point is empty.
+    /// refinement step, or phase 1 broke down without a verdict. No
+    /// answer: the point is empty.
     NumericalFailure,
 }
 

@@ -515,11 +515,13 @@ impl QpSolver {
                 self.warm.clear();
                 self.run_main();
             } else {
-                let infeasible = self.phase1(tol);
-                if let Some(iterations) = infeasible {
-                    self.set_infeasible(iterations);
-                } else {
-                    self.run_main();
+                match self.phase1(tol) {
+                    None => self.run_main(),
+                    Some((iterations, true)) => self.set_infeasible(iterations),
+                    Some((iterations, false)) => {
+                        self.set_infeasible(iterations);
+                        self.sol.status = Status::NumericalFailure;
+                    }
                 }
             }
         }
@@ -531,7 +533,9 @@ impl QpSolver {
     /// the optimum); when it gives no verdict, or to confirm an infeasible
     /// verdict, the elastic phase 1 in x-space. On success `v0`, `s0` and
     /// the warm set are ready for the main loop; else the iterations spent.
-    fn phase1(&mut self, tol: f64) -> Option<usize> {
+    /// `Some((iterations, proven))`: no start; `proven` when the rows are
+    /// infeasible, else phase 1 broke down (a numerical failure).
+    fn phase1(&mut self, tol: f64) -> Option<(usize, bool)> {
         let ldp = Ldp {
             c: &self.c,
             lb: &self.lb,
@@ -560,7 +564,7 @@ impl QpSolver {
                 self.sol.phase1_iterations += it;
                 None
             }
-            Some(it2) => Some(it + it2),
+            Some((it2, proven)) => Some((it + it2, proven)),
         }
     }
 
@@ -570,7 +574,7 @@ impl QpSolver {
     /// The elastic LDP pulls towards `x_c`, the unconstrained minimiser (or
     /// the origin when that is far out). On success `v0`, `s0` and an empty
     /// warm set are ready for the main phase; else the phase-1 iterations.
-    fn phase1_start(&mut self, tol: f64) -> Option<usize> {
+    fn phase1_start(&mut self, tol: f64) -> Option<(usize, bool)> {
         let n = self.n;
         let d = &mut self.p1;
         // x_u = L^-T (-p)
@@ -593,7 +597,8 @@ impl QpSolver {
         d.p.iter_mut().zip(&d.xc).for_each(|(p, x)| *p = -x);
         self.xrows.mul_vec(&d.xc, &mut d.c);
         match self.phase1.find(&d.p, &d.c, &d.lb, &d.ub, tol) {
-            Phase1Result::Infeasible { iterations } => Some(iterations),
+            Phase1Result::Infeasible { iterations } => Some((iterations, true)),
+            Phase1Result::Undecided { iterations } => Some((iterations, false)),
             Phase1Result::Feasible { iterations } => {
                 // x0 = x_c + xrows' mu; v0 = L' x0; s0 from x0 directly.
                 let x0 = &mut self.v;
@@ -1125,8 +1130,16 @@ struct Phase1Data {
 }
 
 enum Phase1Result {
-    Feasible { iterations: usize },
-    Infeasible { iterations: usize },
+    Feasible {
+        iterations: usize,
+    },
+    /// Neither a start nor a proof: the numbers broke down.
+    Undecided {
+        iterations: usize,
+    },
+    Infeasible {
+        iterations: usize,
+    },
 }
 
 /// Phase 1: the elastic LDP in `(v, tau)`
@@ -1238,7 +1251,9 @@ impl Phase1 {
                 .solve(&mut self.backend, &ldp, &self.s0, warm_rows, &settings)
             {
                 Ok(o) => o,
-                Err(_) => return Phase1Result::Infeasible { iterations },
+                // The elastic start refused: a NaN from magnitudes beyond
+                // double precision. No verdict.
+                Err(_) => return Phase1Result::Undecided { iterations },
             };
             iterations += out.iterations;
             // The v part of the point: this round started at
