@@ -709,9 +709,16 @@ impl QpSolver {
                 lb: &self.lb,
                 ub: &self.ub,
             };
-            let mut out = self
+            let run = self
                 .backend
-                .run(&mut self.ws, &ldp, &self.s0, &self.warm, &settings)?;
+                .run(&mut self.ws, &ldp, &self.s0, &self.warm, &settings);
+            // The first run's refusal is the caller's (a bad start or warm
+            // set); a restart's is ours, and ends in a numerical failure.
+            let mut out = match run {
+                Ok(out) => out,
+                Err(e) if attempt == 0 => return Err(e),
+                Err(_) => break,
+            };
             used += out.iterations;
             out.iterations = used;
             if self.form_answer(out) {
@@ -746,8 +753,10 @@ impl QpSolver {
                 Side::Equal
             } else if t < self.lb[i] {
                 Side::Lower
-            } else {
+            } else if t > self.ub[i] {
                 Side::Upper
+            } else {
+                break;
             };
             self.warm.clear();
             self.warm.push((i, side));
