@@ -555,6 +555,20 @@ impl QpSolver {
             self.warm.clear();
             self.warm.extend_from_slice(&self.dual.warm);
             self.sol.phase1_iterations = it;
+            // The dual works to its tolerance in the LDP's units; the
+            // answer is certified in x-space. A start that fails there
+            // (an iteration-limited answer would inherit its violation)
+            // is replaced by the elastic one, measured in x-space, if
+            // that finds a start; else it is kept.
+            self.v.copy_from_slice(&self.v0);
+            back_subst_t(&self.l, &mut self.v);
+            if self.worst_row(&self.v).1 > self.cert_tol() {
+                if let Some((it2, _)) = self.phase1_start(tol) {
+                    self.sol.phase1_iterations += it2;
+                } else {
+                    self.sol.phase1_iterations += it;
+                }
+            }
             return None;
         }
         // Failed, or infeasible: the elastic problem decides (a feasible
