@@ -16,6 +16,8 @@ use qp_core::{
 
 /// Relative tolerance of the checks.
 pub const TOL: f64 = 1e-7;
+/// The largest condition number of `H` at which answers are KKT-checked.
+pub const KKT_COND: f64 = 1e9;
 /// Relative tolerance when two answers' objectives are compared.
 pub const OBJ_TOL: f64 = 1e-6;
 
@@ -142,6 +144,14 @@ impl Rows {
     }
 }
 
+/// `a / s` and `s`, with `s` the largest magnitude of `a` (1 for a zero
+/// row).
+fn unit_row(a: &[f64]) -> (Vec<f64>, f64) {
+    let s = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let s = if s > 0.0 && s.is_finite() { s } else { 1.0 };
+    (a.iter().map(|v| v / s).collect(), s)
+}
+
 /// Scale of a row's feasibility tolerance at `x` for bound `b`.
 fn row_scale(a: &[f64], x: &[f64], b: f64, hnorm: f64) -> f64 {
     let ax: f64 = a.iter().zip(x).map(|(u, v)| (u * v).abs()).sum();
@@ -152,13 +162,17 @@ fn row_scale(a: &[f64], x: &[f64], b: f64, hnorm: f64) -> f64 {
 pub fn worst_violation(rows: &Rows, metric: Option<&Metric>, x: &[f64]) -> (f64, usize) {
     let mut worst = (0.0f64, usize::MAX);
     for (r, (a, lo, hi)) in rows.rows.iter().enumerate() {
+        // Relative violations do not change when a row and its bounds are
+        // scaled: scaled to largest entry 1, `a x` cannot overflow.
+        let (a, rs) = unit_row(a);
+        let (lo, hi) = (lo / rs, hi / rs);
         let ax: f64 = a.iter().zip(x).map(|(u, v)| u * v).sum();
-        let hn = metric.map_or(0.0, |m| norm(&m.solve_l(a)));
-        for (viol, b) in [(lo - ax, *lo), (ax - hi, *hi)] {
+        let hn = metric.map_or(0.0, |m| norm(&m.solve_l(&a)));
+        for (viol, b) in [(lo - ax, lo), (ax - hi, hi)] {
             if !b.is_finite() {
                 continue;
             }
-            let scale = row_scale(a, x, b, hn).max(f64::MIN_POSITIVE);
+            let scale = row_scale(&a, x, b, hn).max(f64::MIN_POSITIVE);
             let rel = if viol.is_nan() {
                 f64::INFINITY
             } else {
@@ -198,12 +212,17 @@ pub fn kkt(
         if !c.multiplier.is_finite() {
             return Err(format!("multiplier of row {} is {}", c.row, c.multiplier));
         }
-        let ma = metric.solve_l(a);
-        let w = c.multiplier.abs() * norm(&ma);
+        // In units of the row scaled to largest entry 1 (rows of entries
+        // near f64::MAX would overflow `a x` and `L^-1 a` otherwise).
+        let (a, rs) = unit_row(a);
+        let (lo, hi) = (&(lo / rs), &(hi / rs));
+        let lam = c.multiplier * rs;
+        let ma = metric.solve_l(&a);
+        let w = lam.abs() * norm(&ma);
         scale += w;
         weights.push(w);
         for (ri, mi) in res.iter_mut().zip(&ma) {
-            *ri -= c.multiplier * mi;
+            *ri -= lam * mi;
         }
         let b = match c.side {
             Side::Lower => *lo,
@@ -219,7 +238,7 @@ pub fn kkt(
             return Err(format!("row {} held at an infinite bound", c.row));
         }
         let ax: f64 = a.iter().zip(x).map(|(u, v)| u * v).sum();
-        let tol = TOL * row_scale(a, x, b, norm(&ma));
+        let tol = TOL * row_scale(&a, x, b, norm(&ma));
         if (ax - b).abs() > tol.max(f64::MIN_POSITIVE) {
             return Err(format!(
                 "active row {} not at its bound: a x = {ax:e}, bound {b:e}",
@@ -248,6 +267,27 @@ pub fn kkt(
         }
     }
     Ok(())
+}
+
+/// What the row tolerance lets an objective move to first order at an
+/// answer: `sum_i |lam_i| TOL row_scale_i` over its working rows (rows
+/// scaled to largest entry 1, the multiplier scaled inversely).
+fn row_slack(rows: &Rows, metric: &Metric, sol: &Solution) -> f64 {
+    let mut total = 0.0;
+    for c in &sol.active {
+        let Some((a, lo, hi)) = rows.rows.get(c.row) else {
+            continue;
+        };
+        let (a, rs) = unit_row(a);
+        let b = match c.side {
+            Side::Lower | Side::Equal => lo / rs,
+            Side::Upper => hi / rs,
+        };
+        let b = if b.is_finite() { b } else { 0.0 };
+        let hn = norm(&metric.solve_l(&a));
+        total += (c.multiplier * rs).abs() * TOL * row_scale(&a, &sol.x, b, hn);
+    }
+    total
 }
 
 /// Scale of objective comparisons: `(||v|| + ||p||)^2`.
@@ -419,12 +459,24 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
         Ok(qp) => qp,
     };
     check_accepted(&built.raw);
-    // Answers are checked where H is not hopelessly ill-conditioned (the
-    // issue asks for correctness up to cond(H) = 1e8; this checks to about
-    // 1e12). Beyond, only: no panic, typed errors, finite answers.
+    // Feasibility is checked whatever H; KKT where this module's own
+    // factorisation of H agrees with the solver's to within the tolerance:
+    // they differ by about eps cond(H), 1e-7 at cond(H) = 1e9 (the issue
+    // asks for correctness up to 1e8). Beyond, only: no panic, typed
+    // errors, finite and feasible answers.
+    let cond = condition_number(qp.h());
     let full_metric = Metric::new(&qp);
-    let metric = Metric::new(&qp).filter(|m| m.definiteness() >= 1e-12);
+    let metric = Metric::new(&qp).filter(|_| cond <= KKT_COND);
     let rows = Rows::new(&qp);
+    // Data of ordinary scale, H within the conditioning the issue asks
+    // for (its true condition number, not the pivots' lower bound): the
+    // solver must answer (a NumericalFailure there is a bug).
+    // A numerical failure is also honest where the QP may be infeasible by
+    // a hair (phase 1 finds a point within its tolerance that the end
+    // certificate, stricter, refuses): so the solver must answer where the
+    // QP is also known to be feasible (built around a point, or an answer
+    // was KKT-verified; the latter is checked after the first round).
+    let ordinary = well_scaled(&built.raw) && cond <= 1e8;
 
     let mut solvers = Vec::new();
     let mut refused = Vec::new();
@@ -435,6 +487,24 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             // Finite data whose change of variable overflows: a typed refusal
             // (it does not depend on the backend).
             Err(QpError::Overflow { .. }) => return Reached::Refused,
+            // H too ill-conditioned for double precision: true only of an H
+            // whose pivots (by this module's own factorisation) spread as
+            // far; the limit is the library's, within a factor 10.
+            Err(QpError::IllConditioned { estimate }) => {
+                assert!(
+                    estimate > qp_core::MAX_CONDITION_ESTIMATE,
+                    "IllConditioned below the limit: {estimate:e}"
+                );
+                if let Some(m) = &full_metric {
+                    assert!(
+                        m.definiteness() < 10.0 / qp_core::MAX_CONDITION_ESTIMATE,
+                        "{kind:?}: H refused as ill-conditioned ({estimate:e}) but its pivots \
+                         spread by {:e} only",
+                        1.0 / m.definiteness()
+                    );
+                }
+                return Reached::Refused;
+            }
             Err(e) => panic!("{kind:?}: setup refused a validated QP with {e:?}"),
         }
     }
@@ -458,6 +528,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             .feasible_point
             .as_ref()
             .is_some_and(|xf| worst_violation(&rows, metric.as_ref(), xf).0 == 0.0);
+    let must_answer = ordinary && feasible_known;
 
     // Round 1: cold solves.
     let mut answers = Vec::new();
@@ -472,8 +543,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                 &rows,
                 (full_metric.as_ref(), metric.as_ref()),
                 &sol,
-                kind,
-                mode,
+                (kind, mode, must_answer),
                 extra,
             );
             answers.push(Answer {
@@ -493,29 +563,41 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             a.kind,
             a.mode
         );
+        assert!(
+            !(ordinary && proven_feasible && a.sol.status == Status::NumericalFailure),
+            "{:?} {:?}: numerical failure on a well-scaled, well-conditioned feasible QP",
+            a.kind,
+            a.mode
+        );
     }
+    // The reference optimum, and how far another answer's objective may
+    // be from it: OBJ_TOL of the objective's scale, plus what the
+    // tolerance on the rows allows to first order (multiplier times the
+    // violation the row may have), for the reference and for the answer.
     let mut reference: Option<(f64, f64)> = None;
+    let slack = |sol: &Solution| metric.as_ref().map_or(0.0, |m| row_slack(&rows, m, sol));
     if let Some(m) = &metric {
         if let Some(r) = answers.iter().find(|a| a.kkt_ok) {
-            reference = Some((r.sol.objective, obj_scale(&qp, m, &r.sol.x)));
+            let tol = OBJ_TOL * obj_scale(&qp, m, &r.sol.x) + slack(&r.sol);
+            reference = Some((r.sol.objective, tol + f64::MIN_POSITIVE));
         }
     }
     if let Some((f, scale)) = reference {
         for a in &answers {
-            if a.sol.status == Status::Infeasible {
+            if matches!(a.sol.status, Status::Infeasible | Status::NumericalFailure) {
                 continue;
             }
             let d = a.sol.objective - f;
             if a.kkt_ok {
                 assert!(
-                    d.abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
-                    "{:?}: optimal objective {} differs from {f} (scale {scale:e})",
+                    d.abs() <= scale + slack(&a.sol),
+                    "{:?}: optimal objective {} differs from {f} (tolerance {scale:e})",
                     a.kind,
                     a.sol.objective
                 );
             } else {
                 assert!(
-                    d >= -OBJ_TOL * scale,
+                    d >= -scale,
                     "{:?} {:?} ({:?}): objective {} below the optimum {f}",
                     a.kind,
                     a.mode,
@@ -545,14 +627,13 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                 &rows,
                 (full_metric.as_ref(), metric.as_ref()),
                 &w,
-                kind,
-                Mode::Exact,
+                (kind, Mode::Exact, ordinary),
                 extra,
             );
             if let Some((f, scale)) = reference {
                 if w.status == Status::Optimal {
                     assert!(
-                        (w.objective - f).abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
+                        (w.objective - f).abs() <= scale + slack(&w),
                         "{kind:?}: warm objective {} differs from {f}",
                         w.objective
                     );
@@ -585,13 +666,12 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     &rows,
                     (full_metric.as_ref(), metric.as_ref()),
                     &w,
-                    kind,
-                    Mode::Exact,
+                    (kind, Mode::Exact, ordinary && well_scaled_values(&extra.x0)),
                     extra,
                 );
                 if let (true, Some((f, scale))) = (ok, reference) {
                     assert!(
-                        (w.objective - f).abs() <= OBJ_TOL * scale + f64::MIN_POSITIVE,
+                        (w.objective - f).abs() <= scale + slack(&w),
                         "{kind:?}: objective {} from x0 differs from {f}",
                         w.objective
                     );
@@ -608,6 +688,10 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             Err(QpError::InfeasibleStart { row, violation }) => {
                 assert!(row < rows.rows.len(), "InfeasibleStart names row {row}");
                 let (a, lo, hi) = &rows.rows[row];
+                // Scaled to largest entry 1, as `worst_violation` does: a
+                // row of subnormal entries has no digits left otherwise.
+                let (a, rs) = unit_row(a);
+                let (lo, hi) = (lo / rs, hi / rs);
                 let ax: f64 = a.iter().zip(&extra.x0).map(|(u, v)| u * v).sum();
                 let real = (lo - ax).max(ax - hi);
                 assert!(
@@ -641,16 +725,102 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     s.settings.max_iter = extra.max_iter;
                     let sol = s.solve().clone();
                     let full2 = Metric::new(qp2);
-                    let metric2 = Metric::new(qp2).filter(|m| m.definiteness() >= 1e-12);
+                    let metric2 = Metric::new(qp2).filter(|_| cond <= KKT_COND);
                     let metrics = (full2.as_ref(), metric2.as_ref());
-                    check_answer(qp2, &rows, metrics, &sol, kind, Mode::Exact, extra);
+                    let ord = ordinary && proven_feasible && well_scaled_values(g2);
+                    check_answer(qp2, &rows, metrics, &sol, (kind, Mode::Exact, ord), extra);
                 }
                 (Err(QpError::NonFinite { field: "g", .. }), Err(_)) => {}
+                // A finite g whose image L^-1 g overflows: refused the same
+                // way by a solver set up afresh with it (`QpProblem::new`
+                // does not factor H, so it cannot know).
+                (Err(QpError::Overflow { field: "g" }), Ok(qp2)) => {
+                    let fresh = QpSolver::new(qp2, kind).map(|_| ());
+                    assert!(
+                        fresh == Err(QpError::Overflow { field: "g" }),
+                        "{kind:?}: set_linear_cost refused g as an overflow, QpSolver::new \
+                         gave {fresh:?}"
+                    );
+                }
                 (a, b) => panic!("{kind:?}: set_linear_cost gave {a:?}, QpProblem::new {b:?}"),
             }
         }
     }
     Reached::Solved { verified }
+}
+
+/// The condition number of the symmetric `H`, `|lambda|_max / |lambda|_min`,
+/// from its eigenvalues by cyclic Jacobi rotations (`n <= 6` here; infinite
+/// for a singular `H`).
+pub fn condition_number(h: &qp_core::RowMatrix) -> f64 {
+    let n = h.rows();
+    let mut a: Vec<f64> = h.as_slice().to_vec();
+    for _sweep in 0..50 {
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * n + j] * a[i * n + j])
+            .sum();
+        let diag: f64 = (0..n).map(|i| a[i * n + i] * a[i * n + i]).sum();
+        if !(off > 1e-32 * diag) {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[p * n + q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                // A <- J' A J on rows and columns p, q.
+                for k in 0..n {
+                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+            }
+        }
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for i in 0..n {
+        let d = a[i * n + i].abs();
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    if n == 0 {
+        1.0
+    } else {
+        hi / lo
+    }
+}
+
+/// Whether every number is 0, infinite (a missing bound) or of magnitude
+/// in `[1e-6, 1e6]`.
+fn well_scaled_values(v: &[f64]) -> bool {
+    v.iter()
+        .all(|x| *x == 0.0 || x.is_infinite() || (1e-6..=1e6).contains(&x.abs()))
+}
+
+/// Data of ordinary scale: `H`, `g`, `A` and the finite bounds are
+/// [`well_scaled_values`] (bounds of magnitude 1e20 and more are infinite).
+fn well_scaled(raw: &Raw) -> bool {
+    let bound = |b: &f64| if b.abs() >= 1e20 { f64::INFINITY } else { *b };
+    let mut bounds: Vec<f64> = raw.lb.iter().chain(&raw.ub).map(bound).collect();
+    if let Some((lo, hi)) = &raw.bounds {
+        bounds.extend(lo.iter().chain(hi).map(bound));
+    }
+    well_scaled_values(&raw.h)
+        && well_scaled_values(&raw.g)
+        && well_scaled_values(&raw.a)
+        && well_scaled_values(&bounds)
 }
 
 /// Check one answer; returns whether it is a KKT-verified optimum.
@@ -659,8 +829,7 @@ fn check_answer(
     rows: &Rows,
     (feas_metric, metric): (Option<&Metric>, Option<&Metric>),
     sol: &Solution,
-    kind: BackendKind,
-    mode: Mode,
+    (kind, mode, must_answer): (BackendKind, Mode, bool),
     extra: &Extra,
 ) -> bool {
     let tag = format!("{kind:?} {mode:?} {:?}", sol.status);
@@ -674,6 +843,20 @@ fn check_answer(
     match sol.status {
         Status::Infeasible => {
             assert!(sol.x.is_empty(), "{tag}: a point with an infeasible status");
+            return false;
+        }
+        Status::NumericalFailure => {
+            // The solver's certificate refused its own answer: honest only
+            // where double precision cannot carry the problem (or it may be
+            // infeasible by a hair: see `ordinary` in `check_problem`).
+            assert!(
+                !must_answer,
+                "{tag}: numerical failure on a well-scaled, well-conditioned feasible QP"
+            );
+            assert!(
+                sol.x.is_empty() && sol.objective.is_nan() && sol.active.is_empty(),
+                "{tag}: a numerical failure must come without an answer"
+            );
             return false;
         }
         Status::Optimal | Status::IterationLimit | Status::TimeLimit => {}
@@ -722,5 +905,61 @@ fn check_answer(
             "{tag}: infeasible answer, row {r} violated by {viol:e} (scaled)"
         );
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::condition_number;
+    use qp_core::RowMatrix;
+
+    #[test]
+    fn condition_number_of_known_matrices() {
+        // R diag(2, 2e-8, 1) R' with R a rotation in the (0, 1) plane.
+        let (c, s) = (0.6f64, 0.8f64);
+        let (d0, d1) = (2.0, 2e-8);
+        let h = vec![
+            c * c * d0 + s * s * d1,
+            c * s * (d0 - d1),
+            0.0,
+            c * s * (d0 - d1),
+            s * s * d0 + c * c * d1,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        ];
+        let k = condition_number(&RowMatrix::from_row_major(3, 3, h).unwrap());
+        assert!((k / 1e8 - 1.0).abs() < 1e-6, "{k:e}");
+        // A fuzz-found H = B B' + 1e-7 I whose pivots spread by 4.8e7 only.
+        let h = vec![
+            62.9921876,
+            2.375000000001,
+            17.125,
+            -5.4375,
+            -8.3125,
+            2.375000000001,
+            4.0000001,
+            -9.4999999999965,
+            -13.999999999997126,
+            -14.0,
+            17.125,
+            -9.4999999999965,
+            50.0000001,
+            43.3125,
+            33.25,
+            -5.4375,
+            -13.999999999997126,
+            43.3125,
+            57.2656251,
+            49.0,
+            -8.3125,
+            -14.0,
+            33.25,
+            49.0,
+            49.0000001,
+        ];
+        let k = condition_number(&RowMatrix::from_row_major(5, 5, h).unwrap());
+        assert!((k / 1.4004717e9 - 1.0).abs() < 1e-4, "{k:e}");
     }
 }

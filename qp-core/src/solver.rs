@@ -6,7 +6,10 @@ use crate::backend::{
     axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
 };
 use crate::dual::{DualStatus, DualWorkspace};
-use crate::problem::{check_finite, check_len, clean_bounds_into, objective, QpError, QpProblem};
+use crate::problem::{
+    check_finite, check_len, clean_bounds_into, objective, QpError, QpProblem,
+    MAX_CONDITION_ESTIMATE,
+};
 use std::time::Instant;
 
 /// Which range-space backend a [`QpSolver`] uses.
@@ -161,6 +164,10 @@ impl Solution {
 
 const NONE: usize = usize::MAX;
 
+/// Restarts of the main loop when its optimum fails the certificate on a
+/// row (see `QpSolver::run_main_checked`).
+const MAX_RESTARTS: usize = 2;
+
 /// A dense QP prepared for repeated solves.
 ///
 /// `new` does all the offline work: `H = L L'`, `M = A L^-T` with its rows
@@ -194,6 +201,11 @@ pub struct QpSolver {
     inv_norm: Vec<f64>,
     /// Output rows that are zero in `A` (bounds checked directly).
     zero_rows: Vec<usize>,
+    /// Their coefficients scaled to largest magnitude 1, one row each (for
+    /// the start check and the certificate: a subnormal row is zero only at
+    /// moderate `x`), and the scale (0 for a row that is exactly zero).
+    zero_data: RowMatrix,
+    zero_scale: Vec<f64>,
     // Per-QP data.
     g: Vec<f64>,
     g_prev: Vec<f64>,
@@ -215,6 +227,9 @@ pub struct QpSolver {
     warm: Vec<(usize, Side)>,
     refine_r: Vec<f64>,
     refine_d: Vec<f64>,
+    refine_t: Vec<f64>,
+    /// Scratch of length n (certificate).
+    cert_v: Vec<f64>,
     /// Settings used by `solve`.
     pub settings: Settings,
     sol: Solution,
@@ -231,12 +246,18 @@ impl QpSolver {
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
         let l = cholesky(&problem.h)?;
+        let estimate = condition_estimate(&l);
+        if !(estimate <= MAX_CONDITION_ESTIMATE) {
+            return Err(QpError::IllConditioned { estimate });
+        }
 
         // Rows of C L^-T: solve L X = C' column by column (rows of C).
         let mut ldp_to_out = Vec::with_capacity(m_out);
         let mut out_to_ldp = vec![NONE; m_out];
         let mut inv_norm = Vec::with_capacity(m_out);
         let mut zero_rows = Vec::new();
+        let mut zero_data = Vec::new();
+        let mut zero_scale = Vec::new();
         let mut data = Vec::with_capacity(m_out * n);
         let mut xdata = Vec::with_capacity(m_out * n);
         let mut x_to_v = Vec::with_capacity(m_out);
@@ -248,6 +269,7 @@ impl QpSolver {
                 // bounds are checked against 0 directly.
                 if max_abs(&row) < f64::MIN_POSITIVE {
                     zero_rows.push(r);
+                    push_unit_row(&row, &mut zero_data, &mut zero_scale);
                     continue;
                 }
             } else {
@@ -264,9 +286,25 @@ impl QpSolver {
             forward_subst(&l, &mut row);
             let big = max_abs(&row);
             let norm_scaled = big * (dot(&row, &row) / (big * big)).sqrt();
-            if !(norm_scaled > 0.0 && norm_scaled.is_finite()) {
+            // The scale factors between x-space, the LDP and the QP's units
+            // must be representable: else the row is beyond the LDP (a row
+            // of entries near f64::MIN_POSITIVE, say) and is left, like a
+            // zero row, to the start check and the certificate.
+            let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
+            let fits = norm_scaled > 0.0
+                && norm_scaled.is_finite()
+                && representable(xnorm / norm_scaled)
+                && representable(pre / norm_scaled)
+                && representable(pre / xnorm);
+            if !fits {
                 xdata.truncate(xrow_start);
                 zero_rows.push(r);
+                if r < m_a {
+                    push_unit_row(problem.a.row(r), &mut zero_data, &mut zero_scale);
+                } else {
+                    zero_data.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
+                    zero_scale.push(1.0);
+                }
                 continue;
             }
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
@@ -281,6 +319,8 @@ impl QpSolver {
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
         let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
+        let zero_data =
+            RowMatrix::from_row_major(zero_rows.len(), n, zero_data).expect("sized above");
         let backend = Backend::new(kind, &mrows);
         let cap = mt.min(n);
         let mut lb_out = problem.lb.clone();
@@ -316,6 +356,8 @@ impl QpSolver {
             out_to_ldp,
             inv_norm,
             zero_rows,
+            zero_data,
+            zero_scale,
             g: problem.g.clone(),
             g_prev: problem.g.clone(),
             lb_out,
@@ -330,6 +372,8 @@ impl QpSolver {
             warm: Vec::with_capacity(mt),
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
+            refine_t: vec![0.0; cap],
+            cert_v: vec![0.0; n],
             settings: Settings::default(),
             sol: Solution {
                 status: Status::Optimal,
@@ -439,11 +483,15 @@ impl QpSolver {
     }
 
     /// Zero rows of `A` whose bounds exclude 0 make the problem infeasible.
+    /// (Rows that are tiny but not zero, whose LDP row is not representable,
+    /// are left to the certificate: feasible only at a huge `x`, they end in
+    /// a numerical failure if the answer violates them.)
     fn zero_rows_infeasible(&self) -> bool {
         let tol = self.settings.feas_tol;
-        self.zero_rows.iter().any(|&r| {
-            self.lb_out[r] > tol * (1.0 + self.lb_out[r].abs())
-                || self.ub_out[r] < -tol * (1.0 + self.ub_out[r].abs())
+        self.zero_rows.iter().zip(&self.zero_scale).any(|(&r, &s)| {
+            s == 0.0
+                && (self.lb_out[r] > tol * (1.0 + self.lb_out[r].abs())
+                    || self.ub_out[r] < -tol * (1.0 + self.ub_out[r].abs()))
         })
     }
 
@@ -467,11 +515,13 @@ impl QpSolver {
                 self.warm.clear();
                 self.run_main();
             } else {
-                let infeasible = self.phase1(tol);
-                if let Some(iterations) = infeasible {
-                    self.set_infeasible(iterations);
-                } else {
-                    self.run_main();
+                match self.phase1(tol) {
+                    None => self.run_main(),
+                    Some((iterations, true)) => self.set_infeasible(iterations),
+                    Some((iterations, false)) => {
+                        self.set_infeasible(iterations);
+                        self.sol.status = Status::NumericalFailure;
+                    }
                 }
             }
         }
@@ -483,7 +533,9 @@ impl QpSolver {
     /// the optimum); when it gives no verdict, or to confirm an infeasible
     /// verdict, the elastic phase 1 in x-space. On success `v0`, `s0` and
     /// the warm set are ready for the main loop; else the iterations spent.
-    fn phase1(&mut self, tol: f64) -> Option<usize> {
+    /// `Some((iterations, proven))`: no start; `proven` when the rows are
+    /// infeasible, else phase 1 broke down (a numerical failure).
+    fn phase1(&mut self, tol: f64) -> Option<(usize, bool)> {
         let ldp = Ldp {
             c: &self.c,
             lb: &self.lb,
@@ -503,6 +555,20 @@ impl QpSolver {
             self.warm.clear();
             self.warm.extend_from_slice(&self.dual.warm);
             self.sol.phase1_iterations = it;
+            // The dual works to its tolerance in the LDP's units; the
+            // answer is certified in x-space. A start that fails there
+            // (an iteration-limited answer would inherit its violation)
+            // is replaced by the elastic one, measured in x-space, if
+            // that finds a start; else it is kept.
+            self.v.copy_from_slice(&self.v0);
+            back_subst_t(&self.l, &mut self.v);
+            if self.worst_row(&self.v).1 > self.cert_tol() {
+                if let Some((it2, _)) = self.phase1_start(tol) {
+                    self.sol.phase1_iterations += it2;
+                } else {
+                    self.sol.phase1_iterations += it;
+                }
+            }
             return None;
         }
         // Failed, or infeasible: the elastic problem decides (a feasible
@@ -512,7 +578,7 @@ impl QpSolver {
                 self.sol.phase1_iterations += it;
                 None
             }
-            Some(it2) => Some(it + it2),
+            Some((it2, proven)) => Some((it + it2, proven)),
         }
     }
 
@@ -522,7 +588,7 @@ impl QpSolver {
     /// The elastic LDP pulls towards `x_c`, the unconstrained minimiser (or
     /// the origin when that is far out). On success `v0`, `s0` and an empty
     /// warm set are ready for the main phase; else the phase-1 iterations.
-    fn phase1_start(&mut self, tol: f64) -> Option<usize> {
+    fn phase1_start(&mut self, tol: f64) -> Option<(usize, bool)> {
         let n = self.n;
         let d = &mut self.p1;
         // x_u = L^-T (-p)
@@ -545,7 +611,8 @@ impl QpSolver {
         d.p.iter_mut().zip(&d.xc).for_each(|(p, x)| *p = -x);
         self.xrows.mul_vec(&d.xc, &mut d.c);
         match self.phase1.find(&d.p, &d.c, &d.lb, &d.ub, tol) {
-            Phase1Result::Infeasible { iterations } => Some(iterations),
+            Phase1Result::Infeasible { iterations } => Some((iterations, true)),
+            Phase1Result::Undecided { iterations } => Some((iterations, false)),
             Phase1Result::Feasible { iterations } => {
                 // x0 = x_c + xrows' mu; v0 = L' x0; s0 from x0 directly.
                 let x0 = &mut self.v;
@@ -582,26 +649,23 @@ impl QpSolver {
         check_len("x0", x0, self.n)?;
         check_finite("x0", x0)?;
         self.sol.phase1_iterations = 0;
-        // Zero rows: checked against x0 directly (A x0 = 0 there).
-        if let Some(&r) = self.zero_rows.iter().find(|&&r| {
-            self.lb_out[r] > self.settings.feas_tol * (1.0 + self.lb_out[r].abs())
-                || self.ub_out[r] < -self.settings.feas_tol * (1.0 + self.ub_out[r].abs())
-        }) {
-            return Err(QpError::InfeasibleStart {
-                row: r,
-                violation: self.lb_out[r].max(-self.ub_out[r]),
-            });
+        // The start check, in x-space on the scale of the certificate (so
+        // that the solver's own answers are always accepted back), zero
+        // rows included.
+        let (row, rel, violation) = self.worst_row(x0);
+        if rel > self.cert_tol() {
+            return Err(QpError::InfeasibleStart { row, violation });
         }
-        // v0 = L' x0.
-        for i in 0..self.n {
-            let mut acc = 0.0;
-            for j in i..self.n {
-                acc += self.l.row(j)[i] * x0[j];
-            }
-            self.v0[i] = acc;
-        }
+        // v0 = L' x0; s0 = M v0 from x0 directly, within the tolerance of
+        // the bounds: held at them (the loop's own start check then passes).
+        lt_times(&self.l, x0, &mut self.v0);
         for i in 0..self.s0.len() {
-            self.s0[i] = dot(self.xrows.row(i), x0) * self.x_to_v[i];
+            let s = dot(self.xrows.row(i), x0) * self.x_to_v[i];
+            self.s0[i] = if s.is_nan() {
+                s
+            } else {
+                s.clamp(self.lb[i], self.ub[i])
+            };
         }
         self.warm.clear();
         for &(row, side) in warm {
@@ -651,14 +715,82 @@ impl QpSolver {
     }
 
     fn run_main_checked(&mut self) -> Result<(), StartError> {
-        let ldp = Ldp {
-            c: &self.c,
-            lb: &self.lb,
-            ub: &self.ub,
-        };
-        let out = self
-            .backend
-            .run(&mut self.ws, &ldp, &self.s0, &self.warm, &self.settings)?;
+        let mut settings = self.settings;
+        let mut used = 0usize;
+        for attempt in 0..=MAX_RESTARTS {
+            let ldp = Ldp {
+                c: &self.c,
+                lb: &self.lb,
+                ub: &self.ub,
+            };
+            let run = self
+                .backend
+                .run(&mut self.ws, &ldp, &self.s0, &self.warm, &settings);
+            // The first run's refusal is the caller's (a bad start or warm
+            // set); a restart's is ours, and ends in a numerical failure.
+            let mut out = match run {
+                Ok(out) => out,
+                Err(e) if attempt == 0 => return Err(e),
+                Err(_) => break,
+            };
+            used += out.iterations;
+            out.iterations = used;
+            if self.form_answer(out) {
+                return Ok(());
+            }
+            // An optimum that violates a row: near-dependent working rows
+            // (rank-deficient equalities, say) let the loop step along a
+            // row it had set aside as dependent. Restart from the same
+            // start with that row first in the warm set (the row it is
+            // nearly dependent on is then the one set aside), within what
+            // is left of the iteration limit.
+            if attempt == MAX_RESTARTS || out.status != Status::Optimal {
+                break;
+            }
+            let (row, rel, _) = self.worst_row(&self.sol.x);
+            let i = if row < self.m_out {
+                self.out_to_ldp[row]
+            } else {
+                NONE
+            };
+            if !(rel > self.cert_tol()) || i == NONE {
+                break;
+            }
+            settings.max_iter = match self.settings.max_iter {
+                Some(k) if k <= used => break,
+                Some(k) => Some(k - used),
+                None => None,
+            };
+            // The side it violates, in LDP units.
+            let t = dot(self.xrows.row(i), &self.sol.x) * self.x_to_v[i];
+            let side = if self.lb[i] == self.ub[i] {
+                Side::Equal
+            } else if t < self.lb[i] {
+                Side::Lower
+            } else if t > self.ub[i] {
+                Side::Upper
+            } else {
+                break;
+            };
+            self.warm.clear();
+            self.warm.push((i, side));
+            for a in self.ws.active() {
+                if a.row != i {
+                    self.warm.push((a.row, a.side));
+                }
+            }
+        }
+        self.sol.status = Status::NumericalFailure;
+        self.sol.x.clear();
+        self.sol.objective = f64::NAN;
+        self.sol.active.clear();
+        Ok(())
+    }
+
+    /// The answer from the loop's state: `v`, `x`, the solution, and its
+    /// certificate (an optimum that fails gets one more refinement step from
+    /// its own `x`). Whether it passed.
+    fn form_answer(&mut self, out: Outcome) -> bool {
         // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
         let pt = self.ws.point();
         let th = pt.theta0;
@@ -671,9 +803,28 @@ impl QpSolver {
             }
         }
         let k = self.ws.active().len();
-        if out.status == Status::Optimal && k > 0 {
+        let optimal = out.status == Status::Optimal;
+        self.refine_d[..k].iter_mut().for_each(|d| *d = 0.0);
+        if optimal && k > 0 {
             self.refine(k);
         }
+        self.finish(out);
+        // The certificate: the answer is checked in x-space, where the user
+        // reads it.
+        let kkt = optimal && self.settings.mode == Mode::Exact;
+        let mut ok = self.certify(kkt);
+        if !ok && optimal && k > 0 {
+            lt_times(&self.l, &self.sol.x, &mut self.v);
+            self.refine(k);
+            self.finish(out);
+            ok = self.certify(kkt);
+        }
+        ok
+    }
+
+    /// `x = L^-T v` and the solution from the loop's outcome (multipliers
+    /// corrected by the refinement when optimal). Overwrites `v` with `x`.
+    fn finish(&mut self, out: Outcome) {
         back_subst_t(&self.l, &mut self.v);
         self.sol.x.clear();
         self.sol.x.extend_from_slice(&self.v);
@@ -705,13 +856,13 @@ impl QpSolver {
                 multiplier: lam * self.inv_norm[a.row],
             });
         }
-        Ok(())
     }
 
     /// One step of iterative refinement on the final working set: the point
     /// `v = -p + M_W' lam` loses digits when `|p|` is much larger than `|v|`;
     /// project it back onto the working rows, `v += M_W' d` with
-    /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`.
+    /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`
+    /// (accumulated in `refine_d`).
     fn refine(&mut self, k: usize) {
         for (p, a) in self.ws.active().iter().enumerate() {
             let b = match a.side {
@@ -721,10 +872,143 @@ impl QpSolver {
             self.refine_r[p] = b - dot(self.mrows.row(a.row), &self.v);
         }
         self.backend
-            .solve_working(&self.refine_r[..k], &mut self.refine_d[..k]);
+            .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
         for (p, a) in self.ws.active().iter().enumerate() {
-            axpy(self.refine_d[p], self.mrows.row(a.row), &mut self.v);
+            axpy(self.refine_t[p], self.mrows.row(a.row), &mut self.v);
+            self.refine_d[p] += self.refine_t[p];
         }
+    }
+
+    /// Tolerance of the certificate and of the start check of
+    /// [`QpSolver::solve_warm`]: `10 feas_tol`, relative to the scale of
+    /// [`QpSolver::worst_row`].
+    fn cert_tol(&self) -> f64 {
+        10.0 * self.settings.feas_tol
+    }
+
+    /// The most violated row at `x`, in x-space: `(output row, violation
+    /// relative to its scale, violation in the units of the row)`, the
+    /// relative one `0` when `x` is feasible. A row `a` with bound `b` is
+    /// violated by `viol` relative to `||a||_{H^-1} + |b| + sum_j |a_j x_j|`
+    /// (the rounding scale of `a x` and of the LDP row `L^-1 a`); NaN counts
+    /// as infinitely violated. `O(n m)`, no allocation.
+    fn worst_row(&self, x: &[f64]) -> (usize, f64, f64) {
+        let mut worst = (NONE, 0.0f64, 0.0f64);
+        let mut judge = |r: usize, t: f64, sabs: f64, hn: f64, lo: f64, hi: f64, unit: f64| {
+            for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
+                if !b.is_finite() {
+                    continue;
+                }
+                let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
+                let rel = if viol.is_nan() || t.is_nan() {
+                    f64::INFINITY
+                } else {
+                    viol / scale
+                };
+                if rel > worst.1 {
+                    worst = (r, rel, viol * unit);
+                }
+            }
+        };
+        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+            // The row normalised in x-space, a / ||a||: its bounds are
+            // b / ||a|| and its H^-1 length is 1 / x_to_v.
+            let row = self.xrows.row(i);
+            let (mut t, mut sabs) = (0.0, 0.0);
+            for (a, xj) in row.iter().zip(x) {
+                let y = a * xj;
+                t += y;
+                sabs += y.abs();
+            }
+            let xinv = self.inv_norm[i] / self.x_to_v[i];
+            let lo = scale_bound(self.lb_out[r], xinv);
+            let hi = scale_bound(self.ub_out[r], xinv);
+            judge(r, t, sabs, 1.0 / self.x_to_v[i], lo, hi, 1.0 / xinv);
+        }
+        for (k, &r) in self.zero_rows.iter().enumerate() {
+            let row = self.zero_data.row(k);
+            let rs = self.zero_scale[k];
+            // In units of the row scaled to largest entry 1.
+            let (lo, hi, unit) = if rs > 0.0 {
+                (self.lb_out[r] / rs, self.ub_out[r] / rs, rs)
+            } else {
+                (self.lb_out[r], self.ub_out[r], 1.0)
+            };
+            let (mut t, mut sabs) = (0.0, 0.0);
+            for (a, xj) in row.iter().zip(x) {
+                let y = a * xj;
+                t += y;
+                sabs += y.abs();
+            }
+            judge(r, t, sabs, 0.0, lo, hi, unit);
+        }
+        worst
+    }
+
+    /// Whether the solution holds what its status promises, checked once at
+    /// the end in x-space (`O(n m + n^2)`, no allocation): a finite `x`
+    /// satisfying every row to [`QpSolver::cert_tol`], finite multipliers;
+    /// with `kkt` (an
+    /// exact-mode optimum) also the KKT conditions in the metric of the LDP:
+    /// every working row at its bound, `||L'x + p - sum_i lam_i M_i||` within
+    /// the tolerance of `||L'x|| + ||p|| + sum_i |lam_i|`, and no multiplier
+    /// of the wrong sign with a weight beyond it.
+    fn certify(&mut self, kkt: bool) -> bool {
+        let tol = self.cert_tol();
+        let x = &self.sol.x;
+        if x.len() != self.n || !x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // Multipliers in the QP's units (those of the LDP over the length of
+        // a tiny row can overflow).
+        if !self.sol.active.iter().all(|a| a.multiplier.is_finite()) {
+            return false;
+        }
+        if self.worst_row(x).1 > tol {
+            return false;
+        }
+        if !kkt {
+            return true;
+        }
+        let x = &self.sol.x;
+        let r = &mut self.cert_v;
+        lt_times(&self.l, x, r);
+        let mut scale = norm2(r) + norm2(&self.p);
+        for (ri, pi) in r.iter_mut().zip(&self.p) {
+            *ri += pi;
+        }
+        let mut wrong = 0.0f64;
+        for (p, a) in self.ws.active().iter().enumerate() {
+            // The multiplier as reported (in the QP's units), back in the
+            // LDP's: one that underflowed there no longer balances `g`.
+            let lam = self.sol.active[p].multiplier / self.inv_norm[a.row];
+            scale += lam.abs();
+            axpy(-lam, self.mrows.row(a.row), r);
+            let side = self.sol.active[p].side;
+            if !side.sign_ok(lam, 0.0) {
+                wrong = wrong.max(lam.abs());
+            }
+            // At its bound, on the scale of the feasibility check.
+            let r_out = self.ldp_to_out[a.row];
+            let xinv = self.inv_norm[a.row] / self.x_to_v[a.row];
+            let b = match side {
+                Side::Lower | Side::Equal => scale_bound(self.lb_out[r_out], xinv),
+                Side::Upper => scale_bound(self.ub_out[r_out], xinv),
+            };
+            let (mut t, mut sabs) = (0.0, 0.0);
+            for (c, xj) in self.xrows.row(a.row).iter().zip(x) {
+                let y = c * xj;
+                t += y;
+                sabs += y.abs();
+            }
+            let scale_row = 1.0 / self.x_to_v[a.row] + b.abs() + sabs;
+            if !((t - b).abs() <= tol * scale_row) {
+                return false;
+            }
+        }
+        let stat = norm2(r);
+        let limit = tol * scale + f64::MIN_POSITIVE;
+        stat <= limit && wrong <= limit
     }
 
     fn set_infeasible(&mut self, iterations: usize) {
@@ -744,6 +1028,56 @@ impl QpSolver {
     /// Mode of the next solves.
     pub fn set_mode(&mut self, mode: Mode) {
         self.settings.mode = mode;
+    }
+}
+
+/// `max_i l_ii^2 / min_i l_ii^2` for `H = L L'`: the ratio of the extreme
+/// pivots, a lower bound on `cond(H)` (see [`MAX_CONDITION_ESTIMATE`]).
+fn condition_estimate(l: &RowMatrix) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for i in 0..l.rows() {
+        let d = l.row(i)[i];
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    if l.rows() == 0 {
+        return 1.0;
+    }
+    let r = hi / lo;
+    r * r
+}
+
+/// `out = L' x`.
+fn lt_times(l: &RowMatrix, x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    for i in 0..n {
+        let mut acc = 0.0;
+        for j in i..n {
+            acc += l.row(j)[i] * x[j];
+        }
+        out[i] = acc;
+    }
+}
+
+/// Euclidean norm, scaled so that it neither overflows nor underflows.
+fn norm2(x: &[f64]) -> f64 {
+    let s = max_abs(x);
+    if s == 0.0 || !s.is_finite() {
+        return s;
+    }
+    s * x.iter().map(|v| (v / s) * (v / s)).sum::<f64>().sqrt()
+}
+
+/// Append `a / max|a|` to `data` and `max|a|` to `scale` (a zero row as it
+/// is, with scale 0).
+fn push_unit_row(a: &[f64], data: &mut Vec<f64>, scale: &mut Vec<f64>) {
+    let s = max_abs(a);
+    if s > 0.0 && s.is_finite() {
+        data.extend(a.iter().map(|x| x / s));
+        scale.push(s);
+    } else {
+        data.extend_from_slice(a);
+        scale.push(0.0);
     }
 }
 
@@ -819,8 +1153,16 @@ struct Phase1Data {
 }
 
 enum Phase1Result {
-    Feasible { iterations: usize },
-    Infeasible { iterations: usize },
+    Feasible {
+        iterations: usize,
+    },
+    /// Neither a start nor a proof: the numbers broke down.
+    Undecided {
+        iterations: usize,
+    },
+    Infeasible {
+        iterations: usize,
+    },
 }
 
 /// Phase 1: the elastic LDP in `(v, tau)`
@@ -932,7 +1274,9 @@ impl Phase1 {
                 .solve(&mut self.backend, &ldp, &self.s0, warm_rows, &settings)
             {
                 Ok(o) => o,
-                Err(_) => return Phase1Result::Infeasible { iterations },
+                // The elastic start refused: a NaN from magnitudes beyond
+                // double precision. No verdict.
+                Err(_) => return Phase1Result::Undecided { iterations },
             };
             iterations += out.iterations;
             // The v part of the point: this round started at
@@ -954,6 +1298,11 @@ impl Phase1 {
             // smallest achievable violation. Call it infeasible once tau*
             // stops shrinking with rho already large.
             let stalled = round >= 2 && tau >= 0.9 * prev_tau;
+            // Stalled within the tolerance: feasible up to rounding (a larger
+            // penalty would only amplify the rounding of the elastic rows).
+            if stalled && tau <= tol * scale {
+                return Phase1Result::Feasible { iterations };
+            }
             if stalled && tau > 1e-6 * scale {
                 return Phase1Result::Infeasible { iterations };
             }
