@@ -216,6 +216,10 @@ pub struct QpSolver {
     lb: Vec<f64>,
     ub: Vec<f64>,
     backend: Backend,
+    /// A Gram-Schmidt backend over the same `M`, built the first time an
+    /// answer of a Cholesky backend fails its certificate (see
+    /// `QpSolver::run_main_checked`); kept for later solves.
+    fallback: Option<Backend>,
     kind: BackendKind,
     ws: Workspace,
     dual: DualWorkspace,
@@ -341,6 +345,7 @@ impl QpSolver {
             dual: DualWorkspace::new(mt, cap),
             phase1,
             backend,
+            fallback: None,
             kind,
             mrows,
             xrows,
@@ -499,6 +504,18 @@ impl QpSolver {
     /// the point phase 1 finds; [`Status::Infeasible`] if there is none.
     pub fn solve(&mut self) -> &Solution {
         let t0 = Instant::now();
+        self.solve_cold();
+        // Last resort for the Cholesky backends: the whole solve once more
+        // on the Gram-Schmidt fallback (see `on_fallback`).
+        if self.sol.status == Status::NumericalFailure {
+            self.on_fallback(|s| s.solve_cold());
+        }
+        self.last_time = t0.elapsed().as_secs_f64();
+        &self.sol
+    }
+
+    /// The cold solve on the current backend: phase 1 if needed, the loop.
+    fn solve_cold(&mut self) {
         self.sol.phase1_iterations = 0;
         if self.zero_rows_infeasible() {
             self.set_infeasible(0);
@@ -525,8 +542,6 @@ impl QpSolver {
                 }
             }
         }
-        self.last_time = t0.elapsed().as_secs_f64();
-        &self.sol
     }
 
     /// Phase 1: the dual method on the main backend (fast, and it ends at
@@ -697,8 +712,31 @@ impl QpSolver {
             }
             Err(StartError::Dimension { .. }) => unreachable!("sized at setup"),
         }
+        // As in `solve`: a numerical failure on a Cholesky backend is tried
+        // once more on the Gram-Schmidt fallback, from the same start (and
+        // the warm set of the last attempt).
+        if self.sol.status == Status::NumericalFailure {
+            self.on_fallback(|s| s.run_main());
+        }
         self.last_time = t0.elapsed().as_secs_f64();
         Ok(&self.sol)
+    }
+
+    /// Run `f` with the Gram-Schmidt fallback as the backend, if the backend
+    /// is a Cholesky one (which factors the Gram matrix `M_W M_W'` and so
+    /// squares the conditioning of near-dependent working rows; QR of
+    /// `M_W'` does not). Built (allocating) the first time it is needed.
+    fn on_fallback(&mut self, f: impl FnOnce(&mut Self)) {
+        if matches!(self.backend, Backend::GramSchmidt(_)) {
+            return;
+        }
+        let gs = match self.fallback.take() {
+            Some(b) => b,
+            None => Backend::new(BackendKind::GramSchmidt, &self.mrows),
+        };
+        let primary = std::mem::replace(&mut self.backend, gs);
+        f(self);
+        self.fallback = Some(std::mem::replace(&mut self.backend, primary));
     }
 
     fn run_main(&mut self) {
