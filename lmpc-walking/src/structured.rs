@@ -185,20 +185,7 @@ impl GramSource for WalkingGram {
     }
 
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
-        gram_times_kernel(
-            self.n,
-            &self.gamma,
-            &self.sample,
-            &self.dx,
-            &self.dy,
-            self.paired,
-            rows,
-            lam,
-            &mut self.ax,
-            &mut self.ay,
-            None,
-            out,
-        );
+        self.product(rows, lam, None, out);
     }
 
     fn direction(
@@ -210,6 +197,20 @@ impl GramSource for WalkingGram {
         out: &mut [f64],
     ) -> f64 {
         // The product's output pass and the loop's combine pass in one.
+        self.product(rows, lam, Some((c, s)), out)
+    }
+}
+
+impl WalkingGram {
+    /// [`gram_times_kernel`] on this source's fields.
+    #[inline]
+    fn product(
+        &mut self,
+        rows: &[usize],
+        lam: &[f64],
+        combine: Option<(&[f64], &[f64])>,
+        out: &mut [f64],
+    ) -> f64 {
         gram_times_kernel(
             self.n,
             &self.gamma,
@@ -221,7 +222,7 @@ impl GramSource for WalkingGram {
             lam,
             &mut self.ax,
             &mut self.ay,
-            Some((c, s)),
+            combine,
             out,
         )
     }
