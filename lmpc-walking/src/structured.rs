@@ -50,7 +50,7 @@
 use std::sync::Arc;
 
 use qp_core::active_set::{ActiveRow, Ldp, Mode, Settings, Side, StartError, Status, Workspace};
-use qp_core::backend::{fmax, GramCholesky, GramSource, RangeSpace};
+use qp_core::backend::{GramCholesky, GramSource, RangeSpace};
 
 use crate::cache::{check_state, MpcCache, State, StateError};
 use crate::horizon::Horizon;
@@ -352,6 +352,7 @@ fn fused_direction_avx2(
     s: &[f64],
     out: &mut [f64],
 ) -> f64 {
+    use qp_core::backend::fmax;
     use std::arch::x86_64::*;
     let n = ax.len().min(ay.len());
     let m = 2 * n;
