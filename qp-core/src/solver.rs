@@ -506,9 +506,15 @@ impl QpSolver {
         let t0 = Instant::now();
         self.solve_cold();
         // Last resort for the Cholesky backends: the whole solve once more
-        // on the Gram-Schmidt fallback (see `on_fallback`).
+        // on the Gram-Schmidt fallback (see `on_fallback`). Only an answer
+        // is taken from it: an infeasibility verdict that contradicts the
+        // first run's failure to decide stays a numerical failure (the
+        // fuzzer found such verdicts wrong).
         if self.sol.status == Status::NumericalFailure {
             self.on_fallback(|s| s.solve_cold());
+            if self.sol.status == Status::Infeasible {
+                self.sol.status = Status::NumericalFailure;
+            }
         }
         self.last_time = t0.elapsed().as_secs_f64();
         &self.sol
@@ -1214,9 +1220,18 @@ enum Phase1Result {
 /// once. `tau* = 0` gives a feasible start (for `rho` above the multipliers'
 /// 1-norm it is even the optimum: an exact penalty); `tau* > 0` that does
 /// not shrink as `rho` grows proves the constraints infeasible.
+///
+/// The rounds run on a Cholesky backend; an infeasibility verdict is
+/// confirmed by running them again on a Gram-Schmidt one. Factoring the
+/// Gram matrix squares the conditioning of near-parallel working rows, and
+/// on such rows (duplicated equalities, rows 1e-2 apart) the Cholesky
+/// rounds' rounding grows with the penalty until `tau` stalls above zero
+/// on a feasible QP; QR of the rows does not square it.
 #[derive(Debug, Clone)]
 struct Phase1 {
-    backend: GramCholesky<DenseRows>,
+    backend: Backend,
+    /// The Gram-Schmidt backend that confirms an infeasibility verdict.
+    confirm: Backend,
     ws: Workspace,
     c: Vec<f64>,
     lb: Vec<f64>,
@@ -1242,7 +1257,8 @@ impl Phase1 {
         e.row_mut(2 * mt)[n] = 1.0;
         let cap = rows.min(n + 1);
         Phase1 {
-            backend: GramCholesky::new(DenseRows::new(e)),
+            backend: Backend::new(BackendKind::Cholesky, &e),
+            confirm: Backend::new(BackendKind::GramSchmidt, &e),
             ws: Workspace::new(rows, cap),
             c: vec![0.0; rows],
             lb: vec![0.0; rows],
@@ -1254,6 +1270,33 @@ impl Phase1 {
     }
 
     fn find(&mut self, p: &[f64], c: &[f64], lb: &[f64], ub: &[f64], tol: f64) -> Phase1Result {
+        match self.rounds(false, p, c, lb, ub, tol) {
+            Phase1Result::Infeasible { iterations } => match self.rounds(true, p, c, lb, ub, tol) {
+                Phase1Result::Infeasible { iterations: i2 } => Phase1Result::Infeasible {
+                    iterations: iterations + i2,
+                },
+                Phase1Result::Feasible { iterations: i2 } => Phase1Result::Feasible {
+                    iterations: iterations + i2,
+                },
+                Phase1Result::Undecided { iterations: i2 } => Phase1Result::Undecided {
+                    iterations: iterations + i2,
+                },
+            },
+            r => r,
+        }
+    }
+
+    /// The penalty rounds on the Cholesky backend, or on the Gram-Schmidt
+    /// one when `confirm`.
+    fn rounds(
+        &mut self,
+        confirm: bool,
+        p: &[f64],
+        c: &[f64],
+        lb: &[f64],
+        ub: &[f64],
+        tol: f64,
+    ) -> Phase1Result {
         let mt = c.len();
         let tau_row = 2 * mt;
         let mut tau0 = 0.0f64;
@@ -1292,6 +1335,11 @@ impl Phase1 {
         let mut prev_tau = f64::INFINITY;
         let mut warm_len = 0usize;
         self.mu.iter_mut().for_each(|x| *x = 0.0);
+        let backend = if confirm {
+            &mut self.confirm
+        } else {
+            &mut self.backend
+        };
         for round in 0..7 {
             // c_e = -M_e p_e with p_e = (p, rho).
             for i in 0..mt {
@@ -1307,10 +1355,7 @@ impl Phase1 {
             // Warm: the rows of the previous round (held in self.warm as
             // elastic rows while rounds go on).
             let warm_rows: &[(usize, Side)] = &self.warm[..warm_len];
-            let out = match self
-                .ws
-                .solve(&mut self.backend, &ldp, &self.s0, warm_rows, &settings)
-            {
+            let out = match backend.run(&mut self.ws, &ldp, &self.s0, warm_rows, &settings) {
                 Ok(o) => o,
                 // The elastic start refused: a NaN from magnitudes beyond
                 // double precision. No verdict.

@@ -422,6 +422,114 @@ fn phase1_must_not_call_a_feasible_ill_conditioned_problem_infeasible() {
     }
 }
 
+/// Reproducer (fuzzer, `fuzz/artifacts/qp_bytes/crash-59d510d6…`): twelve
+/// equalities in six variables that `x = (-5, ..., -5)` satisfies, three
+/// copies of `sum x = -30`, four of `5 sum x = -150` and rows within 0.06
+/// of them, with `H` near-singular (`6.0001` beside `6`). The dual phase 1
+/// gives no start and the elastic one on Cholesky rounded `tau` up as its
+/// penalty grew (1e9: 3.6e-7, then 0.125) and called the QP infeasible;
+/// its verdict is now confirmed on Gram-Schmidt, which finds the start.
+#[test]
+fn phase1_near_parallel_duplicated_equalities_are_feasible() {
+    let h = mat(&[
+        &[
+            34.80869375,
+            -12.34375,
+            2.83984375,
+            -30.3125,
+            -6.0625,
+            -6.0625,
+        ],
+        &[
+            -12.34375,
+            102.18369375,
+            31.3203125,
+            -62.8125,
+            -12.5625,
+            -12.5625,
+        ],
+        &[
+            2.83984375,
+            31.3203125,
+            67.04306875,
+            -78.4375,
+            -15.6875,
+            -15.6875,
+        ],
+        &[-30.3125, -62.8125, -78.4375, 150.0001, 30.0, 30.0],
+        &[-6.0625, -12.5625, -15.6875, 30.0, 6.0001, 6.0],
+        &[-6.0625, -12.5625, -15.6875, 30.0, 6.0, 6.0001],
+    ]);
+    let ones = [-1.0; 6];
+    let fives = [-5.0; 6];
+    let a = mat(&[
+        &ones,
+        &ones,
+        &ones,
+        &[-1.0, -1.0, -1.0, -1.0, 0.0, 0.0625],
+        &[-5.0, -4.9375, -5.0, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, 4.375, 4.3125, 4.3125],
+        &[-1.25, 4.25, -2.6875, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -4.1875, -4.625, -5.0, -5.0],
+        &fives,
+        &fives,
+        &fives,
+        &fives,
+    ]);
+    let b = vec![
+        30.0, 30.0, 30.0, 19.6875, 149.6875, 10.0, 73.4375, 144.0625, 150.0, 150.0, 150.0, 150.0,
+    ];
+    let p = QpProblem::new(h, vec![-1.0; 6])
+        .unwrap()
+        .with_constraints(a, b.clone(), b)
+        .unwrap()
+        .with_bounds(Some(vec![-10.0; 6]), Some(vec![0.0; 6]))
+        .unwrap();
+    let x_feas = [-5.0; 6];
+    assert!(common::max_violation(&p, &x_feas) <= 0.0);
+    for kind in BACKENDS {
+        for (mode, max_iter) in [
+            (Mode::Exact, None),
+            (Mode::AddOnly, None),
+            (Mode::Exact, Some(1)),
+            (Mode::AddOnly, Some(1)),
+        ] {
+            let what = format!("{} / {mode:?} / max_iter {max_iter:?}", kind.name());
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            s.set_mode(mode);
+            s.settings.max_iter = max_iter;
+            let cold = s.solve().clone();
+            assert_ne!(cold.status, Status::Infeasible, "{what}: {cold:?}");
+            if max_iter.is_some() && cold.status == Status::NumericalFailure {
+                // Known limit: phase 1 accepts its start within its own
+                // tolerance (6.5e-8 on row 3 here, relative), the
+                // certificate wants 1e-8, and one iteration does not
+                // repair it. Not a wrong verdict.
+                continue;
+            }
+            // The iteration-limited answer keeps the start's accuracy
+            // (phase 1's tolerance): 2e-8 on this scale.
+            let feas = if max_iter.is_some() { 1e-7 } else { FEAS_TOL };
+            assert!(
+                common::max_violation(&p, &cold.x) <= feas,
+                "{what}: violation {}",
+                common::max_violation(&p, &cold.x)
+            );
+            if max_iter.is_some() {
+                continue;
+            }
+            assert_eq!(cold.status, Status::Optimal, "{what}: {cold:?}");
+            // The rows fix x (six independent directions among them).
+            for xi in &cold.x {
+                assert_abs_diff_eq!(*xi, -5.0, epsilon = 1e-6);
+            }
+            if mode == Mode::Exact {
+                assert_kkt(&p, &cold, KKT_TOL, &what);
+            }
+        }
+    }
+}
+
 /// Rows, lower and upper bounds, the row expected in the working set and
 /// its multiplier.
 type Variant = (&'static [&'static [f64]], Vec<f64>, Vec<f64>, usize, f64);
