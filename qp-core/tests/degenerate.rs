@@ -500,13 +500,7 @@ fn phase1_near_parallel_duplicated_equalities_are_feasible() {
             s.settings.max_iter = max_iter;
             let cold = s.solve().clone();
             assert_ne!(cold.status, Status::Infeasible, "{what}: {cold:?}");
-            if max_iter.is_some() && cold.status == Status::NumericalFailure {
-                // Known limit: phase 1 accepts its start within its own
-                // tolerance (6.5e-8 on row 3 here, relative), the
-                // certificate wants 1e-8, and one iteration does not
-                // repair it. Not a wrong verdict.
-                continue;
-            }
+            assert_ne!(cold.status, Status::NumericalFailure, "{what}: {cold:?}");
             // The iteration-limited answer keeps the start's accuracy
             // (phase 1's tolerance): 2e-8 on this scale.
             let feas = if max_iter.is_some() { 1e-7 } else { FEAS_TOL };
