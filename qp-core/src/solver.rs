@@ -12,6 +12,18 @@ use crate::problem::{
 };
 use std::time::Instant;
 
+/// A nonzero entry of a row of `A` below this ratio to the row's largest
+/// entry is "wide" when its variable has an infinite bound. On a QP with a
+/// wide entry [`QpSolver::solve`] never reports [`Status::Infeasible`]:
+/// where phase 1 finds no point it reports [`Status::NumericalFailure`]
+/// (no verdict). Through a wide entry a row can be satisfiable only far
+/// out (an entry `1e-13` beside `5` and a bound gap of `1e-3` need
+/// `x_j = 1e10`; a `cos(pi / 2) = 6e-17` beside `1` is such an entry too),
+/// beyond what phase 1's elastic penalty reaches before its rounding
+/// dominates, so not finding a point there proves nothing. Zero such
+/// entries (or bound their variables) to get a verdict.
+pub const WIDE_ROW_RATIO: f64 = 1e-10;
+
 /// Which range-space backend a [`QpSolver`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum BackendKind {
@@ -632,7 +644,12 @@ impl QpSolver {
         d.p.iter_mut().zip(&d.xc).for_each(|(p, x)| *p = -x);
         self.xrows.mul_vec(&d.xc, &mut d.c);
         match self.phase1.find(&d.p, &d.c, &d.lb, &d.ub, tol) {
-            Phase1Result::Infeasible { iterations } => Some((iterations, true)),
+            // Through a wide entry (WIDE_ROW_RATIO) a row can be
+            // satisfiable only far out, beyond the multipliers the elastic
+            // penalty reaches before its rounding dominates: failing to
+            // find a point there is no proof (the fuzzer found such QPs,
+            // feasible at x = 5.7e9 and 1e19). No verdict.
+            Phase1Result::Infeasible { iterations } => Some((iterations, !self.has_wide_entry())),
             Phase1Result::Undecided { iterations } => Some((iterations, false)),
             Phase1Result::Feasible { iterations } => {
                 // x0 = x_c + xrows' mu; v0 = L' x0; s0 from x0 directly.
@@ -660,6 +677,23 @@ impl QpSolver {
                 None
             }
         }
+    }
+
+    /// Whether a row of `A` has a wide entry (see [`WIDE_ROW_RATIO`]) on a
+    /// variable with an infinite bound (`O(n m)`, no allocation).
+    fn has_wide_entry(&self) -> bool {
+        let free = |j: usize| {
+            !self.has_bounds
+                || !self.lb_out[self.m_a + j].is_finite()
+                || !self.ub_out[self.m_a + j].is_finite()
+        };
+        (0..self.xrows.rows()).any(|i| {
+            let row = self.xrows.row(i);
+            let top = max_abs(row);
+            row.iter()
+                .enumerate()
+                .any(|(j, &a)| a != 0.0 && a.abs() < WIDE_ROW_RATIO * top && free(j))
+        })
     }
 
     /// Solve from the feasible point `x0` and the working set `warm` (rows in

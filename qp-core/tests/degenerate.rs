@@ -524,6 +524,39 @@ fn phase1_near_parallel_duplicated_equalities_are_feasible() {
     }
 }
 
+/// `x1 + 1e-13 x2 <= -1` with `x1 >= 0`: feasible only at `x2 <= -1e13`
+/// (the entry `1e-13` is wide, `qp_core::WIDE_ROW_RATIO`). With `x2` free
+/// phase 1 finds no point and must not call the QP infeasible (reproducers
+/// `fuzz/artifacts/qp_bytes/crash-6e86d5bc…` and others, feasible at
+/// 5.7e9 and 1e19); with `x2` bounded in `[-1, 1]` it is infeasible.
+#[test]
+fn wide_entries_give_no_infeasibility_verdict() {
+    let a = mat(&[&[1.0, 1e-13], &[1.0, 0.0]]);
+    let lb = vec![f64::NEG_INFINITY, 0.0];
+    let ub = vec![-1.0, f64::INFINITY];
+    let free = qp(
+        identity(2),
+        vec![0.0, 0.0],
+        a.clone(),
+        lb.clone(),
+        ub.clone(),
+    );
+    assert!(common::max_violation(&free, &[0.0, -2e13]) <= 0.0);
+    let bounded = qp(identity(2), vec![0.0, 0.0], a, lb, ub)
+        .with_bounds(Some(vec![-1.0, -1.0]), Some(vec![1.0, 1.0]))
+        .unwrap();
+    for kind in BACKENDS {
+        let mut s = QpSolver::new(&free, kind).unwrap();
+        let sol = s.solve().clone();
+        assert_ne!(sol.status, Status::Infeasible, "{}: {sol:?}", kind.name());
+        if sol.status != Status::NumericalFailure {
+            assert!(common::max_violation(&free, &sol.x) <= FEAS_TOL);
+        }
+        let mut s = QpSolver::new(&bounded, kind).unwrap();
+        assert_eq!(s.solve().status, Status::Infeasible, "{}", kind.name());
+    }
+}
+
 /// Rows, lower and upper bounds, the row expected in the working set and
 /// its multiplier.
 type Variant = (&'static [&'static [f64]], Vec<f64>, Vec<f64>, usize, f64);
