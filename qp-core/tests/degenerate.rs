@@ -557,6 +557,120 @@ fn wide_entries_give_no_infeasibility_verdict() {
     }
 }
 
+/// Reproducer (fuzzer, `fuzz/artifacts/qp_bytes/crash-60f80ed9…`, and two
+/// more like it): seven copies of `sum x = -30`, three more of it scaled
+/// by `1.2e-6`, and two equalities `-5 (x1 + x2 + x3) + 1.2e-6 (x4 + x5 +
+/// x6) = b` and `1.2e-6 (x1 + x2) - 1.23e-6 x3 - 5 (x4 + x5 + x6) = b'`:
+/// the three distinct rows are independent only at 1e-6 relative, and
+/// the answer needs all three. Gram-Schmidt's dependence test refused a
+/// remainder below 1e-7 relative (and Cholesky's, on the squared
+/// conditioning, can only), so one of them sat out and the optimum missed
+/// it by 6e-8: a numerical failure on every backend. Gram-Schmidt now
+/// refuses only below 1e-9, and the Cholesky backends reach the answer
+/// through their Gram-Schmidt fallback.
+#[test]
+fn equalities_independent_at_1e6_relative() {
+    let h = mat(&[
+        &[
+            62.734375,
+            -6.78125,
+            -51.875,
+            29.16796875,
+            22.18359375,
+            17.1875,
+        ],
+        &[
+            -6.78125,
+            23.5234375,
+            -31.2421875,
+            -46.37890625,
+            -51.70703125,
+            -58.00390625,
+        ],
+        &[
+            -51.875,
+            -31.2421875,
+            108.5078125,
+            50.3125,
+            65.796875,
+            80.74609375,
+        ],
+        &[
+            29.16796875,
+            -46.37890625,
+            50.3125,
+            126.37890625,
+            103.125,
+            119.375,
+        ],
+        &[
+            22.18359375,
+            -51.70703125,
+            65.796875,
+            103.125,
+            127.31640625,
+            133.140625,
+        ],
+        &[
+            17.1875,
+            -58.00390625,
+            80.74609375,
+            119.375,
+            133.140625,
+            150.37890625,
+        ],
+    ]);
+    let g = vec![-5.0, -5.0, -5.0, -5.0, -4.6875, -5.0];
+    let a = mat(&[
+        &[-5.0, -5.0, -5.0, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, 1.2e-6, 1.2e-6, 1.2e-6],
+        &[1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6],
+        &[1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6],
+        &[1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6, 1.2e-6],
+        &[1.2e-6, 1.2e-6, -1.23e-6, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, -5.0, -5.0, -5.0],
+        &[-5.0, -5.0, -5.0, -5.0, -5.0, -5.0],
+    ]);
+    let lb = vec![
+        150.0,
+        150.0,
+        74.999982,
+        -3.6e-5,
+        -3.6e-5,
+        -3.6e-5,
+        74.99999414999999,
+        150.0,
+        150.0,
+        150.0,
+        150.0,
+        150.0,
+    ];
+    let ub = vec![
+        150.0,
+        150.0,
+        74.999982,
+        -3.6e-5,
+        -3.6e-5,
+        -3.6e-5,
+        74.99999414999999,
+        150.0,
+        150.0,
+        150.0,
+        150.0,
+        150.0,
+    ];
+    let xl = vec![-10.0, -10.0, -10.0, -10.0, -10.0, -10.0];
+    let xu = vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let p = qp(h, g, a, lb, ub).with_bounds(Some(xl), Some(xu)).unwrap();
+    let x_feas = [-5.0; 6];
+    assert!(common::max_violation(&p, &x_feas) <= 0.0);
+    check_against_clarabel(&p, &[&x_feas], "equalities independent at 1e-6");
+}
+
 /// Rows, lower and upper bounds, the row expected in the working set and
 /// its multiplier.
 type Variant = (&'static [&'static [f64]], Vec<f64>, Vec<f64>, usize, f64);

@@ -2,11 +2,6 @@
 
 use super::{DependentRow, GramSource, RangeSpace};
 
-/// Relative remainder below which an appended row counts as dependent:
-/// `remainder^2 <= DEP_TOL * ||e||^2` (Gram-Schmidt measures the remainder
-/// directly; the Cholesky test widens it with the factor's conditioning).
-pub(crate) const DEP_TOL: f64 = 1e-14;
-
 /// Floor of the Cholesky dependence test, `pivot^2 <= tol * G[e, e]`.
 const CHOL_DEP_FLOOR: f64 = 1e-14;
 

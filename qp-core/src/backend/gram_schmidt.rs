@@ -1,9 +1,20 @@
 //! Gram-Schmidt range space in the style of Gill, Gould, Murray, Saunders and
 //! Wright (1984): `M_W' = Q R` with `Q` orthonormal (n x m_a).
 
-use super::cholesky::{solve_llt, DEP_TOL};
+use super::cholesky::solve_llt;
 use super::dense::{axpy, dot};
 use super::{DependentRow, RangeSpace, RowMatrix};
+
+/// Relative remainder below which an appended row counts as dependent:
+/// `remainder^2 <= DEP_TOL * ||e||^2`, a remainder below 1e-9 of the row's
+/// norm after two orthogonalisation passes. QR does not square the
+/// conditioning of the working rows, so rows independent at 1e-6..1e-8
+/// relative (which an answer may need: the fuzzer found equalities
+/// independent only at 1e-6) join; the Cholesky backends cannot hold them
+/// (their pivots square it) and reach them through their Gram-Schmidt
+/// fallback. Below about 1e-11 rounding remainders of truly dependent rows
+/// pass as independent and the loop cycles.
+const DEP_TOL: f64 = 1e-18;
 
 /// `M_W' = Q R`, `Q` with orthonormal columns, `R` upper triangular, so that
 /// `M_W M_W' = R'R`.
