@@ -1025,7 +1025,8 @@ impl QpSolver {
 
     /// Whether the solution holds what its status promises, checked once at
     /// the end in x-space (`O(n m + n^2)`, no allocation): a finite `x`
-    /// satisfying every row to [`QpSolver::cert_tol`], finite multipliers;
+    /// and objective, every row satisfied to [`QpSolver::cert_tol`], finite
+    /// multipliers;
     /// with `kkt` (an
     /// exact-mode optimum) also the KKT conditions in the metric of the LDP:
     /// every working row at its bound, `||L'x + p - sum_i lam_i M_i||` within
@@ -1035,6 +1036,11 @@ impl QpSolver {
         let tol = self.cert_tol();
         let x = &self.sol.x;
         if x.len() != self.n || !x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // An objective that overflows (x of 1e268 beside g of 1e300 came
+        // out NaN) is no answer either.
+        if !self.sol.objective.is_finite() {
             return false;
         }
         // Multipliers in the QP's units (those of the LDP over the length of
