@@ -92,6 +92,24 @@ impl Backend {
         }
     }
 
+    /// Clear the working set and append `row` (the start polish).
+    fn clear(&mut self) {
+        match self {
+            Backend::Cholesky(b) => b.clear(),
+            Backend::GramSchmidt(b) => b.clear(),
+            Backend::Gram(b) => b.clear(),
+        }
+    }
+
+    /// Append `row` to the working set; false if it is dependent.
+    fn add(&mut self, row: usize) -> bool {
+        match self {
+            Backend::Cholesky(b) => b.add(row).is_ok(),
+            Backend::GramSchmidt(b) => b.add(row).is_ok(),
+            Backend::Gram(b) => b.add(row).is_ok(),
+        }
+    }
+
     /// Solve with the factor of the current working set.
     fn solve_working(&mut self, rhs: &[f64], out: &mut [f64]) {
         match self {
@@ -241,6 +259,8 @@ pub struct QpSolver {
     v0: Vec<f64>,
     v: Vec<f64>,
     warm: Vec<(usize, Side)>,
+    /// Rows of the start polish (`QpSolver::polish_start`).
+    polish: Vec<(usize, Side)>,
     refine_r: Vec<f64>,
     refine_d: Vec<f64>,
     refine_t: Vec<f64>,
@@ -387,6 +407,7 @@ impl QpSolver {
             v0: vec![0.0; n],
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
+            polish: Vec::with_capacity(cap),
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
             refine_t: vec![0.0; cap],
@@ -551,7 +572,10 @@ impl QpSolver {
                 self.run_main();
             } else {
                 match self.phase1(tol) {
-                    None => self.run_main(),
+                    None => {
+                        self.polish_start();
+                        self.run_main()
+                    }
                     Some((iterations, true)) => self.set_infeasible(iterations),
                     Some((iterations, false)) => {
                         self.set_infeasible(iterations);
@@ -613,6 +637,75 @@ impl QpSolver {
             }
             Some((it2, proven)) => Some((it + it2, proven)),
         }
+    }
+
+    /// A start from phase 1 that misses the certificate (rows independent
+    /// only at 1e-7 relative: phase 1 works to its own tolerance, and the
+    /// dual's or the elastic point then misses such rows by about 1e-7 in
+    /// x-space, above the certificate's 1e-8) gets one step of iterative
+    /// refinement onto the rows within 1e-6 of a bound, or past one, at it:
+    /// `v0 += M_W' t`, `(M_W M_W') t = b_W - M_W v0` over those rows that
+    /// the backend takes as independent. Kept (with `W` as the warm set of
+    /// the main loop) only if the refined start passes; otherwise the start
+    /// is left as it was. Without it an iteration-limited cold solve
+    /// inherits the start's violation and ends a numerical failure. An
+    /// optimum does not need it (its own refinement recovers the digits).
+    /// `O(m n + k^3)`, no allocation.
+    fn polish_start(&mut self) {
+        self.v.copy_from_slice(&self.v0);
+        back_subst_t(&self.l, &mut self.v);
+        if !(self.worst_row(&self.v).1 > self.cert_tol()) {
+            return;
+        }
+        self.backend.clear();
+        let cap = self.refine_r.len();
+        let mut rows = std::mem::take(&mut self.polish);
+        rows.clear();
+        for i in 0..self.c.len() {
+            if rows.len() >= cap {
+                break;
+            }
+            let t = dot(self.mrows.row(i), &self.v0);
+            let (lo, hi) = (self.lb[i], self.ub[i]);
+            let near = |b: f64| (t - b).abs() <= 1e-6 * (1.0 + b.abs());
+            let side = if lo == hi && (near(lo) || t < lo || t > hi) {
+                Side::Equal
+            } else if lo.is_finite() && (t < lo || near(lo)) {
+                Side::Lower
+            } else if hi.is_finite() && (t > hi || near(hi)) {
+                Side::Upper
+            } else {
+                continue;
+            };
+            if self.backend.add(i) {
+                let b = if side == Side::Upper { hi } else { lo };
+                self.refine_r[rows.len()] = b - t;
+                rows.push((i, side));
+            }
+        }
+        let k = rows.len();
+        if k > 0 {
+            self.backend
+                .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
+            // Keep the unrefined start in cert_v until the refined one passes.
+            self.cert_v.copy_from_slice(&self.v0);
+            for (p, &(r, _)) in rows.iter().enumerate() {
+                axpy(self.refine_t[p], self.mrows.row(r), &mut self.v0);
+            }
+            self.v.copy_from_slice(&self.v0);
+            back_subst_t(&self.l, &mut self.v);
+            if self.worst_row(&self.v).1 <= self.cert_tol() {
+                for i in 0..self.s0.len() {
+                    self.s0[i] = dot(self.mrows.row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
+                }
+                self.warm.clear();
+                self.warm.extend_from_slice(&rows);
+            } else {
+                self.v0.copy_from_slice(&self.cert_v);
+            }
+        }
+        // Not refined: the start and warm set of phase 1 stand.
+        self.polish = rows;
     }
 
     /// Phase 1 in x-space, where the rows are those of `C = [A; I]` and not of

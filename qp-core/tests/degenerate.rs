@@ -671,6 +671,56 @@ fn equalities_independent_at_1e6_relative() {
     check_against_clarabel(&p, &[&x_feas], "equalities independent at 1e-6");
 }
 
+/// Reproducer (fuzzer, `fuzz/artifacts/qp_bytes/crash-7acaaf5e…`): `x3 = 0`
+/// beside `-8 x3 + 1.2e-6 x4 - 1.27e-6 x5 = -9.2e-6`, two rows independent
+/// only at 1.5e-7 relative. Phase 1's start missed the second by 1.4e-7
+/// in x-space (the certificate asks 1e-8) and an iteration-limited cold
+/// solve inherited it: a numerical failure on every backend at
+/// `max_iter` 1..6. The start is now refined onto the rows it is at
+/// (`QpSolver::polish_start`); from 2 iterations on the answer is
+/// certified. (At 1 iteration it still fails: see
+/// `fuzz/known-bugs/README.md`.)
+#[test]
+fn iteration_limited_cold_solve_on_rows_independent_at_1e7() {
+    let h = mat(&[
+        &[24.726562501, 7.0546875, -4.734375, 21.875, 24.19140625],
+        &[7.0546875, 14.863281251, 14.83203125, 42.8125, 26.23828125],
+        &[-4.734375, 14.83203125, 88.925781251, 47.8125, 19.15234375],
+        &[21.875, 42.8125, 47.8125, 125.000000001, 75.3125],
+        &[24.19140625, 26.23828125, 19.15234375, 75.3125, 57.683593751],
+    ]);
+    let g = vec![-4.9375, -5.0, 0.0, 0.0, -2.0625];
+    let a = mat(&[
+        &[0.0, 0.0, -4.375, 0.0, 0.0],
+        &[0.0, 0.0, -8.0, 1.2e-6, -1.2700000000000001e-6],
+        &[-5.0, 0.0, 0.0, -2.0625, 0.0],
+    ]);
+    let lb = vec![0.0, -9.20125e-6, -65.4609375];
+    let ub = vec![0.0, -9.20125e-6, -65.4609375];
+    let xl = vec![10.0, -5.0, -5.0, -9.625, -2.125];
+    let xu = vec![20.0, 5.0, 5.0, 0.375, 7.875];
+    let p = qp(h, g, a, lb, ub).with_bounds(Some(xl), Some(xu)).unwrap();
+    let x_feas = [15.0, 0.0, 0.0, -4.625, 2.875];
+    assert!(common::max_violation(&p, &x_feas) <= 0.0);
+    for kind in BACKENDS {
+        for max_iter in [2, 6] {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            s.settings.max_iter = Some(max_iter);
+            let sol = s.solve().clone();
+            let what = format!("{} / max_iter {max_iter}", kind.name());
+            assert!(
+                matches!(sol.status, Status::Optimal | Status::IterationLimit),
+                "{what}: {sol:?}"
+            );
+            assert!(
+                common::max_violation(&p, &sol.x) <= 1e-7,
+                "{what}: violation {}",
+                common::max_violation(&p, &sol.x)
+            );
+        }
+    }
+}
+
 /// Rows, lower and upper bounds, the row expected in the working set and
 /// its multiplier.
 type Variant = (&'static [&'static [f64]], Vec<f64>, Vec<f64>, usize, f64);
