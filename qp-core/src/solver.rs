@@ -572,10 +572,7 @@ impl QpSolver {
                 self.run_main();
             } else {
                 match self.phase1(tol) {
-                    None => {
-                        self.polish_start();
-                        self.run_main()
-                    }
+                    None => self.run_main(),
                     Some((iterations, true)) => self.set_infeasible(iterations),
                     Some((iterations, false)) => {
                         self.set_infeasible(iterations);
@@ -625,6 +622,8 @@ impl QpSolver {
                 } else {
                     self.sol.phase1_iterations += it;
                 }
+                // Neither start was certified: refine the one kept.
+                self.polish_start();
             }
             return None;
         }
@@ -633,6 +632,7 @@ impl QpSolver {
         match self.phase1_start(tol) {
             None => {
                 self.sol.phase1_iterations += it;
+                self.polish_start();
                 None
             }
             Some((it2, proven)) => Some((it + it2, proven)),
