@@ -352,12 +352,11 @@ fn fused_direction_avx2(
     s: &[f64],
     out: &mut [f64],
 ) -> f64 {
-    use qp_core::backend::fmax;
+    use qp_core::backend::{combine4_avx2, fmax, lanes_max_avx2};
     use std::arch::x86_64::*;
     let n = ax.len().min(ay.len());
     let m = 2 * n;
     let (dx, dy, c, s, out) = (&dx[..m], &dy[..m], &c[..m], &s[..m], &mut out[..m]);
-    let sign = _mm256_set1_pd(-0.0);
     let mut acc = _mm256_setzero_pd();
     let full = n - n % 2;
     let mut k = 0;
@@ -378,21 +377,13 @@ fn fused_direction_avx2(
             );
             let cv = _mm256_loadu_pd(c.as_ptr().add(r));
             let sv = _mm256_loadu_pd(s.as_ptr().add(r));
-            let a = _mm256_max_pd(_mm256_andnot_pd(sign, t), _mm256_setzero_pd());
-            let a = _mm256_max_pd(_mm256_andnot_pd(sign, cv), a);
-            let a = _mm256_max_pd(_mm256_andnot_pd(sign, sv), a);
+            let (o, a) = combine4_avx2(t, cv, sv);
             acc = _mm256_max_pd(a, acc);
-            _mm256_storeu_pd(
-                out.as_mut_ptr().add(r),
-                _mm256_add_pd(t, _mm256_sub_pd(cv, sv)),
-            );
+            _mm256_storeu_pd(out.as_mut_ptr().add(r), o);
         }
         k += 2;
     }
-    let mut lanes = [0.0f64; 4];
-    // SAFETY: four lanes into a four-element array.
-    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
-    let mut big = lanes.iter().fold(0.0f64, |a, &x| fmax(a, x));
+    let mut big = lanes_max_avx2(acc);
     for k in full..n {
         for r in [2 * k, 2 * k + 1] {
             let t = dx[r] * ax[k] + dy[r] * ay[k];

@@ -223,6 +223,9 @@ pub struct QpSolver {
     xrows: RowMatrix,
     /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
     x_to_v: Vec<f64>,
+    /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
+    /// whether they are free depends on the current bounds.
+    wide_cols: Vec<bool>,
     /// Phase-1 data of the current QP (x-space).
     p1: Phase1Data,
     /// Output row of each LDP row, and 1 / ||row of C L^-T||.
@@ -366,6 +369,14 @@ impl QpSolver {
             ub_out.extend_from_slice(problem.x_ub.as_deref().unwrap_or(&[]));
         }
         let phase1 = Phase1::new(&xrows);
+        let mut wide_cols = vec![false; n];
+        for i in 0..xrows.rows() {
+            let row = xrows.row(i);
+            let top = max_abs(row);
+            for (w, &a) in wide_cols.iter_mut().zip(row) {
+                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
+            }
+        }
         let mut s = QpSolver {
             n,
             m_a,
@@ -382,6 +393,7 @@ impl QpSolver {
             mrows,
             xrows,
             x_to_v,
+            wide_cols,
             p1: Phase1Data {
                 xc: vec![0.0; n],
                 p: vec![0.0; n],
@@ -715,7 +727,6 @@ impl QpSolver {
     /// the origin when that is far out). On success `v0`, `s0` and an empty
     /// warm set are ready for the main phase; else the phase-1 iterations.
     fn phase1_start(&mut self, tol: f64) -> Option<(usize, bool)> {
-        let n = self.n;
         let d = &mut self.p1;
         // x_u = L^-T (-p)
         d.xc.iter_mut().zip(&self.p).for_each(|(x, p)| *x = -p);
@@ -753,18 +764,10 @@ impl QpSolver {
                         axpy(w, self.xrows.row(i), x0);
                     }
                 }
-                for i in 0..n {
-                    let mut acc = 0.0;
-                    for j in i..n {
-                        acc += self.l.row(j)[i] * x0[j];
-                    }
-                    self.v0[i] = acc;
-                }
-                for i in 0..self.s0.len() {
-                    let v = dot(self.xrows.row(i), x0) * self.x_to_v[i];
-                    // Within phase 1's rounding of the bounds.
-                    self.s0[i] = v.clamp(self.lb[i], self.ub[i]);
-                }
+                // Within phase 1's rounding of the bounds.
+                let x0 = std::mem::take(&mut self.v);
+                self.start_from_x(&x0);
+                self.v = x0;
                 self.warm.clear();
                 self.sol.phase1_iterations = iterations;
                 None
@@ -772,20 +775,26 @@ impl QpSolver {
         }
     }
 
+    /// The loop's start from a point `x` in x-space: `v0 = L' x`, and
+    /// `s0 = M v0` from `x` directly (`O(n m)`), held within the bounds (a
+    /// start within the tolerance of a bound is put on it; a NaN stays, for
+    /// the loop to refuse).
+    fn start_from_x(&mut self, x: &[f64]) {
+        lt_times(&self.l, x, &mut self.v0);
+        for i in 0..self.s0.len() {
+            let s = dot(self.xrows.row(i), x) * self.x_to_v[i];
+            self.s0[i] = s.clamp(self.lb[i], self.ub[i]);
+        }
+    }
+
     /// Whether a row of `A` has a wide entry (see [`WIDE_ROW_RATIO`]) on a
-    /// variable with an infinite bound (`O(n m)`, no allocation).
+    /// variable with an infinite bound (`O(n)`: the entries are found at
+    /// setup, the bounds may have changed since).
     fn has_wide_entry(&self) -> bool {
-        let free = |j: usize| {
-            !self.has_bounds
+        self.wide_cols.iter().enumerate().any(|(j, &w)| {
+            w && (!self.has_bounds
                 || !self.lb_out[self.m_a + j].is_finite()
-                || !self.ub_out[self.m_a + j].is_finite()
-        };
-        (0..self.xrows.rows()).any(|i| {
-            let row = self.xrows.row(i);
-            let top = max_abs(row);
-            row.iter()
-                .enumerate()
-                .any(|(j, &a)| a != 0.0 && a.abs() < WIDE_ROW_RATIO * top && free(j))
+                || !self.ub_out[self.m_a + j].is_finite())
         })
     }
 
@@ -806,15 +815,7 @@ impl QpSolver {
         }
         // v0 = L' x0; s0 = M v0 from x0 directly, within the tolerance of
         // the bounds: held at them (the loop's own start check then passes).
-        lt_times(&self.l, x0, &mut self.v0);
-        for i in 0..self.s0.len() {
-            let s = dot(self.xrows.row(i), x0) * self.x_to_v[i];
-            self.s0[i] = if s.is_nan() {
-                s
-            } else {
-                s.clamp(self.lb[i], self.ub[i])
-            };
-        }
+        self.start_from_x(x0);
         self.warm.clear();
         for &(row, side) in warm {
             let ldp = if row < self.m_out {
@@ -1085,12 +1086,7 @@ impl QpSolver {
             // The row normalised in x-space, a / ||a||: its bounds are
             // b / ||a|| and its H^-1 length is 1 / x_to_v.
             let row = self.xrows.row(i);
-            let (mut t, mut sabs) = (0.0, 0.0);
-            for (a, xj) in row.iter().zip(x) {
-                let y = a * xj;
-                t += y;
-                sabs += y.abs();
-            }
+            let (t, sabs) = dot_and_abs(row, x);
             let xinv = self.inv_norm[i] / self.x_to_v[i];
             let lo = scale_bound(self.lb_out[r], xinv);
             let hi = scale_bound(self.ub_out[r], xinv);
@@ -1105,12 +1101,7 @@ impl QpSolver {
             } else {
                 (self.lb_out[r], self.ub_out[r], 1.0)
             };
-            let (mut t, mut sabs) = (0.0, 0.0);
-            for (a, xj) in row.iter().zip(x) {
-                let y = a * xj;
-                t += y;
-                sabs += y.abs();
-            }
+            let (t, sabs) = dot_and_abs(row, x);
             judge(r, t, sabs, 0.0, lo, hi, unit);
         }
         worst
@@ -1172,12 +1163,7 @@ impl QpSolver {
                 Side::Lower | Side::Equal => scale_bound(self.lb_out[r_out], xinv),
                 Side::Upper => scale_bound(self.ub_out[r_out], xinv),
             };
-            let (mut t, mut sabs) = (0.0, 0.0);
-            for (c, xj) in self.xrows.row(a.row).iter().zip(x) {
-                let y = c * xj;
-                t += y;
-                sabs += y.abs();
-            }
+            let (t, sabs) = dot_and_abs(self.xrows.row(a.row), x);
             let scale_row = 1.0 / self.x_to_v[a.row] + b.abs() + sabs;
             if !((t - b).abs() <= tol * scale_row) {
                 return false;
@@ -1222,6 +1208,17 @@ fn condition_estimate(l: &RowMatrix) -> f64 {
     }
     let r = hi / lo;
     r * r
+}
+
+/// `(a x, sum_j |a_j x_j|)`: a row's value and the scale of its rounding.
+fn dot_and_abs(a: &[f64], x: &[f64]) -> (f64, f64) {
+    let (mut t, mut sabs) = (0.0, 0.0);
+    for (aj, xj) in a.iter().zip(x) {
+        let y = aj * xj;
+        t += y;
+        sabs += y.abs();
+    }
+    (t, sabs)
 }
 
 /// `out = L' x`.

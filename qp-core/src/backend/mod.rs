@@ -200,7 +200,6 @@ fn combine_direction_avx2(md: &mut [f64], c: &[f64], s: &[f64]) -> f64 {
     let m = md.len();
     let (c, s) = (&c[..m], &s[..m]);
     let full = m - m % 4;
-    let sign = _mm256_set1_pd(-0.0);
     let (mut acc0, mut acc1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
     let mut j = 0;
     while j < full {
@@ -209,33 +208,62 @@ fn combine_direction_avx2(md: &mut [f64], c: &[f64], s: &[f64]) -> f64 {
             let d = _mm256_loadu_pd(md.as_ptr().add(j));
             let cv = _mm256_loadu_pd(c.as_ptr().add(j));
             let sv = _mm256_loadu_pd(s.as_ptr().add(j));
-            let t = _mm256_max_pd(_mm256_andnot_pd(sign, d), _mm256_setzero_pd());
-            let t = _mm256_max_pd(_mm256_andnot_pd(sign, cv), t);
-            let t = _mm256_max_pd(_mm256_andnot_pd(sign, sv), t);
+            let (out, t) = combine4_avx2(d, cv, sv);
             if (j / 4) % 2 == 0 {
                 acc0 = _mm256_max_pd(t, acc0);
             } else {
                 acc1 = _mm256_max_pd(t, acc1);
             }
-            _mm256_storeu_pd(
-                md.as_mut_ptr().add(j),
-                _mm256_add_pd(d, _mm256_sub_pd(cv, sv)),
-            );
+            _mm256_storeu_pd(md.as_mut_ptr().add(j), out);
         }
         j += 4;
     }
-    let mut lanes = [0.0f64; 8];
-    // SAFETY: two times four lanes into an eight-element array.
-    unsafe {
-        _mm256_storeu_pd(lanes.as_mut_ptr(), acc0);
-        _mm256_storeu_pd(lanes.as_mut_ptr().add(4), acc1);
-    }
-    let mut big = lanes.iter().fold(0.0f64, |a, &x| fmax(a, x));
+    let mut big = fmax(lanes_max_avx2(acc0), lanes_max_avx2(acc1));
     for j in full..m {
         big = fmax(fmax(fmax(big, md[j].abs()), c[j].abs()), s[j].abs());
         md[j] += c[j] - s[j];
     }
     big
+}
+
+/// Four rows of the direction's combination with AVX2, for the kernels
+/// that fuse it (`md = G[:, W] lam` given as `t`): `(t + (c - s),
+/// max(|t|, |c|, |s|))` lane by lane, the maxima taken as
+/// [`combine_direction`] takes them (`max_pd(b, a)` is `b > a ? b : a`).
+///
+/// # Safety
+///
+/// The CPU must support AVX2 (call it from an AVX2 function, or after
+/// [`crate::simd::avx2_enabled`]).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+pub fn combine4_avx2(
+    t: std::arch::x86_64::__m256d,
+    c: std::arch::x86_64::__m256d,
+    s: std::arch::x86_64::__m256d,
+) -> (std::arch::x86_64::__m256d, std::arch::x86_64::__m256d) {
+    use std::arch::x86_64::*;
+    let sign = _mm256_set1_pd(-0.0);
+    let a = _mm256_max_pd(_mm256_andnot_pd(sign, t), _mm256_setzero_pd());
+    let a = _mm256_max_pd(_mm256_andnot_pd(sign, c), a);
+    let a = _mm256_max_pd(_mm256_andnot_pd(sign, s), a);
+    (_mm256_add_pd(t, _mm256_sub_pd(c, s)), a)
+}
+
+/// The largest of four lanes by [`fmax`] from 0 (NaN lanes skipped).
+///
+/// # Safety
+///
+/// As [`combine4_avx2`]: the CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+pub fn lanes_max_avx2(acc: std::arch::x86_64::__m256d) -> f64 {
+    let mut lanes = [0.0f64; 4];
+    // SAFETY: four lanes into a four-element array.
+    unsafe { std::arch::x86_64::_mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
+    lanes.iter().fold(0.0f64, |a, &x| fmax(a, x))
 }
 
 /// `max(a, b)` as one compare-and-select (no NaN handling: a NaN `b` is
