@@ -121,6 +121,8 @@ pub struct GramCholesky<S> {
     fwd: Vec<f64>,
     fwd_rhs: Vec<f64>,
     fwd_valid: usize,
+    /// `1 / L[i, i]` for the working rows.
+    recip: Vec<f64>,
     /// Dependence test of the current `add` call.
     relaxed: bool,
 }
@@ -143,6 +145,7 @@ impl<S: GramSource> GramCholesky<S> {
             fwd: vec![0.0; cap],
             fwd_rhs: vec![0.0; cap],
             fwd_valid: 0,
+            recip: vec![0.0; cap],
             relaxed: false,
         }
     }
@@ -202,7 +205,9 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             for j in 0..i {
                 v -= li[j] * new_row[j];
             }
-            new_row[i] = v / li[i];
+            // The reciprocal, not a division: this row's dependency chain
+            // carries into the next row's.
+            new_row[i] = v * self.recip[i];
         }
         let ee = self.source.diag(row);
         let ll: f64 = new_row[..k].iter().map(|x| x * x).sum();
@@ -223,7 +228,9 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         if !(piv2 > tol * ee) || !piv2.is_finite() {
             return Err(DependentRow { row });
         }
-        new_row[k] = piv2.sqrt();
+        let piv = piv2.sqrt();
+        new_row[k] = piv;
+        self.recip[k] = 1.0 / piv;
         self.rows.push(row);
         Ok(())
     }
@@ -273,6 +280,10 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             }
         }
         self.rows.remove(pos);
+        let k = k - 1;
+        for i in pos..k {
+            self.recip[i] = 1.0 / self.l[i * cap + i];
+        }
     }
 
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
@@ -287,11 +298,10 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             from += 1;
         }
         self.fwd_rhs[from..k].copy_from_slice(&rhs[from..k]);
-        reciprocals(&self.l, cap, k, &mut self.scratch);
-        forward_rows(&self.l, cap, from, k, rhs, &mut self.fwd, &self.scratch);
+        forward_rows(&self.l, cap, from, k, rhs, &mut self.fwd, &self.recip);
         self.fwd_valid = k;
         lam[..k].copy_from_slice(&self.fwd[..k]);
-        backward_rows(&self.l, cap, k, lam, &self.scratch);
+        backward_rows(&self.l, cap, k, lam, &self.recip);
     }
 
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {
