@@ -50,7 +50,7 @@
 use std::sync::Arc;
 
 use qp_core::active_set::{ActiveRow, Ldp, Mode, Settings, Side, StartError, Status, Workspace};
-use qp_core::backend::{GramCholesky, GramSource, RangeSpace};
+use qp_core::backend::{FullStep, GramCholesky, GramSource, RangeSpace};
 
 use crate::cache::{check_state, MpcCache, State, StateError};
 use crate::horizon::Horizon;
@@ -185,7 +185,7 @@ impl GramSource for WalkingGram {
     }
 
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
-        self.product(rows, lam, None, out);
+        self.product(rows, lam, Combine::None, out);
     }
 
     fn direction(
@@ -197,8 +197,33 @@ impl GramSource for WalkingGram {
         out: &mut [f64],
     ) -> f64 {
         // The product's output pass and the loop's combine pass in one.
-        self.product(rows, lam, Some((c, s)), out)
+        self.product(rows, lam, Combine::Direction(c, s), out).0
     }
+
+    fn direction_full_step(
+        &mut self,
+        rows: &[usize],
+        lam: &[f64],
+        c: &[f64],
+        s: &[f64],
+        fs: FullStep<'_>,
+        out: &mut [f64],
+        full: &mut [f64],
+    ) -> (f64, bool) {
+        // ... and the loop's full-step check too.
+        self.product(rows, lam, Combine::FullStep(c, s, fs, full), out)
+    }
+}
+
+/// What [`gram_times_kernel`] does with `G[:, W] lam` besides returning it.
+enum Combine<'a> {
+    /// Nothing: `out = G[:, W] lam` ([`GramSource::gram_times`]).
+    None,
+    /// `out = c + G[:, W] lam - s` ([`GramSource::direction`]).
+    Direction(&'a [f64], &'a [f64]),
+    /// The direction and the full-step check
+    /// ([`GramSource::direction_full_step`]).
+    FullStep(&'a [f64], &'a [f64], FullStep<'a>, &'a mut [f64]),
 }
 
 impl WalkingGram {
@@ -208,9 +233,9 @@ impl WalkingGram {
         &mut self,
         rows: &[usize],
         lam: &[f64],
-        combine: Option<(&[f64], &[f64])>,
+        combine: Combine<'_>,
         out: &mut [f64],
-    ) -> f64 {
+    ) -> (f64, bool) {
         gram_times_kernel(
             self.n,
             &self.gamma,
@@ -230,10 +255,12 @@ impl WalkingGram {
 
 qp_core::avx2_dispatch! {
     /// [`WalkingGram::gram_times`] on the source's fields; with `combine =
-    /// Some((c, s))` it is [`GramSource::direction`] instead: `out = c +
-    /// G[:, W] lam - s`, returning the largest of `|G[:, W] lam|, |c|, |s|`
-    /// (the same values as `qp_core::backend::combine_direction`), else 0.
-    /// Compiled for the baseline and for AVX2 (see `qp_core::simd`).
+    /// Combine::Direction(c, s)` it is [`GramSource::direction`] instead:
+    /// `out = c + G[:, W] lam - s`, returning the largest of `|G[:, W] lam|,
+    /// |c|, |s|` (the same values as `qp_core::backend::combine_direction`),
+    /// else 0; with `Combine::FullStep` also the full-step check (the values
+    /// of `qp_core::backend::full_step`). Compiled for the baseline and for
+    /// AVX2 (see `qp_core::simd`).
     #[allow(clippy::too_many_arguments)]
     fn gram_times_kernel(
         n: usize,
@@ -246,9 +273,9 @@ qp_core::avx2_dispatch! {
         lam: &[f64],
         ax: &mut [f64],
         ay: &mut [f64],
-        combine: Option<(&[f64], &[f64])>,
+        combine: Combine<'_>,
         out: &mut [f64],
-    ) -> f64 {
+    ) -> (f64, bool) {
         // a_x = Gamma (D_x' lam), a_y = Gamma (D_y' lam): 2N flops per working
         // row, both axes in one pass. The rows are taken `GT_BLOCK` at a time
         // with the partial sums held in registers, so `a_x, a_y` are loaded
@@ -287,18 +314,33 @@ qp_core::avx2_dispatch! {
         // out_r = dx_r a_x[k_r] + dy_r a_y[k_r]: 2m flops.
         let m = sample.len();
         let out = &mut out[..m];
-        if let Some((c, s)) = combine {
-            #[cfg(target_arch = "x86_64")]
-            if paired && qp_core::simd::avx2_enabled() {
-                // SAFETY: the CPU supports AVX2 (checked at run time).
-                return unsafe { fused_direction_avx2(dx, dy, ax, ay, c, s, out) };
+        #[cfg(target_arch = "x86_64")]
+        if paired && qp_core::simd::avx2_enabled() {
+            match combine {
+                Combine::None => {}
+                // SAFETY (both): the CPU supports AVX2 (checked at run time).
+                Combine::Direction(c, s) => {
+                    let big = unsafe { fused_direction_avx2(dx, dy, ax, ay, c, s, None, out) };
+                    return (big.0, true);
+                }
+                Combine::FullStep(c, s, fs, full) => {
+                    return unsafe {
+                        fused_direction_avx2(dx, dy, ax, ay, c, s, Some((fs, full)), out)
+                    };
+                }
             }
-            // Two passes: the product's output, then qp-core's combine.
-            gram_out(sample, dx, dy, paired, ax, ay, out);
-            return qp_core::backend::combine_direction(out, c, s);
         }
+        // Separate passes: the product's output, then qp-core's combine and
+        // full-step check.
         gram_out(sample, dx, dy, paired, ax, ay, out);
-        0.0
+        match combine {
+            Combine::None => (0.0, true),
+            Combine::Direction(c, s) => (qp_core::backend::combine_direction(out, c, s), true),
+            Combine::FullStep(c, s, fs, full) => {
+                let big = qp_core::backend::combine_direction(out, c, s);
+                (big, qp_core::backend::full_step(out, s, fs, full))
+            }
+        }
     }
 }
 
@@ -340,9 +382,12 @@ fn gram_out(
 /// `2k + 1` on sample `k`), two samples (four rows) per step with AVX2: the
 /// same operations as [`gram_out`] then `qp_core::backend::combine_direction`
 /// (`t = dx x + dy y`, `out = t + (c - s)`, maximum of `|t|, |c|, |s|`), so
-/// the same bits.
+/// the same bits; with `check = Some((fs, full))` also those of
+/// `qp_core::backend::full_step` (`full = s + out`, and whether a row free
+/// to block could stop a full step), else `true` for the latter.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
 fn fused_direction_avx2(
     dx: &[f64],
     dy: &[f64],
@@ -350,48 +395,119 @@ fn fused_direction_avx2(
     ay: &[f64],
     c: &[f64],
     s: &[f64],
+    check: Option<(FullStep<'_>, &mut [f64])>,
     out: &mut [f64],
-) -> f64 {
-    use qp_core::backend::{combine4_avx2, fmax, lanes_max_avx2};
+) -> (f64, bool) {
+    use qp_core::backend::{fmax, full_step_row, lanes_max_avx2};
     use std::arch::x86_64::*;
     let n = ax.len().min(ay.len());
     let m = 2 * n;
     let (dx, dy, c, s, out) = (&dx[..m], &dy[..m], &c[..m], &s[..m], &mut out[..m]);
     let mut acc = _mm256_setzero_pd();
-    let full = n - n % 2;
+    let two = n - n % 2;
+    let Some((fs, full)) = check else {
+        let mut k = 0;
+        while k < two {
+            // SAFETY: k + 2 <= n and 2k + 4 <= m for every slice (cut above).
+            let (o, a) = unsafe { fused4(dx, dy, ax, ay, c, s, k) };
+            acc = _mm256_max_pd(a, acc);
+            // SAFETY: as above.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr().add(2 * k), o) };
+            k += 2;
+        }
+        let mut big = lanes_max_avx2(acc);
+        for k in two..n {
+            for r in [2 * k, 2 * k + 1] {
+                let t = dx[r] * ax[k] + dy[r] * ay[k];
+                big = fmax(fmax(fmax(big, t.abs()), c[r].abs()), s[r].abs());
+                out[r] = t + (c[r] - s[r]);
+            }
+        }
+        return (big, true);
+    };
+    let (lb, ub, blocked, full) = (&fs.lb[..m], &fs.ub[..m], &fs.blocked[..m], &mut full[..m]);
+    let zero = _mm256_setzero_pd();
+    let mut any = _mm256_setzero_pd();
     let mut k = 0;
-    while k < full {
+    while k < two {
         let r = 2 * k;
         // SAFETY: k + 2 <= n and r + 4 <= m for every slice (cut above).
         unsafe {
-            // [a_k, a_k, a_k+1, a_k+1]
-            let x = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
-                ax.as_ptr().add(k),
-            )));
-            let y = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
-                ay.as_ptr().add(k),
-            )));
-            let t = _mm256_add_pd(
-                _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), x),
-                _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), y),
-            );
-            let cv = _mm256_loadu_pd(c.as_ptr().add(r));
-            let sv = _mm256_loadu_pd(s.as_ptr().add(r));
-            let (o, a) = combine4_avx2(t, cv, sv);
+            let (o, a) = fused4(dx, dy, ax, ay, c, s, k);
             acc = _mm256_max_pd(a, acc);
             _mm256_storeu_pd(out.as_mut_ptr().add(r), o);
+            // full_step_row, four rows at a time (same compares).
+            let sv = _mm256_loadu_pd(s.as_ptr().add(r));
+            let lbv = _mm256_loadu_pd(lb.as_ptr().add(r));
+            let ubv = _mm256_loadu_pd(ub.as_ptr().add(r));
+            let bl = _mm256_loadu_pd(blocked.as_ptr().add(r));
+            let up = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(o, zero),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_sub_pd(ubv, sv), o),
+            );
+            let down = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(o, zero),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_sub_pd(lbv, sv), o),
+            );
+            let free = _mm256_cmp_pd::<_CMP_EQ_OQ>(bl, zero);
+            any = _mm256_or_pd(any, _mm256_and_pd(_mm256_or_pd(up, down), free));
+            _mm256_storeu_pd(full.as_mut_ptr().add(r), _mm256_add_pd(sv, o));
         }
         k += 2;
     }
     let mut big = lanes_max_avx2(acc);
-    for k in full..n {
+    let mut may_block = _mm256_movemask_pd(any) != 0;
+    for k in two..n {
         for r in [2 * k, 2 * k + 1] {
             let t = dx[r] * ax[k] + dy[r] * ay[k];
             big = fmax(fmax(fmax(big, t.abs()), c[r].abs()), s[r].abs());
-            out[r] = t + (c[r] - s[r]);
+            let o = t + (c[r] - s[r]);
+            out[r] = o;
+            may_block |= full_step_row(o, s[r], lb[r], ub[r], blocked[r]);
+            full[r] = s[r] + o;
         }
     }
-    big
+    (big, may_block)
+}
+
+/// Rows `2k .. 2k + 4` of [`fused_direction_avx2`]: `(t + (c - s), max(|t|,
+/// |c|, |s|))` with `t = dx a_x + dy a_y`.
+///
+/// # Safety
+///
+/// AVX2, and `k + 2 <= ax.len(), ay.len()`, `2k + 4 <=` the other lengths.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn fused4(
+    dx: &[f64],
+    dy: &[f64],
+    ax: &[f64],
+    ay: &[f64],
+    c: &[f64],
+    s: &[f64],
+    k: usize,
+) -> (std::arch::x86_64::__m256d, std::arch::x86_64::__m256d) {
+    use std::arch::x86_64::*;
+    let r = 2 * k;
+    // SAFETY: the caller's bounds.
+    unsafe {
+        // [a_k, a_k, a_k+1, a_k+1]
+        let x = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
+            ax.as_ptr().add(k),
+        )));
+        let y = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
+            ay.as_ptr().add(k),
+        )));
+        let t = _mm256_add_pd(
+            _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), x),
+            _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), y),
+        );
+        let cv = _mm256_loadu_pd(c.as_ptr().add(r));
+        let sv = _mm256_loadu_pd(s.as_ptr().add(r));
+        qp_core::backend::combine4_avx2(t, cv, sv)
+    }
 }
 
 /// Working rows per register block of [`WalkingGram::gram_times`].

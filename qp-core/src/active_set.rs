@@ -18,7 +18,7 @@
 //!
 //! which a problem turns back into its own variables once, at the end.
 
-use crate::backend::{combine_direction, RangeSpace};
+use crate::backend::{combine_direction, full_step, FullStep, RangeSpace};
 use std::time::{Duration, Instant};
 
 /// Which side of a row is held in the working set.
@@ -486,20 +486,30 @@ impl Workspace {
             let k = self.sides.len();
 
             // (1) Multipliers (21) and direction (20, 25), in row space.
+            // When a full step is likely (not right after a blocked step),
+            // the same pass checks whether anything could stop it and writes
+            // its row values.
+            let mut certain_full = false;
             if !reuse_direction {
-                self.compute_direction(backend, ldp);
+                certain_full = self.compute_direction(backend, ldp, !last_blocked);
                 iterations += 1;
             }
             reuse_direction = false;
 
-            // (2) Step length by the ratio test (26).
-            // The full-step check pays off when a full step is likely: not
-            // right after a blocked step.
-            let (alpha, blocking) = self.ratio_test(ldp, !last_blocked);
+            // (2) Step length by the ratio test (26), unless the check
+            // found no row that could block.
+            let (alpha, blocking, stepped) = if certain_full {
+                std::mem::swap(&mut self.s, &mut self.ratio);
+                (1.0, None, true)
+            } else {
+                let (alpha, blocking) = self.ratio_test(ldp);
+                (alpha, blocking, false)
+            };
             last_blocked = blocking.is_some();
 
-            // (4) Step (24): s <- s + alpha M d, and the point combination.
-            self.take_step(backend, ldp, alpha, k);
+            // (4) Step (24): s <- s + alpha M d (unless the full-step check
+            // already did it), and the point combination.
+            self.take_step(backend, ldp, alpha, k, stepped);
 
             if let Some((j, side)) = blocking {
                 // (3) A row blocks: it joins the working set at its bound.
@@ -550,8 +560,16 @@ impl Workspace {
     }
 
     /// Solve (21) for `lam` and fill `md = c + G[:, W] lam - s` (eq. 20, 25).
+    /// With `check`, also the full-step check ([`crate::backend::full_step`]):
+    /// `true` when no row can stop a full step, whose row values are then
+    /// in `ratio`.
     #[inline(always)]
-    fn compute_direction<B: RangeSpace + ?Sized>(&mut self, backend: &mut B, ldp: &Ldp<'_>) {
+    fn compute_direction<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        check: bool,
+    ) -> bool {
         let k = self.sides.len();
         for (p, &r) in backend.working_rows().iter().enumerate() {
             // b_W + M_W p = b_W - c_W
@@ -559,17 +577,29 @@ impl Workspace {
         }
         let m = self.m;
         let (c, s) = (&ldp.c[..m], &self.s[..m]);
-        let big = if k > 0 {
+        let fs = FullStep {
+            lb: &ldp.lb[..m],
+            ub: &ldp.ub[..m],
+            blocked: &self.blocked[..m],
+        };
+        let (md, full) = (&mut self.md[..m], &mut self.ratio[..m]);
+        let (big, may_block) = if k > 0 {
             backend.solve(&self.rhs[..k], &mut self.lam[..k]);
-            backend.direction(&self.lam[..k], c, s, &mut self.md[..m])
+            let lam = &self.lam[..k];
+            if check {
+                backend.direction_full_step(lam, c, s, fs, md, full)
+            } else {
+                (backend.direction(lam, c, s, md), true)
+            }
         } else {
-            let md = &mut self.md[..m];
             md.iter_mut().for_each(|x| *x = 0.0);
-            combine_direction(md, c, s)
+            let big = combine_direction(md, c, s);
+            (big, !check || full_step(md, s, fs, full))
         };
         // md_j is a difference of numbers of size `big`: below this it is
         // rounding, and such a row cannot block.
         self.noise = 1e-12 * big;
+        !may_block
     }
 
     /// The first row hit along `d` (26), with the side it hits. Rows already
@@ -585,21 +615,16 @@ impl Workspace {
     /// one the scan takes (each of them, if taken, leaves a step larger than
     /// a later candidate's), so the answer is the full scan's.
     #[inline(always)]
-    fn ratio_test(&mut self, ldp: &Ldp<'_>, full_step_check: bool) -> (f64, Option<(usize, Side)>) {
+    fn ratio_test(&mut self, ldp: &Ldp<'_>) -> (f64, Option<(usize, Side)>) {
         let thr = self.noise.max(f64::MIN_POSITIVE);
         let m = self.m;
+        let (lb, ub) = (&ldp.lb[..m], &ldp.ub[..m]);
         let (md, s, blocked, ratio) = (
             &self.md[..m],
             &self.s[..m],
             &self.blocked[..m],
             &mut self.ratio[..m],
         );
-        let (lb, ub) = (&ldp.lb[..m], &ldp.ub[..m]);
-        // First, if asked, a cheaper branch-free pass: does any row block a
-        // full step? The common last iteration of a warm start ends here.
-        if full_step_check && !blocks_full_step(md, s, lb, ub, thr) {
-            return (1.0, None);
-        }
         // Pass 1 (branch-free, explicit vectors where the CPU has AVX2):
         // each row's step to the bound it moves to if it is a candidate for
         // a full step (INFINITY otherwise), and the smallest.
@@ -643,9 +668,12 @@ impl Workspace {
         ldp: &Ldp<'_>,
         alpha: f64,
         k: usize,
+        stepped: bool,
     ) {
-        for j in 0..self.m {
-            self.s[j] += alpha * self.md[j];
+        if !stepped {
+            for j in 0..self.m {
+                self.s[j] += alpha * self.md[j];
+            }
         }
         // Working rows at their bound stay there exactly: along d they move
         // by rounding only, which would otherwise accumulate.
@@ -757,22 +785,6 @@ impl Workspace {
         // Dependence may have changed: every row may block again.
         self.clear_ignored();
     }
-}
-
-/// Whether any row would pass a bound on a full step (`alpha = 1`) along a
-/// direction component beyond `thr`: one branch-free pass that vectorises.
-/// Working and ignored rows count too, so a "no" is certain.
-#[inline(always)]
-fn blocks_full_step(md: &[f64], s: &[f64], lb: &[f64], ub: &[f64], thr: f64) -> bool {
-    let m = md.len().min(s.len()).min(lb.len()).min(ub.len());
-    let mut any = 0u64;
-    for j in 0..m {
-        let (d, sj) = (md[j], s[j]);
-        let up = (d > thr) & (ub[j] - sj <= d);
-        let down = (d < -thr) & (lb[j] - sj >= d);
-        any += (up | down) as u64;
-    }
-    any != 0
 }
 
 /// One row's step length for [`step_lengths`]: `max(gap / d, 0)` if the

@@ -1,6 +1,6 @@
 //! Cholesky factor of `M_W M_W'` with bordered append and removal.
 
-use super::{DependentRow, GramSource, RangeSpace};
+use super::{DependentRow, FullStep, GramSource, RangeSpace};
 
 /// Floor of the Cholesky dependence test, `pivot^2 <= tol * G[e, e]`.
 const CHOL_DEP_FLOOR: f64 = 1e-14;
@@ -310,6 +310,19 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
 
     fn direction(&mut self, lam: &[f64], c: &[f64], s: &[f64], out: &mut [f64]) -> f64 {
         self.source.direction(&self.rows, lam, c, s, out)
+    }
+
+    fn direction_full_step(
+        &mut self,
+        lam: &[f64],
+        c: &[f64],
+        s: &[f64],
+        fs: FullStep<'_>,
+        out: &mut [f64],
+        full: &mut [f64],
+    ) -> (f64, bool) {
+        self.source
+            .direction_full_step(&self.rows, lam, c, s, fs, out, full)
     }
 
     fn gram_column(&mut self, j: usize, out: &mut [f64]) {

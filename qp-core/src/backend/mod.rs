@@ -118,6 +118,70 @@ pub trait RangeSpace {
         self.gram_times(lam, out);
         combine_direction(out, c, s)
     }
+    /// [`RangeSpace::direction`] and the loop's full-step check together:
+    /// also `full = s + out`, the row values after a full step, and whether
+    /// some row free to block could stop it ([`full_step`]). By default
+    /// [`RangeSpace::direction`] then [`full_step`]; a backend may fuse the
+    /// passes, with the same result.
+    fn direction_full_step(
+        &mut self,
+        lam: &[f64],
+        c: &[f64],
+        s: &[f64],
+        fs: FullStep<'_>,
+        out: &mut [f64],
+        full: &mut [f64],
+    ) -> (f64, bool) {
+        let big = self.direction(lam, c, s, out);
+        (big, full_step(out, s, fs, full))
+    }
+}
+
+/// What the full-step check reads besides the direction and the row values.
+/// All slices have length `m`.
+#[derive(Debug, Clone, Copy)]
+pub struct FullStep<'a> {
+    /// Lower bounds.
+    pub lb: &'a [f64],
+    /// Upper bounds.
+    pub ub: &'a [f64],
+    /// `0.0` for a row free to block, `INFINITY` for a working or ignored
+    /// row (the loop's mask).
+    pub blocked: &'a [f64],
+}
+
+/// The full step's row values `full = s + md` (the bits of `s + 1.0 * md`)
+/// and whether some row free to block (`blocked == 0`) reaches or passes a
+/// bound on it along a nonzero component: `md_j > 0` and `ub_j - s_j <=
+/// md_j`, or `md_j < 0` and `lb_j - s_j >= md_j`. The loop's ratio test only
+/// lets rows with `|md_j|` above its noise floor block, a subset of these,
+/// so `false` is certain: the full step is taken. One branch-free pass that
+/// vectorises (written once, compiled into the AVX2 copy of the loop too).
+#[inline(always)]
+pub fn full_step(md: &[f64], s: &[f64], fs: FullStep<'_>, full: &mut [f64]) -> bool {
+    let m = md.len();
+    let (s, lb, ub, blocked, full) = (
+        &s[..m],
+        &fs.lb[..m],
+        &fs.ub[..m],
+        &fs.blocked[..m],
+        &mut full[..m],
+    );
+    let mut any = 0u64;
+    for j in 0..m {
+        let (d, sj) = (md[j], s[j]);
+        any += full_step_row(d, sj, lb[j], ub[j], blocked[j]) as u64;
+        full[j] = sj + d;
+    }
+    any != 0
+}
+
+/// One row of [`full_step`]: may it stop a full step?
+#[inline(always)]
+pub fn full_step_row(d: f64, s: f64, lb: f64, ub: f64, blocked: f64) -> bool {
+    let up = (d > 0.0) & (ub - s <= d);
+    let down = (d < 0.0) & (lb - s >= d);
+    (up | down) & (blocked == 0.0)
 }
 
 /// Gram entries and products of a constraint matrix `M`, supplied by the
@@ -149,6 +213,22 @@ pub trait GramSource {
     ) -> f64 {
         self.gram_times(rows, lam, out);
         combine_direction(out, c, s)
+    }
+    /// [`RangeSpace::direction_full_step`] over the working rows `rows`: by
+    /// default [`GramSource::direction`] then [`full_step`].
+    #[allow(clippy::too_many_arguments)]
+    fn direction_full_step(
+        &mut self,
+        rows: &[usize],
+        lam: &[f64],
+        c: &[f64],
+        s: &[f64],
+        fs: FullStep<'_>,
+        out: &mut [f64],
+        full: &mut [f64],
+    ) -> (f64, bool) {
+        let big = self.direction(rows, lam, c, s, out);
+        (big, full_step(out, s, fs, full))
     }
 }
 
