@@ -36,6 +36,9 @@ pub struct Extra {
     pub feasible_point: Option<Vec<f64>>,
 }
 
+/// `Settings::bulk_join` of the second warm solve from the fuzzed start.
+const BULK_JOIN: usize = 4;
+
 /// The backends, in the order they are run.
 pub const BACKENDS: [BackendKind; 3] = [
     BackendKind::Cholesky,
@@ -645,68 +648,74 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             .iter()
             .map(|&(r, b)| (r % (rows.rows.len() + 2), side_of(b)))
             .collect();
-        match s.solve_warm(&extra.x0, &warm) {
-            Ok(w) => {
-                let w = w.clone();
-                assert!(
-                    extra.x0.iter().all(|x| x.is_finite()),
-                    "{kind:?}: non-finite x0 accepted"
-                );
-                let (viol, r) = worst_violation(&rows, metric.as_ref(), &extra.x0);
-                assert!(
-                    metric.is_none() || viol <= 10.0 * TOL,
-                    "{kind:?}: infeasible x0 accepted (row {r}, {viol:e} scaled)"
-                );
-                assert!(
-                    w.status != Status::Infeasible,
-                    "{kind:?}: infeasible status from a feasible x0"
-                );
-                let ok = check_answer(
-                    &qp,
-                    &rows,
-                    (full_metric.as_ref(), metric.as_ref()),
-                    &w,
-                    (kind, Mode::Exact, ordinary && well_scaled_values(&extra.x0)),
-                    extra,
-                );
-                if let (true, Some((f, scale))) = (ok, reference) {
+        // Without and with the bulk join (it changes the path, never the
+        // answer).
+        for bulk in [0, BULK_JOIN] {
+            s.settings.bulk_join = bulk;
+            match s.solve_warm(&extra.x0, &warm) {
+                Ok(w) => {
+                    let w = w.clone();
                     assert!(
-                        (w.objective - f).abs() <= scale + slack(&w),
-                        "{kind:?}: objective {} from x0 differs from {f}",
-                        w.objective
+                        extra.x0.iter().all(|x| x.is_finite()),
+                        "{kind:?}: non-finite x0 accepted"
                     );
+                    let (viol, r) = worst_violation(&rows, metric.as_ref(), &extra.x0);
+                    assert!(
+                        metric.is_none() || viol <= 10.0 * TOL,
+                        "{kind:?}: infeasible x0 accepted (row {r}, {viol:e} scaled)"
+                    );
+                    assert!(
+                        w.status != Status::Infeasible,
+                        "{kind:?}: infeasible status from a feasible x0"
+                    );
+                    let ok = check_answer(
+                        &qp,
+                        &rows,
+                        (full_metric.as_ref(), metric.as_ref()),
+                        &w,
+                        (kind, Mode::Exact, ordinary && well_scaled_values(&extra.x0)),
+                        extra,
+                    );
+                    if let (true, Some((f, scale))) = (ok, reference) {
+                        assert!(
+                            (w.objective - f).abs() <= scale + slack(&w),
+                            "{kind:?}: objective {} from x0 differs from {f}",
+                            w.objective
+                        );
+                    }
                 }
-            }
-            Err(QpError::NonFinite {
-                field: "x0", row, ..
-            }) => {
-                assert!(!extra.x0[row].is_finite(), "untrue NonFinite x0 at {row}");
-            }
-            Err(QpError::Dimension { field: "x0", .. }) => {
-                assert!(extra.x0.len() != qp.n(), "untrue x0 Dimension error");
-            }
-            Err(QpError::InfeasibleStart { row, violation }) => {
-                assert!(row < rows.rows.len(), "InfeasibleStart names row {row}");
-                let (a, lo, hi) = &rows.rows[row];
-                // Scaled to largest entry 1, as `worst_violation` does: a
-                // row of subnormal entries has no digits left otherwise.
-                let (a, rs) = unit_row(a);
-                let (lo, hi) = (lo / rs, hi / rs);
-                let ax: f64 = a.iter().zip(&extra.x0).map(|(u, v)| u * v).sum();
-                let real = (lo - ax).max(ax - hi);
-                assert!(
+                Err(QpError::NonFinite {
+                    field: "x0", row, ..
+                }) => {
+                    assert!(!extra.x0[row].is_finite(), "untrue NonFinite x0 at {row}");
+                }
+                Err(QpError::Dimension { field: "x0", .. }) => {
+                    assert!(extra.x0.len() != qp.n(), "untrue x0 Dimension error");
+                }
+                Err(QpError::InfeasibleStart { row, violation }) => {
+                    assert!(row < rows.rows.len(), "InfeasibleStart names row {row}");
+                    let (a, lo, hi) = &rows.rows[row];
+                    // Scaled to largest entry 1, as `worst_violation` does: a
+                    // row of subnormal entries has no digits left otherwise.
+                    let (a, rs) = unit_row(a);
+                    let (lo, hi) = (lo / rs, hi / rs);
+                    let ax: f64 = a.iter().zip(&extra.x0).map(|(u, v)| u * v).sum();
+                    let real = (lo - ax).max(ax - hi);
+                    assert!(
                     metric.is_none() || real > 0.0 || !real.is_finite() || violation.is_nan(),
                     "{kind:?}: x0 refused at row {row} ({violation:e}) but {lo} <= {ax} <= {hi}"
                 );
+                }
+                Err(QpError::BadWarmStart { row }) => {
+                    assert!(
+                        warm.iter().any(|&(r, _)| r == row),
+                        "{kind:?}: BadWarmStart names row {row}, not in {warm:?}"
+                    );
+                }
+                Err(e) => panic!("{kind:?}: solve_warm refused with {e:?}"),
             }
-            Err(QpError::BadWarmStart { row }) => {
-                assert!(
-                    warm.iter().any(|&(r, _)| r == row),
-                    "{kind:?}: BadWarmStart names row {row}, not in {warm:?}"
-                );
-            }
-            Err(e) => panic!("{kind:?}: solve_warm refused with {e:?}"),
         }
+        s.settings.bulk_join = 0;
     }
 
     // Round 3: a new linear cost on the same factorisation.

@@ -585,12 +585,32 @@ pub struct SolveOptions {
     pub max_iter: Option<usize>,
 }
 
+/// [`Settings::bulk_join`] of warm starts: after a push the shifted
+/// working set misses the rows of the samples the ZMP must now hold at an
+/// edge, which a plain primal loop adds one blocked step at a time (the
+/// default scenario's push tick: 8 rows, 9 iterations); with the bulk join
+/// it takes 2. Chosen by `lmpc-walking simulate --variants
+/// structured-warm-exact` over pushes `(0.1, 0.1)` (the default), `(0.2,
+/// 0)`, `(0, 0.2)`, `(-0.15, 0.1)`, `(0.1, -0.2)` m/s: 8 was as good as or
+/// better than 16 and `m` everywhere (16 raised the mean 30 % on the `(0.2,
+/// 0)` push), and better than 0, 2 and 4 on the maximum. Cold starts do
+/// not use it: from the support centres the full step passes dozens of
+/// rows, and the guess costs more than it saves (cold exact mean 2.6 us ->
+/// 3.4 us at 2, 7.2 us at 16).
+pub const WARM_BULK_JOIN: usize = 8;
+
 impl SolveOptions {
-    /// The loop settings these options mean.
+    /// The loop settings these options mean: a warm start uses the bulk
+    /// join ([`WARM_BULK_JOIN`] rows; exact mode only).
     pub fn settings(&self) -> Settings {
         Settings {
             mode: self.mode,
             max_iter: self.max_iter,
+            bulk_join: if self.start == Start::Warm {
+                WARM_BULK_JOIN
+            } else {
+                0
+            },
             ..Settings::default()
         }
     }

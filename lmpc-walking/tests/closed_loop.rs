@@ -101,6 +101,15 @@ fn default_closed_loop_every_fast_variant() {
                 "warm exact iterations {}",
                 s.iterations.mean
             );
+            // The push at 3 s (tick 150) moves 8 rows into the answer's
+            // working set; the bulk join takes them in one step (without it,
+            // one blocked step each: 9 iterations).
+            let push = &r.records[150];
+            assert!(
+                push.iterations <= 3,
+                "push tick: {} iterations",
+                push.iterations
+            );
         }
         if v == Variant::StructuredColdExact {
             assert!(

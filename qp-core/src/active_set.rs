@@ -123,6 +123,19 @@ pub struct Settings {
     /// Dual tolerance, relative to the largest multiplier: a multiplier of
     /// the wrong sign smaller than this is accepted in exact mode.
     pub dual_tol: f64,
+    /// Bulk join, for warm starts in exact mode: at the first blocked step
+    /// of a solve, up to this many more rows join the working set with the
+    /// blocking row: those the full step would have carried past a bound,
+    /// smallest step first, as pending rows (not yet at their bound). The
+    /// wrongly signed ones among them at the new working set's minimiser
+    /// then leave again, most wrongly signed first, by solves of eq. 21
+    /// alone (no pass over the rows, not counted as iterations), before the
+    /// next step. The answer is the same KKT point (the end test is
+    /// unchanged). A start near the answer that a disturbance moved (the
+    /// walking push) then takes one step where it took one step per joining
+    /// row; from a cold start the guess is poor and costs more than it
+    /// saves. `0` (the default) turns it off; add-only mode ignores it.
+    pub bulk_join: usize,
 }
 
 impl Default for Settings {
@@ -133,6 +146,7 @@ impl Default for Settings {
             time_budget: None,
             feas_tol: 1e-9,
             dual_tol: 1e-9,
+            bulk_join: 0,
         }
     }
 }
@@ -254,6 +268,7 @@ pub struct Workspace {
     active: Vec<ActiveRow>,
     /// Direction components below this are rounding.
     noise: f64,
+    order: Vec<(f64, usize)>,
 }
 
 /// A row of the final working set.
@@ -301,6 +316,7 @@ impl Workspace {
             is_touched: vec![false; m],
             active: Vec::with_capacity(capacity),
             noise: 0.0,
+            order: Vec::with_capacity(m),
         }
     }
 
@@ -472,6 +488,8 @@ impl Workspace {
         // the remaining direction is (1 - alpha) of the last one.
         let mut reuse_direction = false;
         let mut last_blocked = false;
+        // Bulk join still to do (at most once per solve).
+        let mut bulk = settings.bulk_join > 0 && settings.mode == Mode::Exact;
         let status = loop {
             if !reuse_direction {
                 if iterations >= max_iter {
@@ -515,7 +533,12 @@ impl Workspace {
                 // (3) A row blocks: it joins the working set at its bound.
                 self.s[j] = bound(ldp, j, side);
                 match self.add_blocking(backend, j, side) {
-                    Joined::Changed => {}
+                    Joined::Changed => {
+                        if bulk && self.pos[j] != NOT_IN_W {
+                            bulk = false;
+                            self.bulk_join(backend, ldp, j, settings.bulk_join, settings.dual_tol);
+                        }
+                    }
                     Joined::Ignored => {
                         let keep = 1.0 - alpha;
                         self.md.iter_mut().for_each(|x| *x *= keep);
@@ -533,7 +556,7 @@ impl Workspace {
             if settings.mode == Mode::AddOnly {
                 break Status::Optimal;
             }
-            match self.most_wrong_multiplier(k, settings.dual_tol) {
+            match self.most_wrong_multiplier(0, k, settings.dual_tol) {
                 None => break Status::Optimal,
                 Some(p) => self.remove_at(backend, p),
             }
@@ -741,14 +764,65 @@ impl Workspace {
         }
     }
 
-    /// Position of the working row whose multiplier is most wrongly signed,
-    /// beyond the tolerance relative to the largest multiplier.
-    fn most_wrong_multiplier(&self, k: usize, dual_tol: f64) -> Option<usize> {
+    /// [`Settings::bulk_join`] after row `j` blocked and joined: the other
+    /// rows with a finite step length in this iteration's ratio test (a
+    /// full step carries them past a bound), at most `count`, smallest step
+    /// first, join as pending rows; then, solve by solve, the most wrongly
+    /// signed of them leaves until none is.
+    fn bulk_join<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        j: usize,
+        count: usize,
+        dual_tol: f64,
+    ) {
+        self.order.clear();
+        for r in 0..self.m {
+            // Working and ignored rows have an infinite step.
+            if r != j && self.ratio[r] != f64::INFINITY {
+                self.order.push((self.ratio[r], r));
+            }
+        }
+        // In place, no allocation.
+        self.order
+            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let first = self.sides.len();
+        for &(_, r) in self.order.iter().take(count) {
+            let side = if self.md[r] > 0.0 {
+                Side::Upper
+            } else {
+                Side::Lower
+            };
+            if backend.add(r).is_ok() {
+                self.pos[r] = self.sides.len();
+                self.blocked[r] = f64::INFINITY;
+                self.sides.push(normalise_side(side, ldp.lb[r], ldp.ub[r]));
+                self.pending[r] = true;
+            }
+        }
+        while self.sides.len() > first {
+            let k = self.sides.len();
+            for (p, &r) in backend.working_rows().iter().enumerate() {
+                self.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
+            }
+            backend.solve(&self.rhs[..k], &mut self.lam[..k]);
+            match self.most_wrong_multiplier(first, k, dual_tol) {
+                None => break,
+                Some(p) => self.remove_at(backend, p),
+            }
+        }
+    }
+
+    /// Position in `from..k` of the working row whose multiplier is most
+    /// wrongly signed, beyond the tolerance relative to the largest
+    /// multiplier of the `k`.
+    fn most_wrong_multiplier(&self, from: usize, k: usize, dual_tol: f64) -> Option<usize> {
         let scale = self.lam[..k].iter().fold(1.0f64, |a, &x| a.max(x.abs()));
         let tol = dual_tol * scale;
         let mut worst = None;
         let mut worst_val = tol;
-        for p in 0..k {
+        for p in from..k {
             let wrong = match self.sides[p] {
                 Side::Lower => -self.lam[p],
                 Side::Upper => self.lam[p],

@@ -1459,6 +1459,7 @@ impl Phase1 {
             time_budget: None,
             feas_tol: 1e-7,
             dual_tol: 1e-9,
+            ..Settings::default()
         };
         let mut rho = 10.0 * scale;
         let mut iterations = 0;

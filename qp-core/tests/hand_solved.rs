@@ -348,3 +348,94 @@ fn setters_change_the_problem() {
         assert_eq!(sol.active[0].side, Side::Lower);
     }
 }
+
+/// `min 1/2 ||x - p||^2` over the box `-1 <= x <= 1` with `p = (3, 2.5, 2,
+/// -1.5, 0.5, -4)`, from `x = 0`: the answer is `p` clipped, `(1, 1, 1, -1,
+/// 0.5, -1)`, with multipliers `p - x` on the five clipped bounds. Without
+/// the bulk join the first step is blocked by `x_5 >= -1` (step 0.25) and
+/// each further bound joins one blocked step at a time (6 iterations); with
+/// it the other four bounds that the full step passes join at once, their
+/// multipliers are right, and the next step is full (2 iterations). Same
+/// answer either way, for every backend.
+#[test]
+fn bulk_join_adds_the_passed_bounds_at_once() {
+    let p = [3.0, 2.5, 2.0, -1.5, 0.5, -4.0];
+    let h = mat(&(0..6)
+        .map(|i| {
+            let mut r = [0.0; 6];
+            r[i] = 1.0;
+            r
+        })
+        .collect::<Vec<_>>()
+        .iter()
+        .map(|r| &r[..])
+        .collect::<Vec<_>>());
+    let g: Vec<f64> = p.iter().map(|v| -v).collect();
+    let qp = QpProblem::new(h, g)
+        .unwrap()
+        .with_bounds(Some(vec![-1.0; 6]), Some(vec![1.0; 6]))
+        .unwrap();
+    let e = Expected {
+        x: &[1.0, 1.0, 1.0, -1.0, 0.5, -1.0],
+        objective: 0.5 * (1.0 + 1.0 + 1.0 + 1.0 + 0.25 + 1.0)
+            - (3.0 + 2.5 + 2.0 + 1.5 + 0.25 + 4.0),
+        active: &[
+            (0, Side::Upper, -2.0),
+            (1, Side::Upper, -1.5),
+            (2, Side::Upper, -1.0),
+            (3, Side::Lower, 0.5),
+            (5, Side::Lower, 3.0),
+        ],
+    };
+    for kind in BACKENDS {
+        for (bulk, iterations) in [(0, 6), (8, 2), (2, 4)] {
+            let what = format!("{} / bulk join {bulk}", kind.name());
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            s.settings = Settings {
+                bulk_join: bulk,
+                ..Settings::default()
+            };
+            let sol = s.solve_warm(&[0.0; 6], &[]).unwrap().clone();
+            check_exact(&sol, &e, &what);
+            assert_kkt(&qp, &sol, 1e-12, &what);
+            assert_eq!(sol.iterations, iterations, "{what}");
+        }
+    }
+}
+
+/// A bulk-joined row with the wrong multiplier leaves before the next step:
+/// `min 1/2 ||x - (2, 2)||^2` s.t. `x1 + x2 <= 1` (row 0) and `x1 <= 0.8`
+/// (row 1), from `x = 0`. Row 0 blocks first (step 0.25); the full step
+/// also passes row 1, which joins; on both rows the minimiser is `(0.8,
+/// 0.2)` where row 1's multiplier has the wrong sign, so it leaves at once
+/// and the next step is the full one to `(0.5, 0.5)`, row 0 alone, with
+/// multiplier -1.5 (2 iterations, as without the bulk join).
+#[test]
+fn bulk_join_drops_wrongly_signed_rows_before_stepping() {
+    let qp = QpProblem::new(mat(&[&[1.0, 0.0], &[0.0, 1.0]]), vec![-2.0, -2.0])
+        .unwrap()
+        .with_constraints(
+            mat(&[&[1.0, 1.0], &[1.0, 0.0]]),
+            vec![f64::NEG_INFINITY; 2],
+            vec![1.0, 0.8],
+        )
+        .unwrap();
+    let e = Expected {
+        x: &[0.5, 0.5],
+        objective: 0.25 - 2.0,
+        active: &[(0, Side::Upper, -1.5)],
+    };
+    for kind in BACKENDS {
+        for bulk in [0, 1, 8] {
+            let what = format!("{} / bulk join {bulk}", kind.name());
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            s.settings = Settings {
+                bulk_join: bulk,
+                ..Settings::default()
+            };
+            let sol = s.solve_warm(&[0.0, 0.0], &[]).unwrap().clone();
+            check_exact(&sol, &e, &what);
+            assert_eq!(sol.iterations, 2, "{what}");
+        }
+    }
+}

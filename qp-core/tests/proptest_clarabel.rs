@@ -98,10 +98,10 @@ fn random_warm_set(qp: &QpProblem, seed: u64) -> Vec<(usize, Side)> {
     out
 }
 
-/// Exact solves of one case with every backend, checked against clarabel:
-/// cold, warm from the feasible point with no working set and with a random
-/// one, and warm from the answer itself.
-fn check_exact_case(c: &Case) {
+/// Exact solves of one case with every backend and `settings`, checked
+/// against clarabel: cold, warm from the feasible point with no working set
+/// and with a random one, and warm from the answer itself.
+fn check_exact_case(c: &Case, settings: Settings) {
     let (qp, x_feas) = c.problem();
     let reference = clarabel_solve(&qp);
     assert!(
@@ -112,6 +112,7 @@ fn check_exact_case(c: &Case) {
     let warm_set = random_warm_set(&qp, c.seed);
     for kind in BACKENDS {
         let mut s = QpSolver::new(&qp, kind).unwrap();
+        s.settings = settings;
         let cold = s.solve().clone();
         let plain = s.solve_warm(&x_feas, &[]).unwrap().clone();
         let warm = s.solve_warm(&x_feas, &warm_set).unwrap().clone();
@@ -125,7 +126,11 @@ fn check_exact_case(c: &Case) {
             (&warm, "from x_feas with a random working set"),
             (&again, "from the answer"),
         ] {
-            let what = format!("{c:?} / {} / {how}", kind.name());
+            let what = format!(
+                "{c:?} / {} / bulk join {} / {how}",
+                kind.name(),
+                settings.bulk_join
+            );
             assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
             assert_kkt(&qp, sol, KKT_TOL, &what);
             assert!(
@@ -148,7 +153,20 @@ proptest! {
 
     #[test]
     fn exact_mode_is_kkt_and_matches_clarabel(c in case()) {
-        check_exact_case(&c);
+        check_exact_case(&c, Settings::default());
+    }
+}
+
+proptest! {
+    #![proptest_config(config(0x51ed_0006))]
+
+    /// The bulk join changes the path, never the answer: with it, every
+    /// exact solve (cold, warm from a feasible point with and without a
+    /// random working set, warm from the answer) is still a KKT point with
+    /// clarabel's objective.
+    #[test]
+    fn bulk_join_is_kkt_and_matches_clarabel(c in case(), count in 1usize..=16) {
+        check_exact_case(&c, Settings { bulk_join: count, ..Settings::default() });
     }
 }
 
