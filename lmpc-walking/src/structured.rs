@@ -19,15 +19,18 @@
 //! |------------------------------------|--------------------------|
 //! | eq. 21: two triangular solves      | `m_a^2`                  |
 //! | `G[:, W] lam` ([`WalkingGram::gram_times`]): row `k_r` of `Gamma` per working row, both axes, rows 4 at a time in registers (`a_x, a_y` stored once per 4 rows), vectorised along the samples | `2 N m_a` |
-//! | per row `dx a_x[k] + dy a_y[k]`, fused with the loop's `M d = c + G[:,W] lam - s` and its noise scale ([`GramSource::direction`]) | `~4 m` |
-//! | ratio test (step lengths, a scan of the rows within `1e-12` of the smallest), step `s += alpha M d` (the loop) | `~4 m` |
+//! | per row `dx a_x[k] + dy a_y[k]`, fused with the loop's `M d = c + G[:,W] lam - s`, its noise scale and, when a full step is likely, the full-step check and `s + M d` ([`GramSource::direction_full_step`]) | `~4 m` (`~8 m` with the check) |
+//! | after a blocked step or a check that fired: ratio test (step lengths, a scan of the rows within `1e-12` of the smallest), step `s += alpha M d` (the loop) | `~4 m` |
 //! | append the blocking row (eq. 22): `m_a` O(1) Gram entries, forward substitution | `~3 m_a + m_a^2 / 2` |
 //!
 //! In total about `2 N m_a + 1.5 m_a^2 + 8 m`: for the default `N = 75`,
 //! `m_a = 6`, some 2.1 kflop, against `n m = 22.5` kflop for the ratio test
 //! alone of the dense backends. Nothing of size `n x n` or `n x m` is
-//! touched. The passes over the rows and the product run as AVX2 copies
-//! where the CPU has AVX2 (`qp_core::simd`: same bits as the baseline).
+//! touched. The passes over the rows and the product run as AVX2 + FMA
+//! copies where the CPU has both (`qp_core::simd`: same bits as the
+//! baseline). A warm start uses the loop's bulk join ([`WARM_BULK_JOIN`]):
+//! after a push the rows the ZMP must now hold join in one step instead of
+//! one blocked step each.
 //!
 //! ## Per tick
 //!
