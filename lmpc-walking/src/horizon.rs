@@ -208,16 +208,16 @@ qp_core::avx2_dispatch! {
         let (c0, c1, c2) = (&cols[0][..n], &cols[1][..n], &cols[2][..n]);
         let (ux, uy) = (&mut ux[..n], &mut uy[..n]);
         for i in 0..n {
-            ux[i] = c2[i].mul_add(x[2], c1[i].mul_add(x[1], c0[i] * x[0]));
-            uy[i] = c2[i].mul_add(y[2], c1[i].mul_add(y[1], c0[i] * y[0]));
+            ux[i] = c0[i] * x[0] + c1[i] * x[1] + c2[i] * x[2];
+            uy[i] = c0[i] * y[0] + c1[i] * y[1] + c2[i] * y[2];
         }
         for &(a, b, [cx, cy]) in segments {
             let hi = &prefix[b * n..(b + 1) * n];
             let lo = &prefix[a * n..(a + 1) * n];
             for i in 0..n {
                 let w = hi[i] - lo[i];
-                ux[i] = cx.mul_add(w, ux[i]);
-                uy[i] = cy.mul_add(w, uy[i]);
+                ux[i] += cx * w;
+                uy[i] += cy * w;
             }
         }
     }

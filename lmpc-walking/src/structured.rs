@@ -548,8 +548,8 @@ fn accumulate<const B: usize>(
         for j in 0..B {
             let gj: &[f64; LANES] = g[j][i0..i0 + LANES].try_into().expect("lanes");
             for l in 0..LANES {
-                x[l] = wx[j].mul_add(gj[l], x[l]);
-                y[l] = wy[j].mul_add(gj[l], y[l]);
+                x[l] += wx[j] * gj[l];
+                y[l] += wy[j] * gj[l];
             }
         }
         ax[i0..i0 + LANES].copy_from_slice(&x);
@@ -558,8 +558,8 @@ fn accumulate<const B: usize>(
     for i in full..n {
         let (mut x, mut y) = if first { (0.0, 0.0) } else { (ax[i], ay[i]) };
         for j in 0..B {
-            x = wx[j].mul_add(g[j][i], x);
-            y = wy[j].mul_add(g[j][i], y);
+            x += wx[j] * g[j][i];
+            y += wy[j] * g[j][i];
         }
         ax[i] = x;
         ay[i] = y;

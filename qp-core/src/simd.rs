@@ -3,17 +3,14 @@
 //! The crates build for the baseline of their target (SSE2 on `x86_64`), so
 //! that a binary runs on every CPU of the architecture. The kernels whose
 //! time matters (the loop's passes over the rows, the structured Gram
-//! products) are compiled a second time with AVX2 and FMA enabled, and that
-//! copy runs when the CPU has both, checked at run time
-//! (`is_x86_feature_detected!` caches the answer: one load per call).
+//! products) are compiled a second time with AVX2 enabled, and the AVX2 copy
+//! runs when the CPU has it, checked at run time (`is_x86_feature_detected!`
+//! caches the answer: one load per call).
 //!
 //! Both copies are the same Rust code: AVX2 only lets the compiler use
 //! 4-wide instead of 2-wide vectors. Floating-point operations are never
-//! reordered or fused by the compiler (no FMA contraction, no
-//! reassociation); a kernel that wants a fused multiply-add writes
-//! `f64::mul_add`, which is one instruction in the FMA copy and the same
-//! correctly rounded operation (a call to the C library's `fma`) in the
-//! baseline copy. So both copies give **bit-identical** results.
+//! reordered or fused by the compiler (no FMA contraction, no reassociation),
+//! so both copies give **bit-identical** results.
 //!
 //! Set the environment variable `QP_CORE_NO_AVX2` (to anything) before the
 //! first solve to force the baseline copy, or call [`force_baseline`], e.g.
@@ -36,7 +33,7 @@ pub fn force_baseline(baseline: bool) {
     let _ = baseline;
 }
 
-/// Whether the AVX2 (and FMA) copies of the kernels run on this machine.
+/// Whether the AVX2 copies of the kernels run on this machine.
 #[inline]
 pub fn avx2_enabled() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -46,7 +43,6 @@ pub fn avx2_enabled() -> bool {
             2 => true,
             _ => {
                 let on = std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
                     && std::env::var_os("QP_CORE_NO_AVX2").is_none();
                 STATE.store(if on { 2 } else { 1 }, Ordering::Relaxed);
                 on
@@ -60,7 +56,7 @@ pub fn avx2_enabled() -> bool {
 }
 
 /// Define a function whose body is compiled twice, for the baseline and
-/// with AVX2 and FMA, the latter running when [`avx2_enabled`] says so.
+/// with AVX2, the AVX2 copy running when [`avx2_enabled`] says so.
 ///
 /// ```
 /// qp_core::avx2_dispatch! {
@@ -92,7 +88,7 @@ macro_rules! avx2_dispatch {
             fn body($($arg: $ty),*) $(-> $ret)? $body
             #[cfg(target_arch = "x86_64")]
             {
-                #[target_feature(enable = "avx2,fma")]
+                #[target_feature(enable = "avx2")]
                 #[allow(clippy::too_many_arguments)]
                 fn avx2($($arg: $ty),*) $(-> $ret)? {
                     body($($arg),*)
