@@ -26,9 +26,9 @@
 //! In total about `2 N m_a + 1.5 m_a^2 + 8 m`: for the default `N = 75`,
 //! `m_a = 6`, some 2.1 kflop, against `n m = 22.5` kflop for the ratio test
 //! alone of the dense backends. Nothing of size `n x n` or `n x m` is
-//! touched. The passes over the rows and the product run as AVX2 + FMA
-//! copies where the CPU has both (`qp_core::simd`: same bits as the
-//! baseline). A warm start uses the loop's bulk join ([`WARM_BULK_JOIN`]):
+//! touched. The passes over the rows and the product run as AVX2 copies
+//! where the CPU has AVX2 (`qp_core::simd`: same bits as the baseline). A
+//! warm start uses the loop's bulk join ([`WARM_BULK_JOIN`]):
 //! after a push the rows the ZMP must now hold join in one step instead of
 //! one blocked step each.
 //!
