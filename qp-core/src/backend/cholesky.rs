@@ -123,6 +123,10 @@ pub struct GramCholesky<S> {
     fwd_valid: usize,
     /// `1 / L[i, i]` for the working rows.
     recip: Vec<f64>,
+    /// Smallest and largest `L[i, i]` of the working rows (`INFINITY`, 0
+    /// when empty).
+    piv_lo: f64,
+    piv_hi: f64,
     /// Dependence test of the current `add` call.
     relaxed: bool,
 }
@@ -146,6 +150,8 @@ impl<S: GramSource> GramCholesky<S> {
             fwd_rhs: vec![0.0; cap],
             fwd_valid: 0,
             recip: vec![0.0; cap],
+            piv_lo: f64::INFINITY,
+            piv_hi: 0.0,
             relaxed: false,
         }
     }
@@ -187,6 +193,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
     fn clear(&mut self) {
         self.rows.clear();
         self.fwd_valid = 0;
+        (self.piv_lo, self.piv_hi) = (f64::INFINITY, 0.0);
     }
 
     fn add(&mut self, row: usize) -> Result<(), DependentRow> {
@@ -199,6 +206,11 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let (head, tail) = self.l.split_at_mut(k * cap);
         let new_row = &mut tail[..cap];
         self.source.cross(&self.rows, row, &mut new_row[..k]);
+        // Pivot range of L (kept up to date), against the new row's own
+        // scale: computed before the substitution so that it overlaps it.
+        let ee = self.source.diag(row);
+        let se = ee.sqrt();
+        let kappa = se.max(self.piv_hi) / se.min(self.piv_lo);
         for i in 0..k {
             let li = &head[i * cap..i * cap + i + 1];
             let mut v = new_row[i];
@@ -209,17 +221,8 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             // carries into the next row's.
             new_row[i] = v * self.recip[i];
         }
-        let ee = self.source.diag(row);
         let ll: f64 = new_row[..k].iter().map(|x| x * x).sum();
         let piv2 = ee - ll;
-        // Pivot range of L, against the new row's own scale.
-        let (mut lo, mut hi) = (ee.sqrt(), ee.sqrt());
-        for i in 0..k {
-            let d = head[i * cap + i];
-            lo = lo.min(d);
-            hi = hi.max(d);
-        }
-        let kappa = hi / lo;
         let tol = if self.relaxed {
             CHOL_DEP_FLOOR.max(CHOL_DEP_KAPPA * kappa)
         } else {
@@ -231,6 +234,8 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let piv = piv2.sqrt();
         new_row[k] = piv;
         self.recip[k] = 1.0 / piv;
+        self.piv_lo = self.piv_lo.min(piv);
+        self.piv_hi = self.piv_hi.max(piv);
         self.rows.push(row);
         Ok(())
     }
@@ -283,6 +288,12 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let k = k - 1;
         for i in pos..k {
             self.recip[i] = 1.0 / self.l[i * cap + i];
+        }
+        (self.piv_lo, self.piv_hi) = (f64::INFINITY, 0.0);
+        for i in 0..k {
+            let d = self.l[i * cap + i];
+            self.piv_lo = self.piv_lo.min(d);
+            self.piv_hi = self.piv_hi.max(d);
         }
     }
 
