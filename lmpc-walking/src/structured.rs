@@ -496,13 +496,7 @@ unsafe fn fused4(
     let r = 2 * k;
     // SAFETY: the caller's bounds.
     unsafe {
-        // [a_k, a_k, a_k+1, a_k+1]
-        let x = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
-            ax.as_ptr().add(k),
-        )));
-        let y = _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
-            ay.as_ptr().add(k),
-        )));
+        let (x, y) = (dup_pairs(ax, k), dup_pairs(ay, k));
         let t = _mm256_add_pd(
             _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), x),
             _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), y),
@@ -1079,38 +1073,93 @@ fn rows_view<'a>(
     }
 }
 
-qp_core::avx2_dispatch! {
-    /// `c = D Z_unc` and, if `with_start`, `s0 = D Z0` over the 2-row blocks
-    /// of the `N` samples (compiled for the baseline and for AVX2, see
-    /// `qp_core::simd`).
-    #[allow(clippy::too_many_arguments)]
-    fn ldp_rows_kernel(
-        n: usize,
-        dx: &[f64],
-        dy: &[f64],
-        unc: [&[f64]; 2],
-        start: [&[f64]; 2],
-        with_start: bool,
-        c: &mut [f64],
-        s0: &mut [f64],
-    ) {
-        let m = 2 * n;
-        let (dx, dy) = (&dx[..m], &dy[..m]);
-        let rows = |out: &mut [f64], z: [&[f64]; 2]| {
-            let z = z[0][..n].iter().zip(&z[1][..n]);
-            for (((o, a), b), (&zx, &zy)) in out[..m]
-                .chunks_exact_mut(2)
-                .zip(dx.chunks_exact(2))
-                .zip(dy.chunks_exact(2))
-                .zip(z)
-            {
-                o[0] = a[0] * zx + b[0] * zy;
-                o[1] = a[1] * zx + b[1] * zy;
-            }
-        };
-        rows(c, unc);
-        if with_start {
-            rows(s0, start);
+/// `c = D Z_unc` and, if `with_start`, `s0 = D Z0` over the 2-row blocks
+/// of the `N` samples ([`d_times_z`]).
+#[allow(clippy::too_many_arguments)]
+fn ldp_rows_kernel(
+    n: usize,
+    dx: &[f64],
+    dy: &[f64],
+    unc: [&[f64]; 2],
+    start: [&[f64]; 2],
+    with_start: bool,
+    c: &mut [f64],
+    s0: &mut [f64],
+) {
+    d_times_z(n, dx, dy, unc, c);
+    if with_start {
+        d_times_z(n, dx, dy, start, s0);
+    }
+}
+
+/// `out = D z`: `out_r = dx_r z_x[k] + dy_r z_y[k]` for the rows `2k, 2k +
+/// 1` of each of the `N` samples; with AVX2 two samples (four rows) per
+/// step, the same operations (so the same bits).
+fn d_times_z(n: usize, dx: &[f64], dy: &[f64], z: [&[f64]; 2], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if qp_core::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { d_times_z_avx2(n, dx, dy, z, out) };
+    }
+    let m = 2 * n;
+    let (dx, dy) = (&dx[..m], &dy[..m]);
+    let z = z[0][..n].iter().zip(&z[1][..n]);
+    for (((o, a), b), (&zx, &zy)) in out[..m]
+        .chunks_exact_mut(2)
+        .zip(dx.chunks_exact(2))
+        .zip(dy.chunks_exact(2))
+        .zip(z)
+    {
+        o[0] = a[0] * zx + b[0] * zy;
+        o[1] = a[1] * zx + b[1] * zy;
+    }
+}
+
+/// `[a_k, a_k, a_k+1, a_k+1]`: a sample's value for both of its rows, two
+/// samples at a time (the walking layout, rows `2k, 2k + 1` on sample `k`).
+///
+/// # Safety
+///
+/// AVX2, and `k + 2 <= a.len()`.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn dup_pairs(a: &[f64], k: usize) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    debug_assert!(k + 2 <= a.len());
+    // SAFETY: the caller's bound.
+    unsafe {
+        _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
+            a.as_ptr().add(k),
+        )))
+    }
+}
+
+/// [`d_times_z`] with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn d_times_z_avx2(n: usize, dx: &[f64], dy: &[f64], z: [&[f64]; 2], out: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let m = 2 * n;
+    let (dx, dy, zx, zy, out) = (&dx[..m], &dy[..m], &z[0][..n], &z[1][..n], &mut out[..m]);
+    let two = n - n % 2;
+    let mut k = 0;
+    while k < two {
+        let r = 2 * k;
+        // SAFETY: k + 2 <= n and r + 4 <= m for every slice (cut above).
+        unsafe {
+            let (x, y) = (dup_pairs(zx, k), dup_pairs(zy, k));
+            let t = _mm256_add_pd(
+                _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), x),
+                _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), y),
+            );
+            _mm256_storeu_pd(out.as_mut_ptr().add(r), t);
+        }
+        k += 2;
+    }
+    for k in two..n {
+        for r in [2 * k, 2 * k + 1] {
+            out[r] = dx[r] * zx[k] + dy[r] * zy[k];
         }
     }
 }
