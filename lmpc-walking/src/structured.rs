@@ -496,11 +496,7 @@ unsafe fn fused4(
     let r = 2 * k;
     // SAFETY: the caller's bounds.
     unsafe {
-        let (x, y) = (dup_pairs(ax, k), dup_pairs(ay, k));
-        let t = _mm256_add_pd(
-            _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), x),
-            _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), y),
-        );
+        let t = d_rows4(dx, dy, ax, ay, k);
         let cv = _mm256_loadu_pd(c.as_ptr().add(r));
         let sv = _mm256_loadu_pd(s.as_ptr().add(r));
         qp_core::backend::combine4_avx2(t, cv, sv)
@@ -1115,23 +1111,38 @@ fn d_times_z(n: usize, dx: &[f64], dy: &[f64], z: [&[f64]; 2], out: &mut [f64]) 
     }
 }
 
-/// `[a_k, a_k, a_k+1, a_k+1]`: a sample's value for both of its rows, two
-/// samples at a time (the walking layout, rows `2k, 2k + 1` on sample `k`).
+/// Rows `2k .. 2k + 4` of `D z` (the walking layout, rows `2k, 2k + 1` on
+/// sample `k`): `dx_r z_x[k_r] + dy_r z_y[k_r]`, two samples at a time,
+/// each sample's value broadcast to both of its rows (`[z_k, z_k, z_k+1,
+/// z_k+1]`); the operations of the scalar `dx * x + dy * y`.
 ///
 /// # Safety
 ///
-/// AVX2, and `k + 2 <= a.len()`.
+/// AVX2, `k + 2 <= zx.len(), zy.len()` and `2k + 4 <= dx.len(), dy.len()`.
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx2")]
-unsafe fn dup_pairs(a: &[f64], k: usize) -> std::arch::x86_64::__m256d {
+unsafe fn d_rows4(
+    dx: &[f64],
+    dy: &[f64],
+    zx: &[f64],
+    zy: &[f64],
+    k: usize,
+) -> std::arch::x86_64::__m256d {
     use std::arch::x86_64::*;
-    debug_assert!(k + 2 <= a.len());
-    // SAFETY: the caller's bound.
+    debug_assert!(k + 2 <= zx.len().min(zy.len()) && 2 * k + 4 <= dx.len().min(dy.len()));
+    let r = 2 * k;
+    // SAFETY: the caller's bounds.
     unsafe {
-        _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
-            a.as_ptr().add(k),
-        )))
+        let dup = |a: &[f64]| {
+            _mm256_permute4x64_pd::<0b01_01_00_00>(_mm256_castpd128_pd256(_mm_loadu_pd(
+                a.as_ptr().add(k),
+            )))
+        };
+        _mm256_add_pd(
+            _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), dup(zx)),
+            _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), dup(zy)),
+        )
     }
 }
 
@@ -1148,12 +1159,7 @@ fn d_times_z_avx2(n: usize, dx: &[f64], dy: &[f64], z: [&[f64]; 2], out: &mut [f
         let r = 2 * k;
         // SAFETY: k + 2 <= n and r + 4 <= m for every slice (cut above).
         unsafe {
-            let (x, y) = (dup_pairs(zx, k), dup_pairs(zy, k));
-            let t = _mm256_add_pd(
-                _mm256_mul_pd(_mm256_loadu_pd(dx.as_ptr().add(r)), x),
-                _mm256_mul_pd(_mm256_loadu_pd(dy.as_ptr().add(r)), y),
-            );
-            _mm256_storeu_pd(out.as_mut_ptr().add(r), t);
+            _mm256_storeu_pd(out.as_mut_ptr().add(r), d_rows4(dx, dy, zx, zy, k));
         }
         k += 2;
     }
