@@ -156,7 +156,8 @@ impl Horizon {
     /// work the structured solver needs, as it runs on absolute row values.
     ///
     /// Uses the support segments [`Horizon::fill_rows`] found: the state
-    /// part and one vector pass per segment (`c (P[b] - P[a])`) add up.
+    /// part and one vector pass per segment (`(c_s - c_{s+1}) P[b_s]`, the
+    /// telescoped sum of `c_s (P[b_s] - P[a_s])`) add up.
     pub fn fill_unconstrained_absolute(&mut self, cache: &MpcCache, state: &State) {
         let n = self.n;
         let [c0, c1, c2] = &cache.zunc_cols;
@@ -211,13 +212,19 @@ qp_core::avx2_dispatch! {
             ux[i] = c0[i] * x[0] + c1[i] * x[1] + c2[i] * x[2];
             uy[i] = c0[i] * y[0] + c1[i] * y[1] + c2[i] * y[2];
         }
-        for &(a, b, [cx, cy]) in segments {
-            let hi = &prefix[b * n..(b + 1) * n];
-            let lo = &prefix[a * n..(a + 1) * n];
+        // The segments tile 0..N in order (a_0 = 0, a_{s+1} = b_s), and row
+        // 0 of the prefix sums is zero, so sum_s c_s (P[b_s] - P[a_s])
+        // telescopes into sum_s (c_s - c_{s+1}) P[b_s] (c_S = 0): one row
+        // of P per segment instead of two.
+        debug_assert!(segments.first().is_none_or(|s| s.0 == 0));
+        debug_assert!(segments.windows(2).all(|w| w[0].1 == w[1].0));
+        for (j, &(_, b, [cx, cy])) in segments.iter().enumerate() {
+            let [nx, ny] = segments.get(j + 1).map_or([0.0, 0.0], |s| s.2);
+            let (wx, wy) = (cx - nx, cy - ny);
+            let p = &prefix[b * n..(b + 1) * n];
             for i in 0..n {
-                let w = hi[i] - lo[i];
-                ux[i] += cx * w;
-                uy[i] += cy * w;
+                ux[i] += wx * p[i];
+                uy[i] += wy * p[i];
             }
         }
     }
