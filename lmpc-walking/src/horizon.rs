@@ -208,20 +208,29 @@ qp_core::avx2_dispatch! {
         let [x, y] = state;
         let (c0, c1, c2) = (&cols[0][..n], &cols[1][..n], &cols[2][..n]);
         let (ux, uy) = (&mut ux[..n], &mut uy[..n]);
-        for i in 0..n {
-            ux[i] = c0[i] * x[0] + c1[i] * x[1] + c2[i] * x[2];
-            uy[i] = c0[i] * y[0] + c1[i] * y[1] + c2[i] * y[2];
-        }
         // The segments tile 0..N in order (a_0 = 0, a_{s+1} = b_s), and row
         // 0 of the prefix sums is zero, so sum_s c_s (P[b_s] - P[a_s])
         // telescopes into sum_s (c_s - c_{s+1}) P[b_s] (c_S = 0): one row
         // of P per segment instead of two.
         debug_assert!(segments.first().is_none_or(|s| s.0 == 0));
         debug_assert!(segments.windows(2).all(|w| w[0].1 == w[1].0));
-        for (j, &(_, b, [cx, cy])) in segments.iter().enumerate() {
+        let term = |j: usize| {
+            let (_, b, [cx, cy]) = segments[j];
             let [nx, ny] = segments.get(j + 1).map_or([0.0, 0.0], |s| s.2);
-            let (wx, wy) = (cx - nx, cy - ny);
-            let p = &prefix[b * n..(b + 1) * n];
+            (&prefix[b * n..(b + 1) * n], cx - nx, cy - ny)
+        };
+        // The state part, with the first segment's term in the same pass.
+        let (p, wx, wy) = if segments.is_empty() {
+            (&prefix[..n], 0.0, 0.0)
+        } else {
+            term(0)
+        };
+        for i in 0..n {
+            ux[i] = (c0[i] * x[0] + c1[i] * x[1] + c2[i] * x[2]) + wx * p[i];
+            uy[i] = (c0[i] * y[0] + c1[i] * y[1] + c2[i] * y[2]) + wy * p[i];
+        }
+        for j in 1..segments.len() {
+            let (p, wx, wy) = term(j);
             for i in 0..n {
                 ux[i] += wx * p[i];
                 uy[i] += wy * p[i];
