@@ -284,6 +284,13 @@ pub struct ActiveRow {
 
 const NOT_IN_W: usize = usize::MAX;
 
+/// `wrong = WRONG_SIGN[side as usize] * lam` is positive for a wrongly
+/// signed multiplier: a lower side wants `lam >= 0`, an upper `lam <= 0`
+/// (an equality either: its entry is not used).
+const WRONG_SIGN: [f64; 3] = [-1.0, 1.0, 0.0];
+const _: () =
+    assert!(Side::Lower as usize == 0 && Side::Upper as usize == 1 && Side::Equal as usize == 2);
+
 /// What became of a blocking row.
 enum Joined {
     /// The working set changed: the row joined, or working rows not yet at
@@ -818,22 +825,21 @@ impl Workspace {
     /// wrongly signed, beyond the tolerance relative to the largest
     /// multiplier of the `k`.
     fn most_wrong_multiplier(&self, from: usize, k: usize, dual_tol: f64) -> Option<usize> {
-        let scale = self.lam[..k].iter().fold(1.0f64, |a, &x| a.max(x.abs()));
-        let tol = dual_tol * scale;
-        let mut worst = None;
-        let mut worst_val = tol;
-        for p in from..k {
-            let wrong = match self.sides[p] {
-                Side::Lower => -self.lam[p],
-                Side::Upper => self.lam[p],
-                Side::Equal => continue,
-            };
-            if wrong > worst_val {
-                worst_val = wrong;
-                worst = Some(p);
-            }
+        // Branch-free: compare-and-selects (a NaN never wins), the wrong
+        // sign as `sign(side) * lam`, equalities never.
+        let lam = &self.lam[..k];
+        let scale = lam
+            .iter()
+            .fold(1.0f64, |a, &x| if x.abs() > a { x.abs() } else { a });
+        let mut worst = usize::MAX;
+        let mut worst_val = dual_tol * scale;
+        for (p, (&l, &side)) in lam.iter().zip(&self.sides[..k]).enumerate().skip(from) {
+            let wrong = WRONG_SIGN[side as usize] * l;
+            let better = (wrong > worst_val) & (side != Side::Equal);
+            worst_val = if better { wrong } else { worst_val };
+            worst = if better { p } else { worst };
         }
-        worst
+        (worst != usize::MAX).then_some(worst)
     }
 
     fn clear_ignored(&mut self) {
