@@ -18,7 +18,7 @@
 //!
 //! which a problem turns back into its own variables once, at the end.
 
-use crate::backend::{combine_direction, full_step, FullStep, RangeSpace};
+use crate::backend::{combine_direction, fmax, full_step, FullStep, RangeSpace};
 use std::time::{Duration, Instant};
 
 /// Which side of a row is held in the working set.
@@ -563,7 +563,7 @@ impl Workspace {
             if settings.mode == Mode::AddOnly {
                 break Status::Optimal;
             }
-            match self.most_wrong_multiplier(0, k, settings.dual_tol) {
+            match self.most_wrong_multiplier(backend, 0, k, settings.dual_tol) {
                 None => break Status::Optimal,
                 Some(p) => self.remove_at(backend, p),
             }
@@ -814,7 +814,7 @@ impl Workspace {
                 self.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
             }
             backend.solve(&self.rhs[..k], &mut self.lam[..k]);
-            match self.most_wrong_multiplier(first, k, dual_tol) {
+            match self.most_wrong_multiplier(backend, first, k, dual_tol) {
                 None => break,
                 Some(p) => self.remove_at(backend, p),
             }
@@ -822,19 +822,57 @@ impl Workspace {
     }
 
     /// Position in `from..k` of the working row whose multiplier is most
-    /// wrongly signed, beyond the tolerance relative to the largest
-    /// multiplier of the `k`.
-    fn most_wrong_multiplier(&self, from: usize, k: usize, dual_tol: f64) -> Option<usize> {
-        // Branch-free: compare-and-selects (a NaN never wins), the wrong
-        // sign as `sign(side) * lam`, equalities never.
-        let lam = &self.lam[..k];
-        let scale = lam
+    /// wrongly signed, beyond the tolerance.
+    ///
+    /// A multiplier is weighed by its row's norm, `|lam_r| ||M_r||` (what it
+    /// contributes to the gradient `v* + p = M_W' lam`), and judged against
+    /// the gradient itself, `||v* + p|| = sqrt(lam' (b_W - c_W))`, not
+    /// against the largest multiplier: when large terms of `M_W' lam`
+    /// cancel (rows of scale 1e10 beside rows of scale 1), a multiplier
+    /// small beside the largest can still be worth a large part of the
+    /// objective. So that rounding in such a cancellation is not read as a
+    /// sign, the scale is at least `1e-3` of the sum of the terms. The
+    /// `k` working rows' `rhs` and `lam` must be those of one solve.
+    fn most_wrong_multiplier<B: RangeSpace + ?Sized>(
+        &self,
+        backend: &B,
+        from: usize,
+        k: usize,
+        dual_tol: f64,
+    ) -> Option<usize> {
+        let (lam, rhs) = (&self.lam[..k], &self.rhs[..k]);
+        // Usually every sign is right: then no row norm is needed.
+        let any_wrong = lam[from..]
             .iter()
-            .fold(1.0f64, |a, &x| if x.abs() > a { x.abs() } else { a });
+            .zip(&self.sides[from..k])
+            .fold(false, |a, (&l, &side)| {
+                a | ((WRONG_SIGN[side as usize] * l > 0.0) & (side != Side::Equal))
+            });
+        if !any_wrong {
+            return None;
+        }
+        let rows = &backend.working_rows()[..k];
+        let mut gross = 0.0f64;
+        let mut net2 = 0.0f64;
+        for ((&l, &b), &r) in lam.iter().zip(rhs).zip(rows) {
+            gross += l.abs() * backend.row_norm2(r).sqrt();
+            net2 += l * b;
+        }
+        // `net2` is `||v* + p||^2` up to rounding (it may come out
+        // negative, or NaN on overflow: then the gross scale stands).
+        let net = if net2 > 0.0 { net2.sqrt() } else { 0.0 };
+        let scale = fmax(fmax(net, 1e-3 * gross), f64::MIN_POSITIVE);
+        // Compare-and-selects (a NaN never wins); equalities never.
         let mut worst = usize::MAX;
         let mut worst_val = dual_tol * scale;
-        for (p, (&l, &side)) in lam.iter().zip(&self.sides[..k]).enumerate().skip(from) {
-            let wrong = WRONG_SIGN[side as usize] * l;
+        for (p, ((&l, &side), &r)) in lam
+            .iter()
+            .zip(&self.sides[..k])
+            .zip(rows)
+            .enumerate()
+            .skip(from)
+        {
+            let wrong = WRONG_SIGN[side as usize] * l * backend.row_norm2(r).sqrt();
             let better = (wrong > worst_val) & (side != Side::Equal);
             worst_val = if better { wrong } else { worst_val };
             worst = if better { p } else { worst };

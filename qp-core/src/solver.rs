@@ -1145,12 +1145,18 @@ impl QpSolver {
         for (ri, pi) in r.iter_mut().zip(&self.p) {
             *ri += pi;
         }
+        // The gradient `v + p`: a wrongly signed multiplier is judged
+        // against it (as the loop's sign test does), not against the sum of
+        // the multipliers, whose large terms may cancel.
+        let grad = norm2(r);
+        let mut gross = 0.0f64;
         let mut wrong = 0.0f64;
         for (p, a) in self.ws.active().iter().enumerate() {
             // The multiplier as reported (in the QP's units), back in the
             // LDP's: one that underflowed there no longer balances `g`.
             let lam = self.sol.active[p].multiplier / self.inv_norm[a.row];
             scale += lam.abs();
+            gross += lam.abs();
             axpy(-lam, self.mrows.row(a.row), r);
             let side = self.sol.active[p].side;
             if !side.sign_ok(lam, 0.0) {
@@ -1171,7 +1177,8 @@ impl QpSolver {
         }
         let stat = norm2(r);
         let limit = tol * scale + f64::MIN_POSITIVE;
-        stat <= limit && wrong <= limit
+        let sign_limit = tol * grad.max(1e-3 * gross) + f64::MIN_POSITIVE;
+        stat <= limit && wrong <= sign_limit
     }
 
     fn set_infeasible(&mut self, iterations: usize) {

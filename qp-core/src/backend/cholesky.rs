@@ -336,6 +336,10 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             .direction_full_step(&self.rows, lam, c, s, fs, out, full)
     }
 
+    fn row_norm2(&self, r: usize) -> f64 {
+        self.source.diag(r)
+    }
+
     fn gram_column(&mut self, j: usize, out: &mut [f64]) {
         self.source.gram_times(&[j], &[1.0], out);
     }

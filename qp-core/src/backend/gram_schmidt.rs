@@ -184,6 +184,11 @@ impl RangeSpace for GramSchmidt {
         solve_llt(&self.r, self.cap, self.rows.len(), rhs, lam, &mut self.t);
     }
 
+    fn row_norm2(&self, r: usize) -> f64 {
+        let row = self.m.row(r);
+        dot(row, row)
+    }
+
     fn gram_column(&mut self, j: usize, out: &mut [f64]) {
         self.e.copy_from_slice(self.m.row(j));
         self.m.mul_vec(&self.e, out);

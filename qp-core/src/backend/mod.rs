@@ -109,6 +109,9 @@ pub trait RangeSpace {
     /// `out[i] = M_i M_j'` for every row `i`: one column of `G = M M'`
     /// (used by the dual phase 1).
     fn gram_column(&mut self, j: usize, out: &mut [f64]);
+    /// `M_r M_r'`, the squared norm of row `r` (the loop weighs multipliers
+    /// by row norms in its sign test).
+    fn row_norm2(&self, r: usize) -> f64;
     /// The loop's direction in row space, `out = c + G[:, W] lam - s`
     /// (eq. 20, 25), returning the largest magnitude among the entries of
     /// `G[:, W] lam`, `c` and `s` (NaN skipped; the loop's noise floor).
