@@ -120,8 +120,10 @@ pub struct Settings {
     /// relative to `||a||_{H^-1} + |b| + sum_j |a_j x_j|` for a row `a x`
     /// with bound `b`; an answer that fails is [`Status::NumericalFailure`].
     pub feas_tol: f64,
-    /// Dual tolerance, relative to the largest multiplier: a multiplier of
-    /// the wrong sign smaller than this is accepted in exact mode.
+    /// Dual tolerance: in exact mode a multiplier of the wrong sign is
+    /// accepted when its term `|lam_r| ||M_r||` is below this times the
+    /// gradient `||v* + p||` (or `1e-3` of the sum of the terms, if larger).
+    /// Relative, so invariant to the scaling of rows and of the problem.
     pub dual_tol: f64,
     /// Bulk join, for warm starts in exact mode: at the first blocked step
     /// of a solve, up to this many more rows join the working set with the
