@@ -32,8 +32,10 @@ pub struct Horizon {
     pub zfree: [Vec<f64>; 2],
     /// Absolute unconstrained ZMP, `P_zs x + P_zu U_unc`, per axis.
     pub zunc: [Vec<f64>; 2],
-    /// Scratch: the window's support segments `(first, end, centre)`.
-    segments: Vec<(usize, usize, [f64; 2])>,
+    /// Scratch: the window's support segments `(end, centre)`, in order; a
+    /// segment starts where the previous one ends (the first at 0), the
+    /// last ends at `N`.
+    segments: Vec<(usize, [f64; 2])>,
 }
 
 impl Horizon {
@@ -106,7 +108,7 @@ impl Horizon {
                 b += 1;
             }
             self.segments
-                .push((a, b, [self.center[0][a], self.center[1][a]]));
+                .push((b, [self.center[0][a], self.center[1][a]]));
             a = b;
         }
     }
@@ -136,7 +138,7 @@ impl Horizon {
             let j = first + a;
             let b = (flat.segment_end[j] - first).min(n);
             self.segments
-                .push((a, b, [flat.center[0][j], flat.center[1][j]]));
+                .push((b, [flat.center[0][j], flat.center[1][j]]));
             a = b;
         }
     }
@@ -200,7 +202,7 @@ qp_core::avx2_dispatch! {
         n: usize,
         cols: [&[f64]; 3],
         prefix: &[f64],
-        segments: &[(usize, usize, [f64; 2])],
+        segments: &[(usize, [f64; 2])],
         state: &State,
         ux: &mut [f64],
         uy: &mut [f64],
@@ -208,15 +210,13 @@ qp_core::avx2_dispatch! {
         let [x, y] = state;
         let (c0, c1, c2) = (&cols[0][..n], &cols[1][..n], &cols[2][..n]);
         let (ux, uy) = (&mut ux[..n], &mut uy[..n]);
-        // The segments tile 0..N in order (a_0 = 0, a_{s+1} = b_s), and row
-        // 0 of the prefix sums is zero, so sum_s c_s (P[b_s] - P[a_s])
-        // telescopes into sum_s (c_s - c_{s+1}) P[b_s] (c_S = 0): one row
-        // of P per segment instead of two.
-        debug_assert!(segments.first().is_none_or(|s| s.0 == 0));
-        debug_assert!(segments.windows(2).all(|w| w[0].1 == w[1].0));
+        // The segments tile 0..N in order (segment s spans b_{s-1}..b_s,
+        // b_{-1} = 0), and row 0 of the prefix sums is zero, so sum_s c_s
+        // (P[b_s] - P[b_{s-1}]) telescopes into sum_s (c_s - c_{s+1}) P[b_s]
+        // (c_S = 0): one row of P per segment instead of two.
         let term = |j: usize| {
-            let (_, b, [cx, cy]) = segments[j];
-            let [nx, ny] = segments.get(j + 1).map_or([0.0, 0.0], |s| s.2);
+            let (b, [cx, cy]) = segments[j];
+            let [nx, ny] = segments.get(j + 1).map_or([0.0, 0.0], |s| s.1);
             (&prefix[b * n..(b + 1) * n], cx - nx, cy - ny)
         };
         // The state part, with the first segment's term in the same pass.

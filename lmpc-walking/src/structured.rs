@@ -19,7 +19,7 @@
 //! |------------------------------------|--------------------------|
 //! | eq. 21: two triangular solves      | `m_a^2`                  |
 //! | `G[:, W] lam` ([`WalkingGram::gram_times`]): row `k_r` of `Gamma` per working row, both axes, rows 4 at a time in registers (`a_x, a_y` stored once per 4 rows), vectorised along the samples | `2 N m_a` |
-//! | per row `dx a_x[k] + dy a_y[k]`, fused with the loop's `M d = c + G[:,W] lam - s`, its noise scale and, when a full step is likely, the full-step check and `s + M d` ([`GramSource::direction_full_step`]) | `~4 m` (`~8 m` with the check) |
+//! | per row `dx a_x[k] + dy a_y[k]`, fused with the loop's `M d = c + G[:,W] lam - s`, its noise scale and, when a full step is likely, the full-step check and `s + M d` ([`GramSource::direction`]) | `~4 m` (`~8 m` with the check) |
 //! | after a blocked step or a check that fired: ratio test (step lengths, a scan of the rows within `1e-12` of the smallest), step `s += alpha M d` (the loop) | `~4 m` |
 //! | append the blocking row (eq. 22): `m_a` O(1) Gram entries, forward substitution | `~3 m_a + m_a^2 / 2` |
 //!
@@ -188,7 +188,7 @@ impl GramSource for WalkingGram {
     }
 
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
-        self.product(rows, lam, Combine::None, out);
+        self.product(rows, lam, None, out);
     }
 
     fn direction(
@@ -197,37 +197,19 @@ impl GramSource for WalkingGram {
         lam: &[f64],
         c: &[f64],
         s: &[f64],
+        check: Option<FullStep<'_>>,
         out: &mut [f64],
-    ) -> f64 {
-        // The product's output pass and the loop's combine pass in one.
-        self.product(rows, lam, Combine::Direction(c, s), out).0
-    }
-
-    fn direction_full_step(
-        &mut self,
-        rows: &[usize],
-        lam: &[f64],
-        c: &[f64],
-        s: &[f64],
-        fs: FullStep<'_>,
-        out: &mut [f64],
-        full: &mut [f64],
     ) -> (f64, bool) {
-        // ... and the loop's full-step check too.
-        self.product(rows, lam, Combine::FullStep(c, s, fs, full), out)
+        // The product's output pass, the loop's combine pass and its
+        // full-step check in one.
+        self.product(rows, lam, Some((c, s, check)), out)
     }
 }
 
-/// What [`gram_times_kernel`] does with `G[:, W] lam` besides returning it.
-enum Combine<'a> {
-    /// Nothing: `out = G[:, W] lam` ([`GramSource::gram_times`]).
-    None,
-    /// `out = c + G[:, W] lam - s` ([`GramSource::direction`]).
-    Direction(&'a [f64], &'a [f64]),
-    /// The direction and the full-step check
-    /// ([`GramSource::direction_full_step`]).
-    FullStep(&'a [f64], &'a [f64], FullStep<'a>, &'a mut [f64]),
-}
+/// What [`gram_times_kernel`] does with `G[:, W] lam` besides returning it:
+/// nothing (`None`: [`GramSource::gram_times`]), or the direction from `c`
+/// and `s` with an optional full-step check ([`GramSource::direction`]).
+type Combine<'a> = Option<(&'a [f64], &'a [f64], Option<FullStep<'a>>)>;
 
 impl WalkingGram {
     /// [`gram_times_kernel`] on this source's fields.
@@ -258,12 +240,11 @@ impl WalkingGram {
 
 qp_core::avx2_dispatch! {
     /// [`WalkingGram::gram_times`] on the source's fields; with `combine =
-    /// Combine::Direction(c, s)` it is [`GramSource::direction`] instead:
-    /// `out = c + G[:, W] lam - s`, returning the largest of `|G[:, W] lam|,
-    /// |c|, |s|` (the same values as `qp_core::backend::combine_direction`),
-    /// else 0; with `Combine::FullStep` also the full-step check (the values
-    /// of `qp_core::backend::full_step`). Compiled for the baseline and for
-    /// AVX2 (see `qp_core::simd`).
+    /// Some((c, s, check))` it is [`GramSource::direction`] instead: `out = c
+    /// + G[:, W] lam - s`, returning the largest of `|G[:, W] lam|, |c|, |s|`
+    /// and the full-step check's answer (the values of
+    /// `qp_core::backend::finish_direction`), else `(0, true)`. Compiled for
+    /// the baseline and for AVX2 (see `qp_core::simd`).
     #[allow(clippy::too_many_arguments)]
     fn gram_times_kernel(
         n: usize,
@@ -317,32 +298,20 @@ qp_core::avx2_dispatch! {
         // out_r = dx_r a_x[k_r] + dy_r a_y[k_r]: 2m flops.
         let m = sample.len();
         let out = &mut out[..m];
-        #[cfg(target_arch = "x86_64")]
-        if paired && qp_core::simd::avx2_enabled() {
-            match combine {
-                Combine::None => {}
-                // SAFETY (both): the CPU supports AVX2 (checked at run time).
-                Combine::Direction(c, s) => {
-                    let big = unsafe { fused_direction_avx2(dx, dy, ax, ay, c, s, None, out) };
-                    return (big.0, true);
-                }
-                Combine::FullStep(c, s, fs, full) => {
-                    return unsafe {
-                        fused_direction_avx2(dx, dy, ax, ay, c, s, Some((fs, full)), out)
-                    };
-                }
+        let combine = match combine {
+            #[cfg(target_arch = "x86_64")]
+            Some((c, s, check)) if paired && qp_core::simd::avx2_enabled() => {
+                // SAFETY: the CPU supports AVX2 (checked at run time).
+                return unsafe { fused_direction_avx2(dx, dy, ax, ay, c, s, check, out) };
             }
-        }
+            other => other,
+        };
         // Separate passes: the product's output, then qp-core's combine and
         // full-step check.
         gram_out(sample, dx, dy, paired, ax, ay, out);
         match combine {
-            Combine::None => (0.0, true),
-            Combine::Direction(c, s) => (qp_core::backend::combine_direction(out, c, s), true),
-            Combine::FullStep(c, s, fs, full) => {
-                let big = qp_core::backend::combine_direction(out, c, s);
-                (big, qp_core::backend::full_step(out, s, fs, full))
-            }
+            None => (0.0, true),
+            Some((c, s, check)) => qp_core::backend::finish_direction(out, c, s, check),
         }
     }
 }
@@ -385,7 +354,7 @@ fn gram_out(
 /// `2k + 1` on sample `k`), two samples (four rows) per step with AVX2: the
 /// same operations as [`gram_out`] then `qp_core::backend::combine_direction`
 /// (`t = dx x + dy y`, `out = t + (c - s)`, maximum of `|t|, |c|, |s|`), so
-/// the same bits; with `check = Some((fs, full))` also those of
+/// the same bits; with `check = Some(..)` also those of
 /// `qp_core::backend::full_step` (`full = s + out`, and whether a row free
 /// to block could stop a full step), else `true` for the latter.
 #[cfg(target_arch = "x86_64")]
@@ -398,7 +367,7 @@ fn fused_direction_avx2(
     ay: &[f64],
     c: &[f64],
     s: &[f64],
-    check: Option<(FullStep<'_>, &mut [f64])>,
+    check: Option<FullStep<'_>>,
     out: &mut [f64],
 ) -> (f64, bool) {
     use qp_core::backend::{fmax, full_step_row, lanes_max_avx2};
@@ -408,7 +377,13 @@ fn fused_direction_avx2(
     let (dx, dy, c, s, out) = (&dx[..m], &dy[..m], &c[..m], &s[..m], &mut out[..m]);
     let mut acc = _mm256_setzero_pd();
     let two = n - n % 2;
-    let Some((fs, full)) = check else {
+    let Some(FullStep {
+        lb,
+        ub,
+        blocked,
+        full,
+    }) = check
+    else {
         let mut k = 0;
         while k < two {
             // SAFETY: k + 2 <= n and 2k + 4 <= m for every slice (cut above).
@@ -428,7 +403,7 @@ fn fused_direction_avx2(
         }
         return (big, true);
     };
-    let (lb, ub, blocked, full) = (&fs.lb[..m], &fs.ub[..m], &fs.blocked[..m], &mut full[..m]);
+    let (lb, ub, blocked, full) = (&lb[..m], &ub[..m], &blocked[..m], &mut full[..m]);
     let zero = _mm256_setzero_pd();
     let mut any = _mm256_setzero_pd();
     let mut k = 0;

@@ -18,7 +18,7 @@
 //!
 //! which a problem turns back into its own variables once, at the end.
 
-use crate::backend::{combine_direction, fmax, full_step, FullStep, RangeSpace};
+use crate::backend::{finish_direction, fmax, FullStep, RangeSpace};
 use std::time::{Duration, Instant};
 
 /// Which side of a row is held in the working set.
@@ -270,6 +270,7 @@ pub struct Workspace {
     active: Vec<ActiveRow>,
     /// Direction components below this are rounding.
     noise: f64,
+    /// Scratch of the bulk join: `(step length, row)` of its candidates.
     order: Vec<(f64, usize)>,
 }
 
@@ -609,24 +610,19 @@ impl Workspace {
         }
         let m = self.m;
         let (c, s) = (&ldp.c[..m], &self.s[..m]);
-        let fs = FullStep {
+        let check = check.then(|| FullStep {
             lb: &ldp.lb[..m],
             ub: &ldp.ub[..m],
             blocked: &self.blocked[..m],
-        };
-        let (md, full) = (&mut self.md[..m], &mut self.ratio[..m]);
+            full: &mut self.ratio[..m],
+        });
+        let md = &mut self.md[..m];
         let (big, may_block) = if k > 0 {
             backend.solve(&self.rhs[..k], &mut self.lam[..k]);
-            let lam = &self.lam[..k];
-            if check {
-                backend.direction_full_step(lam, c, s, fs, md, full)
-            } else {
-                (backend.direction(lam, c, s, md), true)
-            }
+            backend.direction(&self.lam[..k], c, s, check, md)
         } else {
             md.iter_mut().for_each(|x| *x = 0.0);
-            let big = combine_direction(md, c, s);
-            (big, !check || full_step(md, s, fs, full))
+            finish_direction(md, c, s, check)
         };
         // md_j is a difference of numbers of size `big`: below this it is
         // rounding, and such a row cannot block.
@@ -853,33 +849,31 @@ impl Workspace {
         if !any_wrong {
             return None;
         }
+        // One pass: the scales, and the most wrongly signed term in
+        // `from..k` (compare-and-selects: a NaN never wins; equalities
+        // never), judged at the end.
         let rows = &backend.working_rows()[..k];
-        let mut gross = 0.0f64;
-        let mut net2 = 0.0f64;
-        for ((&l, &b), &r) in lam.iter().zip(rhs).zip(rows) {
-            gross += l.abs() * backend.row_norm2(r).sqrt();
+        let (mut gross, mut net2) = (0.0f64, 0.0f64);
+        let (mut worst, mut worst_val) = (usize::MAX, 0.0f64);
+        for (p, ((&l, &b), (&r, &side))) in lam
+            .iter()
+            .zip(rhs)
+            .zip(rows.iter().zip(&self.sides[..k]))
+            .enumerate()
+        {
+            let norm = backend.row_norm2(r).sqrt();
+            gross += l.abs() * norm;
             net2 += l * b;
+            let wrong = WRONG_SIGN[side as usize] * l * norm;
+            let better = (wrong > worst_val) & (side != Side::Equal) & (p >= from);
+            worst_val = if better { wrong } else { worst_val };
+            worst = if better { p } else { worst };
         }
         // `net2` is `||v* + p||^2` up to rounding (it may come out
         // negative, or NaN on overflow: then the gross scale stands).
         let net = if net2 > 0.0 { net2.sqrt() } else { 0.0 };
         let scale = fmax(fmax(net, 1e-3 * gross), f64::MIN_POSITIVE);
-        // Compare-and-selects (a NaN never wins); equalities never.
-        let mut worst = usize::MAX;
-        let mut worst_val = dual_tol * scale;
-        for (p, ((&l, &side), &r)) in lam
-            .iter()
-            .zip(&self.sides[..k])
-            .zip(rows)
-            .enumerate()
-            .skip(from)
-        {
-            let wrong = WRONG_SIGN[side as usize] * l * backend.row_norm2(r).sqrt();
-            let better = (wrong > worst_val) & (side != Side::Equal);
-            worst_val = if better { wrong } else { worst_val };
-            worst = if better { p } else { worst };
-        }
-        (worst != usize::MAX).then_some(worst)
+        (worst != usize::MAX && worst_val > dual_tol * scale).then_some(worst)
     }
 
     fn clear_ignored(&mut self) {

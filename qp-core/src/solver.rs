@@ -92,7 +92,7 @@ impl Backend {
         }
     }
 
-    /// Clear the working set and append `row` (the start polish).
+    /// Empty the working set (the start polish).
     fn clear(&mut self) {
         match self {
             Backend::Cholesky(b) => b.clear(),
@@ -1149,14 +1149,13 @@ impl QpSolver {
         // against it (as the loop's sign test does), not against the sum of
         // the multipliers, whose large terms may cancel.
         let grad = norm2(r);
-        let mut gross = 0.0f64;
+        let base = scale;
         let mut wrong = 0.0f64;
         for (p, a) in self.ws.active().iter().enumerate() {
             // The multiplier as reported (in the QP's units), back in the
             // LDP's: one that underflowed there no longer balances `g`.
             let lam = self.sol.active[p].multiplier / self.inv_norm[a.row];
             scale += lam.abs();
-            gross += lam.abs();
             axpy(-lam, self.mrows.row(a.row), r);
             let side = self.sol.active[p].side;
             if !side.sign_ok(lam, 0.0) {
@@ -1177,7 +1176,8 @@ impl QpSolver {
         }
         let stat = norm2(r);
         let limit = tol * scale + f64::MIN_POSITIVE;
-        let sign_limit = tol * grad.max(1e-3 * gross) + f64::MIN_POSITIVE;
+        // `scale - base` is the sum of the multipliers' terms.
+        let sign_limit = tol * grad.max(1e-3 * (scale - base)) + f64::MIN_POSITIVE;
         stat <= limit && wrong <= sign_limit
     }
 

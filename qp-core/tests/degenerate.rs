@@ -7,7 +7,7 @@ mod common;
 
 use approx::assert_abs_diff_eq;
 use common::{
-    assert_feasible_not_better, assert_kkt, clarabel_solve, mat, mul, normal, obj_tol,
+    assert_feasible_not_better, assert_kkt, clarabel_solve, identity, mat, mul, normal, obj_tol,
     random_feasible, random_matrix, rng, spd, GenOptions, BACKENDS,
 };
 use qp_core::{Mode, QpError, QpProblem, QpSolver, RowMatrix, Settings, Side, Status};
@@ -63,14 +63,6 @@ fn qp(h: RowMatrix, g: Vec<f64>, a: RowMatrix, lb: Vec<f64>, ub: Vec<f64>) -> Qp
         .unwrap()
         .with_constraints(a, lb, ub)
         .unwrap()
-}
-
-fn identity(n: usize) -> RowMatrix {
-    let mut h = RowMatrix::zeros(n, n);
-    for i in 0..n {
-        h.row_mut(i)[i] = 1.0;
-    }
-    h
 }
 
 /// min 1/2||x - (2, 2)||^2 s.t. x1 + x2 <= 1, given as the same row, its
@@ -649,20 +641,8 @@ fn equalities_independent_at_1e6_relative() {
         150.0,
         150.0,
     ];
-    let ub = vec![
-        150.0,
-        150.0,
-        74.999982,
-        -3.6e-5,
-        -3.6e-5,
-        -3.6e-5,
-        74.99999414999999,
-        150.0,
-        150.0,
-        150.0,
-        150.0,
-        150.0,
-    ];
+    // Equalities: lb = ub.
+    let ub = lb.clone();
     let xl = vec![-10.0, -10.0, -10.0, -10.0, -10.0, -10.0];
     let xu = vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     let p = qp(h, g, a, lb, ub).with_bounds(Some(xl), Some(xu)).unwrap();

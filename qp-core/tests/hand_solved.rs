@@ -4,7 +4,7 @@
 mod common;
 
 use approx::assert_abs_diff_eq;
-use common::{assert_kkt, mat, max_violation, BACKENDS};
+use common::{assert_kkt, identity, mat, max_violation, BACKENDS};
 use qp_core::{Mode, QpError, QpProblem, QpSolver, Settings, Side, Solution, Status};
 
 /// The expected answer of a hand-solved problem.
@@ -360,18 +360,8 @@ fn setters_change_the_problem() {
 #[test]
 fn bulk_join_adds_the_passed_bounds_at_once() {
     let p = [3.0, 2.5, 2.0, -1.5, 0.5, -4.0];
-    let h = mat(&(0..6)
-        .map(|i| {
-            let mut r = [0.0; 6];
-            r[i] = 1.0;
-            r
-        })
-        .collect::<Vec<_>>()
-        .iter()
-        .map(|r| &r[..])
-        .collect::<Vec<_>>());
     let g: Vec<f64> = p.iter().map(|v| -v).collect();
-    let qp = QpProblem::new(h, g)
+    let qp = QpProblem::new(identity(6), g)
         .unwrap()
         .with_bounds(Some(vec![-1.0; 6]), Some(vec![1.0; 6]))
         .unwrap();

@@ -285,16 +285,14 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             }
         }
         self.rows.remove(pos);
+        // The diagonal from `pos` on changed: its reciprocals and the pivot
+        // range anew (O(k), beside the O(k^2) above).
         let k = k - 1;
-        for i in pos..k {
-            self.recip[i] = 1.0 / self.l[i * cap + i];
-        }
-        (self.piv_lo, self.piv_hi) = (f64::INFINITY, 0.0);
-        for i in 0..k {
+        reciprocals(&self.l, cap, k, &mut self.recip);
+        (self.piv_lo, self.piv_hi) = (0..k).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
             let d = self.l[i * cap + i];
-            self.piv_lo = self.piv_lo.min(d);
-            self.piv_hi = self.piv_hi.max(d);
-        }
+            (lo.min(d), hi.max(d))
+        });
     }
 
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
@@ -319,21 +317,15 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         self.source.gram_times(&self.rows, lam, out);
     }
 
-    fn direction(&mut self, lam: &[f64], c: &[f64], s: &[f64], out: &mut [f64]) -> f64 {
-        self.source.direction(&self.rows, lam, c, s, out)
-    }
-
-    fn direction_full_step(
+    fn direction(
         &mut self,
         lam: &[f64],
         c: &[f64],
         s: &[f64],
-        fs: FullStep<'_>,
+        check: Option<FullStep<'_>>,
         out: &mut [f64],
-        full: &mut [f64],
     ) -> (f64, bool) {
-        self.source
-            .direction_full_step(&self.rows, lam, c, s, fs, out, full)
+        self.source.direction(&self.rows, lam, c, s, check, out)
     }
 
     fn row_norm2(&self, r: usize) -> f64 {

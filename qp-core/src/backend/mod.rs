@@ -113,36 +113,30 @@ pub trait RangeSpace {
     /// by row norms in its sign test).
     fn row_norm2(&self, r: usize) -> f64;
     /// The loop's direction in row space, `out = c + G[:, W] lam - s`
-    /// (eq. 20, 25), returning the largest magnitude among the entries of
-    /// `G[:, W] lam`, `c` and `s` (NaN skipped; the loop's noise floor).
-    /// By default [`RangeSpace::gram_times`] then [`combine_direction`]; a
-    /// backend may fuse the two passes, with the same result.
-    fn direction(&mut self, lam: &[f64], c: &[f64], s: &[f64], out: &mut [f64]) -> f64 {
-        self.gram_times(lam, out);
-        combine_direction(out, c, s)
-    }
-    /// [`RangeSpace::direction`] and the loop's full-step check together:
-    /// also `full = s + out`, the row values after a full step, and whether
-    /// some row free to block could stop it ([`full_step`]). By default
-    /// [`RangeSpace::direction`] then [`full_step`]; a backend may fuse the
-    /// passes, with the same result.
-    fn direction_full_step(
+    /// (eq. 20, 25). Returns the largest magnitude among the entries of
+    /// `G[:, W] lam`, `c` and `s` (NaN skipped; the loop's noise floor)
+    /// and, with `check`, the loop's full-step check ([`full_step`]: the
+    /// full step's row values into `check.full`, and whether some row free
+    /// to block could stop it; `true` without a check). By default
+    /// [`RangeSpace::gram_times`], [`combine_direction`], [`full_step`]; a
+    /// backend may fuse the passes, with the same result.
+    fn direction(
         &mut self,
         lam: &[f64],
         c: &[f64],
         s: &[f64],
-        fs: FullStep<'_>,
+        check: Option<FullStep<'_>>,
         out: &mut [f64],
-        full: &mut [f64],
     ) -> (f64, bool) {
-        let big = self.direction(lam, c, s, out);
-        (big, full_step(out, s, fs, full))
+        self.gram_times(lam, out);
+        finish_direction(out, c, s, check)
     }
 }
 
-/// What the full-step check reads besides the direction and the row values.
-/// All slices have length `m`.
-#[derive(Debug, Clone, Copy)]
+/// The full-step check: what it reads besides the direction and the row
+/// values, and where it writes the full step's row values. All slices have
+/// length `m`.
+#[derive(Debug)]
 pub struct FullStep<'a> {
     /// Lower bounds.
     pub lb: &'a [f64],
@@ -151,6 +145,22 @@ pub struct FullStep<'a> {
     /// `0.0` for a row free to block, `INFINITY` for a working or ignored
     /// row (the loop's mask).
     pub blocked: &'a [f64],
+    /// Out: `s + M d`.
+    pub full: &'a mut [f64],
+}
+
+/// The default direction's passes after `md = G[:, W] lam`:
+/// [`combine_direction`], then with `check` [`full_step`]; the values of
+/// [`RangeSpace::direction`].
+#[inline]
+pub fn finish_direction(
+    md: &mut [f64],
+    c: &[f64],
+    s: &[f64],
+    check: Option<FullStep<'_>>,
+) -> (f64, bool) {
+    let big = combine_direction(md, c, s);
+    (big, check.is_none_or(|fs| full_step(md, s, fs)))
 }
 
 /// The full step's row values `full = s + md` (the bits of `s + 1.0 * md`)
@@ -161,14 +171,14 @@ pub struct FullStep<'a> {
 /// so `false` is certain: the full step is taken. One branch-free pass that
 /// vectorises (written once, compiled into the AVX2 copy of the loop too).
 #[inline(always)]
-pub fn full_step(md: &[f64], s: &[f64], fs: FullStep<'_>, full: &mut [f64]) -> bool {
+pub fn full_step(md: &[f64], s: &[f64], fs: FullStep<'_>) -> bool {
     let m = md.len();
     let (s, lb, ub, blocked, full) = (
         &s[..m],
         &fs.lb[..m],
         &fs.ub[..m],
         &fs.blocked[..m],
-        &mut full[..m],
+        &mut fs.full[..m],
     );
     let mut any = 0u64;
     for j in 0..m {
@@ -205,33 +215,18 @@ pub trait GramSource {
     /// `out[i] = M_i M_rows' lam = sum_k G[i, rows[k]] lam[k]` for every row `i`.
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]);
     /// [`RangeSpace::direction`] over the working rows `rows`: by default
-    /// [`GramSource::gram_times`] then [`combine_direction`].
+    /// [`GramSource::gram_times`] then [`finish_direction`].
     fn direction(
         &mut self,
         rows: &[usize],
         lam: &[f64],
         c: &[f64],
         s: &[f64],
+        check: Option<FullStep<'_>>,
         out: &mut [f64],
-    ) -> f64 {
-        self.gram_times(rows, lam, out);
-        combine_direction(out, c, s)
-    }
-    /// [`RangeSpace::direction_full_step`] over the working rows `rows`: by
-    /// default [`GramSource::direction`] then [`full_step`].
-    #[allow(clippy::too_many_arguments)]
-    fn direction_full_step(
-        &mut self,
-        rows: &[usize],
-        lam: &[f64],
-        c: &[f64],
-        s: &[f64],
-        fs: FullStep<'_>,
-        out: &mut [f64],
-        full: &mut [f64],
     ) -> (f64, bool) {
-        let big = self.direction(rows, lam, c, s, out);
-        (big, full_step(out, s, fs, full))
+        self.gram_times(rows, lam, out);
+        finish_direction(out, c, s, check)
     }
 }
 

@@ -45,6 +45,15 @@ pub fn mat(rows: &[&[f64]]) -> RowMatrix {
     RowMatrix::from_row_major(r, c, data).expect("rectangular")
 }
 
+/// The `n x n` identity.
+pub fn identity(n: usize) -> RowMatrix {
+    let mut h = RowMatrix::zeros(n, n);
+    for i in 0..n {
+        h.row_mut(i)[i] = 1.0;
+    }
+    h
+}
+
 /// An `r x c` matrix of standard normal entries.
 pub fn random_matrix(rng: &mut ChaCha8Rng, r: usize, c: usize) -> RowMatrix {
     let data = (0..r * c).map(|_| normal(rng)).collect();
