@@ -320,7 +320,7 @@ def main(argv=None) -> int:
         line = f"{path}  {len(text) / 1e6:.2f} MB"
         if args.ref:
             kwargs = high_accuracy_settings(test_set, args.ref)
-            sol = qpsolvers.solve_problem(problem, solver=args.ref, **kwargs)
+            sol = qpsolvers.solve_problem(_as_qpbenchmark_passes(problem, args.ref), solver=args.ref, **kwargs)
             if not sol.found or sol.x is None:
                 raise SystemExit(f"{problem.name}: {args.ref} found no solution")
             rp, rd, rg = residuals(sol)
@@ -339,6 +339,13 @@ def main(argv=None) -> int:
             line += f"  ref {args.ref}: objective {ref['objective']:.17g} (residuals {rp:.1e} {rd:.1e} {rg:.1e})"
         print(line)
     return 0
+
+
+def _as_qpbenchmark_passes(problem: Problem, solver: str) -> Problem:
+    """Sparse matrices for sparse-only solvers, as qpbenchmark's time_solve_problem."""
+    if solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers:
+        return problem.to_sparse()
+    return problem
 
 
 def _jsonable(v) -> bool:
