@@ -301,6 +301,14 @@ def main(argv=None) -> int:
     parser.add_argument("--tol", type=float, default=None, help="success tolerance (default: the test set's high-accuracy tolerance, 1e-9)")
     parser.add_argument("--only", nargs="+", metavar="NAME", help="only these problems")
     parser.add_argument("--test-set", metavar="FILE.py", help="the test-set module to load (default: found in DIR)")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        metavar="K",
+        help="solve each problem K times per solver and keep the fastest time "
+        "(success is judged on the first run; default 1, one call as qpbenchmark)",
+    )
     parser.add_argument("--timeout", type=float, default=60.0, help="seconds per `qp solve` (default 60)")
     parser.add_argument(
         "--qp-arg",
@@ -312,6 +320,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+    if args.repeat < 1:
+        raise SystemExit("--repeat: expected a positive integer")
     problems, test_set = conv.load_test_set(args.dir, args.test_set)
     problems = conv.select(problems, args.only)
     tol_def = conv.tolerances(test_set)
@@ -334,10 +344,17 @@ def main(argv=None) -> int:
     for k, problem in enumerate(problems):
         n, mg, ma, box = conv.row_counts(problem)
         for s in solvers:
-            if s == "ours":
-                r = run_ours(problem, args.qp, args.timeout, args.qp_arg)
-            else:
-                r = run_peer(problem, s, settings[s])
+            def once():
+                if s == "ours":
+                    return run_ours(problem, args.qp, args.timeout, args.qp_arg)
+                return run_peer(problem, s, settings[s])
+
+            r = once()
+            for _ in range(args.repeat - 1):
+                again = once()
+                for key in ("time_s", "wall_s"):
+                    if not (r[key] <= again[key]):
+                        r[key] = again[key]
             r.update(problem=problem.name, solver=s, n=n, m_ineq=mg, m_eq=ma, box=box)
             r["success"] = judge(r, tol)
             rows.append(r)
