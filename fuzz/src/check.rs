@@ -11,7 +11,8 @@
 
 use crate::{Built, Raw};
 use qp_core::{
-    ActiveConstraint, BackendKind, Mode, QpError, QpProblem, QpSolver, Side, Solution, Status,
+    ActiveConstraint, BackendKind, Mode, QpError, QpProblem, QpSolver, Side, Solution, Start,
+    Status,
 };
 
 /// Relative tolerance of the checks.
@@ -490,24 +491,6 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             // Finite data whose change of variable overflows: a typed refusal
             // (it does not depend on the backend).
             Err(QpError::Overflow { .. }) => return Reached::Refused,
-            // H too ill-conditioned for double precision: true only of an H
-            // whose pivots (by this module's own factorisation) spread as
-            // far; the limit is the library's, within a factor 10.
-            Err(QpError::IllConditioned { estimate }) => {
-                assert!(
-                    estimate > qp_core::MAX_CONDITION_ESTIMATE,
-                    "IllConditioned below the limit: {estimate:e}"
-                );
-                if let Some(m) = &full_metric {
-                    assert!(
-                        m.definiteness() < 10.0 / qp_core::MAX_CONDITION_ESTIMATE,
-                        "{kind:?}: H refused as ill-conditioned ({estimate:e}) but its pivots \
-                         spread by {:e} only",
-                        1.0 / m.definiteness()
-                    );
-                }
-                return Reached::Refused;
-            }
             Err(e) => panic!("{kind:?}: setup refused a validated QP with {e:?}"),
         }
     }
@@ -659,13 +642,16 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                         extra.x0.iter().all(|x| x.is_finite()),
                         "{kind:?}: non-finite x0 accepted"
                     );
+                    // x0 is a hint: a point that violates a row is
+                    // repaired (a start from the working set alone), one
+                    // that satisfies every row is used.
                     let (viol, r) = worst_violation(&rows, metric.as_ref(), &extra.x0);
                     assert!(
-                        metric.is_none() || viol <= 10.0 * TOL,
-                        "{kind:?}: infeasible x0 accepted (row {r}, {viol:e} scaled)"
+                        metric.is_none() || viol <= 10.0 * TOL || w.start == Start::Repaired,
+                        "{kind:?}: infeasible x0 used as a start (row {r}, {viol:e} scaled)"
                     );
                     assert!(
-                        w.status != Status::Infeasible,
+                        w.status != Status::Infeasible || w.start == Start::Repaired,
                         "{kind:?}: infeasible status from a feasible x0"
                     );
                     let ok = check_answer(
@@ -691,20 +677,6 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                 }
                 Err(QpError::Dimension { field: "x0", .. }) => {
                     assert!(extra.x0.len() != qp.n(), "untrue x0 Dimension error");
-                }
-                Err(QpError::InfeasibleStart { row, violation }) => {
-                    assert!(row < rows.rows.len(), "InfeasibleStart names row {row}");
-                    let (a, lo, hi) = &rows.rows[row];
-                    // Scaled to largest entry 1, as `worst_violation` does: a
-                    // row of subnormal entries has no digits left otherwise.
-                    let (a, rs) = unit_row(a);
-                    let (lo, hi) = (lo / rs, hi / rs);
-                    let ax: f64 = a.iter().zip(&extra.x0).map(|(u, v)| u * v).sum();
-                    let real = (lo - ax).max(ax - hi);
-                    assert!(
-                    metric.is_none() || real > 0.0 || !real.is_finite() || violation.is_nan(),
-                    "{kind:?}: x0 refused at row {row} ({violation:e}) but {lo} <= {ax} <= {hi}"
-                );
                 }
                 Err(QpError::BadWarmStart { row }) => {
                     assert!(
@@ -865,6 +837,20 @@ fn check_answer(
             assert!(
                 sol.x.is_empty() && sol.objective.is_nan() && sol.active.is_empty(),
                 "{tag}: a numerical failure must come without an answer"
+            );
+            return false;
+        }
+        Status::Unbounded => {
+            // Only where H is singular to this module's own factorisation
+            // within the conditioning it checks KKT at: a positive definite
+            // H bounds the objective.
+            assert!(
+                metric.is_none(),
+                "{tag}: unbounded verdict on a well-conditioned positive definite H"
+            );
+            assert!(
+                sol.x.is_empty() && sol.objective == f64::NEG_INFINITY && sol.active.is_empty(),
+                "{tag}: an unbounded verdict must come without an answer"
             );
             return false;
         }

@@ -298,7 +298,7 @@ pub struct Built {
 }
 
 /// Target 2: arbitrary text through the problem-file parser of
-/// [`text::parse_problem`] (the contract of problem-format.md, on the
+/// [`text::parse_problem`] (the contract of [`qp_core::format`], on the
 /// library) and the solve path. Not a JSON problem: a one-line message.
 /// `None`: the file was malformed (its message was checked).
 pub fn qp_text(data: &[u8]) -> Option<Reached> {

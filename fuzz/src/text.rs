@@ -1,4 +1,4 @@
-//! The problem file of problem-format.md, parsed on the library: the path
+//! The `qp` command's problem file ([`qp_core::format`]), parsed on the library: the path
 //! a `qp solve FILE` takes, up to the point where the binary prints.
 //!
 //! The parser is qp-core's own [`qp_core::format::parse_problem`], the one

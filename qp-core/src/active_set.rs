@@ -65,8 +65,9 @@ pub enum Mode {
     AddOnly,
 }
 
-/// How a solve ended. Every status but [`Status::Infeasible`] and
-/// [`Status::NumericalFailure`] comes with a feasible point.
+/// How a solve ended. Every status but [`Status::Infeasible`],
+/// [`Status::Unbounded`] and [`Status::NumericalFailure`] comes with a
+/// feasible point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Status {
@@ -80,6 +81,10 @@ pub enum Status {
     TimeLimit,
     /// The constraints admit no point (reported by phase 1).
     Infeasible,
+    /// The objective has no lower bound on the feasible set (a semidefinite
+    /// `H`, dense front end): a direction `d` with `H d = 0`, `g'd < 0`
+    /// that every row allows was found. No answer: the point is empty.
+    Unbounded,
     /// Magnitudes beyond double precision produced a NaN, or (dense front
     /// end) the answer failed its end-of-solve certificate: a point that
     /// violates a row, or an exact-mode optimum whose KKT conditions do not
@@ -96,6 +101,7 @@ impl Status {
             Status::Optimal => "optimal",
             Status::IterationLimit | Status::TimeLimit => "iteration_limit",
             Status::Infeasible => "infeasible",
+            Status::Unbounded => "unbounded",
             Status::NumericalFailure => "numerical_failure",
         }
     }

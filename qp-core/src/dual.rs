@@ -44,6 +44,13 @@ pub(crate) struct DualWorkspace {
     r: Vec<f64>,
     /// Working set at the end, for the primal loop's warm start.
     pub(crate) warm: Vec<(usize, Side)>,
+    /// After [`DualStatus::Infeasible`]: the dual ray that proved it, as
+    /// `(row, weight)` pairs. With `y` these weights (zero elsewhere),
+    /// `M'y = 0` up to the rounding of the dependence test, and `y` has
+    /// the sign of each row's side (`> 0` at a lower bound, `< 0` at an
+    /// upper), so that `sum_i y_i b_i > 0` over those sides contradicts
+    /// `y' M v = 0`: a Farkas certificate, checked by the caller in x-space.
+    pub(crate) ray: Vec<(usize, f64)>,
 }
 
 impl DualWorkspace {
@@ -60,15 +67,21 @@ impl DualWorkspace {
             rhs: vec![0.0; cap],
             r: vec![0.0; cap],
             warm: Vec::with_capacity(cap),
+            ray: Vec::with_capacity(cap + 1),
         }
     }
 
-    /// Solve the LDP from `v = -p`. `tol` is the primal tolerance (relative
-    /// to each bound's magnitude); `max_iter` guards against cycling.
+    /// Solve the LDP from the minimiser on the rows of `warm` (from `v = -p`
+    /// when it is empty). Warm rows that are dependent, duplicated or held
+    /// at an infinite bound are skipped, and rows whose multiplier has the
+    /// wrong sign there leave, most wrongly signed first, until the start is
+    /// dual feasible. `tol` is the primal tolerance (relative to each
+    /// bound's magnitude); `max_iter` guards against cycling.
     pub(crate) fn solve<B: RangeSpace + ?Sized>(
         &mut self,
         backend: &mut B,
         ldp: &Ldp<'_>,
+        warm: &[(usize, Side)],
         tol: f64,
         max_iter: usize,
     ) -> (DualStatus, usize) {
@@ -80,7 +93,11 @@ impl DualWorkspace {
         self.in_w.iter_mut().for_each(|x| *x = false);
         self.skip.iter_mut().for_each(|x| *x = false);
         self.warm.clear();
+        self.ray.clear();
         let mut iterations = 0usize;
+        if !warm.is_empty() {
+            self.start_from(backend, ldp, warm);
+        }
         loop {
             // The most violated row not in W, scaled by its bound.
             let mut best = None;
@@ -174,6 +191,12 @@ impl DualWorkspace {
                         self.skip[j] = true;
                         break;
                     }
+                    // The ray: lam_j grows by sigma, the working
+                    // multipliers by -sigma r, and no sign breaks.
+                    self.ray.push((j, sigma));
+                    for (p, &w) in backend.working_rows().iter().enumerate() {
+                        self.ray.push((w, -sigma * self.r[p]));
+                    }
                     return (DualStatus::Infeasible, iterations);
                 }
                 let t = t1.min(t2);
@@ -209,5 +232,81 @@ impl DualWorkspace {
             self.warm.push((r, self.sides[p]));
         }
         (DualStatus::Optimal, iterations)
+    }
+
+    /// The dual start on the rows of `warm`: factor them, then drop the
+    /// most wrongly signed multiplier until every sign is right; the row
+    /// values `s = c + G[:, W] lam` of that minimiser.
+    fn start_from<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        warm: &[(usize, Side)],
+    ) {
+        for &(row, side) in warm {
+            if row >= self.m || self.in_w[row] {
+                continue;
+            }
+            let (lo, hi) = (ldp.lb[row], ldp.ub[row]);
+            let side = match side {
+                _ if lo == hi => Side::Equal,
+                Side::Equal => Side::Lower,
+                side => side,
+            };
+            let finite = match side {
+                Side::Lower | Side::Equal => lo.is_finite(),
+                Side::Upper => hi.is_finite(),
+            };
+            if finite && backend.add(row).is_ok() {
+                self.in_w[row] = true;
+                self.sides.push(side);
+            }
+        }
+        loop {
+            let k = self.sides.len();
+            if k == 0 {
+                return;
+            }
+            for (p, &r) in backend.working_rows().iter().enumerate() {
+                self.rhs[p] = bound_of(ldp, r, self.sides[p]) - ldp.c[r];
+            }
+            self.lam.resize(k, 0.0);
+            backend.solve(&self.rhs[..k], &mut self.lam[..k]);
+            let mut worst = None;
+            let mut worst_val = 0.0;
+            for p in 0..k {
+                let wrong = match self.sides[p] {
+                    Side::Lower => -self.lam[p],
+                    Side::Upper => self.lam[p],
+                    Side::Equal => continue,
+                };
+                if wrong > worst_val {
+                    worst_val = wrong;
+                    worst = Some(p);
+                }
+            }
+            let Some(p) = worst else {
+                break;
+            };
+            let row = backend.working_rows()[p];
+            backend.remove(p);
+            self.sides.remove(p);
+            self.in_w[row] = false;
+        }
+        let k = self.sides.len();
+        backend.gram_times(&self.lam[..k], &mut self.z);
+        for i in 0..self.m {
+            self.s[i] = ldp.c[i] + self.z[i];
+        }
+        for (p, &r) in backend.working_rows().iter().enumerate() {
+            self.s[r] = bound_of(ldp, r, self.sides[p]);
+        }
+    }
+}
+
+fn bound_of(ldp: &Ldp<'_>, row: usize, side: Side) -> f64 {
+    match side {
+        Side::Lower | Side::Equal => ldp.lb[row],
+        Side::Upper => ldp.ub[row],
     }
 }

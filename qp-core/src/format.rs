@@ -1,4 +1,27 @@
-//! The problem file of `problem-format.md`: reading and checking it.
+//! The problem file of the `qp` command: reading and checking it.
+//!
+//! The file is one JSON object:
+//!
+//! ```text
+//! {
+//!   "name": "optional string",
+//!   "H":  [[...], ...],      n x n, row-major, symmetric positive semidefinite
+//!   "g":  [...],             n
+//!   "A":  [[...], ...],      m x n, optional (no rows if absent)
+//!   "lb": [number|null],     m, null = -infinity   (required with A)
+//!   "ub": [number|null],     m, null = +infinity   (required with A)
+//!   "x_lb": [number|null],   n, optional simple bounds on x
+//!   "x_ub": [number|null],   n, optional
+//!   "x0": [...]              n, optional start point (a hint: repaired if infeasible)
+//! }
+//! ```
+//!
+//! for `min 1/2 x'Hx + g'x  s.t.  lb <= A x <= ub,  x_lb <= x <= x_ub`.
+//! `lb_i == ub_i` is an equality; a bound of magnitude `1e20` or more is
+//! infinite; a top-level `null` for an optional field counts as absent and
+//! unknown fields are ignored. The answer `qp solve` prints, its exit
+//! statuses and its options are documented in `qp solve --help` (the
+//! binary's `FORMAT_HELP`). The contract only grows by optional fields.
 //!
 //! Shared by the `qp` command and the fuzz target that feeds it arbitrary
 //! text, so that both exercise the same parser. Values are checked by hand

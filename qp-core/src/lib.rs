@@ -53,7 +53,9 @@ pub mod solver;
 pub use active_set::{Mode, Settings, Side, Status};
 pub use backend::RowMatrix;
 pub use problem::{QpError, QpProblem, MAX_CONDITION_ESTIMATE};
-pub use solver::{ActiveConstraint, BackendKind, QpSolver, Solution, WIDE_ROW_RATIO};
+pub use solver::{
+    ActiveConstraint, BackendKind, QpSolver, Solution, Start, PROX_REG, WIDE_ROW_RATIO,
+};
 
 /// The examples of the workspace README, compiled as doctests.
 #[cfg(doctest)]

@@ -3,21 +3,20 @@
 use crate::backend::RowMatrix;
 use std::fmt;
 
-/// Bounds of magnitude at least this count as infinite (problem-format.md).
+/// Bounds of magnitude at least this count as infinite (in [`QpProblem`] and
+/// in the `qp` command's files, [`crate::format`]).
 pub const INFINITY_THRESHOLD: f64 = 1e20;
 
-/// The largest accepted estimate of the condition number of `H`, the ratio
-/// of the largest to the smallest squared pivot of its Cholesky factor
-/// (a lower bound on the true condition number, computed in `O(n)` from the
-/// factor a solver forms anyway). Beyond it the change of variable
-/// `v = L'x` loses more than 10 of the 16 digits of double precision: two
-/// correct Cholesky factorisations of the same `H` then differ in their
-/// small pivots by more than the tolerance the solver promises, so the
-/// answer could not be certified. [`QpSolver::new`] refuses such an `H`
-/// with [`QpError::IllConditioned`]. Ordinary problems (the tests solve
-/// `cond(H) = 1e8`) are far below it.
+/// The largest estimate of the condition number of `H` (the ratio of the
+/// largest to the smallest squared pivot of its Cholesky factor, a lower
+/// bound on the true condition number, computed in `O(n)` from the factor)
+/// for which the change of variable `v = L'x` uses `H` itself. Beyond it
+/// that change of variable would lose more than 10 of the 16 digits of
+/// double precision, and [`QpSolver`] solves the QP by proximal-point
+/// iterations on `H + reg I` instead, as it does for a semidefinite `H`
+/// (see [`QpSolver`]'s documentation).
 ///
-/// [`QpSolver::new`]: crate::QpSolver::new
+/// [`QpSolver`]: crate::QpSolver
 pub const MAX_CONDITION_ESTIMATE: f64 = 1e10;
 
 /// Why problem data, or a start, was refused. Each variant names the field.
@@ -49,8 +48,9 @@ pub enum QpError {
         /// Column of the entry.
         col: usize,
     },
-    /// The Cholesky factorisation of `H` met a non-positive (or numerically
-    /// zero) pivot.
+    /// `H` is not positive semidefinite: its Cholesky factorisation met a
+    /// non-positive pivot and it has an eigenvalue below `-1e-10` times its
+    /// largest in magnitude.
     NotPositiveDefinite {
         /// Index of the pivot.
         pivot: usize,
@@ -66,24 +66,10 @@ pub enum QpError {
         /// The upper bound.
         ub: f64,
     },
-    /// The given start point violates a constraint.
-    InfeasibleStart {
-        /// Row in the numbering of the output (rows of `A`, then bounds).
-        row: usize,
-        /// By how much.
-        violation: f64,
-    },
-    /// A warm-start row does not exist or is held at an infinite bound.
+    /// A warm-start row does not exist.
     BadWarmStart {
         /// Row in the numbering of the output.
         row: usize,
-    },
-    /// `H` is positive definite but too ill-conditioned for double
-    /// precision: the estimate of its condition number from the Cholesky
-    /// pivots exceeds [`MAX_CONDITION_ESTIMATE`].
-    IllConditioned {
-        /// The estimate: largest over smallest squared Cholesky pivot.
-        estimate: f64,
     },
     /// The data are finite but overflow double precision after the change
     /// of variable (`L^-1 g`, for instance, with `|g|` near `f64::MAX`).
@@ -112,7 +98,7 @@ impl fmt::Display for QpError {
             }
             QpError::NotPositiveDefinite { pivot } => write!(
                 f,
-                "H: not positive definite (Cholesky pivot {pivot} is not positive)"
+                "H: not positive semidefinite (Cholesky pivot {pivot} is not positive, and H has a negative eigenvalue beyond rounding)"
             ),
             QpError::BoundsCrossed {
                 field,
@@ -131,23 +117,13 @@ impl fmt::Display for QpError {
                     )
                 }
             }
-            QpError::InfeasibleStart { row, violation } => {
-                write!(
-                    f,
-                    "x0: infeasible start, row {row} violated by {violation:e}"
-                )
-            }
-            QpError::IllConditioned { estimate } => write!(
-                f,
-                "H: too ill-conditioned for double precision (condition number estimate {estimate:e} from the Cholesky pivots, limit {MAX_CONDITION_ESTIMATE:e})"
-            ),
             QpError::Overflow { field } => write!(
                 f,
                 "{field}: magnitudes too large for double precision (overflow in the change of variable)"
             ),
             QpError::BadWarmStart { row } => write!(
                 f,
-                "warm start: row {row} does not exist or is held at an infinite bound"
+                "warm start: row {row} does not exist"
             ),
         }
     }

@@ -82,13 +82,14 @@ impl Backend {
         &mut self,
         ws: &mut DualWorkspace,
         ldp: &Ldp<'_>,
+        warm: &[(usize, Side)],
         tol: f64,
         max_iter: usize,
     ) -> (DualStatus, usize) {
         match self {
-            Backend::Cholesky(b) => ws.solve(b, ldp, tol, max_iter),
-            Backend::GramSchmidt(b) => ws.solve(b, ldp, tol, max_iter),
-            Backend::Gram(b) => ws.solve(b, ldp, tol, max_iter),
+            Backend::Cholesky(b) => ws.solve(b, ldp, warm, tol, max_iter),
+            Backend::GramSchmidt(b) => ws.solve(b, ldp, warm, tol, max_iter),
+            Backend::Gram(b) => ws.solve(b, ldp, warm, tol, max_iter),
         }
     }
 
@@ -163,6 +164,30 @@ pub struct Solution {
     pub phase1_iterations: usize,
     /// The working set with sides and multipliers.
     pub active: Vec<ActiveConstraint>,
+    /// Where the solve started from.
+    pub start: Start,
+    /// With [`Status::Infeasible`] proven by the dual phase 1: the Farkas
+    /// certificate, weights `y_i` on rows (output numbering) such that
+    /// `sum_i y_i a_i = 0` (up to rounding, `a_i` the row of `A` or the unit
+    /// vector of a bound) while `sum_i y_i b_i > 0`, with `b_i` the lower
+    /// bound where `y_i > 0` and the upper where `y_i < 0`: no `x` can
+    /// satisfy those rows. Empty otherwise (and for a verdict of the
+    /// elastic fallback).
+    pub certificate: Vec<(usize, f64)>,
+}
+
+/// Where a solve started from (see [`QpSolver::solve_warm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Start {
+    /// [`QpSolver::solve`]: the unconstrained minimiser when it is
+    /// feasible, else the point phase 1 finds.
+    Cold,
+    /// The caller's point and working set.
+    Warm,
+    /// The caller's point violated a row (or the loop refused it): the
+    /// dual phase 1 started from the caller's working set instead.
+    Repaired,
 }
 
 impl Solution {
@@ -198,6 +223,10 @@ const NONE: usize = usize::MAX;
 /// row (see `QpSolver::run_main_checked`).
 const MAX_RESTARTS: usize = 2;
 
+/// Proximal subproblems at most per solve (semidefinite `H`); a solve that
+/// needs more ends [`Status::IterationLimit`] with its feasible point.
+const MAX_PROX: usize = 10_000;
+
 /// A dense QP prepared for repeated solves.
 ///
 /// `new` does all the offline work: `H = L L'`, `M = A L^-T` with its rows
@@ -206,6 +235,40 @@ const MAX_RESTARTS: usize = 2;
 /// the `set_*bounds` methods change the QP in `O(n^2 + n m)` without
 /// refactoring `H`, and [`QpSolver::solve`] / [`QpSolver::solve_warm`]
 /// allocate nothing.
+///
+/// # Semidefinite and ill-conditioned `H`
+///
+/// When `H` is singular (positive semidefinite: its Cholesky factorisation
+/// fails but no eigenvalue is below `-1e-10` times the largest), or its
+/// condition estimate exceeds [`MAX_CONDITION_ESTIMATE`], the change of
+/// variable uses `H + reg I` with `reg = PROX_REG max_i H_ii` ([`PROX_REG`] is
+/// `1e-9`), and a solve runs proximal-point outer iterations: the
+/// subproblem `min 1/2 x'(H + reg I)x + (g - reg x_k)'x` over the same rows,
+/// centred at the last answer `x_k` and warm-started from its point and
+/// working set, on the one factorisation. At a subproblem's optimum the KKT
+/// residual of the QP itself is `reg ||x - x_k||`; the iterations stop when
+/// it (and the duality gap it leaves, `|x'(H x + g - C'lam)|`) is below
+/// `feas_tol / 10` or the rounding of `H x + g`. Once the working set
+/// settles, each outer iteration is one primal iteration (one solve of eq.
+/// 21 and a pass over the rows) plus `O(n^2 + n m)` for the new centre; the
+/// public MPC set's semidefinite problems (n = 384) take 20-40 iterations
+/// in all. A QP whose objective has no lower bound shows itself by steps
+/// that settle on a direction `d` with `H d = 0`, `g'd < 0` that every row
+/// allows: [`Status::Unbounded`]. At most 10 000 outer iterations (or the
+/// iteration limit over all of them): then [`Status::IterationLimit`] with
+/// the feasible point. An `H` with a clearly negative eigenvalue is refused
+/// ([`QpError::NotPositiveDefinite`]).
+///
+/// # Infeasibility
+///
+/// Phase 1 is the dual active-set method (Goldfarb-Idnani) on the same
+/// backend. When it stops at a violated row that no step can satisfy, its
+/// ray of multipliers is a Farkas certificate; it is checked in x-space
+/// (`sum_i y_i a_i = 0` up to rounding, `sum_i y_i b_i` positive beyond the
+/// tolerance and beyond what `sum_i y_i a_i x` can reach within the bounds
+/// of `x`) and returned in [`Solution::certificate`] with
+/// [`Status::Infeasible`]. Only a verdict the certificate does not confirm
+/// goes to the elastic phase 1 (two penalty solves).
 #[derive(Debug, Clone)]
 pub struct QpSolver {
     n: usize,
@@ -215,8 +278,15 @@ pub struct QpSolver {
     m_out: usize,
     has_bounds: bool,
     h: RowMatrix,
-    /// `L` of `H = L L'`, row-major lower triangle.
+    /// `L` of `H + reg I = L L'`, row-major lower triangle.
     l: RowMatrix,
+    /// The proximal regularisation (0 for a well-conditioned positive
+    /// definite `H`): see [`QpSolver`]'s section on semidefinite Hessians.
+    reg: f64,
+    /// The centre `x_k` of the current proximal subproblem.
+    anchor: Vec<f64>,
+    /// Scratch of the proximal iteration (length n).
+    prox_d: Vec<f64>,
     /// LDP rows: normalised rows of `C L^-T`, `C = [A; I]`.
     mrows: RowMatrix,
     /// The same rows of `C`, normalised in x-space (phase 1, start values).
@@ -264,6 +334,9 @@ pub struct QpSolver {
     warm: Vec<(usize, Side)>,
     /// Rows of the start polish (`QpSolver::polish_start`).
     polish: Vec<(usize, Side)>,
+    /// The working set the dual phase 1 starts from (LDP numbering; empty
+    /// for a cold solve, the caller's warm set for a repaired warm start).
+    hint: Vec<(usize, Side)>,
     refine_r: Vec<f64>,
     refine_d: Vec<f64>,
     refine_t: Vec<f64>,
@@ -284,11 +357,7 @@ impl QpSolver {
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
-        let l = cholesky(&problem.h)?;
-        let estimate = condition_estimate(&l);
-        if !(estimate <= MAX_CONDITION_ESTIMATE) {
-            return Err(QpError::IllConditioned { estimate });
-        }
+        let (l, reg) = factor_hessian(&problem.h)?;
 
         // Rows of C L^-T: solve L X = C' column by column (rows of C).
         let mut ldp_to_out = Vec::with_capacity(m_out);
@@ -384,6 +453,9 @@ impl QpSolver {
             has_bounds,
             h: problem.h.clone(),
             l,
+            reg,
+            anchor: vec![0.0; n],
+            prox_d: vec![0.0; n],
             ws: Workspace::new(mt, cap),
             dual: DualWorkspace::new(mt, cap),
             phase1,
@@ -420,6 +492,7 @@ impl QpSolver {
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(cap),
+            hint: Vec::with_capacity(mt),
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
             refine_t: vec![0.0; cap],
@@ -432,6 +505,8 @@ impl QpSolver {
                 iterations: 0,
                 phase1_iterations: 0,
                 active: Vec::with_capacity(cap),
+                start: Start::Cold,
+                certificate: Vec::with_capacity(cap + 1),
             },
             last_time: 0.0,
         };
@@ -466,6 +541,9 @@ impl QpSolver {
         check_finite("g", g)?;
         self.g_prev.copy_from_slice(&self.g);
         self.g.copy_from_slice(g);
+        // `g` is judged on its own (centre 0); each solve sets its own
+        // proximal centre.
+        self.anchor.iter_mut().for_each(|x| *x = 0.0);
         if let Err(e) = self.refresh_cost() {
             // Leave the solver as it was.
             std::mem::swap(&mut self.g, &mut self.g_prev);
@@ -510,9 +588,16 @@ impl QpSolver {
         Ok(())
     }
 
-    /// `p = L^-1 g`, `c = -M p`; refuses a `g` whose image overflows.
+    /// `p = L^-1 g_k`, `c = -M p`, with `g_k = g - reg x_k` the cost of
+    /// the current proximal subproblem (`g` itself without
+    /// regularisation); refuses a `g` whose image overflows.
     fn refresh_cost(&mut self) -> Result<(), QpError> {
         self.p.copy_from_slice(&self.g);
+        if self.reg > 0.0 {
+            for (p, &x) in self.p.iter_mut().zip(&self.anchor) {
+                *p -= self.reg * x;
+            }
+        }
         forward_subst(&self.l, &mut self.p);
         for (i, ci) in self.c.iter_mut().enumerate() {
             *ci = -dot(self.mrows.row(i), &self.p);
@@ -549,25 +634,37 @@ impl QpSolver {
     /// the point phase 1 finds; [`Status::Infeasible`] if there is none.
     pub fn solve(&mut self) -> &Solution {
         let t0 = Instant::now();
+        self.hint.clear();
+        if self.reg > 0.0 {
+            self.anchor.iter_mut().for_each(|x| *x = 0.0);
+            self.refresh_prox_cost();
+        }
+        self.solve_cold_checked();
+        self.sol.start = Start::Cold;
+        self.prox_iterate();
+        self.last_time = t0.elapsed().as_secs_f64();
+        &self.sol
+    }
+
+    /// [`QpSolver::solve_cold`], and as a last resort for the Cholesky
+    /// backends the whole solve once more on the Gram-Schmidt fallback (see
+    /// `on_fallback`). Only an answer is taken from the fallback: an
+    /// infeasibility verdict that contradicts the first run's failure to
+    /// decide stays a numerical failure.
+    fn solve_cold_checked(&mut self) {
         self.solve_cold();
-        // Last resort for the Cholesky backends: the whole solve once more
-        // on the Gram-Schmidt fallback (see `on_fallback`). Only an answer
-        // is taken from it: an infeasibility verdict that contradicts the
-        // first run's failure to decide stays a numerical failure (the
-        // fuzzer found such verdicts wrong).
         if self.sol.status == Status::NumericalFailure {
             self.on_fallback(|s| s.solve_cold());
             if self.sol.status == Status::Infeasible {
                 self.sol.status = Status::NumericalFailure;
             }
         }
-        self.last_time = t0.elapsed().as_secs_f64();
-        &self.sol
     }
 
     /// The cold solve on the current backend: phase 1 if needed, the loop.
     fn solve_cold(&mut self) {
         self.sol.phase1_iterations = 0;
+        self.sol.certificate.clear();
         if self.zero_rows_infeasible() {
             self.set_infeasible(0);
         } else {
@@ -608,7 +705,18 @@ impl QpSolver {
             ub: &self.ub,
         };
         let guard = 10 * (self.c.len() + self.n) + 100;
-        let (status, it) = self.backend.dual(&mut self.dual, &ldp, tol, guard);
+        let (status, it) = self
+            .backend
+            .dual(&mut self.dual, &ldp, &self.hint, tol, guard);
+        // The dual's verdict stands when its ray is a Farkas certificate in
+        // x-space (see `infeasibility_certified`); only a verdict that is
+        // not goes to the elastic problem.
+        if status == DualStatus::Infeasible
+            && !self.has_wide_entry()
+            && self.infeasibility_certified()
+        {
+            return Some((it, true));
+        }
         if status == DualStatus::Optimal {
             // v0 = -p + M_W' lam over the dual's working set.
             self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
@@ -649,6 +757,80 @@ impl QpSolver {
             }
             Some((it2, proven)) => Some((it + it2, proven)),
         }
+    }
+
+    /// Whether the dual phase 1's ray (`DualWorkspace::ray`) proves, in
+    /// x-space, that no point satisfies the rows. With `w` its weights on
+    /// the rows of `C = [A; I]` normalised (`xrows`), every feasible `x`
+    /// has `w'C x >= L = sum_i w_i b_i` (`b_i` the lower bound where
+    /// `w_i > 0`, the upper where `w_i < 0`), while `w'C x = r'x` with
+    /// `r = C'w`, which is zero up to rounding. The certificate holds when
+    /// `L`, less every row's share of the certificate tolerance
+    /// (`10 feas_tol (1 + |b_i|)` times `|w_i|`), still exceeds the largest
+    /// `r'x` can be: `sum_j (|r_j| + rounding_j) X_j`, with `X_j` the
+    /// larger magnitude of `x_j`'s bounds, or `1e10 (1 + max |b|)` for a
+    /// variable without both. `O(k n)` for a ray of `k` rows.
+    fn infeasibility_certified(&mut self) -> bool {
+        let tol = self.cert_tol();
+        let n = self.n;
+        let (r, rabs) = (&mut self.cert_v, &mut self.v);
+        r.iter_mut().for_each(|x| *x = 0.0);
+        rabs.iter_mut().for_each(|x| *x = 0.0);
+        let (mut lsum, mut slack, mut bmax) = (0.0f64, 0.0f64, 0.0f64);
+        for &(i, y) in &self.dual.ray {
+            let w = y * self.x_to_v[i];
+            if w == 0.0 {
+                continue;
+            }
+            let out = self.ldp_to_out[i];
+            let xinv = self.inv_norm[i] / self.x_to_v[i];
+            let b = if w > 0.0 {
+                scale_bound(self.lb_out[out], xinv)
+            } else {
+                scale_bound(self.ub_out[out], xinv)
+            };
+            if !b.is_finite() || !w.is_finite() {
+                return false;
+            }
+            lsum += w * b;
+            slack += w.abs() * tol * (1.0 + b.abs());
+            bmax = bmax.max(b.abs());
+            let row = self.xrows.row(i);
+            for j in 0..n {
+                r[j] += w * row[j];
+                rabs[j] += (w * row[j]).abs();
+            }
+        }
+        let wide = 1e10 * (1.0 + bmax);
+        let terms = self.dual.ray.len() as f64;
+        let mut sup = 0.0;
+        for j in 0..n {
+            let reach = if self.has_bounds {
+                let (lo, hi) = (self.lb_out[self.m_a + j], self.ub_out[self.m_a + j]);
+                if lo.is_finite() && hi.is_finite() {
+                    lo.abs().max(hi.abs())
+                } else {
+                    wide
+                }
+            } else {
+                wide
+            };
+            sup += (r[j].abs() + 4.0 * terms * f64::EPSILON * rabs[j]) * reach;
+        }
+        let net = lsum - slack;
+        let proven = net > 0.0 && net.is_finite() && net > sup;
+        if proven {
+            // y'M v = sum_i y_i inv_norm_i (C_i x): the weights on C's rows.
+            self.sol.certificate.clear();
+            for &(i, y) in &self.dual.ray {
+                if y != 0.0 {
+                    self.sol
+                        .certificate
+                        .push((self.ldp_to_out[i], y * self.inv_norm[i]));
+                }
+            }
+        }
+        proven
     }
 
     /// A start from phase 1 that misses the certificate (rows independent
@@ -798,62 +980,250 @@ impl QpSolver {
         })
     }
 
-    /// Solve from the feasible point `x0` and the working set `warm` (rows in
-    /// the output numbering; `x0` need not lie on them). An infeasible `x0`
-    /// is an error, never silently repaired.
+    /// Solve from the point `x0` and the working set `warm` (rows in the
+    /// output numbering, as [`Solution::active`] gives them; `x0` need not
+    /// lie on them).
+    ///
+    /// `x0` is a hint. When it satisfies every row (within the certificate's
+    /// tolerance) the primal loop starts from it ([`Start::Warm`]). When it
+    /// does not, which is the normal case in MPC where the state bounds move
+    /// with the measured state, the solve starts from the working set alone:
+    /// the dual phase 1 from the minimiser on those rows, as a dual
+    /// active-set solver warm-starts ([`Start::Repaired`]). Either way the
+    /// answer is that of [`QpSolver::solve`]. Errors only for a `x0` of the
+    /// wrong length or with a non-finite entry, and for a warm row that does
+    /// not exist; warm rows held at a bound that is now infinite are
+    /// dropped.
+    ///
+    /// ```
+    /// use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix, Start, Status};
+    ///
+    /// // min 1/2 ||x||^2 - x1 - x2  s.t.  x1 + x2 <= 1, x1 >= lo (moving)
+    /// let h = RowMatrix::from_row_major(2, 2, vec![1.0, 0.0, 0.0, 1.0]).unwrap();
+    /// let a = RowMatrix::from_row_major(2, 2, vec![1.0, 1.0, 1.0, 0.0]).unwrap();
+    /// let qp = QpProblem::new(h, vec![-1.0, -1.0])?
+    ///     .with_constraints(a, vec![f64::NEG_INFINITY, 0.0], vec![1.0, f64::INFINITY])?;
+    /// let mut solver = QpSolver::new(&qp, BackendKind::Cholesky)?;
+    /// let sol = solver.solve().clone();
+    /// assert!((sol.x[0] - 0.5).abs() < 1e-12);
+    /// // The next tick: x1 >= 0.8 makes last tick's answer infeasible.
+    /// solver.set_bounds(&[f64::NEG_INFINITY, 0.8], &[1.0, f64::INFINITY])?;
+    /// let warm: Vec<_> = sol.active.iter().map(|a| (a.row, a.side)).collect();
+    /// let next = solver.solve_warm(&sol.x, &warm)?;
+    /// assert_eq!(next.status, Status::Optimal);
+    /// assert_eq!(next.start, Start::Repaired);
+    /// assert!((next.x[0] - 0.8).abs() < 1e-12 && (next.x[1] - 0.2).abs() < 1e-12);
+    /// # Ok::<(), qp_core::QpError>(())
+    /// ```
     pub fn solve_warm(&mut self, x0: &[f64], warm: &[(usize, Side)]) -> Result<&Solution, QpError> {
         let t0 = Instant::now();
         check_len("x0", x0, self.n)?;
         check_finite("x0", x0)?;
         self.sol.phase1_iterations = 0;
+        self.sol.certificate.clear();
+        self.warm.clear();
+        for &(row, side) in warm {
+            if row >= self.m_out {
+                return Err(QpError::BadWarmStart { row });
+            }
+            let ldp = self.out_to_ldp[row];
+            // An equality is held as one whatever side is named; `Equal` on
+            // a row that is not an equality means its lower bound.
+            let side = match side {
+                _ if self.lb_out[row] == self.ub_out[row] => Side::Equal,
+                Side::Equal => Side::Lower,
+                side => side,
+            };
+            let finite = match side {
+                Side::Lower => self.lb_out[row].is_finite(),
+                Side::Upper => self.ub_out[row].is_finite(),
+                Side::Equal => self.lb_out[row].is_finite(),
+            };
+            // Zero rows are not in the LDP (their bounds are checked
+            // directly); a side whose bound the new data made infinite
+            // cannot be held.
+            if ldp != NONE && finite {
+                self.warm.push((ldp, side));
+            }
+        }
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
         // rows included.
-        let (row, rel, violation) = self.worst_row(x0);
-        if rel > self.cert_tol() {
-            return Err(QpError::InfeasibleStart { row, violation });
+        let usable = !(self.worst_row(x0).1 > self.cert_tol());
+        let mut repaired = !usable;
+        if self.reg > 0.0 {
+            // The first proximal subproblem is centred at the hint.
+            self.anchor.copy_from_slice(x0);
+            self.refresh_prox_cost();
         }
-        // v0 = L' x0; s0 = M v0 from x0 directly, within the tolerance of
-        // the bounds: held at them (the loop's own start check then passes).
-        self.start_from_x(x0);
-        self.warm.clear();
-        for &(row, side) in warm {
-            let ldp = if row < self.m_out {
-                self.out_to_ldp[row]
-            } else {
-                NONE
-            };
-            if ldp == NONE {
-                if row < self.m_out && self.zero_rows.contains(&row) {
-                    continue;
+        if usable {
+            // v0 = L' x0; s0 = M v0 from x0 directly, within the tolerance
+            // of the bounds: held at them (the loop's own start check then
+            // passes).
+            self.start_from_x(x0);
+            match self.run_main_checked() {
+                Ok(()) => {
+                    // As in `solve`: a numerical failure on a Cholesky
+                    // backend is tried once more on the Gram-Schmidt
+                    // fallback, from the same start (and the warm set of
+                    // the last attempt).
+                    if self.sol.status == Status::NumericalFailure {
+                        self.on_fallback(|s| s.run_main());
+                    }
                 }
-                return Err(QpError::BadWarmStart { row });
+                // The loop's own start test, in the LDP's units, refused
+                // what x-space accepted: start from the working set.
+                Err(_) => repaired = true,
             }
-            self.warm.push((ldp, side));
         }
-        match self.run_main_checked() {
-            Ok(()) => {}
-            Err(StartError::InfeasibleStart { row, violation }) => {
-                return Err(QpError::InfeasibleStart {
-                    row: self.ldp_to_out[row],
-                    violation: violation / self.inv_norm[row],
-                })
-            }
-            Err(StartError::BadWarmRow { row }) => {
-                return Err(QpError::BadWarmStart {
-                    row: self.ldp_to_out.get(row).copied().unwrap_or(row),
-                })
-            }
-            Err(StartError::Dimension { .. }) => unreachable!("sized at setup"),
+        if repaired {
+            self.hint.clear();
+            self.hint.extend_from_slice(&self.warm);
+            self.solve_cold_checked();
+            self.hint.clear();
         }
-        // As in `solve`: a numerical failure on a Cholesky backend is tried
-        // once more on the Gram-Schmidt fallback, from the same start (and
-        // the warm set of the last attempt).
-        if self.sol.status == Status::NumericalFailure {
-            self.on_fallback(|s| s.run_main());
-        }
+        self.sol.start = if repaired {
+            Start::Repaired
+        } else {
+            Start::Warm
+        };
+        self.prox_iterate();
         self.last_time = t0.elapsed().as_secs_f64();
         Ok(&self.sol)
+    }
+
+    /// [`QpSolver::refresh_cost`] for a new proximal centre; its `g` was
+    /// accepted, so only a centre beyond double precision can overflow:
+    /// then the solve that follows reports a numerical failure.
+    fn refresh_prox_cost(&mut self) {
+        if self.refresh_cost().is_err() {
+            self.p.iter_mut().for_each(|x| *x = f64::NAN);
+        }
+    }
+
+    /// The proximal-point outer iterations for a semidefinite or
+    /// ill-conditioned `H` (`reg > 0`; nothing otherwise). The solve just
+    /// made is the first subproblem, `min 1/2 x'(H + reg I)x + (g - reg
+    /// x_0)'x` over the rows; each next one is centred at the last answer
+    /// and warm-started from its point and working set (feasible, so the
+    /// primal loop starts at once; usually one iteration). At a subproblem's
+    /// optimum `H x + g - C'lam = reg (x_k - x)`: the KKT residual of the
+    /// QP itself is `reg ||x - x_k||`. Stops when that residual, and the
+    /// duality gap it leaves (`|x'(H x + g - C'lam)|`), are below
+    /// `feas_tol / 10` (or the rounding of `H x + g`); reports
+    /// [`Status::Unbounded`] when the steps settle on a direction along
+    /// which the objective decreases without bound
+    /// ([`QpSolver::unbounded_direction`]). The iteration limit counts the
+    /// subproblems' iterations together.
+    fn prox_iterate(&mut self) {
+        if self.reg == 0.0 {
+            return;
+        }
+        let budget = self.settings.max_iter;
+        let mut used = self.sol.iterations;
+        let phase1 = self.sol.phase1_iterations;
+        let tol = 0.1 * self.settings.feas_tol;
+        let gtop = max_abs(&self.g);
+        let mut prev_step = f64::INFINITY;
+        let mut converged = false;
+        for outer in 0..MAX_PROX {
+            if self.sol.status != Status::Optimal {
+                converged = true;
+                break;
+            }
+            let x = &self.sol.x;
+            for i in 0..self.n {
+                self.prox_d[i] = x[i] - self.anchor[i];
+            }
+            let step = max_abs(&self.prox_d);
+            let x1 = x.iter().map(|v| v.abs()).sum::<f64>();
+            let floor = 1e3 * f64::EPSILON * (gtop + self.reg * max_abs(x));
+            let residual = self.reg * step;
+            if residual <= tol + floor && residual * x1 <= tol + floor * (1.0 + x1) {
+                converged = true;
+                break;
+            }
+            if outer >= 2 && step >= 0.5 * prev_step && self.unbounded_direction() {
+                self.sol.status = Status::Unbounded;
+                self.sol.x.clear();
+                self.sol.objective = f64::NEG_INFINITY;
+                self.sol.active.clear();
+                self.sol.iterations = used;
+                self.sol.phase1_iterations = phase1;
+                return;
+            }
+            prev_step = step;
+            if budget.is_some_and(|k| used >= k) {
+                break;
+            }
+            // The next subproblem, centred at x, from x and its working set.
+            self.anchor.copy_from_slice(&self.sol.x);
+            self.refresh_prox_cost();
+            self.warm.clear();
+            for a in &self.sol.active {
+                let i = self.out_to_ldp[a.row];
+                if i != NONE {
+                    self.warm.push((i, a.side));
+                }
+            }
+            let x0 = std::mem::take(&mut self.anchor);
+            self.start_from_x(&x0);
+            self.anchor = x0;
+            self.settings.max_iter = budget.map(|k| k - used);
+            if self.run_main_checked().is_err() {
+                self.sol.status = Status::NumericalFailure;
+            } else if self.sol.status == Status::NumericalFailure {
+                self.on_fallback(|s| s.run_main());
+            }
+            self.settings.max_iter = budget;
+            used += self.sol.iterations;
+            self.sol.iterations = used;
+        }
+        self.sol.iterations = used;
+        self.sol.phase1_iterations = phase1;
+        if !converged && self.sol.status == Status::Optimal {
+            // Feasible, not yet optimal to the tolerance.
+            self.sol.status = Status::IterationLimit;
+        }
+    }
+
+    /// Whether the last proximal step `d` (in `prox_d`) shows the QP to be
+    /// unbounded below: `H d = 0` up to the rounding of the product, `g'd <
+    /// 0` and every row allows `d` (`a d <= 0` where `a x` has a finite upper
+    /// bound, `>= 0` where it has a finite lower one), those up to `1e-7`
+    /// relative. Then `f(x + t d)` falls linearly in `t` along a feasible
+    /// ray. `O(n^2 + n m)`.
+    fn unbounded_direction(&self) -> bool {
+        const REL: f64 = 1e-7;
+        let d = &self.prox_d;
+        let dn = max_abs(d);
+        if !(dn > 0.0) || !dn.is_finite() {
+            return false;
+        }
+        // `H d` must be zero up to the rounding of the product itself: an
+        // `H` with eigenvalues of 1e-11 beside 1 is positive definite, and
+        // the proximal steps along such an eigenvector only shrink slowly.
+        let htop = max_abs(self.h.as_slice());
+        let rounding = 1e2 * self.n as f64 * f64::EPSILON;
+        for i in 0..self.n {
+            if dot(self.h.row(i), d).abs() > rounding * htop * dn {
+                return false;
+            }
+        }
+        let (gd, gabs) = dot_and_abs(&self.g, d);
+        if !(gd < -REL * gabs) {
+            return false;
+        }
+        let gap = |t: f64, sabs: f64, lo: f64, hi: f64| {
+            (hi.is_finite() && t > REL * sabs) || (lo.is_finite() && t < -REL * sabs)
+        };
+        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+            let (t, sabs) = dot_and_abs(self.xrows.row(i), d);
+            if gap(t, sabs.max(1e-14 * dn), self.lb_out[r], self.ub_out[r]) {
+                return false;
+            }
+        }
+        true
     }
 
     /// Run `f` with the Gram-Schmidt fallback as the backend, if the backend
@@ -1096,13 +1466,16 @@ impl QpSolver {
             let row = self.zero_data.row(k);
             let rs = self.zero_scale[k];
             // In units of the row scaled to largest entry 1.
-            let (lo, hi, unit) = if rs > 0.0 {
-                (self.lb_out[r] / rs, self.ub_out[r] / rs, rs)
+            // A row that is exactly zero compares 0 with its bounds: judged,
+            // like the loop's own start test, on the scale `1 + |b|` (a bound
+            // of -2.8e-17 is 0 within any tolerance).
+            let (lo, hi, unit, floor) = if rs > 0.0 {
+                (self.lb_out[r] / rs, self.ub_out[r] / rs, rs, 0.0)
             } else {
-                (self.lb_out[r], self.ub_out[r], 1.0)
+                (self.lb_out[r], self.ub_out[r], 1.0, 1.0)
             };
             let (t, sabs) = dot_and_abs(row, x);
-            judge(r, t, sabs, 0.0, lo, hi, unit);
+            judge(r, t, sabs, floor, lo, hi, unit);
         }
         worst
     }
@@ -1271,6 +1644,57 @@ fn scale_bound(b: f64, inv: f64) -> f64 {
         b
     } else {
         (b * inv).clamp(-f64::MAX, f64::MAX)
+    }
+}
+
+/// The proximal regularisation relative to the largest diagonal entry of
+/// `H`: `reg = PROX_REG max_i H_ii` (see [`QpSolver`]).
+pub const PROX_REG: f64 = 1e-9;
+
+/// An eigenvalue of `H` below `-PSD_TOL max_i |lambda_i|` makes `H`
+/// indefinite ([`QpError::NotPositiveDefinite`]); above, it is rounding of a
+/// semidefinite `H`.
+const PSD_TOL: f64 = 1e-10;
+
+/// The factor the change of variable uses, and its regularisation: `H = L
+/// L'` for a positive definite `H` whose condition estimate is within
+/// [`MAX_CONDITION_ESTIMATE`] (`reg = 0`); else, for a semidefinite or
+/// ill-conditioned `H`, `H + reg I = L L'` with `reg = PROX_REG max_i H_ii`
+/// (or `PROX_REG` for `H = 0`). An `H` with a clearly negative eigenvalue
+/// is refused.
+fn factor_hessian(h: &RowMatrix) -> Result<(RowMatrix, f64), QpError> {
+    match cholesky(h) {
+        Ok(l) if condition_estimate(&l) <= MAX_CONDITION_ESTIMATE => return Ok((l, 0.0)),
+        Ok(_) => {}
+        Err(QpError::NotPositiveDefinite { pivot }) => {
+            if !semidefinite(h) {
+                return Err(QpError::NotPositiveDefinite { pivot });
+            }
+        }
+        Err(e) => return Err(e),
+    }
+    let n = h.rows();
+    let top = (0..n).fold(0.0f64, |a, i| a.max(h.row(i)[i]));
+    let reg = PROX_REG * if top > 0.0 { top } else { 1.0 };
+    let mut shifted = h.clone();
+    for i in 0..n {
+        shifted.row_mut(i)[i] += reg;
+    }
+    Ok((cholesky(&shifted)?, reg))
+}
+
+/// Whether the symmetric `h` has no eigenvalue below `-PSD_TOL` times its
+/// largest magnitude (`O(n^3)`, only for an `H` whose Cholesky factorisation
+/// failed).
+fn semidefinite(h: &RowMatrix) -> bool {
+    let n = h.rows();
+    let hm = faer::Mat::<f64>::from_fn(n, n, |i, j| h.row(i)[j]);
+    match hm.self_adjoint_eigenvalues(faer::Side::Lower) {
+        Ok(ev) => {
+            let big = ev.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            ev.iter().all(|&x| x >= -PSD_TOL * big)
+        }
+        Err(_) => false,
     }
 }
 

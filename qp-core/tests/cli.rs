@@ -897,11 +897,10 @@ fn bad_hessians_and_bounds() {
             "H",
         ),
         (
-            "H singular",
-            hand_with("H", Some(json!([[1, 1], [1, 1]]))),
+            "H indefinite by a small eigenvalue",
+            hand_with("H", Some(json!([[1, 0], [0, -1e-6]]))),
             "H",
         ),
-        ("H zero", hand_with("H", Some(json!([[0, 0], [0, 0]]))), "H"),
         (
             "H negative definite",
             hand_with("H", Some(json!([[-4, 1], [1, -2]]))),
@@ -934,7 +933,60 @@ fn bad_hessians_and_bounds() {
 }
 
 #[test]
-fn infeasible_start_points() {
+fn semidefinite_hessians_are_solved() {
+    // Singular H on the hand problem's rows: x1 + x2 = 1, 0 <= x <= 0.7.
+    // min 1/2 (x1 + x2)^2 + x1 + x2 is constant on the equality: every
+    // feasible point is optimal; the answer must be feasible and KKT.
+    for (what, h, g, obj) in [
+        ("H singular", json!([[1, 1], [1, 1]]), json!([1, 1]), 1.5),
+        (
+            "H zero (an LP)",
+            json!([[0, 0], [0, 0]]),
+            json!([1, 2]),
+            1.3,
+        ),
+        (
+            "H rank one",
+            json!([[1, 0], [0, 0]]),
+            json!([0, -1]),
+            -0.655,
+        ),
+    ] {
+        let mut p = hand_with("H", Some(h));
+        p["g"] = g;
+        for backend in BACKENDS {
+            let ans = solve(&p, &["--backend", backend]).json();
+            assert_eq!(ans["status"], "optimal", "{what} on {backend}: {ans}");
+            assert_kkt(&p, &ans, 1e-9);
+            let got = ans["objective"].as_f64().expect("objective");
+            assert!(
+                (got - obj).abs() <= 1e-9,
+                "{what} on {backend}: objective {got}, want {obj}"
+            );
+        }
+    }
+}
+
+#[test]
+fn unbounded_problems_exit_1_with_null_x() {
+    // min -x1 + 1/2 x2^2 with x1 free: unbounded; with x1 <= 3 it is not.
+    let p = json!({"H": [[0, 0], [0, 1]], "g": [-1, 0], "A": [[0, 1]], "lb": [-1], "ub": [1]});
+    for backend in BACKENDS {
+        let run = solve(&p, &["--backend", backend]);
+        assert_eq!(run.code, Some(1), "{backend}: {}", run.stderr);
+        let ans = run.json();
+        assert_eq!(ans["status"], "unbounded", "{backend}: {ans}");
+        assert!(ans["x"].is_null() && ans["objective"].is_null(), "{ans}");
+    }
+    let bounded =
+        json!({"H": [[0, 0], [0, 1]], "g": [-1, 0], "A": [[1, 0]], "lb": [null], "ub": [3]});
+    let ans = solve(&bounded, &[]).json();
+    assert_eq!(ans["status"], "optimal", "{ans}");
+    assert_kkt(&bounded, &ans, 1e-9);
+}
+
+#[test]
+fn infeasible_start_hints_are_repaired() {
     let cases: Vec<(&str, Value)> = vec![
         (
             "x0 off the equality",
@@ -944,15 +996,24 @@ fn infeasible_start_points() {
             "x0 outside the bounds",
             hand_with("x0", Some(json!([-0.5, 1.5]))),
         ),
-        (
-            "x0 of an infeasible problem",
-            json!({"H": [[1]], "g": [0], "A": [[1], [1]], "lb": [1, null], "ub": [null, 0], "x0": [0.5]}),
-        ),
     ];
     for (what, p) in cases {
         for backend in BACKENDS {
-            assert_refused(&solve(&p, &["--backend", backend]), "x0", what);
+            let run = solve(&p, &["--backend", backend]);
+            assert_eq!(run.code, Some(0), "{what} on {backend}: {}", run.stderr);
+            let ans = run.json();
+            assert_eq!(ans["status"], "optimal", "{what} on {backend}");
+            assert_kkt(&p, &ans, 1e-9);
+            let got = ans["objective"].as_f64().expect("objective");
+            assert!((got - 1.88).abs() <= 1e-12, "{what} on {backend}: {got}");
         }
+    }
+    // A hint on an infeasible problem: the verdict, exit 1.
+    let p = json!({"H": [[1]], "g": [0], "A": [[1], [1]], "lb": [1, null], "ub": [null, 0], "x0": [0.5]});
+    for backend in BACKENDS {
+        let run = solve(&p, &["--backend", backend]);
+        assert_eq!(run.code, Some(1), "{backend}: {}", run.stderr);
+        assert_eq!(run.json()["status"], "infeasible");
     }
     // A feasible x0 is accepted.
     let ans = solve(&hand_with("x0", Some(json!([0.5, 0.5]))), &[]).json();

@@ -10,7 +10,7 @@ use common::{
     assert_feasible_not_better, assert_kkt, clarabel_solve, identity, mat, mul, normal, obj_tol,
     random_feasible, random_matrix, rng, spd, GenOptions, BACKENDS,
 };
-use qp_core::{Mode, QpError, QpProblem, QpSolver, RowMatrix, Settings, Side, Status};
+use qp_core::{Mode, QpProblem, QpSolver, RowMatrix, Settings, Side, Start, Status};
 
 const KKT_TOL: f64 = 1e-7;
 const OBJ_REL: f64 = 1e-6;
@@ -175,10 +175,11 @@ fn zero_rows_feasible_and_infeasible() {
                 kind.name()
             );
             assert!(sol.x.is_empty());
-            match s.solve_warm(&[0.0, 0.0], &[]) {
-                Err(QpError::InfeasibleStart { row, .. }) => assert_eq!(row, 0),
-                other => panic!("zero row [{lo}, {hi}]: {other:?}"),
-            }
+            // The hint violates the zero row: repaired, and the verdict is
+            // that of the cold solve.
+            let sol = s.solve_warm(&[0.0, 0.0], &[]).unwrap();
+            assert_eq!(sol.status, Status::Infeasible, "zero row [{lo}, {hi}]");
+            assert_eq!(sol.start, Start::Repaired);
         }
     }
     // An all-zero A.

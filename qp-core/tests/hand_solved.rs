@@ -5,7 +5,7 @@ mod common;
 
 use approx::assert_abs_diff_eq;
 use common::{assert_kkt, identity, mat, max_violation, BACKENDS};
-use qp_core::{Mode, QpError, QpProblem, QpSolver, Settings, Side, Solution, Status};
+use qp_core::{Mode, QpProblem, QpSolver, Settings, Side, Solution, Start, Status};
 
 /// The expected answer of a hand-solved problem.
 struct Expected<'a> {
@@ -152,20 +152,35 @@ fn issue_problem_warm_start_off_the_warm_rows() {
 }
 
 #[test]
-fn infeasible_start_is_an_error() {
+fn infeasible_start_is_repaired() {
     let qp = issue_problem();
     for kind in BACKENDS {
         let mut s = QpSolver::new(&qp, kind).unwrap();
-        // Violates the equality.
-        match s.solve_warm(&[0.1, 0.1], &[]) {
-            Err(QpError::InfeasibleStart { row, .. }) => assert_eq!(row, 0),
-            other => panic!("{}: expected InfeasibleStart, got {other:?}", kind.name()),
+        let cold = s.solve().clone();
+        assert_eq!(cold.status, Status::Optimal);
+        // Violates the equality; violates the upper bound of x1 (row 1),
+        // with and without the optimal working set.
+        for (x0, warm) in [
+            (vec![0.1, 0.1], vec![]),
+            (vec![0.9, 0.1], vec![]),
+            (vec![0.9, 0.1], cold.warm_start_set(1e-9)),
+        ] {
+            let sol = s.solve_warm(&x0, &warm).unwrap();
+            assert_eq!(sol.status, Status::Optimal, "{}: {x0:?}", kind.name());
+            assert_eq!(sol.start, Start::Repaired, "{}: {x0:?}", kind.name());
+            for (a, b) in sol.x.iter().zip(&cold.x) {
+                assert!(
+                    (a - b).abs() <= 1e-12,
+                    "{}: {x0:?}: {:?}",
+                    kind.name(),
+                    sol.x
+                );
+            }
+            assert!((sol.objective - cold.objective).abs() <= 1e-12);
         }
-        // Violates the upper bound of x1 (row 1).
-        match s.solve_warm(&[0.9, 0.1], &[]) {
-            Err(QpError::InfeasibleStart { row, .. }) => assert_eq!(row, 1),
-            other => panic!("{}: expected InfeasibleStart, got {other:?}", kind.name()),
-        }
+        // A feasible point is used as it is.
+        let sol = s.solve_warm(&cold.x, &cold.warm_start_set(1e-9)).unwrap();
+        assert_eq!(sol.start, Start::Warm);
     }
 }
 

@@ -10,7 +10,7 @@
 
 use qp_core::active_set::{Ldp, Settings, Workspace};
 use qp_core::backend::{GramCholesky, PrecomputedGram, RangeSpace};
-use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Side, Status};
+use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Side, Start, Status};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -216,11 +216,17 @@ fn check_solver(kind: BackendKind, mode: Mode) {
     assert_eq!(count, 0, "{kind:?} {mode:?}: limited solve allocated");
     solver.settings.max_iter = None;
 
-    // An infeasible start is refused (typed error), also without allocating.
+    // An infeasible start is repaired (the dual phase 1 from the working
+    // set), also without allocating.
     let bad = vec![10.0; n];
-    let (res, count) = count_allocs(|| solver.solve_warm(&bad, &[]).map(|s| s.status));
-    assert!(res.is_err(), "{kind:?} {mode:?}: infeasible x0 accepted");
-    assert_eq!(count, 0, "{kind:?} {mode:?}: refusing x0 allocated");
+    let warm: Vec<(usize, Side)> = first.active.iter().map(|a| (a.row, a.side)).collect();
+    let (res, count) = count_allocs(|| solver.solve_warm(&bad, &warm).map(|s| (s.status, s.start)));
+    assert_eq!(
+        res,
+        Ok((Status::Optimal, Start::Repaired)),
+        "{kind:?} {mode:?}: infeasible x0"
+    );
+    assert_eq!(count, 0, "{kind:?} {mode:?}: repairing x0 allocated");
 }
 
 #[test]

@@ -1,12 +1,13 @@
-//! The limits of double precision: an `H` too ill-conditioned is refused
-//! with a typed error, a feasible start is judged in x-space (rows of
-//! subnormal entries included), and an answer that fails the end-of-solve
-//! certificate is reported as a numerical failure, not as an answer.
+//! The limits of double precision: an `H` too ill-conditioned for the change
+//! of variable is solved by proximal-point iterations, a start is judged in
+//! x-space (rows of subnormal entries included), and an answer that fails
+//! the end-of-solve certificate is reported as a numerical failure, not as
+//! an answer.
 
 mod common;
 
 use common::BACKENDS;
-use qp_core::{QpError, QpProblem, QpSolver, RowMatrix, Status, MAX_CONDITION_ESTIMATE};
+use qp_core::{QpProblem, QpSolver, RowMatrix, Start, Status, MAX_CONDITION_ESTIMATE};
 
 fn mat(r: usize, c: usize, v: &[f64]) -> RowMatrix {
     RowMatrix::from_row_major(r, c, v.to_vec()).unwrap()
@@ -22,21 +23,20 @@ fn diag_qp(d: &[f64]) -> QpProblem {
 }
 
 #[test]
-fn ill_conditioned_h_is_refused_with_its_estimate() {
-    // Pivots 1 and 1e-5: squared ratio 1e11, above the limit.
+fn ill_conditioned_h_is_solved_by_proximal_iterations() {
+    // Squared pivot ratio 1e11, above the limit: x = (-1, -1e11), to the
+    // KKT residual |1e-11 x2 + 1| of the tolerance.
     let qp = diag_qp(&[1.0, 1e-11]);
     for kind in BACKENDS {
-        match QpSolver::new(&qp, kind) {
-            Err(QpError::IllConditioned { estimate }) => {
-                assert!(
-                    (estimate / 1e11 - 1.0).abs() < 1e-9,
-                    "{kind:?}: {estimate:e}"
-                );
-                let msg = QpError::IllConditioned { estimate }.to_string();
-                assert!(msg.starts_with("H: ") && !msg.contains('\n'), "{msg}");
-            }
-            other => panic!("{kind:?}: {other:?}"),
-        }
+        let mut s = QpSolver::new(&qp, kind).unwrap();
+        let sol = s.solve();
+        assert_eq!(sol.status, Status::Optimal, "{kind:?}: {sol:?}");
+        assert!((sol.x[0] + 1.0).abs() < 1e-12, "{kind:?}: {:?}", sol.x);
+        assert!(
+            (sol.x[1] * 1e-11 + 1.0).abs() < 1e-9,
+            "{kind:?}: {:?}",
+            sol.x
+        );
     }
     // 1e8 (what the issue asks for) and just below the limit solve.
     for d in [1e-8, 2.0 / MAX_CONDITION_ESTIMATE] {
@@ -72,13 +72,11 @@ fn a_feasible_start_on_a_subnormal_row_is_accepted() {
         let sol = s.solve_warm(&[1.5e308], &[]).unwrap();
         assert_eq!(sol.status, Status::NumericalFailure, "{kind:?}: {sol:?}");
         assert!(sol.x.is_empty() && sol.objective.is_nan() && sol.active.is_empty());
-        // Infeasible (a x0 = 0.005 < 0.01): refused, naming the row.
-        match s.solve_warm(&[5e307], &[]) {
-            Err(QpError::InfeasibleStart { row: 0, violation }) => {
-                assert!((violation - 0.005).abs() < 1e-12, "{violation:e}")
-            }
-            other => panic!("{kind:?}: {other:?}"),
-        }
+        // Infeasible (a x0 = 0.005 < 0.01): repaired, which is the cold
+        // solve, and that meets the same certificate.
+        let sol = s.solve_warm(&[5e307], &[]).unwrap();
+        assert_eq!(sol.start, Start::Repaired, "{kind:?}");
+        assert_eq!(sol.status, Status::NumericalFailure, "{kind:?}: {sol:?}");
     }
 }
 

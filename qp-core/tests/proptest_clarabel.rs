@@ -355,3 +355,64 @@ fn kkt_checker_catches_wrong_answers() {
     sol.x[0] -= 0.2;
     assert!(kkt(&qp, &sol).primal > 0.01);
 }
+
+/// Cases on which the first reference stopped short and the second one
+/// decided (counted and printed, never skipped).
+static SECOND_REFERENCE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// A semidefinite QP from a case: the rows of [`Case::problem`], `H = B B'`
+/// with `B` of `n x r` for a rank `r < n` drawn from the case (`H = 0`, an
+/// LP, for `r = 0`), a random `g`, and a finite box around the feasible
+/// point, so that the QP is bounded.
+fn semidefinite_problem(c: &Case) -> QpProblem {
+    use rand::Rng;
+    let (qp, x_feas) = c.problem();
+    let n = qp.n();
+    let mut r = rng(c.seed ^ 0x5eed_0001);
+    let rank = c.flags as usize % n;
+    let b: Vec<f64> = (0..n * rank).map(|_| common::normal(&mut r)).collect();
+    let mut h = qp_core::RowMatrix::zeros(n, n);
+    for i in 0..n {
+        for j in 0..n {
+            h.row_mut(i)[j] = (0..rank).map(|k| b[i * rank + k] * b[j * rank + k]).sum();
+        }
+    }
+    let g: Vec<f64> = (0..n).map(|_| common::normal(&mut r)).collect();
+    let lo: Vec<f64> = x_feas.iter().map(|x| x - r.gen_range(0.5..1.5)).collect();
+    let hi: Vec<f64> = x_feas.iter().map(|x| x + r.gen_range(0.5..1.5)).collect();
+    QpProblem::new(h, g)
+        .unwrap()
+        .with_constraints(qp.a().clone(), qp.lb().to_vec(), qp.ub().to_vec())
+        .unwrap()
+        .with_bounds(Some(lo), Some(hi))
+        .unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, ..config(0x51ed_0007) })]
+
+    /// Semidefinite `H` (proximal-point outer iterations): every backend's
+    /// answer is a KKT point of the QP itself with clarabel's objective.
+    #[test]
+    fn semidefinite_h_is_kkt_and_matches_clarabel(c in case()) {
+        let qp = semidefinite_problem(&c);
+        let mut reference = clarabel_solve(&qp);
+        if !reference.solved() {
+            let count = SECOND_REFERENCE.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            eprintln!("clarabel {:?} on {c:?}: second reference (case {count})", reference.status);
+            reference = common::clarabel_solve_second(&qp);
+        }
+        prop_assert!(reference.solved(), "both references failed on {:?}: {:?}", c, reference.status);
+        for kind in BACKENDS {
+            let sol = QpSolver::new(&qp, kind).unwrap().solve().clone();
+            let what = format!("{c:?} / {}", kind.name());
+            prop_assert_eq!(sol.status, Status::Optimal, "{}: {:?}", what, sol);
+            assert_kkt(&qp, &sol, KKT_TOL, &what);
+            prop_assert!(
+                (sol.objective - reference.objective).abs()
+                    <= obj_tol(reference.objective, OBJ_REL),
+                "{}: objective {} vs clarabel {}", what, sol.objective, reference.objective
+            );
+        }
+    }
+}

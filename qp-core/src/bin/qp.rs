@@ -1,17 +1,21 @@
 //! `qp`: solve a dense convex QP given as a JSON file.
 //!
-//! The file format, the output and the exit statuses are the contract of
-//! `problem-format.md`:
+//! The file format ([`qp_core::format`]), the output and the exit statuses
+//! are a contract that other tools rely on:
 //!
 //! * exit 0: `optimal` or `iteration_limit`, the answer as one JSON object on
 //!   stdout;
-//! * exit 1: `infeasible`, the JSON still printed;
+//! * exit 1: `infeasible` or `unbounded`, the JSON still printed (`x` and
+//!   `objective` null);
 //! * exit 2: anything invalid (file, JSON, data, options): one line on stderr
 //!   starting with `qp: error: ` and naming the field, nothing on stdout.
-//!   Among the data refused: an `H` too ill-conditioned for double precision
-//!   (`H: too ill-conditioned ...`, see [`qp_core::MAX_CONDITION_ESTIMATE`]);
-//!   and a solve whose answer fails the solver's end-of-solve certificate
-//!   (`numerical failure: ...`, [`Status::NumericalFailure`]) exits 2 too.
+//!   Among the data refused: an `H` that is not symmetric or has a clearly
+//!   negative eigenvalue (a semidefinite `H` is solved); and a solve whose
+//!   answer fails the solver's end-of-solve certificate (`numerical
+//!   failure: ...`, [`Status::NumericalFailure`]) exits 2 too.
+//!
+//! `x0`, when given, is a hint: the solve starts from it when it satisfies
+//! every row, and repairs it (a start from the rows alone) when it does not.
 //!
 //! The file is read and checked by [`qp_core::format`] (shared with the
 //! fuzz target), so that each problem gets its own message naming the field. Nothing is printed on
@@ -31,14 +35,14 @@ use std::time::Instant;
 
 const FORMAT_HELP: &str = "\
 Problem file (JSON object):
-  H     [[...], ...]   n x n, symmetric positive definite (required)
+  H     [[...], ...]   n x n, symmetric positive semidefinite (required)
   g     [...]          n (required)
   A     [[...], ...]   m x n, optional
   lb    [number|null]  m, null = -infinity (required with A)
   ub    [number|null]  m, null = +infinity (required with A)
   x_lb  [number|null]  n, optional simple bounds on x
   x_ub  [number|null]  n, optional
-  x0    [...]          n, optional feasible start (else phase 1 finds one)
+  x0    [...]          n, optional start hint (repaired if it violates a row)
   name  string         optional
 Solves min 1/2 x'Hx + g'x s.t. lb <= A x <= ub, x_lb <= x <= x_ub.
 lb_i == ub_i is an equality; a bound of magnitude >= 1e20 is infinite.
@@ -46,15 +50,23 @@ A top-level null for an optional field counts as absent; unknown fields are
 ignored.
 
 Output (one JSON object on stdout):
-  {\"status\": \"optimal\"|\"iteration_limit\"|\"infeasible\", \"x\": [...]|null,
-   \"objective\": number|null, \"iterations\": k,
-   \"active\": [{\"row\": i, \"side\": \"lower\"|\"upper\"|\"equal\", \"multiplier\": l}],
-   \"solve_time_s\": t}
+  status             \"optimal\" | \"iteration_limit\" | \"infeasible\" | \"unbounded\"
+  x                  [...], the point (feasible unless infeasible/unbounded: null)
+  objective          1/2 x'Hx + g'x of x (null when infeasible or unbounded)
+  iterations         iterations of the primal active-set method
+  phase1_iterations  iterations spent finding a feasible start (not in
+                     iterations)
+  active             [{\"row\": i, \"side\": \"lower\"|\"upper\"|\"equal\",
+                       \"multiplier\": l}], the working set
+  solve_time_s       wall time of setup and solve, in seconds
 Rows are numbered rows of A first, then row m + j for the bound on x_j;
-H x + g = sum_i multiplier_i a_i over the listed rows.
+H x + g = sum_i multiplier_i a_i over the listed rows (lower side >= 0,
+upper <= 0, equal either sign). A semidefinite H whose objective has no
+lower bound on the feasible set gives \"unbounded\".
 
-Exit status: 0 optimal or iteration_limit, 1 infeasible (JSON still
-printed), 2 invalid input or options (one line on stderr, nothing on stdout).";
+Exit status: 0 optimal or iteration_limit, 1 infeasible or unbounded (JSON
+still printed), 2 invalid input or options (one line on stderr, nothing on
+stdout).";
 
 /// Solve dense convex QPs with a primal active-set method.
 #[derive(Parser, Debug)]
@@ -351,7 +363,7 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
                 .to_string(),
         );
     }
-    let infeasible = sol.status == Status::Infeasible;
+    let infeasible = matches!(sol.status, Status::Infeasible | Status::Unbounded);
     let output = if infeasible {
         Output {
             status: sol.status.as_str(),

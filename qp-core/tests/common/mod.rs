@@ -375,6 +375,42 @@ enum Placed {
 /// stacked as `A x + s = b` with a zero cone for the equalities and the
 /// nonnegative orthant for `c x <= ub` and `-c x <= -lb`.
 pub fn clarabel_solve(qp: &QpProblem) -> Reference {
+    clarabel_solve_with(
+        qp,
+        DefaultSettings {
+            verbose: false,
+            max_iter: 400,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            tol_feas: 1e-10,
+            tol_ktratio: 1e-8,
+            presolve_enable: false,
+            ..DefaultSettings::default()
+        },
+    )
+}
+
+/// The second reference, for a QP on which [`clarabel_solve`] stops short
+/// (`InsufficientProgress` on small semidefinite problems): clarabel again
+/// without equilibration, with more iterations and tolerances of `1e-9`.
+pub fn clarabel_solve_second(qp: &QpProblem) -> Reference {
+    clarabel_solve_with(
+        qp,
+        DefaultSettings {
+            verbose: false,
+            max_iter: 2000,
+            tol_gap_abs: 1e-9,
+            tol_gap_rel: 1e-9,
+            tol_feas: 1e-9,
+            equilibrate_enable: false,
+            presolve_enable: false,
+            ..DefaultSettings::default()
+        },
+    )
+}
+
+/// [`clarabel_solve`] with the given settings.
+pub fn clarabel_solve_with(qp: &QpProblem, settings: DefaultSettings<f64>) -> Reference {
     let n = qp.n();
     let rows = rows_of(qp);
     // P: upper triangle, column by column.
@@ -437,16 +473,6 @@ pub fn clarabel_solve(qp: &QpProblem) -> Reference {
     if ms > n_eq {
         cones.push(NonnegativeConeT(ms - n_eq));
     }
-    let settings = DefaultSettings {
-        verbose: false,
-        max_iter: 400,
-        tol_gap_abs: 1e-10,
-        tol_gap_rel: 1e-10,
-        tol_feas: 1e-10,
-        tol_ktratio: 1e-8,
-        presolve_enable: false,
-        ..DefaultSettings::default()
-    };
     let mut solver =
         DefaultSolver::new(&p, qp.g(), &a, &b, &cones, settings).expect("clarabel setup");
     solver.solve();
