@@ -1,8 +1,9 @@
 //! Time of an infeasibility verdict: seeded random dense QPs (`H = B B' + I`,
 //! rows in bands around a random point) made infeasible by one row, a copy
 //! of the first shifted out of its band; best of 30 cold solves per backend.
-//! A verdict runs the dual phase 1, then the elastic one on Cholesky, then
-//! its Gram-Schmidt confirmation.
+//! A verdict is the dual phase 1's, confirmed by its Farkas certificate (the
+//! elastic phase 1 runs only when the certificate fails; the line says
+//! which).
 //!
 //! `cargo run --release -p qp-core --example infeasible_timing`
 use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix, Status};
@@ -73,10 +74,15 @@ fn main() {
                 best = best.min(t0.elapsed().as_secs_f64());
             }
             println!(
-                "n {n} m {m} {:?}: {st:?} best {:.1} us, phase1 its {}",
+                "n {n} m {m} {:?}: {st:?} best {:.1} us, phase1 its {}, {}",
                 kind,
                 best * 1e6,
-                s.solution().phase1_iterations
+                s.solution().phase1_iterations,
+                if s.solution().certificate.is_empty() {
+                    "elastic verdict"
+                } else {
+                    "Farkas certificate"
+                }
             );
         }
     }
