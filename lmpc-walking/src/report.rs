@@ -251,6 +251,50 @@ pub fn write_timings(path: &Path, runs: &[VariantRun]) -> std::io::Result<()> {
     f.flush()
 }
 
+/// Write `trace.csv`: per variant and tick, what the solver did, to the
+/// last bit (iterations, the final working set as `row` and side `l`/`u`/`e`, the applied
+/// jerk as shortest round-trip decimals), for comparing two builds tick by
+/// tick. No timings.
+pub fn write_trace(path: &Path, runs: &[VariantRun]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        f,
+        "variant,tick,iterations,active,jerk_x,jerk_y,working_set"
+    )?;
+    for run in runs {
+        for (i, r) in run.records.iter().enumerate() {
+            let ws: Vec<String> = run
+                .working_sets
+                .get(i)
+                .map(|w| {
+                    w.iter()
+                        .map(|(row, side)| {
+                            let s = match side {
+                                qp_core::active_set::Side::Lower => "l",
+                                qp_core::active_set::Side::Upper => "u",
+                                qp_core::active_set::Side::Equal => "e",
+                            };
+                            format!("{row}{s}")
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            writeln!(
+                f,
+                "{},{},{},{},{:?},{:?},{}",
+                run.variant.name(),
+                r.tick,
+                r.iterations,
+                r.active,
+                r.jerk[0],
+                r.jerk[1],
+                ws.join(" ")
+            )?;
+        }
+    }
+    f.flush()
+}
+
 /// `trajectory.csv`: one line per variant and tick, the state after the tick.
 pub fn write_trajectory(path: &Path, runs: &[VariantRun], period: f64) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);

@@ -213,6 +213,10 @@ pub struct VariantRun {
     pub fell_at: Option<f64>,
     /// A solver error that stopped the run, if any.
     pub error: Option<String>,
+    /// Per record, the solver's final working set (rows and sides; empty
+    /// for clarabel, which has none): the trace `simulate` writes to
+    /// `trace.csv`.
+    pub working_sets: Vec<Vec<(usize, qp_core::active_set::Side)>>,
 }
 
 /// A dumped QP with its warm-start information.
@@ -284,6 +288,18 @@ impl Solver {
             Solver::GramSchmidt(s) => out.copy_from_slice(s.jerks()),
             Solver::Clarabel(s) => out.copy_from_slice(s.jerks()),
         }
+    }
+
+    /// Final working set of the last solve (empty for clarabel).
+    fn working_set(&self, out: &mut Vec<(usize, qp_core::active_set::Side)>) {
+        out.clear();
+        let active = match self {
+            Solver::Structured(s) => s.active(),
+            Solver::Cholesky(s) => s.active(),
+            Solver::GramSchmidt(s) => s.active(),
+            Solver::Clarabel(_) => &[],
+        };
+        out.extend(active.iter().map(|a| (a.row, a.side)));
     }
 
     fn horizon(&mut self) -> &Horizon {
@@ -359,6 +375,7 @@ pub fn run_variant(
     let mut error = None;
     let period = lipm.period;
     let mut pushes_done = vec![false; scn.pushes.len()];
+    let mut working_sets = Vec::with_capacity(ticks);
 
     for tick in 0..ticks {
         let t = tick as f64 * period;
@@ -398,6 +415,9 @@ pub fn run_variant(
 
         // Untimed diagnostics: the answer's whole trajectory, the exact
         // solution of the same QP, sub-optimality.
+        let mut ws = Vec::new();
+        solver.working_set(&mut ws);
+        working_sets.push(ws);
         solver.jerks(n, &mut u);
         let hz = solver.horizon();
         for ax in 0..2 {
@@ -477,6 +497,7 @@ pub fn run_variant(
             records,
             fell_at,
             error,
+            working_sets,
         },
         dumps,
     )

@@ -227,6 +227,7 @@ pub fn simulate(scn: &Scenario, config: &SimulateConfig) -> Result<String, Strin
     let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
     std::fs::write(out.join("summary.json"), json + "\n").map_err(io)?;
     report::write_timings(&out.join("timings.csv"), &result.runs).map_err(io)?;
+    report::write_trace(&out.join("trace.csv"), &result.runs).map_err(io)?;
     report::write_trajectory(&out.join("trajectory.csv"), &result.runs, scn.lipm.period)
         .map_err(io)?;
     if config.plots {

@@ -85,6 +85,15 @@ fn simulate_writes_summary_csv_plots_and_dumps() {
     assert_eq!(timings.lines().count(), 1 + 4 * 50);
     let traj = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     assert_eq!(traj.lines().count(), 1 + 4 * 50);
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    assert!(trace.starts_with("variant,tick,iterations,active,jerk_x,jerk_y,working_set"));
+    assert_eq!(trace.lines().count(), 1 + 4 * 50);
+    // Every active-set variant's working set has as many rows as it reports.
+    for line in trace.lines().skip(1).filter(|l| !l.starts_with("clarabel")) {
+        let f: Vec<&str> = line.split(',').collect();
+        let rows = f[6].split_whitespace().count();
+        assert_eq!(rows.to_string(), f[3], "{line}");
+    }
     for f in ["fig1_time.svg", "fig2_active.svg", "top_view.svg"] {
         let svg = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(svg.contains("<svg") && svg.contains("<polyline"), "{f}");
