@@ -8,7 +8,7 @@
 //! carry over from call to call as in `simulate`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use lmpc_walking::sim::{Scenario, Variant};
+use lmpc_walking::closed_loop::{Scenario, Variant};
 use qp_benches::walking::{scaling_scenario, Preview, ScalingSolver, WalkLoop, SCALING_HORIZONS};
 use std::hint::black_box;
 use std::time::Duration;

@@ -4,18 +4,20 @@
 //! preview at every N (`T = 1.5 s / N`, what `simulate --horizon N` runs),
 //! and `T = 20 ms` at every N (the preview grows with N).
 //!
-//! A [`WalkLoop`] is one variant's closed loop exactly as `simulate` runs it
-//! (`lmpc_walking::sim::run_variant`): per tick, the scenario's pushes, one
-//! solve from the current state (the timed online work, state in, first jerk
-//! out), then the LIPM stepped with the first jerk. The untimed diagnostics
-//! of `simulate` (exact reference solve, sub-optimality) are left out; the
-//! closed-loop ZMP is checked against the support after every tick.
+//! A [`WalkLoop`] is one variant's closed loop run by the stepper `simulate`
+//! runs (`lmpc_walking::closed_loop::ClosedLoop`): per tick, the scenario's
+//! pushes, one solve from the current state (the timed online work, state
+//! in, first jerk out), then the LIPM stepped with the first jerk. The
+//! untimed diagnostics of `simulate` (exact reference solve,
+//! sub-optimality) are left out; the closed-loop ZMP is checked against the
+//! support after every tick, and the loop starts over after its last tick.
 
 use lmpc_walking::cache::{MpcCache, State};
-use lmpc_walking::dense::CholeskyMpc;
+use lmpc_walking::closed_loop::{cache_for, ClosedLoop, Scenario, Variant};
+use lmpc_walking::dense_mpc::CholeskyMpc;
 use lmpc_walking::plan::PlanTable;
-use lmpc_walking::sim::{cache_for, Scenario, Variant};
-use lmpc_walking::structured::{SolveOptions, Start, StructuredMpc, TickOutput};
+use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::{SolveOptions, Start, TickOutput, TickSolver};
 use qp_core::Mode;
 use std::sync::Arc;
 use std::time::Instant;
@@ -86,7 +88,7 @@ impl ScalingSolver {
 }
 
 /// A per-tick solver of any variant: the one `simulate` runs.
-pub use lmpc_walking::sim::Solver as WalkSolver;
+pub type WalkSolver = Box<dyn TickSolver>;
 
 /// The solver of a scaling row.
 pub fn for_scaling(which: ScalingSolver, cache: &Arc<MpcCache>) -> WalkSolver {
@@ -98,14 +100,12 @@ pub fn for_scaling(which: ScalingSolver, cache: &Arc<MpcCache>) -> WalkSolver {
     let cache = cache.clone();
     match which {
         ScalingSolver::StructuredWarmExact => {
-            WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Warm)))
+            Box::new(StructuredMpc::new(cache, exact(Start::Warm)))
         }
         ScalingSolver::StructuredColdExact => {
-            WalkSolver::Structured(StructuredMpc::new(cache, exact(Start::Cold)))
+            Box::new(StructuredMpc::new(cache, exact(Start::Cold)))
         }
-        ScalingSolver::CholeskyColdExact => {
-            WalkSolver::Cholesky(CholeskyMpc::new(cache, exact(Start::Cold)))
-        }
+        ScalingSolver::CholeskyColdExact => Box::new(CholeskyMpc::new(cache, exact(Start::Cold))),
     }
 }
 
@@ -115,22 +115,15 @@ pub struct WalkLoop {
     pub scn: Scenario,
     cache: Arc<MpcCache>,
     table: PlanTable,
-    solver: WalkSolver,
+    lp: ClosedLoop,
     fresh: WalkSolver,
-    state: State,
-    tick: usize,
-    pushes_done: Vec<bool>,
     /// Largest closed-loop ZMP violation seen, m.
     pub zmp_violation: f64,
     /// First time the capture point left the support by more than the
     /// scenario's fall margin (`simulate` stops a variant there; this loop
     /// carries on), s.
     pub fell_at: Option<f64>,
-    /// Each tick's QP is solved this many times, `repeats - 1` of them on
-    /// clones of the solver (made outside the timed region) and the last on
-    /// the loop's own solver; the fastest time is reported (as
-    /// `simulate --repeat`). 1 (the default) = single shot.
-    pub repeats: usize,
+    repeats: usize,
 }
 
 /// What one tick did.
@@ -153,29 +146,35 @@ impl WalkLoop {
         let table = scn.table();
         let solver = make(&cache);
         WalkLoop {
-            pushes_done: vec![false; scn.pushes.len()],
-            fresh: solver.clone(),
-            solver,
+            lp: ClosedLoop::new(solver.clone(), &scn, 1),
+            fresh: solver,
             cache,
             table,
             scn,
-            state: [[0.0; 3]; 2],
-            tick: 0,
             zmp_violation: 0.0,
             fell_at: None,
             repeats: 1,
         }
     }
 
+    /// Each tick's QP is solved this many times, `repeats - 1` of them on
+    /// clones of the solver (made outside the timed region) and the last on
+    /// the loop's own solver; the fastest time is reported (as
+    /// `simulate --repeat`). 1 (the default) = single shot.
+    pub fn repeats(&self) -> usize {
+        self.repeats
+    }
+
     /// The same loop, each QP timed as the best of `repeats` solves.
     pub fn with_repeats(mut self, repeats: usize) -> WalkLoop {
         self.repeats = repeats.max(1);
+        self.lp = ClosedLoop::new(self.fresh.clone(), &self.scn, self.repeats);
         self
     }
 
     /// The loop of a `simulate` variant.
     pub fn variant(scn: Scenario, variant: Variant) -> WalkLoop {
-        WalkLoop::new(scn, |c| WalkSolver::new(variant, c))
+        WalkLoop::new(scn, |c| variant.solver(c))
     }
 
     /// The loop of a scaling solver.
@@ -195,76 +194,41 @@ impl WalkLoop {
 
     /// Back to tick 0, initial state, a fresh solver (no warm start).
     pub fn restart(&mut self) {
-        self.solver = self.fresh.clone();
-        self.state = [[0.0; 3]; 2];
-        self.tick = 0;
-        self.pushes_done.iter_mut().for_each(|d| *d = false);
+        self.lp.restart(self.fresh.clone());
     }
 
     /// Run the next tick (restarting after the last one): pushes, the timed
     /// solve, then the LIPM step with the first jerk. Panics on a solver
     /// error or a closed-loop ZMP outside the support by more than 1e-9 m.
     pub fn step(&mut self) -> TickSample {
-        if self.tick >= self.ticks() {
+        if self.lp.tick() >= self.ticks() {
             self.restart();
         }
-        let tick = self.tick;
-        let period = self.cache.lipm.period;
-        let t = tick as f64 * period;
-        for (p, done) in self.scn.pushes.iter().zip(self.pushes_done.iter_mut()) {
-            if !*done && t + 1e-9 >= p.time {
-                self.state[0][1] += p.dv[0];
-                self.state[1][1] += p.dv[1];
-                *done = true;
-            }
-        }
-        let state = self.state;
-        let mut best = f64::INFINITY;
-        for _ in 1..self.repeats {
-            let mut trial = self.solver.clone();
-            let started = Instant::now();
-            let out = trial.solve(&self.table, tick, &state);
-            best = best.min(started.elapsed().as_secs_f64());
-            std::hint::black_box(&out);
-        }
-        let started = Instant::now();
-        let out = self.solver.solve(&self.table, tick, &state);
-        let seconds = best.min(started.elapsed().as_secs_f64());
-        let out = out.unwrap_or_else(|e| panic!("tick {tick}: {e}"));
-        let lipm = self.cache.lipm;
-        for ax in 0..2 {
-            self.state[ax] = lipm.step(&self.state[ax], out.jerk[ax]);
-        }
-        let zmp = [lipm.zmp(&self.state[0]), lipm.zmp(&self.state[1])];
-        let v = self.table.rows_at(tick + 1).violation(zmp);
+        let s = self.lp.step(&self.table).unwrap_or_else(|e| panic!("{e}"));
+        let (tick, v) = (s.tick, s.zmp_violation);
         assert!(
             v <= 1e-9,
             "tick {tick}: closed-loop ZMP outside the support by {v:e}"
         );
         self.zmp_violation = self.zmp_violation.max(v);
-        let cp = [
-            lipm.capture_point(&self.state[0]),
-            lipm.capture_point(&self.state[1]),
-        ];
-        let margin = self.table.support_at_sample(tick + 1).distance_outside(cp);
-        if self.fell_at.is_none() && margin > self.scn.fall_margin {
-            self.fell_at = Some(t + period);
+        if self.fell_at.is_none() && s.capture_margin > self.scn.fall_margin {
+            self.fell_at = Some(s.t + self.scn.lipm.period);
         }
-        self.tick += 1;
         TickSample {
             tick,
-            seconds,
-            out,
-            state,
+            seconds: s.seconds,
+            out: s.out,
+            state: s.from,
         }
     }
 
     /// Solve tick `tick` from `state` with this loop's solver, timed,
-    /// without touching the loop (for clarabel on a subset of another
+    /// without advancing the loop (for clarabel on a subset of another
     /// loop's QPs).
     pub fn solve_at(&mut self, tick: usize, state: &State) -> (f64, TickOutput) {
+        let solver = self.lp.solver_mut();
         let started = Instant::now();
-        let out = self.solver.solve(&self.table, tick, state);
+        let out = solver.solve(&self.table, tick, state);
         let seconds = started.elapsed().as_secs_f64();
         (seconds, out.unwrap_or_else(|e| panic!("tick {tick}: {e}")))
     }
@@ -378,7 +342,7 @@ pub fn scaling_scenario(n: usize, preview: Preview, duration: f64) -> Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lmpc_walking::sim::{run_variant, Timing};
+    use lmpc_walking::closed_loop::{run_variant, Timing};
 
     #[test]
     fn loglog_slope_recovers_exponents() {
@@ -486,7 +450,7 @@ mod tests {
         for which in ScalingSolver::ALL {
             let mut one = WalkLoop::scaling(scn.clone(), which);
             let mut three = WalkLoop::scaling(scn.clone(), which).with_repeats(3);
-            assert_eq!(three.repeats, 3);
+            assert_eq!(three.repeats(), 3);
             for _ in 0..one.ticks() {
                 let (a, b) = (one.step(), three.step());
                 assert_eq!(a.tick, b.tick);

@@ -26,12 +26,12 @@
 
 use crate::Bytes;
 use lmpc_walking::cache::{CacheError, MpcCache, State, Weights};
-use lmpc_walking::dense::{CholeskyMpc, GramSchmidtMpc};
+use lmpc_walking::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
 use lmpc_walking::horizon::Horizon;
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanError, PlanTable, Support};
-use lmpc_walking::structured::SolveError;
-use lmpc_walking::structured::{SolveOptions, Start, StructuredMpc, TickOutput};
+use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::{SolveError, SolveOptions, Start, TickOutput};
 use qp_core::{Mode, Status};
 use std::sync::Arc;
 
@@ -413,12 +413,17 @@ impl Walker {
     /// The solver's claimed ZMP trajectory with the scale of its
     /// computation: structured from its row values, dense forward from its
     /// jerks (`Z = P_zs x + P_zu U`).
-    fn trajectory(&mut self, cache: &MpcCache, state: &State) -> ([Vec<f64>; 2], [Vec<f64>; 2]) {
+    fn trajectory(
+        &self,
+        cache: &MpcCache,
+        table: &PlanTable,
+        tick: usize,
+        state: &State,
+    ) -> ([Vec<f64>; 2], [Vec<f64>; 2]) {
         let n = cache.n;
         match self {
             Walker::Structured(s) => {
-                let [zx, zy] = s.zmp_trajectory();
-                let z = [zx.to_vec(), zy.to_vec()];
+                let z = s.zmp_trajectory(table, tick);
                 let scale = [0, 1].map(|ax| z[ax].iter().map(|v| v.abs()).collect());
                 (z, scale)
             }
@@ -427,11 +432,11 @@ impl Walker {
         }
     }
 
-    fn horizon(&mut self) -> &Horizon {
+    fn horizon(&self, table: &PlanTable, tick: usize, state: &State) -> Horizon {
         match self {
-            Walker::Structured(s) => s.horizon(),
-            Walker::Cholesky(s) => s.horizon(),
-            Walker::GramSchmidt(s) => s.horizon(),
+            Walker::Structured(s) => s.horizon(table, tick, state),
+            Walker::Cholesky(s) => s.horizon().clone(),
+            Walker::GramSchmidt(s) => s.horizon().clone(),
         }
     }
 }
@@ -631,9 +636,9 @@ fn run_loop(input: &WalkingInput, plan: &FootstepPlan, cache: &Arc<MpcCache>) ->
                         "{tag}: closed-loop ZMP {zmp:?} outside the support by {v:e} (scale {scale:e})"
                     );
                     // The whole predicted trajectory.
-                    let (z, zscale) = w.trajectory(cache, &state);
-                    let hz = w.horizon();
-                    let (viol, r) = scaled_violation(hz, &z, &zscale);
+                    let (z, zscale) = w.trajectory(cache, &table, tick, &state);
+                    let hz = w.horizon(&table, tick, &state);
+                    let (viol, r) = scaled_violation(&hz, &z, &zscale);
                     assert!(
                         viol <= ZMP_TOL,
                         "{tag}: predicted ZMP violates row {r} by {viol:e} (scaled)"

@@ -6,13 +6,9 @@
 //! `push` times the warm exact solve of the push tick (tick 150) alone,
 //! `repeats * 500` times from the same solver state.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use std::time::Instant;
 
-use lmpc_walking::sim::{Scenario, Variant};
+use lmpc_walking::closed_loop::{Scenario, Variant};
 use lmpc_walking::structured::StructuredMpc;
 
 fn main() {
@@ -24,7 +20,7 @@ fn main() {
     };
     let repeats: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
     let scn = Scenario::default_walk();
-    let cache = lmpc_walking::sim::cache_for(&scn).expect("cache");
+    let cache = lmpc_walking::closed_loop::cache_for(&scn).expect("cache");
     let table = scn.table();
     if args.get(1).map(String::as_str) == Some("assembly") {
         // The per-tick data work alone: rows from the plan, free response,

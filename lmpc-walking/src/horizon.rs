@@ -6,7 +6,7 @@
 //! `2 i + 1` (across it).
 
 use crate::cache::{MpcCache, State};
-use crate::plan::{FlatRows, PlanTable, Window};
+use crate::plan::{PlanTable, Rows};
 
 /// Rows, bounds, references and free responses of one tick.
 #[derive(Debug, Clone)]
@@ -76,7 +76,7 @@ impl Horizon {
         let n = self.n;
         if let Some(w) = table.window(tick + 1, n) {
             self.fill_window(w);
-            self.set_segments(table.flat(), tick + 1);
+            self.set_segments(table, tick + 1);
             return;
         }
         for k in 0..n {
@@ -115,30 +115,51 @@ impl Horizon {
 
     /// Copy the rows and references of a window of the sampled plan
     /// (everything [`Horizon::fill_rows`] fills but the support segments).
-    pub(crate) fn fill_window(&mut self, w: Window<'_>) {
-        let (sup, dx, dy, lo, hi, inv, cx, cy) = w;
-        self.support.copy_from_slice(sup);
-        self.dx.copy_from_slice(dx);
-        self.dy.copy_from_slice(dy);
-        self.lo.copy_from_slice(lo);
-        self.hi.copy_from_slice(hi);
-        self.inv.copy_from_slice(inv);
-        self.center[0].copy_from_slice(cx);
-        self.center[1].copy_from_slice(cy);
+    fn fill_window(&mut self, w: Rows<'_>) {
+        self.support.copy_from_slice(w.support);
+        self.dx.copy_from_slice(w.dx);
+        self.dy.copy_from_slice(w.dy);
+        self.lo.copy_from_slice(w.lo);
+        self.hi.copy_from_slice(w.hi);
+        self.inv.copy_from_slice(w.inv);
+        self.center[0].copy_from_slice(w.center[0]);
+        self.center[1].copy_from_slice(w.center[1]);
+    }
+
+    /// This horizon's own copy of the rows, as the window type every solver reads.
+    #[inline]
+    pub fn rows(&self) -> Rows<'_> {
+        Rows {
+            support: &self.support,
+            dx: &self.dx,
+            dy: &self.dy,
+            lo: &self.lo,
+            hi: &self.hi,
+            inv: &self.inv,
+            center: [&self.center[0], &self.center[1]],
+        }
+    }
+
+    /// Bounds of row `r` relative to this horizon's free response
+    /// ([`Rows::bounds_relative_to`]).
+    #[inline]
+    pub fn relative_bounds(&self, r: usize) -> (f64, f64) {
+        self.rows()
+            .bounds_relative_to([&self.zfree[0], &self.zfree[1]], r)
     }
 
     /// The support segments of the window starting at sample `first` (inside
     /// the table), in `O(segments)`, for
     /// [`Horizon::fill_unconstrained_absolute`]: all it needs of the rows.
-    pub(crate) fn set_segments(&mut self, flat: &FlatRows, first: usize) {
+    pub(crate) fn set_segments(&mut self, table: &PlanTable, first: usize) {
         let n = self.n;
         self.segments.clear();
         let mut a = 0;
         while a < n {
             let j = first + a;
-            let b = (flat.segment_end[j] - first).min(n);
-            self.segments
-                .push((b, [flat.center[0][j], flat.center[1][j]]));
+            let b = (table.segment_end(j) - first).min(n);
+            let c = table.rows_at(j).center;
+            self.segments.push((b, c));
             a = b;
         }
     }
@@ -184,13 +205,7 @@ impl Horizon {
     /// Largest violation of the rows by the ZMP trajectory `z` (absolute
     /// coordinates, metres; 0 when inside).
     pub fn violation(&self, z: [&[f64]; 2]) -> f64 {
-        let mut v = 0.0f64;
-        for r in 0..2 * self.n {
-            let k = r / 2;
-            let val = self.dx[r] * z[0][k] + self.dy[r] * z[1][k];
-            v = v.max(self.lo[r] - val).max(val - self.hi[r]);
-        }
-        v
+        self.rows().violation(z)
     }
 }
 

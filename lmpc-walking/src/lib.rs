@@ -23,14 +23,17 @@
 //!
 //! # Use
 //!
-//! A constant cache, then per tick: set the state, solve, apply the first jerk.
+//! A constant cache, then per tick: set the state, solve, apply the first
+//! jerk. Every variant implements the same tick interface
+//! ([`tick::TickSolver`]); [`closed_loop::ClosedLoop`] runs that loop with
+//! pushes and timing.
 //!
 //! ```
-//! use lmpc_walking::sim::{Scenario, Variant};
+//! use lmpc_walking::closed_loop::{Scenario, Variant};
 //! use lmpc_walking::structured::StructuredMpc;
 //!
 //! let scn = Scenario::default_walk(); // N = 75, T = 20 ms, turning steps
-//! let cache = lmpc_walking::sim::cache_for(&scn).unwrap(); // offline, once
+//! let cache = lmpc_walking::closed_loop::cache_for(&scn).unwrap(); // offline, once
 //! let table = scn.table(); // the footstep plan, sampled
 //! let lipm = cache.lipm;
 //! let mut mpc = StructuredMpc::new(cache.clone(), Variant::StructuredWarmExact.options().unwrap());
@@ -47,32 +50,43 @@
 //!
 //! The `lmpc-walking simulate` command ([`simulate`]) runs that loop for
 //! every variant of the paper's comparison and writes the table, JSON, CSV
-//! and SVG figures described in this crate's README.
+//! and SVG figures described in this crate's README. With
+//! `default-features = false` the crate is the controller alone: the `cli`
+//! feature (on by default) adds the command-line parser and the plots.
 //!
 //! # Modules
 //!
 //! * [`model`]: LIPM, `A`, `B`, prediction matrices.
-//! * [`plan`]: supports, footstep plans, their rows, the sampled plan.
+//! * [`plan`]: supports, footstep plans, their rows, the sampled plan, the
+//!   window of rows every solver reads ([`plan::Rows`]).
 //! * [`cache`]: the offline precomputation.
 //! * [`horizon`]: one tick's rows, references and free response.
-//! * [`structured`]: the structured Gram backend and its MPC (cold/warm starts).
-//! * [`dense`]: the dense Cholesky and Gram-Schmidt paths for comparison.
-//! * [`reference`](mod@reference): the jerk-space QP and the clarabel variant.
-//! * [`sim`], [`report`], [`plots`], [`simulate`]: the closed-loop comparison.
-
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+//! * [`tick`]: what the variants share per tick: options, output, errors,
+//!   the warm-start shift and the tick interface [`tick::TickSolver`].
+//! * [`gram`]: the structured Gram source and its kernels.
+//! * [`structured`]: the MPC on the structured Gram backend (cold/warm starts).
+//! * [`dense_mpc`]: the MPC on qp-core's dense Cholesky and Gram-Schmidt
+//!   backends, for comparison.
+//! * [`jerk_qp`]: the walking QP in jerk space, as a generic solver sees it.
+//! * [`clarabel_mpc`]: the clarabel (interior-point) variant.
+//! * [`closed_loop`]: scenarios, the variants by name, the closed-loop
+//!   stepper, a variant's run with diagnostics.
+//! * [`report`], `plots` (feature `cli`), [`simulate`]: the `simulate`
+//!   command's outputs and driver.
 
 pub mod cache;
-pub mod dense;
+pub mod clarabel_mpc;
+pub mod closed_loop;
+pub mod dense_mpc;
+pub mod gram;
 pub mod horizon;
+pub mod jerk_qp;
 pub mod linalg;
 pub mod model;
 pub mod plan;
+#[cfg(feature = "cli")]
 pub mod plots;
-pub mod reference;
 pub mod report;
-pub mod sim;
 pub mod simulate;
 pub mod structured;
+pub mod tick;

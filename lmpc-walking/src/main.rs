@@ -1,16 +1,12 @@
 //! `lmpc-walking simulate`: the closed-loop walking comparison of the paper.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use lmpc_walking::closed_loop::{Push, Scenario, Variant};
 use lmpc_walking::plan::FootstepPlan;
-use lmpc_walking::sim::{Push, Scenario, Variant};
 use lmpc_walking::simulate::{horizon_and_period, simulate, SimulateConfig};
 
 #[derive(Parser, Debug)]
@@ -62,7 +58,7 @@ struct SimulateArgs {
     #[arg(long)]
     plan: Option<PathBuf>,
     /// Capture point distance outside the support that counts as a fall, m.
-    #[arg(long, default_value_t = lmpc_walking::sim::DEFAULT_FALL_MARGIN)]
+    #[arg(long, default_value_t = lmpc_walking::closed_loop::DEFAULT_FALL_MARGIN)]
     fall_margin: f64,
     /// Output directory (summary.json, timings.csv, trajectory.csv, SVG plots).
     #[arg(long, default_value = "out")]
@@ -143,7 +139,7 @@ fn run(args: SimulateArgs) -> Result<(), String> {
         dump_qps: args.dump_qps,
         dump_every: args.dump_every.max(1),
         plots: !args.no_plots,
-        timing: lmpc_walking::sim::Timing {
+        timing: lmpc_walking::closed_loop::Timing {
             repeats: args.repeat.max(1),
             reference_repeats: args.reference_repeat.max(1),
         },

@@ -11,7 +11,6 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 
 /// One support polygon: a rectangle in the ground plane.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -305,21 +304,20 @@ impl FootstepPlan {
 
 /// A plan sampled at `t_j = j T`: for every sample, which support holds and
 /// its two rows laid out flat (rows `2j`, `2j + 1`), with the inverse of
-/// each sample's 2 x 2 row block. Built once per simulation; a solver copies
-/// the window of samples `k + 1 ..= k + N` at tick `k` (a few `memcpy`s).
+/// each sample's 2 x 2 row block. Built once per simulation; at tick `k` a
+/// solver reads the window of samples `k + 1 ..= k + N` ([`Rows`]) in place.
 #[derive(Debug, Clone)]
 pub struct PlanTable {
     period: f64,
     samples: usize,
-    /// The per-sample data, shared: solvers keep a handle to it instead of
-    /// copying their window every tick.
-    flat: Arc<FlatRows>,
+    /// The per-sample data, laid out so that a window is a set of slices.
+    flat: FlatRows,
     rows: Vec<SupportRows>,
     supports: Vec<Support>,
 }
 
 /// The flat per-sample data of a [`PlanTable`].
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub(crate) struct FlatRows {
     pub(crate) samples: usize,
     pub(crate) support_of_sample: Vec<usize>,
@@ -335,38 +333,75 @@ pub(crate) struct FlatRows {
     pub(crate) segment_end: Vec<usize>,
 }
 
-/// Samples `first .. first + len` of a sampled plan:
-/// `(support, dx, dy, lo, hi, inv, center_x, center_y)`.
-pub type Window<'a> = (
-    &'a [usize],
-    &'a [f64],
-    &'a [f64],
-    &'a [f64],
-    &'a [f64],
-    &'a [[f64; 4]],
-    &'a [f64],
-    &'a [f64],
-);
+/// A window of constraint rows, `N` samples of a sampled plan, two rows per
+/// sample (rows `2k`, `2k + 1` on sample `k`): the one shape in which every
+/// solver reads a tick's rows, whether they lie in the shared
+/// [`PlanTable`] or in a [`crate::horizon::Horizon`]'s own copy.
+#[derive(Debug, Clone, Copy)]
+pub struct Rows<'a> {
+    /// Support index of each sample, `N`.
+    pub support: &'a [usize],
+    /// Row coefficient on `z_x`, `2N`.
+    pub dx: &'a [f64],
+    /// Row coefficient on `z_y`, `2N`.
+    pub dy: &'a [f64],
+    /// Lower bounds on the absolute row values `dx z_x + dy z_y`, `2N`.
+    pub lo: &'a [f64],
+    /// Upper bounds on the absolute row values, `2N`.
+    pub hi: &'a [f64],
+    /// Per sample `[i00, i01, i10, i11]`: `[z_x; z_y] = I [row 0; row 1]`.
+    pub inv: &'a [[f64; 4]],
+    /// Support centres (the ZMP reference and the cold start), per axis, `N`.
+    pub center: [&'a [f64]; 2],
+}
+
+impl Rows<'_> {
+    /// Number of samples `N`.
+    pub fn samples(&self) -> usize {
+        self.inv.len()
+    }
+
+    /// Largest violation of the rows by the ZMP trajectory `z` (absolute
+    /// coordinates, metres; 0 when inside).
+    pub fn violation(&self, z: [&[f64]; 2]) -> f64 {
+        let mut v = 0.0f64;
+        for r in 0..self.dx.len() {
+            let k = r / 2;
+            let val = self.dx[r] * z[0][k] + self.dy[r] * z[1][k];
+            v = v.max(self.lo[r] - val).max(val - self.hi[r]);
+        }
+        v
+    }
+
+    /// Bounds of row `r` relative to the free response `z_free`: `(lo_r -
+    /// f, hi_r - f)` with `f = dx_r z_free_x[k] + dy_r z_free_y[k]`, the bounds
+    /// of the paper's LDP (row values `D (Z - Z_free)`).
+    #[inline]
+    pub fn bounds_relative_to(&self, zfree: [&[f64]; 2], r: usize) -> (f64, f64) {
+        let k = r / 2;
+        let free = self.dx[r] * zfree[0][k] + self.dy[r] * zfree[1][k];
+        (self.lo[r] - free, self.hi[r] - free)
+    }
+}
 
 impl FlatRows {
     /// The window of samples `first .. first + len`, if inside.
     #[inline]
-    pub(crate) fn window(&self, first: usize, len: usize) -> Option<Window<'_>> {
+    pub(crate) fn window(&self, first: usize, len: usize) -> Option<Rows<'_>> {
         let end = first.checked_add(len)?;
         if end > self.samples {
             return None;
         }
         let (r0, r1) = (2 * first, 2 * end);
-        Some((
-            &self.support_of_sample[first..end],
-            &self.dx[r0..r1],
-            &self.dy[r0..r1],
-            &self.lo[r0..r1],
-            &self.hi[r0..r1],
-            &self.inv[first..end],
-            &self.center[0][first..end],
-            &self.center[1][first..end],
-        ))
+        Some(Rows {
+            support: &self.support_of_sample[first..end],
+            dx: &self.dx[r0..r1],
+            dy: &self.dy[r0..r1],
+            lo: &self.lo[r0..r1],
+            hi: &self.hi[r0..r1],
+            inv: &self.inv[first..end],
+            center: [&self.center[0][first..end], &self.center[1][first..end]],
+        })
     }
 }
 
@@ -416,16 +451,10 @@ impl PlanTable {
         PlanTable {
             period,
             samples,
-            flat: Arc::new(t),
+            flat: t,
             rows,
             supports: plan.supports().to_vec(),
         }
-    }
-
-    /// The shared per-sample data.
-    #[inline]
-    pub(crate) fn flat(&self) -> &Arc<FlatRows> {
-        &self.flat
     }
 
     /// The sample period.
@@ -470,10 +499,9 @@ impl PlanTable {
         self.flat.segment_end[j]
     }
 
-    /// The flat window of samples `first .. first + len`, if inside the table:
-    /// `(support, dx, dy, lo, hi, inv, center_x, center_y)`.
+    /// The rows of samples `first .. first + len`, if inside the table.
     #[inline]
-    pub fn window(&self, first: usize, len: usize) -> Option<Window<'_>> {
+    pub fn window(&self, first: usize, len: usize) -> Option<Rows<'_>> {
         self.flat.window(first, len)
     }
 }

@@ -5,8 +5,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::sim::{Scenario, VariantRun};
-use crate::simulate::SimulationResult;
+use crate::closed_loop::{Scenario, VariantRun};
+use crate::report::SimulationResult;
 
 fn color(i: usize) -> RGBColor {
     const C: [RGBColor; 8] = [

@@ -1,5 +1,6 @@
 //! Summaries of a simulation: the stdout table, `summary.json`,
-//! `timings.csv`, `trajectory.csv`, and the `--dump-qps` problem files.
+//! `timings.csv`, `trace.csv`, `trajectory.csv`, and the `--dump-qps`
+//! problem files.
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -7,7 +8,18 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::sim::{DumpedQp, VariantRun};
+use crate::closed_loop::{DumpedQp, VariantRun};
+
+/// Everything a simulation produced.
+#[derive(Debug, Clone)]
+pub struct SimulationResult {
+    /// The summary (also written as `summary.json`).
+    pub summary: Summary,
+    /// Each variant's run, in order.
+    pub runs: Vec<VariantRun>,
+    /// The reference (exact) run.
+    pub reference: VariantRun,
+}
 
 /// Mean, median, 99th percentile and maximum.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

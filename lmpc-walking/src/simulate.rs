@@ -7,8 +7,8 @@ use std::io::{IsTerminal, Write as _};
 use std::path::PathBuf;
 
 use crate::cache::PERIOD_RANGE;
-use crate::report::{self, Summary};
-use crate::sim::{self, DumpRequest, Scenario, Variant, VariantRun};
+use crate::closed_loop::{self as sim, DumpRequest, Scenario, Variant};
+use crate::report::{self, SimulationResult, Summary};
 
 /// Horizon `N` of the default scenario ([`Scenario::default_walk`]).
 pub const DEFAULT_HORIZON: usize = 75;
@@ -102,17 +102,6 @@ pub struct SimulateConfig {
     pub plots: bool,
     /// How QPs are timed.
     pub timing: sim::Timing,
-}
-
-/// Everything a simulation produced.
-#[derive(Debug, Clone)]
-pub struct SimulationResult {
-    /// The summary (also written as `summary.json`).
-    pub summary: Summary,
-    /// Each variant's run, in order.
-    pub runs: Vec<VariantRun>,
-    /// The reference (exact) run.
-    pub reference: VariantRun,
 }
 
 /// Run the variants' closed loops and summarise them (no files written).
@@ -216,8 +205,9 @@ pub fn run_all(
     })
 }
 
-/// Run, write `summary.json`, `timings.csv`, `trajectory.csv` and the plots
-/// into `config.out`; return the table for stdout.
+/// Run, write `summary.json`, `timings.csv`, `trace.csv`, `trajectory.csv`
+/// and the plots into `config.out`; return the table for stdout, ending
+/// with a line that names the files written and where.
 pub fn simulate(scn: &Scenario, config: &SimulateConfig) -> Result<String, String> {
     let dump = config.dump_qps.clone().map(|d| (d, config.dump_every));
     let result = run_all(scn, &config.variants, dump, config.timing)?;
@@ -231,7 +221,19 @@ pub fn simulate(scn: &Scenario, config: &SimulateConfig) -> Result<String, Strin
     report::write_trajectory(&out.join("trajectory.csv"), &result.runs, scn.lipm.period)
         .map_err(io)?;
     if config.plots {
+        #[cfg(feature = "cli")]
         crate::plots::write_all(out, scn, &result).map_err(|e| format!("plots: {e}"))?;
+        #[cfg(not(feature = "cli"))]
+        return Err("plots: lmpc-walking was built without its `cli` feature".into());
     }
-    Ok(report::table(&result.summary))
+    let mut files = vec!["summary.json", "timings.csv", "trace.csv", "trajectory.csv"];
+    if config.plots {
+        files.extend(["fig1_time.svg", "fig2_active.svg", "top_view.svg"]);
+    }
+    Ok(format!(
+        "{}wrote {} in {}\n",
+        report::table(&result.summary),
+        files.join(", "),
+        out.display()
+    ))
 }

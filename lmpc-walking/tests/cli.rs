@@ -1,9 +1,5 @@
 //! The `lmpc-walking simulate` command: outputs, keys, dumps, errors.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -45,6 +41,13 @@ fn simulate_writes_summary_csv_plots_and_dumps() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let table = String::from_utf8(o.stdout).unwrap();
+    let last = table.lines().last().unwrap();
+    assert!(
+        last.starts_with(
+            "wrote summary.json, timings.csv, trace.csv, trajectory.csv, fig1_time.svg"
+        ) && last.ends_with(&format!(" in {}", out.display())),
+        "{last}"
+    );
     for v in [
         "structured-cold-exact",
         "structured-warm-exact",

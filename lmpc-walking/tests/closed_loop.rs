@@ -1,15 +1,12 @@
 //! The default closed loop for every variant, warm starts after pushes, and
 //! fall detection.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use lmpc_walking::cache::State;
-use lmpc_walking::dense::CholeskyMpc;
+use lmpc_walking::closed_loop::{self as sim, Push, Scenario, Timing, Variant, VariantRun};
+use lmpc_walking::dense_mpc::CholeskyMpc;
 use lmpc_walking::report::{com_deviation, summarise};
-use lmpc_walking::sim::{self, Push, Scenario, Timing, Variant, VariantRun};
-use lmpc_walking::structured::{SolveError, StructuredMpc};
+use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::SolveError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -187,7 +184,7 @@ fn warm_start_feasible_after_pushes() {
             let (_, lb, ub, s0) = if v == Variant::CholeskyWarm2Iter {
                 d.ldp()
             } else {
-                s.ldp()
+                s.ldp(&table, tick)
             };
             for r in 0..lb.len() {
                 let tol = 1e-10 * (1.0 + lb[r].abs().max(ub[r].abs()));

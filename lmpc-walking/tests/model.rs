@@ -1,10 +1,6 @@
 //! Prediction matrices against stepping A, B; the offline cache against its
 //! definitions.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use lmpc_walking::cache::{MpcCache, Weights};
 use lmpc_walking::linalg::{cholesky, Mat};
 use lmpc_walking::model::{Lipm, Prediction};

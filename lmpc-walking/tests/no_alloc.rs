@@ -4,8 +4,9 @@
 //! from the first tick on, cold and warm, exact and iteration-limited.
 //! `QP_ALLOC_TRACE=1` prints a backtrace of the first allocations.
 
-use lmpc_walking::sim::{cache_for, Scenario};
-use lmpc_walking::structured::{SolveOptions, Start, StructuredMpc};
+use lmpc_walking::closed_loop::{cache_for, Scenario};
+use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::{SolveOptions, Start};
 use qp_core::{Mode, Status};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -1,9 +1,5 @@
 //! Footstep plans and their constraint rows.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use lmpc_walking::plan::{FootstepPlan, PlanError, PlanTable, Support, WalkParams};
 
 #[test]
@@ -82,7 +78,8 @@ fn plan_lookup_and_table() {
     assert_eq!(t.support_index(4), 0);
     assert_eq!(t.support_index(5), 1);
     assert_eq!(t.support_index(1000), 1);
-    let (sup, dx, dy, ..) = t.window(3, 4).unwrap();
+    let w = t.window(3, 4).unwrap();
+    let (sup, dx, dy) = (w.support, w.dx, w.dy);
     assert_eq!(sup, &[0, 0, 1, 1]);
     assert_eq!(dx.len(), 8);
     assert!((dy[4] - 0.5f64.sin()).abs() < 1e-15);

@@ -3,7 +3,6 @@
 //! and every `Ok` answer is finite and feasible.
 
 // Index loops over the two axes read like the equations.
-#![allow(clippy::needless_range_loop)]
 
 use std::sync::Arc;
 
@@ -11,11 +10,12 @@ use lmpc_walking::cache::{
     check_state, CacheError, MpcCache, State, StateError, Weights, HEIGHT_RANGE, JERK_WEIGHT_RANGE,
     MAX_TRACKING_WEIGHT, PERIOD_RANGE,
 };
-use lmpc_walking::dense::{CholeskyMpc, GramSchmidtMpc};
+use lmpc_walking::clarabel_mpc::{ClarabelError, ClarabelMpc};
+use lmpc_walking::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanError, PlanTable, Support, MAX_COORDINATE};
-use lmpc_walking::reference::{ClarabelError, ClarabelMpc};
-use lmpc_walking::structured::{SolveError, SolveOptions, Start, StructuredMpc, TickOutput};
+use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::{SolveError, SolveOptions, Start, TickOutput};
 use qp_core::active_set::Mode;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

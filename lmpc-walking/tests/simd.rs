@@ -3,7 +3,7 @@
 //!
 //! Its own test binary: `force_baseline` is process-wide.
 
-use lmpc_walking::sim::{cache_for, Scenario, Variant};
+use lmpc_walking::closed_loop::{cache_for, Scenario, Variant};
 use lmpc_walking::structured::StructuredMpc;
 use qp_core::simd::{avx2_enabled, force_baseline};
 
@@ -36,8 +36,8 @@ fn closed_loop(variant: Variant, baseline: bool) -> (Ticks, Vec<u64>) {
             *x = lipm.step(x, u);
         }
     }
-    let z = mpc.zmp_trajectory();
-    let zbits = z[0].iter().chain(z[1]).map(|v| v.to_bits()).collect();
+    let z = mpc.zmp_trajectory(&table, scn.ticks() - 1);
+    let zbits = z[0].iter().chain(&z[1]).map(|v| v.to_bits()).collect();
     force_baseline(false);
     (ticks, zbits)
 }

@@ -1,20 +1,18 @@
 //! The structured Gram backend against dense `M M'` and `M v`, and the
 //! structured solver against the dense qp-core backends on the same QPs.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use std::sync::Arc;
 
 use lmpc_walking::cache::{MpcCache, State, Weights};
-use lmpc_walking::dense::{CholeskyMpc, GramSchmidtMpc};
+use lmpc_walking::clarabel_mpc::ClarabelMpc;
+use lmpc_walking::closed_loop::{Scenario, Variant};
+use lmpc_walking::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
+use lmpc_walking::jerk_qp::DenseQp;
 use lmpc_walking::linalg::{solve_lower, Mat};
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanTable, Support};
-use lmpc_walking::reference::{ClarabelMpc, DenseQp};
-use lmpc_walking::sim::{Scenario, Variant};
-use lmpc_walking::structured::{SolveOptions, Start, StructuredMpc};
+use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::{SolveOptions, Start};
 use qp_core::active_set::{Ldp, Mode, Settings, Workspace};
 use qp_core::backend::{GramCholesky, GramSource, PrecomputedGram, RangeSpace, RowMatrix};
 use rand::{Rng, SeedableRng};
@@ -97,7 +95,7 @@ fn structured_gram_equals_dense_on_random_rotated_plans() {
             s.solve(&table, tick, &state).unwrap();
             let mut d = CholeskyMpc::new(cache.clone(), exact_cold());
             d.solve(&table, tick, &state).unwrap();
-            let qp = DenseQp::build(&cache, s.horizon(), &state);
+            let qp = DenseQp::build(&cache, &s.horizon(&table, tick, &state), &state);
             let m = independent_m(&cache, &qp);
             let rows = 2 * n;
             let gscale = (0..rows)
@@ -151,8 +149,8 @@ fn structured_gram_equals_dense_on_random_rotated_plans() {
             // bounds) against the dense path, which forms them as M times
             // vectors. The structured LDP runs on absolute row values D Z:
             // the paper's M v is that minus D Z_free.
-            let hz = s.horizon().clone();
-            let (c1, lb1, ub1, s01) = s.ldp();
+            let hz = s.horizon(&table, tick, &state);
+            let (c1, lb1, ub1, s01) = s.ldp(&table, tick);
             let (c2, lb2, ub2, s02) = d.ldp();
             for r in 0..rows {
                 let k = r / 2;
@@ -175,7 +173,7 @@ fn structured_gram_equals_dense_on_random_rotated_plans() {
 fn structured_solver_equals_dense_backends() {
     let mut rng = ChaCha8Rng::seed_from_u64(77);
     let scn = Scenario::default_walk();
-    let cache = lmpc_walking::sim::cache_for(&scn).unwrap();
+    let cache = lmpc_walking::closed_loop::cache_for(&scn).unwrap();
     let table = scn.table();
     let n = cache.n;
     let mut s = StructuredMpc::new(cache.clone(), exact_cold());
@@ -198,7 +196,7 @@ fn structured_solver_equals_dense_backends() {
         if tick % 5 == 0 {
             let a = s.solve(&table, tick, &probe).unwrap();
             let (ux, uy) = u.split_at_mut(n);
-            s.jerk_trajectory([ux, uy]);
+            s.jerk_trajectory(&table, tick, &probe, [ux, uy]);
             let b = chol.solve(&table, tick, &probe).unwrap();
             let c = gs.solve(&table, tick, &probe).unwrap();
             let scale = 1.0 + u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -237,11 +235,8 @@ fn structured_solver_equals_dense_backends() {
             .unwrap();
             let sv = ws.row_values();
             // Row values of the structured answer: D (Z - Z_free).
-            let z = {
-                let z = s.zmp_trajectory();
-                [z[0].to_vec(), z[1].to_vec()]
-            };
-            let hz = s.horizon().clone();
+            let z = s.zmp_trajectory(&table, tick);
+            let hz = s.horizon(&table, tick, &probe);
             for r in 0..2 * n {
                 let k = r / 2;
                 let e =
@@ -266,7 +261,7 @@ fn structured_solver_equals_dense_backends() {
 #[test]
 fn structured_solver_matches_clarabel_on_a_few_qps() {
     let scn = Scenario::default_walk();
-    let cache = lmpc_walking::sim::cache_for(&scn).unwrap();
+    let cache = lmpc_walking::closed_loop::cache_for(&scn).unwrap();
     let table = scn.table();
     let n = cache.n;
     let mut s = StructuredMpc::new(cache.clone(), exact_cold());
@@ -278,7 +273,7 @@ fn structured_solver_matches_clarabel_on_a_few_qps() {
     ] {
         s.solve(&table, tick, &state).unwrap();
         let (ux, uy) = u.split_at_mut(n);
-        s.jerk_trajectory([ux, uy]);
+        s.jerk_trajectory(&table, tick, &state, [ux, uy]);
         let out = cl.solve(&table, tick, &state).unwrap();
         let scale = 1.0 + u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         for j in 0..2 * n {
@@ -305,7 +300,7 @@ fn structured_solver_matches_clarabel_on_a_few_qps() {
 #[test]
 fn point_combination_equals_row_values() {
     let scn = Scenario::default_walk();
-    let cache = lmpc_walking::sim::cache_for(&scn).unwrap();
+    let cache = lmpc_walking::closed_loop::cache_for(&scn).unwrap();
     let table = scn.table();
     let opts = Variant::StructuredWarmExact.options().unwrap();
     let mut s = StructuredMpc::new(cache.clone(), opts);
@@ -317,9 +312,8 @@ fn point_combination_equals_row_values() {
             state[1][1] += 0.1;
         }
         let out = s.solve(&table, tick, &state).unwrap();
-        let zc = s.zmp_from_combination();
-        let z = s.zmp_trajectory();
-        let z = [z[0].to_vec(), z[1].to_vec()];
+        let zc = s.zmp_from_combination(&table, tick);
+        let z = s.zmp_trajectory(&table, tick);
         for ax in 0..2 {
             for k in 0..cache.n {
                 assert!(

@@ -166,7 +166,7 @@ fn us(s: f64) -> String {
 
 /// Every `simulate` variant over the default scenario's QP sequence.
 fn walking(quick: bool) {
-    use lmpc_walking::sim::{Scenario, Variant};
+    use lmpc_walking::closed_loop::{Scenario, Variant};
     let scn = Scenario::default_walk();
     let every = if quick { 10 } else { 1 };
     let ticks = scn.ticks();

@@ -1,6 +1,8 @@
-//! Closed-loop simulation: each variant runs its own loop over the same
-//! scenario; per tick it is timed (state in, first jerk out) and compared
-//! with an exact solve of the very same QP.
+//! Closed-loop simulation: the scenario, the variants by name, the one
+//! closed-loop stepper ([`ClosedLoop`]: pushes, the timed solve, the LIPM
+//! step) and a variant's whole run with its untimed diagnostics
+//! ([`run_variant`]), each tick compared with an exact solve of the very
+//! same QP.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -8,12 +10,15 @@ use std::time::Instant;
 use qp_core::active_set::{ActiveRow, Mode};
 
 use crate::cache::{MpcCache, State, Weights};
-use crate::dense::{CholeskyMpc, GramSchmidtMpc};
-use crate::horizon::Horizon;
+use crate::clarabel_mpc::ClarabelMpc;
+use crate::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
+use crate::jerk_qp::DenseQp;
 use crate::model::Lipm;
 use crate::plan::{FootstepPlan, PlanTable, WalkParams};
-use crate::reference::{ClarabelMpc, DenseQp};
-use crate::structured::{shift_working_set, SolveOptions, Start, StructuredMpc, TickOutput};
+use crate::structured::StructuredMpc;
+use crate::tick::{
+    shift_working_set, Diagnostics, SolveError, SolveOptions, Start, TickOutput, TickSolver,
+};
 
 /// The variants `simulate` compares, by their command-line names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -82,6 +87,21 @@ impl Variant {
             mode,
             max_iter,
         })
+    }
+
+    /// The per-tick solver of this variant, on `cache`.
+    pub fn solver(self, cache: &Arc<MpcCache>) -> Box<dyn TickSolver> {
+        let cache = cache.clone();
+        match self.options() {
+            None => Box::new(ClarabelMpc::new(cache)),
+            Some(o) => match self {
+                Variant::CholeskyColdAddOnly | Variant::CholeskyWarm2Iter => {
+                    Box::new(CholeskyMpc::new(cache, o))
+                }
+                Variant::GramSchmidtColdAddOnly => Box::new(GramSchmidtMpc::new(cache, o)),
+                _ => Box::new(StructuredMpc::new(cache, o)),
+            },
+        }
     }
 
     /// Whether the variant solves each QP exactly (its QPs are dumped).
@@ -232,83 +252,177 @@ pub struct DumpedQp {
     pub active: Vec<ActiveRow>,
 }
 
-/// One per-tick solver of any variant, for closed loops (this one's and the
-/// benchmarks').
+/// One closed loop of one solver over a scenario, a tick per
+/// [`ClosedLoop::step`]: the scenario's pushes, the timed solve (state in,
+/// first jerk out), the LIPM stepped exactly with the first jerk. What
+/// `simulate` and the benchmarks run.
 #[derive(Clone)]
-pub enum Solver {
-    /// The structured Gram backend.
-    Structured(StructuredMpc),
-    /// Dense Cholesky, `M` rebuilt per tick.
-    Cholesky(CholeskyMpc),
-    /// Dense Gram-Schmidt, `M` rebuilt per tick.
-    GramSchmidt(GramSchmidtMpc),
-    /// clarabel (setup and solve per QP).
-    Clarabel(ClarabelMpc),
+pub struct ClosedLoop {
+    solver: Box<dyn TickSolver>,
+    lipm: Lipm,
+    pushes: Vec<Push>,
+    pushes_done: Vec<bool>,
+    state: State,
+    tick: usize,
+    repeats: usize,
 }
 
-impl Solver {
-    /// The solver `simulate` runs for `variant`.
-    pub fn new(variant: Variant, cache: &Arc<MpcCache>) -> Self {
-        match (variant, variant.options()) {
-            (Variant::Clarabel, _) | (_, None) => Solver::Clarabel(ClarabelMpc::new(cache.clone())),
-            (Variant::CholeskyColdAddOnly | Variant::CholeskyWarm2Iter, Some(o)) => {
-                Solver::Cholesky(CholeskyMpc::new(cache.clone(), o))
+/// What one tick of a [`ClosedLoop`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// The tick.
+    pub tick: usize,
+    /// Its time, s.
+    pub t: f64,
+    /// Wall time of the solve (best of the loop's repeats), s.
+    pub seconds: f64,
+    /// The state the QP was solved from (pushes applied).
+    pub from: State,
+    /// The solver's report.
+    pub out: TickOutput,
+    /// The state after the first jerk (time `t + T`).
+    pub state: State,
+    /// ZMP after the first jerk.
+    pub zmp: [f64; 2],
+    /// Capture point after the first jerk.
+    pub capture_point: [f64; 2],
+    /// Distance of the capture point outside the support at `t + T`, m.
+    pub capture_margin: f64,
+    /// How far the closed-loop ZMP lies outside the support at `t + T`, m.
+    pub zmp_violation: f64,
+}
+
+impl Step {
+    /// Whether the robot fell at this tick: a non-finite state, or the
+    /// capture point farther than `margin` outside the support.
+    pub fn fell(&self, margin: f64) -> bool {
+        let finite = self.state.iter().flatten().all(|x| x.is_finite());
+        !finite || self.capture_margin > margin
+    }
+}
+
+/// A tick whose solve failed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepError {
+    /// The tick.
+    pub tick: usize,
+    /// Its time, s.
+    pub t: f64,
+    /// The solver's error.
+    pub error: SolveError,
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "tick {}: {}", self.tick, self.error)
+    }
+}
+
+impl std::error::Error for StepError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
+impl ClosedLoop {
+    /// `solver`'s loop over `scn` from rest at the origin, each QP timed as
+    /// the best of `repeats` solves: `repeats - 1` of them on copies of the
+    /// solver (made outside the timed region), the last on the loop's own,
+    /// so that repeats do not change the loop. Filters preemption on a
+    /// shared machine; 1 = single shot.
+    pub fn new(solver: Box<dyn TickSolver>, scn: &Scenario, repeats: usize) -> Self {
+        ClosedLoop {
+            solver,
+            lipm: scn.lipm,
+            pushes: scn.pushes.clone(),
+            pushes_done: vec![false; scn.pushes.len()],
+            state: [[0.0; 3]; 2],
+            tick: 0,
+            repeats: repeats.max(1),
+        }
+    }
+
+    /// The next tick to run.
+    pub fn tick(&self) -> usize {
+        self.tick
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The solver (for its untimed diagnostics after a step).
+    pub fn solver(&self) -> &dyn TickSolver {
+        &*self.solver
+    }
+
+    /// The solver, mutable (to solve a QP outside the loop).
+    pub fn solver_mut(&mut self) -> &mut dyn TickSolver {
+        &mut *self.solver
+    }
+
+    /// Back to tick 0 and rest at the origin with `solver`.
+    pub fn restart(&mut self, solver: Box<dyn TickSolver>) {
+        self.solver = solver;
+        self.state = [[0.0; 3]; 2];
+        self.tick = 0;
+        self.pushes_done.iter_mut().for_each(|d| *d = false);
+    }
+
+    /// Run the next tick of `table`: pushes, the timed solve, the LIPM step.
+    ///
+    /// # Errors
+    ///
+    /// The solver's error, with the tick; the loop does not advance.
+    pub fn step(&mut self, table: &PlanTable) -> Result<Step, StepError> {
+        let tick = self.tick;
+        let lipm = self.lipm;
+        let t = tick as f64 * lipm.period;
+        for (p, done) in self.pushes.iter().zip(self.pushes_done.iter_mut()) {
+            if !*done && t + 1e-9 >= p.time {
+                self.state[0][1] += p.dv[0];
+                self.state[1][1] += p.dv[1];
+                *done = true;
             }
-            (Variant::GramSchmidtColdAddOnly, Some(o)) => {
-                Solver::GramSchmidt(GramSchmidtMpc::new(cache.clone(), o))
-            }
-            (_, Some(o)) => Solver::Structured(StructuredMpc::new(cache.clone(), o)),
         }
-    }
-
-    /// Solve tick `tick` from `state` (errors as one-line text).
-    #[inline]
-    pub fn solve(
-        &mut self,
-        table: &PlanTable,
-        tick: usize,
-        state: &State,
-    ) -> Result<TickOutput, String> {
-        match self {
-            Solver::Structured(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
-            Solver::Cholesky(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
-            Solver::GramSchmidt(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
-            Solver::Clarabel(s) => s.solve(table, tick, state).map_err(|e| e.to_string()),
+        let state = self.state;
+        let mut best = f64::INFINITY;
+        for _ in 1..self.repeats {
+            let mut trial = self.solver.boxed_clone();
+            let started = Instant::now();
+            let out = trial.solve(table, tick, &state);
+            let dt = started.elapsed().as_secs_f64();
+            std::hint::black_box(&out);
+            best = best.min(dt);
         }
-    }
-
-    /// Jerks `[U_x; U_y]` of the last solve (untimed).
-    fn jerks(&mut self, n: usize, out: &mut [f64]) {
-        match self {
-            Solver::Structured(s) => {
-                let (ux, uy) = out.split_at_mut(n);
-                s.jerk_trajectory([ux, uy]);
-            }
-            Solver::Cholesky(s) => out.copy_from_slice(s.jerks()),
-            Solver::GramSchmidt(s) => out.copy_from_slice(s.jerks()),
-            Solver::Clarabel(s) => out.copy_from_slice(s.jerks()),
+        let started = Instant::now();
+        let out = self.solver.solve(table, tick, &state);
+        let seconds = best.min(started.elapsed().as_secs_f64());
+        let out = out.map_err(|error| StepError { tick, t, error })?;
+        for ax in 0..2 {
+            self.state[ax] = lipm.step(&self.state[ax], out.jerk[ax]);
         }
-    }
-
-    /// Final working set of the last solve (empty for clarabel).
-    fn working_set(&self, out: &mut Vec<(usize, qp_core::active_set::Side)>) {
-        out.clear();
-        let active = match self {
-            Solver::Structured(s) => s.active(),
-            Solver::Cholesky(s) => s.active(),
-            Solver::GramSchmidt(s) => s.active(),
-            Solver::Clarabel(_) => &[],
-        };
-        out.extend(active.iter().map(|a| (a.row, a.side)));
-    }
-
-    fn horizon(&mut self) -> &Horizon {
-        match self {
-            Solver::Structured(s) => s.horizon(),
-            Solver::Cholesky(s) => s.horizon(),
-            Solver::GramSchmidt(s) => s.horizon(),
-            Solver::Clarabel(s) => s.horizon(),
-        }
+        let s = &self.state;
+        let zmp = [lipm.zmp(&s[0]), lipm.zmp(&s[1])];
+        let capture_point = [lipm.capture_point(&s[0]), lipm.capture_point(&s[1])];
+        let capture_margin = table
+            .support_at_sample(tick + 1)
+            .distance_outside(capture_point);
+        let zmp_violation = table.rows_at(tick + 1).violation(zmp);
+        self.tick += 1;
+        Ok(Step {
+            tick,
+            t,
+            seconds,
+            from: state,
+            out,
+            state: self.state,
+            zmp,
+            capture_point,
+            capture_margin,
+            zmp_violation,
+        })
     }
 }
 
@@ -352,8 +466,12 @@ pub fn run_variant(
     mut progress: impl FnMut(usize),
 ) -> (VariantRun, Vec<DumpedQp>) {
     let n = cache.n;
-    let lipm = cache.lipm;
-    let mut solver = Solver::new(variant, cache);
+    let repeats = if variant == Variant::Clarabel {
+        timing.reference_repeats
+    } else {
+        timing.repeats
+    };
+    let mut lp = ClosedLoop::new(variant.solver(cache), scn, repeats);
     let mut reference = StructuredMpc::new(
         cache.clone(),
         SolveOptions {
@@ -363,75 +481,45 @@ pub fn run_variant(
         },
     );
     let ticks = scn.ticks();
-    let mut state: State = [[0.0; 3]; 2];
     let mut records = Vec::with_capacity(ticks);
+    let mut working_sets = Vec::with_capacity(ticks);
     let mut dumps = Vec::new();
-    let mut u = vec![0.0; 2 * n];
-    let mut u_ref = vec![0.0; 2 * n];
+    let mut diag = Diagnostics::new(n);
+    let mut diag_ref = Diagnostics::new(n);
     let mut z = [vec![0.0; n], vec![0.0; n]];
     let mut prev_exact: Vec<ActiveRow> = Vec::new();
     let mut warm_set = Vec::new();
     let mut fell_at = None;
     let mut error = None;
-    let period = lipm.period;
-    let mut pushes_done = vec![false; scn.pushes.len()];
-    let mut working_sets = Vec::with_capacity(ticks);
 
     for tick in 0..ticks {
-        let t = tick as f64 * period;
-        for (p, done) in scn.pushes.iter().zip(pushes_done.iter_mut()) {
-            if !*done && t + 1e-9 >= p.time {
-                state[0][1] += p.dv[0];
-                state[1][1] += p.dv[1];
-                *done = true;
-            }
-        }
-
-        let repeats = if variant == Variant::Clarabel {
-            timing.reference_repeats
-        } else {
-            timing.repeats
-        };
-        let mut best = f64::INFINITY;
-        for _ in 1..repeats.max(1) {
-            let mut trial = solver.clone();
-            let started = Instant::now();
-            let out = trial.solve(table, tick, &state);
-            let dt = started.elapsed().as_secs_f64();
-            std::hint::black_box(&out);
-            best = best.min(dt);
-        }
-        let started = Instant::now();
-        let out = solver.solve(table, tick, &state);
-        let elapsed = best.min(started.elapsed().as_secs_f64());
-        let out = match out {
-            Ok(o) => o,
+        let step = match lp.step(table) {
+            Ok(s) => s,
             Err(e) => {
-                error = Some(format!("tick {tick}: {e}"));
-                fell_at = Some(t);
+                fell_at = Some(e.t);
+                error = Some(e.to_string());
                 break;
             }
         };
+        let (t, state) = (step.t, step.from);
 
         // Untimed diagnostics: the answer's whole trajectory, the exact
         // solution of the same QP, sub-optimality.
-        let mut ws = Vec::new();
-        solver.working_set(&mut ws);
-        working_sets.push(ws);
-        solver.jerks(n, &mut u);
-        let hz = solver.horizon();
+        lp.solver().diagnose(table, tick, &state, &mut diag);
+        working_sets.push(diag.working_set.iter().map(|a| (a.row, a.side)).collect());
+        let u = diag.jerks();
         for ax in 0..2 {
-            cache.zmp_from_jerk(&state[ax], &u[ax * n..(ax + 1) * n], &mut z[ax]);
+            cache.zmp_from_jerk(&state[ax], u[ax], &mut z[ax]);
         }
+        let hz = &diag.horizon;
         let zmp_violation = hz.violation([&z[0], &z[1]]);
         let (active_exact, j_star) = match reference.solve(table, tick, &state) {
             Ok(r) => {
-                let (ux, uy) = u_ref.split_at_mut(n);
-                reference.jerk_trajectory([ux, uy]);
-                let zr = &reference.horizon().center;
+                reference.diagnose(table, tick, &state, &mut diag_ref);
+                let zr = &diag_ref.horizon.center;
                 (
                     r.active,
-                    cache.full_cost(&state, [&zr[0], &zr[1]], [&u_ref[..n], &u_ref[n..]]),
+                    cache.full_cost(&state, [&zr[0], &zr[1]], diag_ref.jerks()),
                 )
             }
             Err(e) => {
@@ -441,12 +529,12 @@ pub fn run_variant(
             }
         };
         let zr = &hz.center;
-        let j = cache.full_cost(&state, [&zr[0], &zr[1]], [&u[..n], &u[n..]]);
+        let j = cache.full_cost(&state, [&zr[0], &zr[1]], u);
         let suboptimality = (j - j_star) / j_star.max(1e-9);
 
         if let Some(d) = dump {
             if tick % d.every.max(1) == 0 {
-                let qp = DenseQp::build(cache, reference.horizon(), &state);
+                let qp = DenseQp::build(cache, &diag_ref.horizon, &state);
                 shift_working_set(&prev_exact, &mut warm_set);
                 dumps.push(DumpedQp {
                     tick,
@@ -459,35 +547,24 @@ pub fn run_variant(
             prev_exact.extend_from_slice(reference.active());
         }
 
-        // Apply the first jerk: exact integration.
-        for ax in 0..2 {
-            state[ax] = lipm.step(&state[ax], out.jerk[ax]);
-        }
-        let com = [state[0][0], state[1][0]];
-        let zmp = [lipm.zmp(&state[0]), lipm.zmp(&state[1])];
-        let cp = [lipm.capture_point(&state[0]), lipm.capture_point(&state[1])];
-        let support = table.support_at_sample(tick + 1);
-        let capture_margin = support.distance_outside(cp);
-        let closed_loop_violation = table.rows_at(tick + 1).violation(zmp);
         records.push(TickRecord {
             tick,
             t,
-            time_us: elapsed * 1e6,
-            iterations: out.iterations,
-            active: out.active,
+            time_us: step.seconds * 1e6,
+            iterations: step.out.iterations,
+            active: step.out.active,
             active_exact,
-            zmp_violation: zmp_violation.max(closed_loop_violation).max(0.0),
+            zmp_violation: zmp_violation.max(step.zmp_violation).max(0.0),
             suboptimality,
-            com,
-            zmp,
-            capture_point: cp,
-            capture_margin,
-            jerk: out.jerk,
+            com: [step.state[0][0], step.state[1][0]],
+            zmp: step.zmp,
+            capture_point: step.capture_point,
+            capture_margin: step.capture_margin,
+            jerk: step.out.jerk,
         });
         progress(tick);
-        let finite = state.iter().flatten().all(|x| x.is_finite());
-        if !finite || capture_margin > scn.fall_margin {
-            fell_at = Some(t + period);
+        if step.fell(scn.fall_margin) {
+            fell_at = Some(t + scn.lipm.period);
             break;
         }
     }

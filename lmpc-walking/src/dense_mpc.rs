@@ -1,4 +1,5 @@
-//! The per-variant dense paths, for comparison with the structured one.
+//! The walking MPC on qp-core's dense backends (Cholesky, Gram-Schmidt),
+//! for comparison with the structured one.
 //!
 //! Each tick rebuilds `M = D blockdiag(R, R)` (m x n, `n m` flops) into the
 //! backend's own matrix, forms `p = L_Q^-1 g`, `c = -M p` and `s0 = M v0`
@@ -16,7 +17,10 @@ use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
 use crate::linalg::{mul_lower_t, solve_lower, solve_lower_t};
 use crate::plan::PlanTable;
-use crate::structured::{shift_working_set, SolveError, SolveOptions, Start, TickOutput};
+use crate::tick::{
+    recombine, shift_working_set, Diagnostics, SolveError, SolveOptions, Start, TickOutput,
+    TickSolver,
+};
 
 /// A range-space backend that owns a dense `M` the caller may rewrite
 /// between solves.
@@ -205,10 +209,7 @@ impl<B: DenseBackend> DenseMpc<B> {
         self.c.iter_mut().for_each(|x| *x = -*x);
         mat.mul_vec(&self.v0, &mut self.s0);
         for r in 0..m {
-            let k = r / 2;
-            let free = self.hz.dx[r] * self.hz.zfree[0][k] + self.hz.dy[r] * self.hz.zfree[1][k];
-            self.lb[r] = self.hz.lo[r] - free;
-            self.ub[r] = self.hz.hi[r] - free;
+            (self.lb[r], self.ub[r]) = self.hz.relative_bounds(r);
         }
 
         let ldp = Ldp {
@@ -232,17 +233,20 @@ impl<B: DenseBackend> DenseMpc<B> {
 
         // v = theta0 v0 - (1 - theta0) p + M' mu, U = L_Q^-T v.
         let pt = self.ws.point();
-        for j in 0..2 * n {
-            self.v[j] = pt.theta0 * self.v0[j] - (1.0 - pt.theta0) * self.p[j];
-        }
         let mat = self.backend.matrix();
-        for (r, &mu) in pt.mu.iter().enumerate() {
-            if mu != 0.0 {
-                for (vj, &mj) in self.v.iter_mut().zip(mat.row(r)) {
+        let p = &self.p;
+        recombine(
+            pt.theta0,
+            &self.v0,
+            |j| -p[j],
+            pt.mu,
+            &mut self.v,
+            |r, mu, v| {
+                for (vj, &mj) in v.iter_mut().zip(mat.row(r)) {
                     *vj += mu * mj;
                 }
-            }
-        }
+            },
+        );
         self.u.copy_from_slice(&self.v);
         for ax in 0..2 {
             solve_lower_t(&cache.lq, &mut self.u[ax * n..(ax + 1) * n]);
@@ -275,5 +279,32 @@ impl<B: DenseBackend> DenseMpc<B> {
     /// The horizon data of the last solve.
     pub fn horizon(&self) -> &Horizon {
         &self.hz
+    }
+}
+
+impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
+    #[inline]
+    fn solve(
+        &mut self,
+        table: &PlanTable,
+        tick: usize,
+        state: &State,
+    ) -> Result<TickOutput, SolveError> {
+        DenseMpc::solve(self, table, tick, state)
+    }
+
+    fn reset(&mut self) {
+        DenseMpc::reset(self);
+    }
+
+    fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {
+        out.fill_horizon(&self.cache, table, tick, state);
+        out.jerks.copy_from_slice(&self.u);
+        out.working_set.clear();
+        out.working_set.extend_from_slice(self.ws.active());
+    }
+
+    fn boxed_clone(&self) -> Box<dyn TickSolver> {
+        Box::new(self.clone())
     }
 }

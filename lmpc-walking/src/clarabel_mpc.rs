@@ -1,10 +1,5 @@
-//! The walking QP in jerk space, as a generic solver sees it, and the
-//! `clarabel` variant (interior point, the role QL plays in the paper).
-//!
-//! ```text
-//! min 1/2 U' H U + g' U   s.t.  lb <= A U <= ub
-//! H = blockdiag(Q', Q'),  A = D blockdiag(P_zu, P_zu),  lb/ub = support bounds - D P_zs x_hat
-//! ```
+//! The `clarabel` variant: the jerk-space QP ([`crate::jerk_qp`]) solved by
+//! a generic interior-point method, the role QL plays in the paper.
 
 use std::sync::Arc;
 
@@ -15,78 +10,8 @@ use clarabel::solver::{
 
 use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
-use crate::linalg::Mat;
 use crate::plan::PlanTable;
-use crate::structured::TickOutput;
-
-/// One tick's QP in dense jerk-space form (the `qp` problem-file contents).
-#[derive(Debug, Clone)]
-pub struct DenseQp {
-    /// `H = blockdiag(Q', Q')`, n x n.
-    pub h: Mat,
-    /// Linear term `[g_x; g_y]`.
-    pub g: Vec<f64>,
-    /// `A = D blockdiag(P_zu, P_zu)`, m x n.
-    pub a: Mat,
-    /// Lower bounds.
-    pub lb: Vec<f64>,
-    /// Upper bounds.
-    pub ub: Vec<f64>,
-    /// A feasible start: the jerks of eq. (15) (ZMP at the support centres).
-    pub x0: Vec<f64>,
-}
-
-impl DenseQp {
-    /// Build the QP of `hz` (rows and free response filled) at `state`.
-    pub fn build(cache: &MpcCache, hz: &Horizon, state: &State) -> Self {
-        let n = cache.n;
-        let (nv, m) = (2 * n, 2 * n);
-        let mut h = Mat::zeros(nv, nv);
-        for i in 0..n {
-            for j in 0..n {
-                h.set(i, j, cache.q.get(i, j));
-                h.set(n + i, n + j, cache.q.get(i, j));
-            }
-        }
-        let mut g = vec![0.0; nv];
-        for ax in 0..2 {
-            cache.linear_term(&state[ax], &hz.center[ax], &mut g[ax * n..(ax + 1) * n]);
-        }
-        let mut a = Mat::zeros(m, nv);
-        let mut lb = vec![0.0; m];
-        let mut ub = vec![0.0; m];
-        for r in 0..m {
-            let k = r / 2;
-            for j in 0..=k {
-                let z = cache.pred.zu.get(k, j);
-                a.set(r, j, hz.dx[r] * z);
-                a.set(r, n + j, hz.dy[r] * z);
-            }
-            let free = hz.dx[r] * hz.zfree[0][k] + hz.dy[r] * hz.zfree[1][k];
-            lb[r] = hz.lo[r] - free;
-            ub[r] = hz.hi[r] - free;
-        }
-        let mut x0 = vec![0.0; nv];
-        for ax in 0..2 {
-            cache.jerk_from_zmp(&hz.center[ax], &hz.zfree[ax], &mut x0[ax * n..(ax + 1) * n]);
-        }
-        DenseQp {
-            h,
-            g,
-            a,
-            lb,
-            ub,
-            x0,
-        }
-    }
-
-    /// `1/2 x'Hx + g'x`.
-    pub fn objective(&self, x: &[f64]) -> f64 {
-        let mut hx = vec![0.0; x.len()];
-        self.h.mul_vec(x, &mut hx);
-        0.5 * crate::linalg::dot(x, &hx) + crate::linalg::dot(&self.g, x)
-    }
-}
+use crate::tick::{Diagnostics, SolveError, TickOutput, TickSolver};
 
 /// Why clarabel gave no usable answer.
 #[derive(Debug, Clone, PartialEq)]
@@ -213,10 +138,9 @@ impl ClarabelMpc {
         }
         // Rows 0..m: A U <= ub; rows m..2m: -A U <= -lb.
         for r in 0..m {
-            let k = r / 2;
-            let free = self.hz.dx[r] * self.hz.zfree[0][k] + self.hz.dy[r] * self.hz.zfree[1][k];
-            self.b[r] = self.hz.hi[r] - free;
-            self.b[m + r] = -(self.hz.lo[r] - free);
+            let (lo, hi) = self.hz.relative_bounds(r);
+            self.b[r] = hi;
+            self.b[m + r] = -lo;
         }
         // A column by column: column (ax, j) has P_zu[k, j] d_ax(r) on rows with k >= j.
         let mut colptr = Vec::with_capacity(nv + 1);
@@ -284,5 +208,34 @@ impl ClarabelMpc {
     /// The horizon data of the last solve.
     pub fn horizon(&self) -> &Horizon {
         &self.hz
+    }
+}
+
+impl TickSolver for ClarabelMpc {
+    fn solve(
+        &mut self,
+        table: &PlanTable,
+        tick: usize,
+        state: &State,
+    ) -> Result<TickOutput, SolveError> {
+        ClarabelMpc::solve(self, table, tick, state).map_err(|e| match e {
+            ClarabelError::BadState { axis, index, value } => {
+                SolveError::BadState { axis, index, value }
+            }
+            e => SolveError::Clarabel(e),
+        })
+    }
+
+    /// Nothing to forget: every tick is set up from scratch.
+    fn reset(&mut self) {}
+
+    fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {
+        out.fill_horizon(&self.cache, table, tick, state);
+        out.jerks.copy_from_slice(&self.u);
+        out.working_set.clear();
+    }
+
+    fn boxed_clone(&self) -> Box<dyn TickSolver> {
+        Box::new(self.clone())
     }
 }
