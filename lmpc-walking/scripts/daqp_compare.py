@@ -5,7 +5,7 @@ Usage:
     lmpc-walking simulate --out OUT --dump-qps DUMP --dump-every 1
     python3 lmpc-walking/scripts/daqp_compare.py DUMP OUT/timings.csv [--repeat R]
 
-Each dump file is a problem file (../shared/notes/problem-format.md) with
+Each dump file is a problem file of the `qp` command (format in the qp_core crate docs) with
 the optional fields `tick`, `warm_start` (the previous QP's exact active set
 shifted one sample) and `exact_active`. For every QP DAQP runs
 

@@ -1,6 +1,10 @@
 //! Offline precomputation: everything that depends only on (N, T, h, weights).
 //!
-//! Per axis the cost is (walking-model.md)
+//! Per axis the cost is that of the authors' own walking code (jerk, CoM
+//! velocity to a zero reference, CoM position to the ZMP reference `Z_ref`,
+//! the centre of the planned support at each sample; [`Weights`]); both axes
+//! share `Q'`, so `Q = blockdiag(Q', Q')` (eq. 12) and `L_Q` is one `N x N`
+//! factor:
 //!
 //! ```text
 //! 1/2 a ||U||^2 + 1/2 b ||P_vs x + P_vu U||^2 + 1/2 c ||P_ps x + P_pu U - Z_ref||^2

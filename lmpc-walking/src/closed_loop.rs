@@ -143,7 +143,7 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// The notes' default: N = 75, T = 20 ms, h = 0.8 m, 10 s, turning
+    /// The default scenario: N = 75, T = 20 ms, h = 0.8 m, 10 s, turning
     /// steps of `turn` rad, push of (0.1, 0.1) m/s at 3 s.
     pub fn default_walk() -> Self {
         Scenario::walk(75, 0.02, 10.0, WalkParams::default().turn_per_step)

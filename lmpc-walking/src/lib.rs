@@ -16,7 +16,7 @@
 //! gives two double-sided rows ([`plan`]). With `Q' = L_Q L_Q'`,
 //! `R = P_zu L_Q^-T` and `Gamma = R R'` computed once, the LDP the loop
 //! solves has Gram entries `(dx_r dx_s + dy_r dy_s) Gamma[k_r, k_s]`: the
-//! structured backend [`structured::WalkingGram`] supplies them in O(1) and
+//! structured source [`gram::WalkingGram`] supplies them in O(1) and
 //! the products `G[:, W] lam` in `O(N m_a + m)`, through
 //! `qp_core::backend::GramSource`, under `qp_core::backend::GramCholesky` and
 //! `qp_core::active_set::Workspace::solve` (never a copy of the loop).

@@ -98,7 +98,17 @@ pub struct Prediction {
 }
 
 impl Prediction {
-    /// The closed forms of walking-model.md, row `i = 1..N`, column `j = 1..i`.
+    /// The closed forms, row `i = 1..N`, column `j = 1..i` (lower
+    /// triangular):
+    ///
+    /// ```text
+    /// P_ps(i) = [1, iT, i^2 T^2/2]          P_pu(i,j) = (1 + 3(i-j) + 3(i-j)^2) T^3/6
+    /// P_vs(i) = [0, 1, iT]                  P_vu(i,j) = (1 + 2(i-j)) T^2/2
+    /// P_zs(i) = [1, iT, i^2 T^2/2 - h/g]    P_zu(i,j) = P_pu(i,j) - T h/g
+    /// ```
+    ///
+    /// `P_zu` is invertible (diagonal `T^3/6 - T h/g`), so any ZMP
+    /// trajectory has exactly one jerk sequence.
     pub fn new(lipm: &Lipm, n: usize) -> Self {
         let t = lipm.period;
         let hg = lipm.height / lipm.gravity;

@@ -175,7 +175,7 @@ pub struct WalkParams {
 }
 
 impl Default for WalkParams {
-    /// The notes' default scenario: 1.0 s double support, 0.8 s steps of
+    /// The default scenario's walk: 1.0 s double support, 0.8 s steps of
     /// 0.20 m, width 0.20 m, foot 0.20 x 0.10 m, 0.1 rad per step.
     fn default() -> Self {
         WalkParams {

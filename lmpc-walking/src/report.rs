@@ -344,7 +344,8 @@ fn bound_json(x: f64) -> serde_json::Value {
     }
 }
 
-/// Write dumped QPs as problem files (`../shared/notes/problem-format.md`),
+/// Write dumped QPs as problem files of the `qp` command (format in the
+/// `qp_core` crate docs),
 /// `DIR/qp_TTTT.json`, with the optional fields `tick`, `warm_start`
 /// (previous exact active set shifted one sample) and `exact_active`.
 pub fn write_dumps(dir: &Path, variant: &str, dumps: &[DumpedQp]) -> std::io::Result<()> {

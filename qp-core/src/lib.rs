@@ -39,6 +39,115 @@
 //! assert!((sol.objective - 1.88).abs() < 1e-12);
 //! # Ok::<(), qp_core::QpError>(())
 //! ```
+//!
+//! # Modes, limits, warm starts
+//!
+//! `QpSolver::settings` holds the mode (`Mode::Exact`, KKT; `Mode::AddOnly`,
+//! the paper's), `max_iter`, `time_budget` and `bulk_join`. Every status but
+//! `Infeasible` and `NumericalFailure` comes with a feasible `x`.
+//!
+//! The bulk join (`settings.bulk_join = k`, exact mode, off by default) is
+//! for warm starts: at the first blocked step of a solve, up to `k` more rows
+//! that the full step passes join at once, nearest first, and the wrongly
+//! signed ones leave again by eq. 21 solves alone before the next step. The
+//! answer is the same KKT point; a warm start that a disturbance moved takes
+//! one step where it took one per joining row (the walking push tick: 9
+//! iterations become 2). From a cold start the guess is poor (from the
+//! support centres the full step passes dozens of rows), so it is a
+//! warm-start option.
+//!
+//! The loop's passes over the rows are compiled twice, for the target's
+//! baseline (SSE2 on x86-64) and with AVX2, and the AVX2 copy runs where the
+//! CPU has it (checked once at run time; [`simd`]). Both copies give the
+//! same bits (no FMA, no reordering). `QP_CORE_NO_AVX2=1` forces the
+//! baseline.
+//!
+//! # Numerical limits
+//!
+//! The solver works in double precision on the LDP form `v = L'x`, and says
+//! so when a problem is beyond it instead of returning a wrong answer:
+//!
+//! - `QpSolver::new` refuses an `H` whose condition number estimate (the
+//!   ratio of the largest to the smallest squared Cholesky pivot, a lower
+//!   bound on `cond(H)`) exceeds [`MAX_CONDITION_ESTIMATE`] `= 1e10`, with
+//!   `QpError::IllConditioned { estimate }`. The tests solve `cond(H) = 1e8`.
+//! - Every answer of the dense solver is certified once at the end, in
+//!   x-space (`O(n m + n^2)`, no allocation): `x` and the objective finite,
+//!   every row `a x` within `10 feas_tol` of its bounds relative to
+//!   `||a||_{H^-1} + |b| + sum_j |a_j x_j|`, and for an exact-mode optimum
+//!   the KKT conditions: working rows at their bounds, stationarity
+//!   `||L'x + L^-1 g - sum_i lam_i L^-1 a_i||` within the same tolerance of
+//!   `||L'x|| + ||L^-1 g|| + sum_i |lam_i| ||a_i||_{H^-1}`, and wrongly
+//!   signed multipliers, `|lam_i| ||a_i||_{H^-1}`, within it of the gradient
+//!   `||L'x + L^-1 g||` or of `1e-3 sum_i |lam_i| ||a_i||_{H^-1}`, whichever
+//!   is larger. The loop's exact-mode sign test weighs and judges them the
+//!   same way, so that a multiplier small beside a large one, whose terms
+//!   cancel, still counts when it is worth much of the objective.
+//! - Fallbacks, in order: an optimum that fails the certificate gets one more
+//!   refinement step; one that violates a row is re-solved (at most twice,
+//!   within the iteration limit) from the same start with that row first in
+//!   the warm set. On the Cholesky backends (which factor `M_W M_W'` and so
+//!   square the conditioning of near-dependent working rows) a solve that
+//!   still fails is run once more on a Gram-Schmidt backend over the same
+//!   `M` (a QR of `M_W'`, built the first time it is needed; the reported
+//!   iterations are those of the run that answered). Gram-Schmidt holds
+//!   working rows independent down to 1e-9 relative (a row's remainder after
+//!   orthogonalisation), which equalities independent only at 1e-6 need.
+//!   What still fails is `Status::NumericalFailure`, with an empty `x`; so
+//!   is a phase 1 that breaks down (a NaN) without a verdict.
+//! - `Status::Infeasible` comes from phase 1's elastic problem in x-space
+//!   (`min ||x - x_c||^2 + tau^2 + rho tau` with every row relaxed by `tau`,
+//!   `rho` raised until `tau` stalls above zero), and only once the same
+//!   rounds, run again on a Gram-Schmidt backend, agree: on Cholesky,
+//!   near-parallel rows can make `tau` grow with `rho` by rounding on a
+//!   feasible QP. An infeasible verdict so costs two elastic solves; a
+//!   feasible QP never pays for the second.
+//! - No infeasibility verdict is given on a QP with a "wide" entry (nonzero,
+//!   below [`WIDE_ROW_RATIO`] `= 1e-10` times its row's largest, on a variable
+//!   with an infinite bound): through it a row can be satisfiable only far
+//!   out (at `x` of order 1e9 or beyond), where phase 1 cannot reach, so such a QP
+//!   where phase 1 finds no point is `Status::NumericalFailure`. Zero such
+//!   entries (a `cos(pi/2) = 6e-17`, say) or bound their variables to get a
+//!   verdict.
+//! - A start given to `solve_warm` is checked with the same measure, so an
+//!   answer of the solver is always accepted back as a start.
+//!
+//! # The `qp` command and its problem file
+//!
+//! `qp solve FILE [--mode exact|add-only] [--backend
+//! cholesky|gram-schmidt|gram] [--max-iter K] [--tol T]` reads one JSON
+//! object (read and checked by [`format`](mod@format)):
+//!
+//! ```text
+//! {
+//!   "name": "optional string",
+//!   "H":  [[...], ...],      n x n, row-major, symmetric positive semidefinite
+//!   "g":  [...],             n
+//!   "A":  [[...], ...],      m x n, optional (no rows if absent)
+//!   "lb": [number|null],     m, null = -infinity   (required with A)
+//!   "ub": [number|null],     m, null = +infinity   (required with A)
+//!   "x_lb": [number|null],   n, optional simple bounds on x
+//!   "x_ub": [number|null],   n, optional
+//!   "x0": [...]              n, optional start point (a hint: repaired if infeasible)
+//! }
+//! ```
+//!
+//! The problem is `min 1/2 x'Hx + g'x s.t. lb <= A x <= ub, x_lb <= x <=
+//! x_ub`; `lb_i == ub_i` is an equality, and a bound of magnitude 1e20 or more
+//! counts as infinite. The default backend is `gram` when the rows, bounds
+//! included, number at most `4 n` and 3000, else `cholesky`. On success it
+//! prints one JSON object on stdout: `status` (`optimal`, `iteration_limit`,
+//! `infeasible`, `unbounded`), `x` and `objective` (null when infeasible or
+//! unbounded), `iterations`, `phase1_iterations` (the iterations spent
+//! finding a start, not bounded by `--max-iter`), `active` (`row`, `side`
+//! `lower`/`upper`/`equal`, `multiplier`; rows of `A` first, then row `m + j`
+//! for the bound on `x_j`; `H x + g = sum_i multiplier_i a_i`, lower side
+//! `>= 0`, upper `<= 0`) and `solve_time_s` (setup included). Exit status 0
+//! for optimal or iteration_limit, 1 for infeasible or unbounded (the JSON
+//! still printed), 2 for anything invalid (unreadable or malformed file,
+//! wrong dimensions, non-finite numbers, `H` not symmetric or not positive
+//! semidefinite, too ill-conditioned, `lb > ub`, bad options, a numerical
+//! failure): one line on stderr naming the field, nothing on stdout.
 
 #![warn(missing_docs)]
 
