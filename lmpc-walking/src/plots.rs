@@ -22,6 +22,45 @@ fn color(i: usize) -> RGBColor {
     C[i % C.len()]
 }
 
+/// A log axis label: `0.1`, `1`, `10`, `100`, `1e3`, `1e4`, ...
+fn decade_label(v: &f64) -> String {
+    if *v >= 1e3 {
+        format!("{:.0e}", v)
+    } else if *v >= 1.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// An integer axis label (counts).
+fn count_label(v: &f64) -> String {
+    format!("{v:.0}")
+}
+
+/// Runs whose series `f` are equal, grouped in order of first appearance:
+/// each group's indices into `runs`.
+fn identical_groups<T: PartialEq>(
+    runs: &[VariantRun],
+    f: impl Fn(&VariantRun) -> T,
+) -> Vec<Vec<usize>> {
+    let mut groups: Vec<(T, Vec<usize>)> = Vec::new();
+    for (i, run) in runs.iter().enumerate() {
+        let key = f(run);
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, g)) => g.push(i),
+            None => groups.push((key, vec![i])),
+        }
+    }
+    groups.into_iter().map(|(_, g)| g).collect()
+}
+
+/// The names of the runs `group`, joined by " = ".
+fn group_label(runs: &[VariantRun], group: &[usize]) -> String {
+    let names: Vec<&str> = group.iter().map(|&i| runs[i].variant.name()).collect();
+    names.join(" = ")
+}
+
 fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
@@ -52,8 +91,13 @@ pub fn fig1(path: &Path, scn: &Scenario, runs: &[VariantRun]) -> Result<(), Stri
         .iter()
         .flat_map(|r| r.records.iter().map(|x| x.time_us));
     let (lo, hi) = all.fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+    // Whole decades, so that every decade has its labelled tick, and two
+    // decades of headroom above the slowest QP for the legend.
     let (lo, hi) = if lo.is_finite() && hi > 0.0 {
-        (lo.max(1e-3) / 1.5, hi * 1.5)
+        (
+            10f64.powf(lo.max(1e-3).log10().floor()) * 0.999,
+            10f64.powf(hi.log10().ceil() + 2.0),
+        )
     } else {
         (0.1, 10.0)
     };
@@ -71,6 +115,7 @@ pub fn fig1(path: &Path, scn: &Scenario, runs: &[VariantRun]) -> Result<(), Stri
         .configure_mesh()
         .x_desc("time [s]")
         .y_desc("time per QP [us]")
+        .y_label_formatter(&decade_label)
         .draw()
         .map_err(err)?;
     for (i, run) in runs.iter().enumerate() {
@@ -104,7 +149,7 @@ pub fn fig2(
 ) -> Result<(), String> {
     let root = SVGBackend::new(path, (1100, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let (top, bottom) = root.split_vertically(300);
+    let (top, bottom) = root.split_vertically(320);
     let amax = reference
         .records
         .iter()
@@ -118,12 +163,14 @@ pub fn fig2(
             ("sans-serif", 22),
         )
         .margin(15)
-        .x_label_area_size(35)
+        .x_label_area_size(45)
         .y_label_area_size(60)
         .build_cartesian_2d(0.0..scn.duration, 0.0..amax + 1.0)
         .map_err(err)?;
     c1.configure_mesh()
+        .x_desc("time [s]")
         .y_desc("active rows")
+        .y_label_formatter(&count_label)
         .draw()
         .map_err(err)?;
     c1.draw_series(LineSeries::new(
@@ -158,9 +205,14 @@ pub fn fig2(
     c2.configure_mesh()
         .x_desc("time [s]")
         .y_desc("difference")
+        .y_label_formatter(&count_label)
         .draw()
         .map_err(err)?;
-    for (i, run) in runs.iter().enumerate() {
+    // Variants with the same differences on every QP are one line, named
+    // together in the legend, instead of lines hidden under each other; the
+    // first group (usually the exact variants, at 0) is drawn last, on top.
+    for group in identical_groups(runs, diffs).into_iter().rev() {
+        let (i, run) = (group[0], &runs[group[0]]);
         let c = color(i);
         c2.draw_series(LineSeries::new(
             run.records
@@ -169,7 +221,7 @@ pub fn fig2(
             c.stroke_width(1),
         ))
         .map_err(err)?
-        .label(run.variant.name())
+        .label(group_label(runs, &group))
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     c2.configure_series_labels()
@@ -221,7 +273,10 @@ pub fn top_view(
     let root = SVGBackend::new(path, (900, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let mut chart = ChartBuilder::on(&root)
-        .caption("Top view: footprints, ZMP and CoM", ("sans-serif", 22))
+        .caption(
+            "Top view: footprints, ZMP and CoM paths",
+            ("sans-serif", 22),
+        )
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(60)
@@ -236,30 +291,61 @@ pub fn top_view(
         .y_desc("y [m]")
         .draw()
         .map_err(err)?;
-    for s in &supports {
-        let mut c: Vec<(f64, f64)> = s.corners().iter().map(|p| (p[0], p[1])).collect();
-        c.push(c[0]);
-        chart
-            .draw_series(std::iter::once(PathElement::new(c, BLACK.stroke_width(1))))
-            .map_err(err)?;
-    }
+    let foot = RGBColor(120, 120, 120);
     chart
-        .draw_series(LineSeries::new(
+        .draw_series(supports.iter().map(|s| {
+            let mut c: Vec<(f64, f64)> = s.corners().iter().map(|p| (p[0], p[1])).collect();
+            c.push(c[0]);
+            PathElement::new(c, foot.stroke_width(1))
+        }))
+        .map_err(err)?
+        .label("footprints (support rectangles)")
+        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], foot.stroke_width(1)));
+    let zmp = BLACK;
+    chart
+        .draw_series(DashedLineSeries::new(
             reference.records.iter().map(|r| (r.zmp[0], r.zmp[1])),
-            RED.stroke_width(1),
+            4,
+            3,
+            zmp.stroke_width(1),
         ))
         .map_err(err)?
-        .label("ZMP (structured-cold-exact)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+        .label("ZMP (structured-cold-exact), dashed")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], zmp.stroke_width(1)));
+    // CoM paths within 1 mm of each other on every tick are drawn once and
+    // named together; the others keep their own line and colour.
+    let tol = 1e-3;
+    let mut groups: Vec<Vec<usize>> = Vec::new();
     for (i, run) in runs.iter().enumerate() {
-        let c = color(i);
+        let close = |g: &Vec<usize>| {
+            let a = &runs[g[0]].records;
+            a.len() == run.records.len()
+                && a.iter().zip(&run.records).all(|(p, q)| {
+                    (p.com[0] - q.com[0]).abs() <= tol && (p.com[1] - q.com[1]).abs() <= tol
+                })
+        };
+        match groups.iter_mut().find(|g| close(g)) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    for (k, group) in groups.iter().enumerate() {
+        let c = color(group[0]);
+        let names: Vec<&str> = group.iter().map(|&i| runs[i].variant.name()).collect();
+        let label = if group.len() > 1 {
+            format!("CoM, within 1 mm: {}", names.join(", "))
+        } else {
+            format!("CoM {}", names[0])
+        };
+        // Wider lines first, so that a later, distinct path stays visible on top.
+        let width = if k == 0 { 3 } else { 1 };
         chart
             .draw_series(LineSeries::new(
-                run.records.iter().map(|r| (r.com[0], r.com[1])),
-                c.stroke_width(1),
+                runs[group[0]].records.iter().map(|r| (r.com[0], r.com[1])),
+                c.stroke_width(width),
             ))
             .map_err(err)?
-            .label(format!("CoM {}", run.variant.name()))
+            .label(label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     chart
