@@ -31,7 +31,7 @@ use lmpc_walking::horizon::Horizon;
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanError, PlanTable, Support};
 use lmpc_walking::structured::StructuredMpc;
-use lmpc_walking::tick::{SolveError, SolveOptions, Start, TickOutput};
+use lmpc_walking::tick::{SolveError, SolveOptions, Start, TickOutput, TickSolver};
 use qp_core::{Mode, Status};
 use std::sync::Arc;
 

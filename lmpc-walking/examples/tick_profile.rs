@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use lmpc_walking::closed_loop::{Scenario, Variant};
 use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::TickSolver;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

@@ -118,12 +118,6 @@ impl<B: DenseBackend> DenseMpc<B> {
         }
     }
 
-    /// Forget the warm start.
-    pub fn reset(&mut self) {
-        self.prev_tick = None;
-        self.warm.clear();
-    }
-
     /// Final working set of the last solve.
     pub fn active(&self) -> &[ActiveRow] {
         self.ws.active()
@@ -139,16 +133,21 @@ impl<B: DenseBackend> DenseMpc<B> {
         (&self.c, &self.lb, &self.ub, &self.s0)
     }
 
-    /// Solve the QP of tick `tick` from `state`.
-    ///
-    /// # Errors
-    ///
-    /// As [`crate::structured::StructuredMpc::solve`]: [`SolveError::BadState`]
-    /// for a state that is not finite or beyond 1e6 (m, m/s, m/s^2),
-    /// [`SolveError::Start`] when the loop refuses its start,
-    /// [`SolveError::NonFinite`] if the answer is not finite. Any error
-    /// forgets the warm start.
-    pub fn solve(
+    /// The jerks of the last solution, `[U_x; U_y]`.
+    pub fn jerks(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The horizon data of the last solve.
+    pub fn horizon(&self) -> &Horizon {
+        &self.hz
+    }
+}
+
+impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
+    /// See [`TickSolver::solve`]: [`SolveError::Start`] when the loop refuses
+    /// its start, [`SolveError::NonFinite`] if the answer is not finite.
+    fn solve(
         &mut self,
         table: &PlanTable,
         tick: usize,
@@ -271,30 +270,9 @@ impl<B: DenseBackend> DenseMpc<B> {
         })
     }
 
-    /// The jerks of the last solution, `[U_x; U_y]`.
-    pub fn jerks(&self) -> &[f64] {
-        &self.u
-    }
-
-    /// The horizon data of the last solve.
-    pub fn horizon(&self) -> &Horizon {
-        &self.hz
-    }
-}
-
-impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
-    #[inline]
-    fn solve(
-        &mut self,
-        table: &PlanTable,
-        tick: usize,
-        state: &State,
-    ) -> Result<TickOutput, SolveError> {
-        DenseMpc::solve(self, table, tick, state)
-    }
-
     fn reset(&mut self) {
-        DenseMpc::reset(self);
+        self.prev_tick = None;
+        self.warm.clear();
     }
 
     fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {

@@ -31,6 +31,7 @@
 //! ```
 //! use lmpc_walking::closed_loop::{Scenario, Variant};
 //! use lmpc_walking::structured::StructuredMpc;
+//! use lmpc_walking::tick::TickSolver; // solve: state in, first jerk out
 //!
 //! let scn = Scenario::default_walk(); // N = 75, T = 20 ms, turning steps
 //! let cache = lmpc_walking::closed_loop::cache_for(&scn).unwrap(); // offline, once

@@ -83,12 +83,6 @@ impl StructuredMpc {
         &self.options
     }
 
-    /// Forget the warm start.
-    pub fn reset(&mut self) {
-        self.prev_tick = None;
-        self.warm.clear();
-    }
-
     /// The backend (tests compare its Gram entries with dense ones).
     pub fn backend(&self) -> &GramCholesky<WalkingGram> {
         &self.backend
@@ -127,15 +121,75 @@ impl StructuredMpc {
         &self.warm
     }
 
-    /// Solve the QP of tick `tick` (time `tick * T`) from `state`.
-    ///
-    /// # Errors
-    ///
-    /// [`SolveError::BadState`] for a state that is not finite or beyond
-    /// 1e6 (m, m/s, m/s^2) (checked first; the warm start is then
-    /// forgotten), [`SolveError::Start`] when the loop refuses its start,
-    /// [`SolveError::NonFinite`] if the answer is not finite.
-    pub fn solve(
+    /// The predicted ZMP trajectory (absolute) of the last solve of tick
+    /// `tick`, from the loop's row values, `O(N)`.
+    pub fn zmp_trajectory(&self, table: &PlanTable, tick: usize) -> [Vec<f64>; 2] {
+        let n = self.cache.n;
+        let mut z = [vec![0.0; n], vec![0.0; n]];
+        let [zx, zy] = &mut z;
+        let inv = window(table, &self.hz, tick, n).inv;
+        zmp_from_rows_kernel(self.ws.row_values(), inv, zx, zy);
+        z
+    }
+
+    /// The ZMP trajectory of the last solution rebuilt from the point
+    /// combination instead of the row values, `Z = theta0 Z0 + (1 - theta0)
+    /// Z_unc + Gamma D' mu` (from `v = theta0 v0 - (1 - theta0) p + M' mu`,
+    /// `Z = Z_free + R v`; `2 N` flops per touched row). The two must agree;
+    /// tests check it.
+    pub fn zmp_from_combination(&self, table: &PlanTable, tick: usize) -> [Vec<f64>; 2] {
+        let n = self.cache.n;
+        let pt = self.ws.point();
+        let src = self.backend.source();
+        let mut z0 = vec![0.0; 2 * n];
+        {
+            let (zx, zy) = z0.split_at_mut(n);
+            let inv = window(table, &self.hz, tick, n).inv;
+            zmp_from_rows_kernel(&self.s0, inv, zx, zy);
+        }
+        let zunc = &self.hz.zunc;
+        let mut z = vec![0.0; 2 * n];
+        recombine(
+            pt.theta0,
+            &z0,
+            |j| zunc[j / n][j % n],
+            pt.mu,
+            &mut z,
+            |r, mu, z| {
+                let (k, dx, dy) = src.row(r);
+                let (zx, zy) = z.split_at_mut(n);
+                for (i, &g) in src.gamma_row(k).iter().enumerate() {
+                    zx[i] += mu * dx * g;
+                    zy[i] += mu * dy * g;
+                }
+            },
+        );
+        let zy = z.split_off(n);
+        [z, zy]
+    }
+
+    /// The jerks of the last solve of tick `tick` from `state` (untimed
+    /// diagnostics, `O(N^2)`).
+    pub fn jerk_trajectory(
+        &self,
+        table: &PlanTable,
+        tick: usize,
+        state: &State,
+        u: [&mut [f64]; 2],
+    ) {
+        let mut d = Diagnostics::new(self.cache.n);
+        self.diagnose(table, tick, state, &mut d);
+        let [ux, uy] = u;
+        let [jx, jy] = d.jerks();
+        ux.copy_from_slice(jx);
+        uy.copy_from_slice(jy);
+    }
+}
+
+impl TickSolver for StructuredMpc {
+    /// See [`TickSolver::solve`]: [`SolveError::Start`] when the loop refuses
+    /// its start, [`SolveError::NonFinite`] if the answer is not finite.
+    fn solve(
         &mut self,
         table: &PlanTable,
         tick: usize,
@@ -253,84 +307,9 @@ impl StructuredMpc {
         })
     }
 
-    /// The predicted ZMP trajectory (absolute) of the last solve of tick
-    /// `tick`, from the loop's row values, `O(N)`.
-    pub fn zmp_trajectory(&self, table: &PlanTable, tick: usize) -> [Vec<f64>; 2] {
-        let n = self.cache.n;
-        let mut z = [vec![0.0; n], vec![0.0; n]];
-        let [zx, zy] = &mut z;
-        let inv = window(table, &self.hz, tick, n).inv;
-        zmp_from_rows_kernel(self.ws.row_values(), inv, zx, zy);
-        z
-    }
-
-    /// The ZMP trajectory of the last solution rebuilt from the point
-    /// combination instead of the row values, `Z = theta0 Z0 + (1 - theta0)
-    /// Z_unc + Gamma D' mu` (from `v = theta0 v0 - (1 - theta0) p + M' mu`,
-    /// `Z = Z_free + R v`; `2 N` flops per touched row). The two must agree;
-    /// tests check it.
-    pub fn zmp_from_combination(&self, table: &PlanTable, tick: usize) -> [Vec<f64>; 2] {
-        let n = self.cache.n;
-        let pt = self.ws.point();
-        let src = self.backend.source();
-        let mut z0 = vec![0.0; 2 * n];
-        {
-            let (zx, zy) = z0.split_at_mut(n);
-            let inv = window(table, &self.hz, tick, n).inv;
-            zmp_from_rows_kernel(&self.s0, inv, zx, zy);
-        }
-        let zunc = &self.hz.zunc;
-        let mut z = vec![0.0; 2 * n];
-        recombine(
-            pt.theta0,
-            &z0,
-            |j| zunc[j / n][j % n],
-            pt.mu,
-            &mut z,
-            |r, mu, z| {
-                let (k, dx, dy) = src.row(r);
-                let (zx, zy) = z.split_at_mut(n);
-                for (i, &g) in src.gamma_row(k).iter().enumerate() {
-                    zx[i] += mu * dx * g;
-                    zy[i] += mu * dy * g;
-                }
-            },
-        );
-        let zy = z.split_off(n);
-        [z, zy]
-    }
-
-    /// The jerks of the last solve of tick `tick` from `state` (untimed
-    /// diagnostics, `O(N^2)`).
-    pub fn jerk_trajectory(
-        &self,
-        table: &PlanTable,
-        tick: usize,
-        state: &State,
-        u: [&mut [f64]; 2],
-    ) {
-        let mut d = Diagnostics::new(self.cache.n);
-        self.diagnose(table, tick, state, &mut d);
-        let [ux, uy] = u;
-        let [jx, jy] = d.jerks();
-        ux.copy_from_slice(jx);
-        uy.copy_from_slice(jy);
-    }
-}
-
-impl TickSolver for StructuredMpc {
-    #[inline]
-    fn solve(
-        &mut self,
-        table: &PlanTable,
-        tick: usize,
-        state: &State,
-    ) -> Result<TickOutput, SolveError> {
-        StructuredMpc::solve(self, table, tick, state)
-    }
-
     fn reset(&mut self) {
-        StructuredMpc::reset(self);
+        self.prev_tick = None;
+        self.warm.clear();
     }
 
     fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {

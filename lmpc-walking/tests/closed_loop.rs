@@ -7,6 +7,7 @@ use lmpc_walking::dense_mpc::CholeskyMpc;
 use lmpc_walking::report::{com_deviation, summarise};
 use lmpc_walking::structured::StructuredMpc;
 use lmpc_walking::tick::SolveError;
+use lmpc_walking::tick::TickSolver;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

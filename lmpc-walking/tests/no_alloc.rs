@@ -6,6 +6,7 @@
 
 use lmpc_walking::closed_loop::{cache_for, Scenario};
 use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::TickSolver;
 use lmpc_walking::tick::{SolveOptions, Start};
 use qp_core::{Mode, Status};
 use std::alloc::{GlobalAlloc, Layout, System};

@@ -15,6 +15,7 @@ use lmpc_walking::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanError, PlanTable, Support, MAX_COORDINATE};
 use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::TickSolver;
 use lmpc_walking::tick::{SolveError, SolveOptions, Start, TickOutput};
 use qp_core::active_set::Mode;
 use rand::{Rng, SeedableRng};

@@ -5,6 +5,7 @@
 
 use lmpc_walking::closed_loop::{cache_for, Scenario, Variant};
 use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::TickSolver;
 use qp_core::simd::{avx2_enabled, force_baseline};
 
 /// Per tick: jerk bits, iterations, active rows.

@@ -12,6 +12,7 @@ use lmpc_walking::linalg::{solve_lower, Mat};
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanTable, Support};
 use lmpc_walking::structured::StructuredMpc;
+use lmpc_walking::tick::TickSolver;
 use lmpc_walking::tick::{SolveOptions, Start};
 use qp_core::active_set::{Ldp, Mode, Settings, Workspace};
 use qp_core::backend::{GramCholesky, GramSource, PrecomputedGram, RangeSpace, RowMatrix};
