@@ -1,5 +1,6 @@
 //! Summaries of a simulation: the stdout table, `summary.json`,
-//! `timings.csv`, `trajectory.csv`, and the `--dump-qps` problem files.
+//! `timings.csv`, `trace.csv`, `trajectory.csv`, and the `--dump-qps`
+//! problem files.
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -7,7 +8,18 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::sim::{DumpedQp, VariantRun};
+use crate::closed_loop::{DumpedQp, VariantRun};
+
+/// Everything a simulation produced.
+#[derive(Debug, Clone)]
+pub struct SimulationResult {
+    /// The summary (also written as `summary.json`).
+    pub summary: Summary,
+    /// Each variant's run, in order.
+    pub runs: Vec<VariantRun>,
+    /// The reference (exact) run.
+    pub reference: VariantRun,
+}
 
 /// Mean, median, 99th percentile and maximum.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -251,6 +263,50 @@ pub fn write_timings(path: &Path, runs: &[VariantRun]) -> std::io::Result<()> {
     f.flush()
 }
 
+/// Write `trace.csv`: per variant and tick, what the solver did, to the
+/// last bit (iterations, the final working set as `row` and side `l`/`u`/`e`, the applied
+/// jerk as shortest round-trip decimals), for comparing two builds tick by
+/// tick. No timings.
+pub fn write_trace(path: &Path, runs: &[VariantRun]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        f,
+        "variant,tick,iterations,active,jerk_x,jerk_y,working_set"
+    )?;
+    for run in runs {
+        for (i, r) in run.records.iter().enumerate() {
+            let ws: Vec<String> = run
+                .working_sets
+                .get(i)
+                .map(|w| {
+                    w.iter()
+                        .map(|(row, side)| {
+                            let s = match side {
+                                qp_core::active_set::Side::Lower => "l",
+                                qp_core::active_set::Side::Upper => "u",
+                                qp_core::active_set::Side::Equal => "e",
+                            };
+                            format!("{row}{s}")
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            writeln!(
+                f,
+                "{},{},{},{},{:?},{:?},{}",
+                run.variant.name(),
+                r.tick,
+                r.iterations,
+                r.active,
+                r.jerk[0],
+                r.jerk[1],
+                ws.join(" ")
+            )?;
+        }
+    }
+    f.flush()
+}
+
 /// `trajectory.csv`: one line per variant and tick, the state after the tick.
 pub fn write_trajectory(path: &Path, runs: &[VariantRun], period: f64) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
@@ -288,7 +344,8 @@ fn bound_json(x: f64) -> serde_json::Value {
     }
 }
 
-/// Write dumped QPs as problem files (`../shared/notes/problem-format.md`),
+/// Write dumped QPs as problem files of the `qp` command (format in the
+/// `qp_core` crate docs),
 /// `DIR/qp_TTTT.json`, with the optional fields `tick`, `warm_start`
 /// (previous exact active set shifted one sample) and `exact_active`.
 pub fn write_dumps(dir: &Path, variant: &str, dumps: &[DumpedQp]) -> std::io::Result<()> {

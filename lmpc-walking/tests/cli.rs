@@ -1,9 +1,5 @@
 //! The `lmpc-walking simulate` command: outputs, keys, dumps, errors.
 
-// Numerical kernels index several arrays in step; index loops read better
-// there. `!(x > 0.0)` is used on purpose: it also rejects NaN.
-#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -45,6 +41,13 @@ fn simulate_writes_summary_csv_plots_and_dumps() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let table = String::from_utf8(o.stdout).unwrap();
+    let last = table.lines().last().unwrap();
+    assert!(
+        last.starts_with(
+            "wrote summary.json, timings.csv, trace.csv, trajectory.csv, fig1_time.svg"
+        ) && last.ends_with(&format!(" in {}", out.display())),
+        "{last}"
+    );
     for v in [
         "structured-cold-exact",
         "structured-warm-exact",
@@ -85,6 +88,15 @@ fn simulate_writes_summary_csv_plots_and_dumps() {
     assert_eq!(timings.lines().count(), 1 + 4 * 50);
     let traj = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     assert_eq!(traj.lines().count(), 1 + 4 * 50);
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    assert!(trace.starts_with("variant,tick,iterations,active,jerk_x,jerk_y,working_set"));
+    assert_eq!(trace.lines().count(), 1 + 4 * 50);
+    // Every active-set variant's working set has as many rows as it reports.
+    for line in trace.lines().skip(1).filter(|l| !l.starts_with("clarabel")) {
+        let f: Vec<&str> = line.split(',').collect();
+        let rows = f[6].split_whitespace().count();
+        assert_eq!(rows.to_string(), f[3], "{line}");
+    }
     for f in ["fig1_time.svg", "fig2_active.svg", "top_view.svg"] {
         let svg = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(svg.contains("<svg") && svg.contains("<polyline"), "{f}");
