@@ -67,10 +67,15 @@
 //! The solver works in double precision on the LDP form `v = L'x`, and says
 //! so when a problem is beyond it instead of returning a wrong answer:
 //!
-//! - `QpSolver::new` refuses an `H` whose condition number estimate (the
+//! - An `H` that is semidefinite, or whose condition number estimate (the
 //!   ratio of the largest to the smallest squared Cholesky pivot, a lower
-//!   bound on `cond(H)`) exceeds [`MAX_CONDITION_ESTIMATE`] `= 1e10`, with
-//!   `QpError::IllConditioned { estimate }`. The tests solve `cond(H) = 1e8`.
+//!   bound on `cond(H)`) exceeds [`MAX_CONDITION_ESTIMATE`] `= 1e10`, is
+//!   solved by proximal-point iterations on `H + reg I` (see [`QpSolver`]);
+//!   an unbounded objective is `Status::Unbounded`. An `H` with a clearly
+//!   negative eigenvalue is refused (`QpError::NotPositiveDefinite`).
+//! - Rows that are zero (or vanish in the change of variable) are judged
+//!   against their bounds like every other row, with the feasibility
+//!   tolerance on the scale `1 + |b|`: `0 <= -2.8e-17` holds.
 //! - Every answer of the dense solver is certified once at the end, in
 //!   x-space (`O(n m + n^2)`, no allocation): `x` and the objective finite,
 //!   every row `a x` within `10 feas_tol` of its bounds relative to
@@ -95,13 +100,14 @@
 //!   orthogonalisation), which equalities independent only at 1e-6 need.
 //!   What still fails is `Status::NumericalFailure`, with an empty `x`; so
 //!   is a phase 1 that breaks down (a NaN) without a verdict.
-//! - `Status::Infeasible` comes from phase 1's elastic problem in x-space
-//!   (`min ||x - x_c||^2 + tau^2 + rho tau` with every row relaxed by `tau`,
-//!   `rho` raised until `tau` stalls above zero), and only once the same
-//!   rounds, run again on a Gram-Schmidt backend, agree: on Cholesky,
-//!   near-parallel rows can make `tau` grow with `rho` by rounding on a
-//!   feasible QP. An infeasible verdict so costs two elastic solves; a
-//!   feasible QP never pays for the second.
+//! - `Status::Infeasible` comes from the dual phase 1's ray, checked in
+//!   x-space as a Farkas certificate and returned in
+//!   `Solution::certificate`. A verdict the certificate does not confirm
+//!   goes to the elastic problem in x-space (`min ||x - x_c||^2 + tau^2 +
+//!   rho tau` with every row relaxed by `tau`, `rho` raised until `tau`
+//!   stalls above zero), and stands only once the same rounds, run again on
+//!   a Gram-Schmidt backend, agree: on Cholesky, near-parallel rows can make
+//!   `tau` grow with `rho` by rounding on a feasible QP.
 //! - No infeasibility verdict is given on a QP with a "wide" entry (nonzero,
 //!   below [`WIDE_ROW_RATIO`] `= 1e-10` times its row's largest, on a variable
 //!   with an infinite bound): through it a row can be satisfiable only far
@@ -110,7 +116,9 @@
 //!   entries (a `cos(pi/2) = 6e-17`, say) or bound their variables to get a
 //!   verdict.
 //! - A start given to `solve_warm` is checked with the same measure, so an
-//!   answer of the solver is always accepted back as a start.
+//!   answer of the solver is always accepted back as a start; a start that
+//!   violates a row is repaired (the dual phase 1 from the given working
+//!   set), never refused.
 //!
 //! # The `qp` command and its problem file
 //!
@@ -146,7 +154,7 @@
 //! for optimal or iteration_limit, 1 for infeasible or unbounded (the JSON
 //! still printed), 2 for anything invalid (unreadable or malformed file,
 //! wrong dimensions, non-finite numbers, `H` not symmetric or not positive
-//! semidefinite, too ill-conditioned, `lb > ub`, bad options, a numerical
+//! semidefinite, `lb > ub`, bad options, a numerical
 //! failure): one line on stderr naming the field, nothing on stdout.
 
 #![warn(missing_docs)]
