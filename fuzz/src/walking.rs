@@ -456,7 +456,7 @@ fn forward(cache: &MpcCache, state: &State, u: &[f64], n: usize) -> ([Vec<f64>; 
                 s += (zs[j] * x[j]).abs();
             }
             for j in 0..=k {
-                let t = cache.pred.zu.get(k, j) * u[j];
+                let t = cache.pred.zu.row(k)[j] * u[j];
                 v += t;
                 s += t.abs();
             }

@@ -19,8 +19,10 @@
 //! `P_zu U_unc = K_s x + K_r Z_ref` with `K_s = -P_zu Q'^-1 G_s`,
 //! `K_r = -P_zu Q'^-1 G_r`.
 
-use crate::linalg::{cholesky, solve_lower, spd_inverse, Mat};
-use crate::model::{AxisState, Lipm, Prediction};
+use faer::linalg::solvers::DenseSolveCore;
+use qp_core::RowMatrix;
+
+use crate::model::{matrix, AxisState, Lipm, Prediction};
 
 /// The full state of the walking model: `[x axis, y axis]`.
 pub type State = [AxisState; 2];
@@ -198,28 +200,28 @@ pub struct MpcCache {
     /// Prediction matrices.
     pub pred: Prediction,
     /// `Q'` (N x N).
-    pub q: Mat,
+    pub q: RowMatrix,
     /// `L_Q`, lower Cholesky factor of `Q'`.
-    pub lq: Mat,
+    pub lq: RowMatrix,
     /// `R = P_zu L_Q^-T` (N x N).
-    pub r: Mat,
+    pub r: RowMatrix,
     /// `Gamma = R R' = P_zu Q'^-1 P_zu'` (N x N, symmetric).
-    pub gamma: Mat,
+    pub gamma: RowMatrix,
     /// `Gamma`'s entries (row-major), shared by every structured solver
     /// built on this cache.
     pub gamma_shared: std::sync::Arc<[f64]>,
     /// `G_s` (N x 3): linear cost term from the state.
-    pub gs: Mat,
+    pub gs: RowMatrix,
     /// `G_r` (N x N): linear cost term from the ZMP reference.
-    pub gr: Mat,
+    pub gr: RowMatrix,
     /// `K_s` (N x 3): unconstrained ZMP minus free response, from the state.
-    pub ks: Mat,
+    pub ks: RowMatrix,
     /// `K_r` (N x N): unconstrained ZMP minus free response, from the reference.
-    pub kr: Mat,
+    pub kr: RowMatrix,
     /// Prefix sums of the columns of `K_r`, `(N + 1) x N` row-major: row `j`
     /// is `sum_{i < j} K_r[:, i]`. A piecewise-constant reference then costs
     /// `O(N)` per constant segment instead of `O(N^2)`.
-    pub kr_prefix: Mat,
+    pub kr_prefix: RowMatrix,
     /// Columns of `P_zs` (for vectorised `P_zs x`).
     pub zs_cols: [Vec<f64>; 3],
     /// Columns of `P_zs + K_s`: the absolute unconstrained ZMP from the state.
@@ -252,38 +254,65 @@ impl MpcCache {
         }
         let pred = Prediction::new(&lipm, n);
         let (a, b, c) = (weights.jerk, weights.velocity, weights.position);
-        let put = pred.pu.transpose();
-        let vut = pred.vu.transpose();
-        let q = Mat::identity(n)
-            .lin_comb(a, &vut.mul(&pred.vu), b)
-            .lin_comb(1.0, &put.mul(&pred.pu), c);
-        let lq = cholesky(&q).ok_or(CacheError::NotPositiveDefinite)?;
-        // R L_Q' = P_zu, row by row: L_Q R_i' = P_zu_i'.
-        let mut r = Mat::zeros(n, n);
-        for i in 0..n {
-            let row = r.row_mut(i);
-            row.copy_from_slice(pred.zu.row(i));
-            solve_lower(&lq, row);
-        }
-        let gamma = r.mul(&r.transpose());
-        let gs = vut.mul(&pred.vs).lin_comb(b, &put.mul(&pred.ps), c);
-        let gr = put.lin_comb(-c, &put, 0.0);
-        let qinv = spd_inverse(&lq);
-        let zq = pred.zu.mul(&qinv);
-        let ks = zq.mul(&gs).lin_comb(-1.0, &gs, 0.0);
-        let kr = zq.mul(&gr).lin_comb(-1.0, &gr, 0.0);
-        let mut kr_prefix = Mat::zeros(n + 1, n);
+        // The dense algebra by faer (products, Cholesky, inverse), stored as
+        // qp-core row matrices.
+        let (pu, vu, ps, vs, zu) = (
+            to_faer(&pred.pu),
+            to_faer(&pred.vu),
+            to_faer(&pred.ps),
+            to_faer(&pred.vs),
+            to_faer(&pred.zu),
+        );
+        let vtv = vu.transpose() * &vu;
+        let ptp = pu.transpose() * &pu;
+        let qf = faer::Mat::from_fn(n, n, |i, j| {
+            let id = if i == j { a } else { 0.0 };
+            id + b * vtv[(i, j)] + c * ptp[(i, j)]
+        });
+        let llt = qf
+            .llt(faer::Side::Lower)
+            .map_err(|_| CacheError::NotPositiveDefinite)?;
+        let lf = llt.L();
+        // R L_Q' = P_zu: R' = L_Q^-1 P_zu'.
+        let mut rt = zu.transpose().to_owned();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            lf,
+            rt.as_mut(),
+            faer::Par::Seq,
+        );
+        let rf = rt.transpose().to_owned();
+        let gf = &rf * rf.transpose();
+        // Gamma exactly symmetric (the Gram source reads row k as column k).
+        let gamma = matrix(n, n, |i, j| if j <= i { gf[(i, j)] } else { gf[(j, i)] });
+        let vts = vu.transpose() * &vs;
+        let pts = pu.transpose() * &ps;
+        let gsf = faer::Mat::from_fn(n, 3, |i, j| b * vts[(i, j)] + c * pts[(i, j)]);
+        let grf = faer::Mat::from_fn(n, n, |i, j| -c * pu[(j, i)]);
+        let zq = &zu * llt.inverse();
+        let ksf = -(&zq * &gsf);
+        let krf = -(&zq * &grf);
+        let (q, r, gs, gr, ks, kr) = (
+            from_faer(qf.as_ref()),
+            from_faer(rf.as_ref()),
+            from_faer(gsf.as_ref()),
+            from_faer(grf.as_ref()),
+            from_faer(ksf.as_ref()),
+            from_faer(krf.as_ref()),
+        );
+        let lq = matrix(n, n, |i, j| if j <= i { lf[(i, j)] } else { 0.0 });
+        let mut kr_prefix = RowMatrix::zeros(n + 1, n);
         for j in 0..n {
             for i in 0..n {
-                let v = kr_prefix.get(j, i) + kr.get(i, j);
-                kr_prefix.set(j + 1, i, v);
+                let v = kr_prefix.row(j)[i] + kr.row(i)[j];
+                kr_prefix.row_mut(j + 1)[i] = v;
             }
         }
-        let cols =
-            |a: &Mat| -> [Vec<f64>; 3] { [0, 1, 2].map(|j| (0..n).map(|i| a.get(i, j)).collect()) };
+        let cols = |a: &RowMatrix| -> [Vec<f64>; 3] {
+            [0, 1, 2].map(|j| (0..n).map(|i| a.row(i)[j]).collect())
+        };
         let zs_cols = cols(&pred.zs);
-        let zunc_cols = cols(&pred.zs.lin_comb(1.0, &ks, 1.0));
-        let finite = |m: &Mat| m.as_slice().iter().all(|x| x.is_finite());
+        let zunc_cols = cols(&matrix(n, 3, |i, j| pred.zs.row(i)[j] + ks.row(i)[j]));
+        let finite = |m: &RowMatrix| m.as_slice().iter().all(|x| x.is_finite());
         for (matrix, m) in [
             ("pred.zu", &pred.zu),
             ("pred.zs", &pred.zs),
@@ -339,7 +368,7 @@ impl MpcCache {
         for k in 0..self.n {
             u[k] = z[k] - zfree[k];
         }
-        solve_lower(&self.pred.zu, &mut u[..self.n]);
+        forward_substitution(&self.pred.zu, &mut u[..self.n]);
     }
 
     /// ZMP trajectory from jerks: `Z = P_zs x + P_zu U` (one axis).
@@ -390,8 +419,8 @@ impl MpcCache {
                 let mut v = vs[0] * x[0] + vs[1] * x[1] + vs[2] * x[2];
                 let mut p = ps[0] * x[0] + ps[1] * x[1] + ps[2] * x[2] - zref[ax][k];
                 for j in 0..=k {
-                    v += self.pred.vu.get(k, j) * u[ax][j];
-                    p += self.pred.pu.get(k, j) * u[ax][j];
+                    v += self.pred.vu.row(k)[j] * u[ax][j];
+                    p += self.pred.pu.row(k)[j] * u[ax][j];
                 }
                 vel += v * v;
                 pos += p * p;
@@ -400,4 +429,59 @@ impl MpcCache {
         }
         total
     }
+}
+
+impl MpcCache {
+    /// `x = L_Q^-1 x` in place (forward substitution, one axis).
+    pub fn solve_lq(&self, x: &mut [f64]) {
+        forward_substitution(&self.lq, x);
+    }
+
+    /// `x = L_Q^-T x` in place (back substitution, one axis).
+    pub fn solve_lq_t(&self, x: &mut [f64]) {
+        let l = &self.lq;
+        for i in (0..l.rows()).rev() {
+            let xi = x[i] / l.row(i)[i];
+            x[i] = xi;
+            // Column i of L' is row i of L.
+            for (xj, &lij) in x[..i].iter_mut().zip(&l.row(i)[..i]) {
+                *xj -= lij * xi;
+            }
+        }
+    }
+
+    /// `out = L_Q' x` (one axis).
+    pub fn mul_lq_t(&self, x: &[f64], out: &mut [f64]) {
+        let l = &self.lq;
+        let n = l.rows();
+        out[..n].iter_mut().for_each(|o| *o = 0.0);
+        for (i, &xi) in x.iter().enumerate().take(n) {
+            for (o, &lij) in out[..=i].iter_mut().zip(&l.row(i)[..=i]) {
+                *o += lij * xi;
+            }
+        }
+    }
+}
+
+/// `x = L^-1 x` in place for lower-triangular `L`: the per-tick
+/// triangular solves on the cached factors (no allocation).
+fn forward_substitution(l: &RowMatrix, x: &mut [f64]) {
+    for i in 0..l.rows() {
+        let row = l.row(i);
+        let s = x[i]
+            - row[..i]
+                .iter()
+                .zip(&x[..i])
+                .map(|(a, b)| a * b)
+                .sum::<f64>();
+        x[i] = s / row[i];
+    }
+}
+
+fn to_faer(m: &RowMatrix) -> faer::Mat<f64> {
+    faer::Mat::from_fn(m.rows(), m.cols(), |i, j| m.row(i)[j])
+}
+
+fn from_faer(m: faer::MatRef<'_, f64>) -> RowMatrix {
+    matrix(m.nrows(), m.ncols(), |i, j| m[(i, j)])
 }

@@ -86,7 +86,7 @@ impl ClarabelMpc {
             let (ax, j) = (col / n, col % n);
             for i in 0..=j {
                 rowval.push(ax * n + i);
-                nzval.push(cache.q.get(i, j));
+                nzval.push(cache.q.row(i)[j]);
             }
             colptr.push(rowval.len());
         }
@@ -153,7 +153,7 @@ impl ClarabelMpc {
             for sign in [1.0, -1.0] {
                 let offset = if sign > 0.0 { 0 } else { m };
                 for r in 2 * j..m {
-                    let v = d[r] * cache.pred.zu.get(r / 2, j);
+                    let v = d[r] * cache.pred.zu.row(r / 2)[j];
                     if v != 0.0 {
                         rowval.push(offset + r);
                         nzval.push(sign * v);

@@ -15,7 +15,6 @@ use qp_core::backend::{DenseRows, GramCholesky, GramSchmidt, RangeSpace, RowMatr
 
 use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
-use crate::linalg::{mul_lower_t, solve_lower, solve_lower_t};
 use crate::plan::PlanTable;
 use crate::tick::{
     recombine, shift_working_set, Diagnostics, SolveError, SolveOptions, Start, TickOutput,
@@ -181,7 +180,7 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
         for ax in 0..2 {
             let p = &mut self.p[ax * n..(ax + 1) * n];
             cache.linear_term(&state[ax], &self.hz.center[ax], p);
-            solve_lower(&cache.lq, p);
+            cache.solve_lq(p);
         }
 
         // Start: Z0 (centres, or shifted), U0 = P_zu^-1 (Z0 - Z_free), v0 = L_Q' U0.
@@ -196,7 +195,7 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
                 self.z0[ax].copy_from_slice(&self.hz.center[ax]);
             }
             cache.jerk_from_zmp(&self.z0[ax], &self.hz.zfree[ax], &mut self.scratch);
-            mul_lower_t(&cache.lq, &self.scratch, &mut self.v0[ax * n..(ax + 1) * n]);
+            cache.mul_lq_t(&self.scratch, &mut self.v0[ax * n..(ax + 1) * n]);
         }
         if !warm {
             self.warm.clear();
@@ -248,7 +247,7 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
         );
         self.u.copy_from_slice(&self.v);
         for ax in 0..2 {
-            solve_lower_t(&cache.lq, &mut self.u[ax * n..(ax + 1) * n]);
+            cache.solve_lq_t(&mut self.u[ax * n..(ax + 1) * n]);
         }
         let jerk = [self.u[0], self.u[n]];
         if !(jerk[0].is_finite() && jerk[1].is_finite()) {

@@ -36,7 +36,7 @@ use std::sync::Arc;
 
 use qp_core::backend::{FullStep, GramSource};
 
-use crate::linalg::Mat;
+use qp_core::RowMatrix;
 
 /// Gram entries and products of the walking constraints, in O(1) and
 /// `O(N m_a + m)` from `Gamma` and the per-row `(sample, dx, dy)`.
@@ -63,7 +63,7 @@ impl WalkingGram {
     /// A source over the `N x N` matrix `gamma` with the walking layout:
     /// `2N` rows, rows `2k` and `2k + 1` on sample `k`, coefficients zero
     /// until set ([`WalkingGram::set_coefficients`] or [`WalkingGram::set_row`]).
-    pub fn new(gamma: &Mat) -> Self {
+    pub fn new(gamma: &RowMatrix) -> Self {
         let n = gamma.rows();
         assert_eq!(n, gamma.cols(), "Gamma must be square");
         Self::shared(n, gamma.as_slice().into())

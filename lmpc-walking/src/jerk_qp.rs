@@ -8,17 +8,17 @@
 
 use crate::cache::{MpcCache, State};
 use crate::horizon::Horizon;
-use crate::linalg::Mat;
+use qp_core::RowMatrix;
 
 /// One tick's QP in dense jerk-space form (the `qp` problem-file contents).
 #[derive(Debug, Clone)]
 pub struct DenseQp {
     /// `H = blockdiag(Q', Q')`, n x n.
-    pub h: Mat,
+    pub h: RowMatrix,
     /// Linear term `[g_x; g_y]`.
     pub g: Vec<f64>,
     /// `A = D blockdiag(P_zu, P_zu)`, m x n.
-    pub a: Mat,
+    pub a: RowMatrix,
     /// Lower bounds.
     pub lb: Vec<f64>,
     /// Upper bounds.
@@ -32,26 +32,26 @@ impl DenseQp {
     pub fn build(cache: &MpcCache, hz: &Horizon, state: &State) -> Self {
         let n = cache.n;
         let (nv, m) = (2 * n, 2 * n);
-        let mut h = Mat::zeros(nv, nv);
+        let mut h = RowMatrix::zeros(nv, nv);
         for i in 0..n {
             for j in 0..n {
-                h.set(i, j, cache.q.get(i, j));
-                h.set(n + i, n + j, cache.q.get(i, j));
+                h.row_mut(i)[j] = cache.q.row(i)[j];
+                h.row_mut(n + i)[n + j] = cache.q.row(i)[j];
             }
         }
         let mut g = vec![0.0; nv];
         for ax in 0..2 {
             cache.linear_term(&state[ax], &hz.center[ax], &mut g[ax * n..(ax + 1) * n]);
         }
-        let mut a = Mat::zeros(m, nv);
+        let mut a = RowMatrix::zeros(m, nv);
         let mut lb = vec![0.0; m];
         let mut ub = vec![0.0; m];
         for r in 0..m {
             let k = r / 2;
             for j in 0..=k {
-                let z = cache.pred.zu.get(k, j);
-                a.set(r, j, hz.dx[r] * z);
-                a.set(r, n + j, hz.dy[r] * z);
+                let z = cache.pred.zu.row(k)[j];
+                a.row_mut(r)[j] = hz.dx[r] * z;
+                a.row_mut(r)[n + j] = hz.dy[r] * z;
             }
             (lb[r], ub[r]) = hz.relative_bounds(r);
         }
@@ -73,6 +73,7 @@ impl DenseQp {
     pub fn objective(&self, x: &[f64]) -> f64 {
         let mut hx = vec![0.0; x.len()];
         self.h.mul_vec(x, &mut hx);
-        0.5 * crate::linalg::dot(x, &hx) + crate::linalg::dot(&self.g, x)
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+        0.5 * dot(x, &hx) + dot(&self.g, x)
     }
 }

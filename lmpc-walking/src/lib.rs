@@ -82,7 +82,6 @@ pub mod dense_mpc;
 pub mod gram;
 pub mod horizon;
 pub mod jerk_qp;
-pub mod linalg;
 pub mod model;
 pub mod plan;
 #[cfg(feature = "cli")]

@@ -8,7 +8,7 @@
 //! z_k     = x_k - (h/g) x''_k                                              (eq. 4)
 //! ```
 
-use crate::linalg::Mat;
+use qp_core::RowMatrix;
 
 /// Standard gravity used by default, m/s^2.
 pub const GRAVITY: f64 = 9.81;
@@ -84,17 +84,17 @@ pub struct Prediction {
     /// Horizon length `N`.
     pub n: usize,
     /// `P_ps` (N x 3).
-    pub ps: Mat,
+    pub ps: RowMatrix,
     /// `P_pu` (N x N, lower triangular).
-    pub pu: Mat,
+    pub pu: RowMatrix,
     /// `P_vs` (N x 3).
-    pub vs: Mat,
+    pub vs: RowMatrix,
     /// `P_vu` (N x N, lower triangular).
-    pub vu: Mat,
+    pub vu: RowMatrix,
     /// `P_zs` (N x 3).
-    pub zs: Mat,
+    pub zs: RowMatrix,
     /// `P_zu` (N x N, lower triangular, invertible).
-    pub zu: Mat,
+    pub zu: RowMatrix,
 }
 
 impl Prediction {
@@ -112,37 +112,37 @@ impl Prediction {
     pub fn new(lipm: &Lipm, n: usize) -> Self {
         let t = lipm.period;
         let hg = lipm.height / lipm.gravity;
-        let ps = Mat::from_fn(n, 3, |r, c| {
+        let ps = matrix(n, 3, |r, c| {
             let i = (r + 1) as f64;
             [1.0, i * t, i * i * t * t / 2.0][c]
         });
-        let vs = Mat::from_fn(n, 3, |r, c| {
+        let vs = matrix(n, 3, |r, c| {
             let i = (r + 1) as f64;
             [0.0, 1.0, i * t][c]
         });
-        let zs = Mat::from_fn(n, 3, |r, c| {
+        let zs = matrix(n, 3, |r, c| {
             let i = (r + 1) as f64;
             [1.0, i * t, i * i * t * t / 2.0 - hg][c]
         });
-        let pu = Mat::from_fn(n, n, |r, c| {
+        let pu = matrix(n, n, |r, c| {
             if c > r {
                 return 0.0;
             }
             let d = (r - c) as f64;
             (1.0 + 3.0 * d + 3.0 * d * d) * t * t * t / 6.0
         });
-        let vu = Mat::from_fn(n, n, |r, c| {
+        let vu = matrix(n, n, |r, c| {
             if c > r {
                 return 0.0;
             }
             let d = (r - c) as f64;
             (1.0 + 2.0 * d) * t * t / 2.0
         });
-        let zu = Mat::from_fn(n, n, |r, c| {
+        let zu = matrix(n, n, |r, c| {
             if c > r {
                 return 0.0;
             }
-            pu.get(r, c) - t * hg
+            pu.row(r)[c] - t * hg
         });
         Prediction {
             n,
@@ -154,4 +154,19 @@ impl Prediction {
             zu,
         }
     }
+}
+
+/// The `rows x cols` matrix with entries `f(i, j)`.
+pub(crate) fn matrix(
+    rows: usize,
+    cols: usize,
+    mut f: impl FnMut(usize, usize) -> f64,
+) -> RowMatrix {
+    let mut data = Vec::with_capacity(rows * cols);
+    for i in 0..rows {
+        for j in 0..cols {
+            data.push(f(i, j));
+        }
+    }
+    RowMatrix::from_row_major(rows, cols, data).expect("rows * cols entries")
 }

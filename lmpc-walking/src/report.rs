@@ -352,7 +352,7 @@ pub fn write_dumps(dir: &Path, variant: &str, dumps: &[DumpedQp]) -> std::io::Re
     std::fs::create_dir_all(dir)?;
     for d in dumps {
         let q = &d.qp;
-        let rows = |m: &crate::linalg::Mat| -> Vec<Vec<f64>> {
+        let rows = |m: &qp_core::RowMatrix| -> Vec<Vec<f64>> {
             (0..m.rows()).map(|i| m.row(i).to_vec()).collect()
         };
         let value = serde_json::json!({

@@ -284,7 +284,7 @@ impl TickSolver for StructuredMpc {
             [i[0] * s[0] + i[1] * s[1], i[2] * s[0] + i[3] * s[1]]
         };
         let zs = self.cache.pred.zs.row(0);
-        let zu00 = self.cache.pred.zu.get(0, 0);
+        let zu00 = self.cache.pred.zu.row(0)[0];
         let mut jerk = [0.0; 2];
         for ax in 0..2 {
             let x = &state[ax];

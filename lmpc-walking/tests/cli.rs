@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use lmpc_walking::linalg::{cholesky, solve_lower, solve_lower_t, Mat};
+use faer::linalg::solvers::Solve;
+use qp_core::RowMatrix;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_lmpc-walking"))
@@ -126,9 +127,23 @@ fn vec_of(v: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
-fn mat_of(v: &serde_json::Value) -> Mat {
+fn mat_of(v: &serde_json::Value) -> RowMatrix {
     let rows: Vec<Vec<f64>> = v.as_array().unwrap().iter().map(vec_of).collect();
-    Mat::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+    let (r, c) = (rows.len(), rows[0].len());
+    RowMatrix::from_row_major(r, c, rows.concat()).unwrap()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `v = S^-1 v` for a symmetric positive definite `S` (faer's Cholesky).
+fn spd_solve(s: &faer::Mat<f64>, v: &mut [f64]) {
+    let llt = s.llt(faer::Side::Lower).unwrap();
+    let x = llt.solve(faer::Mat::from_fn(v.len(), 1, |i, _| v[i]));
+    for (i, vi) in v.iter_mut().enumerate() {
+        *vi = x[(i, 0)];
+    }
 }
 
 /// x0 is feasible and the reported exact active set gives a KKT point.
@@ -155,11 +170,8 @@ fn check_dumped_qp(p: &serde_json::Value) -> usize {
     assert!(p["warm_start"].is_array() && p["tick"].is_number());
     // x = H^-1 (A_W' lam - g), (A_W H^-1 A_W') lam = b_W + A_W H^-1 g.
     let act = p["exact_active"].as_array().unwrap();
-    let l = cholesky(&h).unwrap();
-    let hinv = |v: &mut [f64]| {
-        solve_lower(&l, v);
-        solve_lower_t(&l, v);
-    };
+    let hf = faer::Mat::from_fn(n, n, |i, j| h.row(i)[j]);
+    let hinv = |v: &mut [f64]| spd_solve(&hf, v);
     let rows: Vec<usize> = act
         .iter()
         .map(|x| x["row"].as_u64().unwrap() as usize)
@@ -174,9 +186,7 @@ fn check_dumped_qp(p: &serde_json::Value) -> usize {
         hinv(&mut c);
         hat.push(c);
     }
-    let s = Mat::from_fn(k, k, |i, j| {
-        lmpc_walking::linalg::dot(a.row(rows[i]), &hat[j])
-    });
+    let s = faer::Mat::from_fn(k, k, |i, j| dot(a.row(rows[i]), &hat[j]));
     let mut lam: Vec<f64> = (0..k)
         .map(|i| {
             let b = if sides[i] == "upper" {
@@ -184,13 +194,11 @@ fn check_dumped_qp(p: &serde_json::Value) -> usize {
             } else {
                 lb[rows[i]]
             };
-            b + lmpc_walking::linalg::dot(a.row(rows[i]), &hg)
+            b + dot(a.row(rows[i]), &hg)
         })
         .collect();
     if k > 0 {
-        let ls = cholesky(&s).unwrap();
-        solve_lower(&ls, &mut lam);
-        solve_lower_t(&ls, &mut lam);
+        spd_solve(&s, &mut lam);
     }
     let mut x: Vec<f64> = hg.iter().map(|v| -v).collect();
     for i in 0..k {

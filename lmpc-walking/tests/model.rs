@@ -1,9 +1,10 @@
 //! Prediction matrices against stepping A, B; the offline cache against its
 //! definitions.
 
+use faer::linalg::solvers::DenseSolveCore;
 use lmpc_walking::cache::{MpcCache, Weights};
-use lmpc_walking::linalg::{cholesky, Mat};
 use lmpc_walking::model::{Lipm, Prediction};
+use qp_core::RowMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -28,12 +29,12 @@ fn prediction_matches_stepping() {
             let mut x = x0;
             for i in 0..n {
                 x = lipm.step(&x, u[i]);
-                let row = |s: &Mat, p: &Mat| -> f64 {
+                let row = |s: &RowMatrix, p: &RowMatrix| -> f64 {
                     let r = s.row(i);
                     r[0] * x0[0]
                         + r[1] * x0[1]
                         + r[2] * x0[2]
-                        + (0..=i).map(|j| p.get(i, j) * u[j]).sum::<f64>()
+                        + (0..=i).map(|j| p.row(i)[j] * u[j]).sum::<f64>()
                 };
                 let scale = 1.0 + x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 assert!(
@@ -52,9 +53,9 @@ fn prediction_matches_stepping() {
             // Upper triangles are zero.
             for i in 0..n {
                 for j in i + 1..n {
-                    assert_eq!(pred.pu.get(i, j), 0.0);
-                    assert_eq!(pred.vu.get(i, j), 0.0);
-                    assert_eq!(pred.zu.get(i, j), 0.0);
+                    assert_eq!(pred.pu.row(i)[j], 0.0);
+                    assert_eq!(pred.vu.row(i)[j], 0.0);
+                    assert_eq!(pred.zu.row(i)[j], 0.0);
                 }
             }
         }
@@ -77,8 +78,20 @@ fn stepping_matches_a_and_b() {
     assert!((y[0] - (x[0] + x[1] * t + x[2] * t * t / 2.0 + u * t * t * t / 6.0)).abs() < 1e-15);
 }
 
-fn max_abs(a: &Mat, b: &Mat) -> f64 {
-    a.max_abs_diff(b)
+/// A row matrix as a faer matrix (the independent checks below use faer's
+/// products and an LU inverse, not the cache's Cholesky path).
+fn f(m: &RowMatrix) -> faer::Mat<f64> {
+    faer::Mat::from_fn(m.rows(), m.cols(), |i, j| m.row(i)[j])
+}
+
+fn max_abs(a: &faer::Mat<f64>, b: &faer::Mat<f64>) -> f64 {
+    let mut m = 0.0f64;
+    for i in 0..a.nrows() {
+        for j in 0..a.ncols() {
+            m = m.max((a[(i, j)] - b[(i, j)]).abs());
+        }
+    }
+    m
 }
 
 #[test]
@@ -87,23 +100,24 @@ fn cache_matches_definitions() {
     let n = 40;
     let cache = MpcCache::new(lipm, n, Weights::default()).unwrap();
     // L_Q L_Q' = Q'.
-    let llt = cache.lq.mul(&cache.lq.transpose());
-    assert!(max_abs(&llt, &cache.q) < 1e-9 * cache.q.get(0, 0).abs().max(1.0));
+    let (lq, q, zu) = (f(&cache.lq), f(&cache.q), f(&cache.pred.zu));
+    let llt = &lq * lq.transpose();
+    assert!(max_abs(&llt, &q) < 1e-9 * q[(0, 0)].abs().max(1.0));
     // R L_Q' = P_zu.
-    let rl = cache.r.mul(&cache.lq.transpose());
-    assert!(max_abs(&rl, &cache.pred.zu) < 1e-12);
+    let rl = &f(&cache.r) * lq.transpose();
+    assert!(max_abs(&rl, &zu) < 1e-12);
     // Gamma = P_zu Q'^-1 P_zu'.
-    let l = cholesky(&cache.q).unwrap();
-    let qinv = lmpc_walking::linalg::spd_inverse(&l);
-    let g2 = cache.pred.zu.mul(&qinv).mul(&cache.pred.zu.transpose());
+    let qinv = q.partial_piv_lu().inverse();
+    let g2 = &zu * &qinv * zu.transpose();
     let gscale = cache
         .gamma
         .as_slice()
         .iter()
         .fold(0.0f64, |a, v| a.max(v.abs()));
-    assert!(max_abs(&g2, &cache.gamma) < 1e-10 * gscale);
+    let gamma = f(&cache.gamma);
+    assert!(max_abs(&g2, &gamma) < 1e-10 * gscale);
     // Gamma symmetric.
-    assert!(max_abs(&cache.gamma, &cache.gamma.transpose()) < 1e-14 * gscale);
+    assert!(max_abs(&gamma, &gamma.transpose().to_owned()) < 1e-14 * gscale);
 }
 
 #[test]

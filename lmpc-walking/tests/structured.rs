@@ -8,7 +8,6 @@ use lmpc_walking::clarabel_mpc::ClarabelMpc;
 use lmpc_walking::closed_loop::{Scenario, Variant};
 use lmpc_walking::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
 use lmpc_walking::jerk_qp::DenseQp;
-use lmpc_walking::linalg::{solve_lower, Mat};
 use lmpc_walking::model::Lipm;
 use lmpc_walking::plan::{FootstepPlan, PlanTable, Support};
 use lmpc_walking::structured::StructuredMpc;
@@ -63,16 +62,14 @@ fn exact_cold() -> SolveOptions {
 }
 
 /// `M = A L_Q^-T` from the jerk-space QP, independent of the crate's `R`.
-fn independent_m(cache: &MpcCache, qp: &DenseQp) -> Mat {
+fn independent_m(cache: &MpcCache, qp: &DenseQp) -> RowMatrix {
     let n = cache.n;
-    let mut m = Mat::zeros(2 * n, 2 * n);
+    let mut m = RowMatrix::zeros(2 * n, 2 * n);
     for r in 0..2 * n {
         for half in 0..2 {
             let mut y: Vec<f64> = qp.a.row(r)[half * n..(half + 1) * n].to_vec();
-            solve_lower(&cache.lq, &mut y);
-            for j in 0..n {
-                m.set(r, half * n + j, y[j]);
-            }
+            cache.solve_lq(&mut y);
+            m.row_mut(r)[half * n..(half + 1) * n].copy_from_slice(&y);
         }
     }
     m
@@ -107,7 +104,7 @@ fn structured_gram_equals_dense_on_random_rotated_plans() {
             let md = d.matrix();
             for i in 0..rows {
                 for j in 0..rows {
-                    assert!((md.row(i)[j] - m.get(i, j)).abs() < 1e-9 * gscale.sqrt());
+                    assert!((md.row(i)[j] - m.row(i)[j]).abs() < 1e-9 * gscale.sqrt());
                 }
             }
 
