@@ -1086,8 +1086,9 @@ fn normalise_side(side: Side, lb: f64, ub: f64) -> Side {
     }
 }
 
+/// The bound row `j` is held at on `side`.
 #[inline]
-fn bound(ldp: &Ldp<'_>, j: usize, side: Side) -> f64 {
+pub(crate) fn bound(ldp: &Ldp<'_>, j: usize, side: Side) -> f64 {
     match side {
         Side::Lower | Side::Equal => ldp.lb[j],
         Side::Upper => ldp.ub[j],

@@ -12,7 +12,7 @@
 //! An iteration (one step towards adding a row) costs what a primal one
 //! does: `G[:, j]`, one solve of eq. 21's system and one `G[:, W] r`.
 
-use crate::active_set::{Ldp, Side};
+use crate::active_set::{bound, Ldp, Side};
 use crate::backend::RangeSpace;
 
 /// How the dual phase ended.
@@ -268,7 +268,7 @@ impl DualWorkspace {
                 return;
             }
             for (p, &r) in backend.working_rows().iter().enumerate() {
-                self.rhs[p] = bound_of(ldp, r, self.sides[p]) - ldp.c[r];
+                self.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
             }
             self.lam.resize(k, 0.0);
             backend.solve(&self.rhs[..k], &mut self.lam[..k]);
@@ -299,14 +299,7 @@ impl DualWorkspace {
             self.s[i] = ldp.c[i] + self.z[i];
         }
         for (p, &r) in backend.working_rows().iter().enumerate() {
-            self.s[r] = bound_of(ldp, r, self.sides[p]);
+            self.s[r] = bound(ldp, r, self.sides[p]);
         }
-    }
-}
-
-fn bound_of(ldp: &Ldp<'_>, row: usize, side: Side) -> f64 {
-    match side {
-        Side::Lower | Side::Equal => ldp.lb[row],
-        Side::Upper => ldp.ub[row],
     }
 }

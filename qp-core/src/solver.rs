@@ -1023,27 +1023,8 @@ impl QpSolver {
         self.sol.certificate.clear();
         self.warm.clear();
         for &(row, side) in warm {
-            if row >= self.m_out {
+            if !self.push_warm(row, side) {
                 return Err(QpError::BadWarmStart { row });
-            }
-            let ldp = self.out_to_ldp[row];
-            // An equality is held as one whatever side is named; `Equal` on
-            // a row that is not an equality means its lower bound.
-            let side = match side {
-                _ if self.lb_out[row] == self.ub_out[row] => Side::Equal,
-                Side::Equal => Side::Lower,
-                side => side,
-            };
-            let finite = match side {
-                Side::Lower => self.lb_out[row].is_finite(),
-                Side::Upper => self.ub_out[row].is_finite(),
-                Side::Equal => self.lb_out[row].is_finite(),
-            };
-            // Zero rows are not in the LDP (their bounds are checked
-            // directly); a side whose bound the new data made infinite
-            // cannot be held.
-            if ldp != NONE && finite {
-                self.warm.push((ldp, side));
             }
         }
         // The start check, in x-space on the scale of the certificate (so
@@ -1056,25 +1037,10 @@ impl QpSolver {
             self.anchor.copy_from_slice(x0);
             self.refresh_prox_cost();
         }
-        if usable {
-            // v0 = L' x0; s0 = M v0 from x0 directly, within the tolerance
-            // of the bounds: held at them (the loop's own start check then
-            // passes).
-            self.start_from_x(x0);
-            match self.run_main_checked() {
-                Ok(()) => {
-                    // As in `solve`: a numerical failure on a Cholesky
-                    // backend is tried once more on the Gram-Schmidt
-                    // fallback, from the same start (and the warm set of
-                    // the last attempt).
-                    if self.sol.status == Status::NumericalFailure {
-                        self.on_fallback(|s| s.run_main());
-                    }
-                }
-                // The loop's own start test, in the LDP's units, refused
-                // what x-space accepted: start from the working set.
-                Err(_) => repaired = true,
-            }
+        // The loop's own start test, in the LDP's units, may refuse what
+        // x-space accepted: then start from the working set too.
+        if usable && !self.run_from_point(x0) {
+            repaired = true;
         }
         if repaired {
             self.hint.clear();
@@ -1090,6 +1056,50 @@ impl QpSolver {
         self.prox_iterate();
         self.last_time = t0.elapsed().as_secs_f64();
         Ok(&self.sol)
+    }
+
+    /// Append the warm row `row` (output numbering) at `side` to `warm` in
+    /// the LDP's numbering; false if the row does not exist. An equality is
+    /// held as one whatever side is named, and `Equal` on a row that is not
+    /// an equality means its lower bound. Zero rows are not in the LDP
+    /// (their bounds are checked directly), and a side whose bound the new
+    /// data made infinite cannot be held: both are left out.
+    fn push_warm(&mut self, row: usize, side: Side) -> bool {
+        if row >= self.m_out {
+            return false;
+        }
+        let (lo, hi) = (self.lb_out[row], self.ub_out[row]);
+        let side = match side {
+            _ if lo == hi => Side::Equal,
+            Side::Equal => Side::Lower,
+            side => side,
+        };
+        let finite = match side {
+            Side::Lower | Side::Equal => lo.is_finite(),
+            Side::Upper => hi.is_finite(),
+        };
+        let ldp = self.out_to_ldp[row];
+        if ldp != NONE && finite {
+            self.warm.push((ldp, side));
+        }
+        true
+    }
+
+    /// The primal loop from the feasible point `x0` and the warm set in
+    /// `warm`: `v0 = L' x0`, `s0 = M v0` from `x0` directly (within the
+    /// tolerance of a bound: held at it). A numerical failure on a Cholesky
+    /// backend is tried once more on the Gram-Schmidt fallback, from the
+    /// same start (and the warm set of the last attempt). False when the
+    /// loop refused the start (nothing solved).
+    fn run_from_point(&mut self, x0: &[f64]) -> bool {
+        self.start_from_x(x0);
+        if self.run_main_checked().is_err() {
+            return false;
+        }
+        if self.sol.status == Status::NumericalFailure {
+            self.on_fallback(|s| s.run_main());
+        }
+        true
     }
 
     /// [`QpSolver::refresh_cost`] for a new proximal centre; its `g` was
@@ -1160,21 +1170,16 @@ impl QpSolver {
             self.anchor.copy_from_slice(&self.sol.x);
             self.refresh_prox_cost();
             self.warm.clear();
-            for a in &self.sol.active {
-                let i = self.out_to_ldp[a.row];
-                if i != NONE {
-                    self.warm.push((i, a.side));
-                }
+            for k in 0..self.sol.active.len() {
+                let a = self.sol.active[k];
+                self.push_warm(a.row, a.side);
             }
-            let x0 = std::mem::take(&mut self.anchor);
-            self.start_from_x(&x0);
-            self.anchor = x0;
             self.settings.max_iter = budget.map(|k| k - used);
-            if self.run_main_checked().is_err() {
+            let x0 = std::mem::take(&mut self.anchor);
+            if !self.run_from_point(&x0) {
                 self.sol.status = Status::NumericalFailure;
-            } else if self.sol.status == Status::NumericalFailure {
-                self.on_fallback(|s| s.run_main());
             }
+            self.anchor = x0;
             self.settings.max_iter = budget;
             used += self.sol.iterations;
             self.sol.iterations = used;
