@@ -10,15 +10,14 @@
 
 use std::sync::Arc;
 
-use qp_core::active_set::{ActiveRow, Ldp, Settings, Side, Workspace};
+use qp_core::active_set::{ActiveRow, Ldp, Settings, Workspace};
 use qp_core::backend::{DenseRows, GramCholesky, GramSchmidt, RangeSpace, RowMatrix};
 
 use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
 use crate::plan::PlanTable;
 use crate::tick::{
-    recombine, shift_working_set, Diagnostics, SolveError, SolveOptions, Start, TickOutput,
-    TickSolver,
+    recombine, Diagnostics, SolveError, SolveOptions, Start, TickOutput, TickSolver, WarmChain,
 };
 
 /// A range-space backend that owns a dense `M` the caller may rewrite
@@ -83,8 +82,7 @@ pub struct DenseMpc<B> {
     z0: [Vec<f64>; 2],
     z: [Vec<f64>; 2],
     scratch: Vec<f64>,
-    warm: Vec<(usize, Side)>,
-    prev_tick: Option<usize>,
+    warm: WarmChain,
 }
 
 impl<B: DenseBackend> DenseMpc<B> {
@@ -111,8 +109,7 @@ impl<B: DenseBackend> DenseMpc<B> {
             z0: [vec![0.0; n], vec![0.0; n]],
             z: [vec![0.0; n], vec![0.0; n]],
             scratch: vec![0.0; n],
-            warm: Vec::with_capacity(m),
-            prev_tick: None,
+            warm: WarmChain::new(m),
             cache,
         }
     }
@@ -184,8 +181,7 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
         }
 
         // Start: Z0 (centres, or shifted), U0 = P_zu^-1 (Z0 - Z_free), v0 = L_Q' U0.
-        let warm =
-            self.options.start == Start::Warm && tick > 0 && self.prev_tick == Some(tick - 1);
+        let warm = self.warm.begin(self.options.start, tick);
         for ax in 0..2 {
             if warm {
                 let len = n;
@@ -196,9 +192,6 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
             }
             cache.jerk_from_zmp(&self.z0[ax], &self.hz.zfree[ax], &mut self.scratch);
             cache.mul_lq_t(&self.scratch, &mut self.v0[ax * n..(ax + 1) * n]);
-        }
-        if !warm {
-            self.warm.clear();
         }
 
         // c = -M p, s0 = M v0, bounds shifted by the free response.
@@ -219,7 +212,7 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
             &mut self.backend,
             &ldp,
             &self.s0,
-            &self.warm,
+            &self.warm.set,
             &self.settings,
         ) {
             Ok(o) => o,
@@ -250,28 +243,19 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
             cache.solve_lq_t(&mut self.u[ax * n..(ax + 1) * n]);
         }
         let jerk = [self.u[0], self.u[n]];
-        if !(jerk[0].is_finite() && jerk[1].is_finite()) {
-            self.reset();
-            return Err(SolveError::NonFinite { jerk });
-        }
         if self.options.start == Start::Warm {
+            // The next warm start's ZMP (used only if this tick's jerk is
+            // finite: else `finish` resets the chain).
             for ax in 0..2 {
                 cache.zmp_from_jerk(&state[ax], &self.u[ax * n..(ax + 1) * n], &mut self.z[ax]);
             }
-            shift_working_set(self.ws.active(), &mut self.warm);
-            self.prev_tick = Some(tick);
         }
-        Ok(TickOutput {
-            jerk,
-            iterations: outcome.iterations,
-            active: self.ws.active().len(),
-            status: outcome.status,
-        })
+        self.warm
+            .finish(self.options.start, tick, jerk, outcome, self.ws.active())
     }
 
     fn reset(&mut self) {
-        self.prev_tick = None;
-        self.warm.clear();
+        self.warm.reset();
     }
 
     fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {

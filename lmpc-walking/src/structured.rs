@@ -25,8 +25,7 @@ use crate::gram::{ldp_rows_kernel, zmp_from_rows_kernel, WalkingGram};
 use crate::horizon::Horizon;
 use crate::plan::{PlanTable, Rows};
 use crate::tick::{
-    recombine, shift_working_set, Diagnostics, SolveError, SolveOptions, Start, TickOutput,
-    TickSolver,
+    recombine, Diagnostics, SolveError, SolveOptions, TickOutput, TickSolver, WarmChain,
 };
 use std::sync::Arc;
 
@@ -45,8 +44,7 @@ pub struct StructuredMpc {
     hz: Horizon,
     c: Vec<f64>,
     s0: Vec<f64>,
-    warm: Vec<(usize, Side)>,
-    prev_tick: Option<usize>,
+    warm: WarmChain,
 }
 
 /// The rows of tick `tick`'s window: in place in the sampled plan when the
@@ -72,8 +70,7 @@ impl StructuredMpc {
             hz: Horizon::new(n),
             c: vec![0.0; m],
             s0: vec![0.0; m],
-            warm: Vec::with_capacity(m),
-            prev_tick: None,
+            warm: WarmChain::new(m),
             cache,
         }
     }
@@ -118,7 +115,7 @@ impl StructuredMpc {
 
     /// The warm-start set the next tick will use (already shifted).
     pub fn next_warm_set(&self) -> &[(usize, Side)] {
-        &self.warm
+        &self.warm.set
     }
 
     /// The predicted ZMP trajectory (absolute) of the last solve of tick
@@ -212,11 +209,7 @@ impl TickSolver for StructuredMpc {
         }
         self.hz.fill_unconstrained_absolute(&self.cache, state);
 
-        let warm =
-            self.options.start == Start::Warm && tick > 0 && self.prev_tick == Some(tick - 1);
-        if !warm {
-            self.warm.clear();
-        }
+        let warm = self.warm.begin(self.options.start, tick);
         let m = 2 * n;
         if warm {
             // Start: the previous solution shifted one sample. The rows are
@@ -264,7 +257,7 @@ impl TickSolver for StructuredMpc {
             &mut self.backend,
             &ldp,
             &self.s0,
-            &self.warm,
+            &self.warm.set,
             &self.settings,
         ) {
             Ok(o) => o,
@@ -291,25 +284,12 @@ impl TickSolver for StructuredMpc {
             let free = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2];
             jerk[ax] = (z0[ax] - free) / zu00;
         }
-        if !(jerk[0].is_finite() && jerk[1].is_finite()) {
-            self.reset();
-            return Err(SolveError::NonFinite { jerk });
-        }
-        if self.options.start == Start::Warm {
-            shift_working_set(self.ws.active(), &mut self.warm);
-            self.prev_tick = Some(tick);
-        }
-        Ok(TickOutput {
-            jerk,
-            iterations: outcome.iterations,
-            active: self.ws.active().len(),
-            status: outcome.status,
-        })
+        self.warm
+            .finish(self.options.start, tick, jerk, outcome, self.ws.active())
     }
 
     fn reset(&mut self) {
-        self.prev_tick = None;
-        self.warm.clear();
+        self.warm.reset();
     }
 
     fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {

@@ -3,7 +3,7 @@
 //! warm start's working-set shift, and the tick interface
 //! ([`TickSolver`]) that the closed loop ([`crate::closed_loop`]) drives.
 
-use qp_core::active_set::{ActiveRow, Mode, Settings, Side, StartError, Status};
+use qp_core::active_set::{ActiveRow, Mode, Outcome, Settings, Side, StartError, Status};
 
 use crate::cache::{MpcCache, State, StateError};
 use crate::horizon::Horizon;
@@ -141,6 +141,68 @@ impl From<StateError> for SolveError {
 
 /// Relative tolerance on the multiplier sign when passing a working set on.
 pub(crate) const WARM_SIGN_TOL: f64 = 1e-9;
+
+/// What a variant on qp-core's loop carries from tick to tick: the working
+/// set of its last solve, shifted one sample, and the tick it came from.
+#[derive(Debug, Clone)]
+pub(crate) struct WarmChain {
+    /// The warm set of the next tick (empty for a cold start).
+    pub(crate) set: Vec<(usize, Side)>,
+    prev_tick: Option<usize>,
+}
+
+impl WarmChain {
+    /// An empty chain with room for `m` rows.
+    pub(crate) fn new(m: usize) -> Self {
+        WarmChain {
+            set: Vec::with_capacity(m),
+            prev_tick: None,
+        }
+    }
+
+    /// Whether tick `tick` starts warm: warm starts are asked for and the
+    /// last solve was of the tick before. If not, the warm set is emptied.
+    pub(crate) fn begin(&mut self, start: Start, tick: usize) -> bool {
+        let warm = start == Start::Warm && tick > 0 && self.prev_tick == Some(tick - 1);
+        if !warm {
+            self.set.clear();
+        }
+        warm
+    }
+
+    /// The end of tick `tick`'s solve: the answer's first `jerk`, checked
+    /// finite ([`SolveError::NonFinite`] resets the chain), and with warm
+    /// starts the loop's final working set shifted on for the next tick.
+    pub(crate) fn finish(
+        &mut self,
+        start: Start,
+        tick: usize,
+        jerk: [f64; 2],
+        outcome: Outcome,
+        active: &[ActiveRow],
+    ) -> Result<TickOutput, SolveError> {
+        if !(jerk[0].is_finite() && jerk[1].is_finite()) {
+            self.reset();
+            return Err(SolveError::NonFinite { jerk });
+        }
+        if start == Start::Warm {
+            shift_working_set(active, &mut self.set);
+            self.prev_tick = Some(tick);
+        }
+        Ok(TickOutput {
+            jerk,
+            iterations: outcome.iterations,
+            active: active.len(),
+            status: outcome.status,
+        })
+    }
+
+    /// Forget the last solve: the next tick starts cold.
+    pub(crate) fn reset(&mut self) {
+        self.prev_tick = None;
+        self.set.clear();
+    }
+}
 
 /// Shift a working set one sample (two rows) towards the present, dropping
 /// the rows of the sample that left the horizon and wrongly signed rows.
