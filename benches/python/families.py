@@ -9,10 +9,14 @@ families are generated afresh from a seed and judged the same way
 
 * CMPC: condensed linear MPC of a random discrete LTI system (nx 2-6,
   nu 1-3, horizon N 10-40, n = nu N <= 120), spectral radius 0.7-1.1
-  (stable and unstable), cost sum_k x_k'Q x_k + u_k'R u_k with the terminal
-  weight equal to Q; input box as lb/ub, two-sided state bounds (on 1..nx
-  state components) as G/h rows; x0 drawn, then shrunk until clarabel
-  finds the QP feasible (redrawn after a few tries).
+  (stable and unstable), cost sum_k (x_k - r)'Q (x_k - r) + u_k'R u_k
+  with the terminal weight equal to Q and a set point r on the bounded
+  components; input box as lb/ub (a fraction 0.3-0.9 of the range of the
+  unconstrained optimal inputs), two-sided state bounds on 1..nx state
+  components as G/h rows (a fraction f of the range of the states under
+  the input-box-only optimum, f above the smallest f* clarabel finds
+  feasible, found by bisection; so bounds bind); x0 random; checked
+  feasible with clarabel (the system is redrawn otherwise).
 * PSD: P = B B' of rank r < n (r = 0, an LP, for k % 4 == 0), inequality
   rows G, 1-3 equalities A x = b, finite box; feasible by construction
   around a point of the box interior (some rows active there).
@@ -33,7 +37,8 @@ Each problem draws from its own generator, np.random.default_rng([seed,
 family, k]), so a larger --count keeps the first problems. Files are
 written by qpbenchmark.Problem(...).save (np.savez; absent fields are
 pickled None, which Problem.load reads back as None). OUT_DIR/families.json
-records the seed and the parameters of every problem.
+records the seed, the parameters of every problem and clarabel's status
+on it (default settings).
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 from typing import Any, Dict, Tuple
 
@@ -51,9 +57,16 @@ from qpbenchmark import Problem
 FAMILIES = ("CMPC", "PSD", "DEGEN", "INFEAS")
 
 
-def _clarabel_found(problem: Problem) -> bool:
-    sol = qpsolvers.solve_problem(problem, solver="clarabel", verbose=False)
-    return bool(sol.found)
+def _clarabel(problem: Problem) -> str:
+    """Clarabel's status (default settings), e.g. Solved, PrimalInfeasible."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = qpsolvers.solve_problem(problem, solver="clarabel", verbose=False)
+    return str(sol.extras.get("status", "?")).split(".")[-1]
+
+
+def _infeasible(status: str) -> bool:
+    return status in ("PrimalInfeasible", "AlmostPrimalInfeasible")
 
 
 # ------------------------------------------------------------------ CMPC
@@ -99,28 +112,54 @@ def cmpc(rng, name: str) -> Tuple[Problem, Dict[str, Any]]:
         Rbar = np.kron(np.eye(N), R)
         P = Su.T @ Qbar @ Su + Rbar
         P = 0.5 * (P + P.T)
-        umax = rng.uniform(0.3, 1.5, nu)
-        ub = np.tile(umax, N)
         nb = int(rng.integers(1, nx + 1))  # bounded state components
         comps = np.sort(rng.choice(nx, nb, replace=False))
-        xmax = rng.uniform(0.5, 2.0, nb)
         sel = np.concatenate([k * nx + comps for k in range(N)])
         Sus, Sxs = Su[sel], Sx[sel]
-        xb = np.tile(xmax, N)
-        x0_dir = rng.uniform(-1.0, 1.0, nx)
-        scale = float(rng.uniform(1.0, 3.0))
-        for _ in range(8):
-            x0 = scale * x0_dir
-            q = Su.T @ Qbar @ (Sx @ x0)
-            G = np.vstack([Sus, -Sus])
+        x0 = float(rng.uniform(1.0, 3.0)) * rng.uniform(-1.0, 1.0, nx)
+        # a constant set point on the bounded components
+        xref = np.zeros(nx)
+        xref[comps] = rng.uniform(-2.0, 2.0, nb)
+        q = Su.T @ Qbar @ (Sx @ x0 - np.tile(xref, N))
+        # Bounds from the optimum without them, so that they bind: the
+        # input box is a fraction of the unconstrained inputs' range; the
+        # state bounds a fraction f of the range of the states under the
+        # input-box-only optimum, f drawn above the smallest f* at which
+        # clarabel finds the QP feasible (bisection: looser bounds stay
+        # feasible), so some state bound is active at the optimum (f < 1).
+        U = -np.linalg.solve(P, q).reshape(N, nu)
+        umax = rng.uniform(0.3, 0.9, nu) * np.maximum(np.abs(U).max(axis=0), 1e-3)
+        ub = np.tile(umax, N)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            box_only = qpsolvers.solve_problem(
+                Problem(P, q, None, None, None, None, -ub, ub, name), solver="clarabel")
+        if not box_only.found:
+            continue
+        X = (Sx @ x0 + Su @ box_only.x).reshape(N, nx)[:, comps]
+        reach = np.maximum(np.abs(X).max(axis=0), 1e-3)
+        G = np.vstack([Sus, -Sus])
+
+        def build(f):
+            xb = np.tile(f * reach, N)
             h = np.concatenate([xb - Sxs @ x0, xb + Sxs @ x0])
-            prob = Problem(P, q, G, h, None, None, -ub.copy(), ub, name)
-            if _clarabel_found(prob):
-                meta = dict(nx=nx, nu=nu, N=N, n=N * nu, rows=int(G.shape[0]),
-                            rho=rho, bounded_states=comps.tolist(),
-                            x0=x0.tolist(), attempt=attempt)
-                return prob, meta
-            scale *= 0.5
+            return Problem(P, q, G, h, None, None, -ub.copy(), ub, name)
+
+        lo_f, hi_f = 0.0, 1.0
+        for _ in range(8):
+            mid = 0.5 * (lo_f + hi_f)
+            if _infeasible(_clarabel(build(mid))):
+                lo_f = mid
+            else:
+                hi_f = mid
+        f = hi_f + float(rng.uniform(0.1, 0.5)) * (1.0 - hi_f)
+        prob = build(f)
+        if not _infeasible(_clarabel(prob)):
+            meta = dict(nx=nx, nu=nu, N=N, n=N * nu, rows=int(G.shape[0]),
+                        rho=rho, bounded_states=comps.tolist(), xref=xref.tolist(),
+                        umax=umax.tolist(), xmax=(f * reach).tolist(),
+                        f=f, f_min=hi_f, x0=x0.tolist(), attempt=attempt)
+            return prob, meta
     raise RuntimeError(f"{name}: no feasible draw in 20 attempts")
 
 
@@ -305,10 +344,10 @@ def main(argv=None) -> int:
             back = Problem.load(str(path))  # the round trip mpc_success does
             assert back.name == name and back.q.shape == prob.q.shape
             meta["file"] = str(path.relative_to(out))
-            meta["clarabel_found"] = _clarabel_found(prob)
+            meta["clarabel_status"] = _clarabel(prob)
             manifest["problems"][name] = meta
             print(f"{path}  n={len(prob.q)}  {path.stat().st_size / 1e3:.0f} kB  "
-                  f"clarabel found={meta['clarabel_found']}", flush=True)
+                  f"clarabel {meta['clarabel_status']}", flush=True)
     (out / "families.json").write_text(json.dumps(manifest, indent=1) + "\n")
     return 0
 
