@@ -72,7 +72,7 @@
 //!   bound on `cond(H)`) exceeds [`MAX_CONDITION_ESTIMATE`] `= 1e10`, is
 //!   solved by proximal-point iterations on `H + reg I` (see [`QpSolver`]);
 //!   an unbounded objective is `Status::Unbounded`. An `H` with a clearly
-//!   negative eigenvalue is refused (`QpError::NotPositiveDefinite`).
+//!   negative eigenvalue (below `-1e-10 ||H||_inf`) is refused (`QpError::NotPositiveDefinite`).
 //! - Rows that are zero (or vanish in the change of variable) are judged
 //!   against their bounds like every other row, with the feasibility
 //!   tolerance on the scale `1 + |b|`: `0 <= -2.8e-17` holds.

@@ -49,8 +49,8 @@ pub enum QpError {
         col: usize,
     },
     /// `H` is not positive semidefinite: its Cholesky factorisation met a
-    /// non-positive pivot and it has an eigenvalue below `-1e-10` times its
-    /// largest in magnitude.
+    /// non-positive pivot and it has an eigenvalue below `-1e-10 ||H||_inf`
+    /// (`H + 1e-10 ||H||_inf I` has no Cholesky factor either).
     NotPositiveDefinite {
         /// Index of the pivot.
         pivot: usize,

@@ -239,7 +239,7 @@ const MAX_PROX: usize = 10_000;
 /// # Semidefinite and ill-conditioned `H`
 ///
 /// When `H` is singular (positive semidefinite: its Cholesky factorisation
-/// fails but no eigenvalue is below `-1e-10` times the largest), or its
+/// fails but no eigenvalue is below `-1e-10 ||H||_inf`), or its
 /// condition estimate exceeds [`MAX_CONDITION_ESTIMATE`], the change of
 /// variable uses `H + reg I` with `reg = PROX_REG max_i H_ii` ([`PROX_REG`] is
 /// `1e-9`), and a solve runs proximal-point outer iterations: the
@@ -326,7 +326,9 @@ pub struct QpSolver {
     kind: BackendKind,
     ws: Workspace,
     dual: DualWorkspace,
-    phase1: Phase1,
+    /// The elastic phase 1, built the first time a solve needs it (the dual
+    /// phase 1 and its certificate decide almost every QP).
+    phase1: Option<Box<Phase1>>,
     // Scratch.
     s0: Vec<f64>,
     v0: Vec<f64>,
@@ -359,41 +361,47 @@ impl QpSolver {
         let m_out = m_a + if has_bounds { n } else { 0 };
         let (l, reg) = factor_hessian(&problem.h)?;
 
-        // Rows of C L^-T: solve L X = C' column by column (rows of C).
-        let mut ldp_to_out = Vec::with_capacity(m_out);
-        let mut out_to_ldp = vec![NONE; m_out];
-        let mut inv_norm = Vec::with_capacity(m_out);
+        // Rows of C = [A; I], each scaled by its largest entry first so that
+        // norms neither overflow nor underflow. Zero (or subnormal) rows of
+        // A never enter the LDP: their bounds are checked against 0 directly.
         let mut zero_rows = Vec::new();
         let mut zero_data = Vec::new();
         let mut zero_scale = Vec::new();
+        let mut pre = Vec::with_capacity(m_out);
+        let mut scaled = Vec::with_capacity(m_out * n);
+        for r in 0..m_out {
+            if r < m_a {
+                let a = problem.a.row(r);
+                let top = max_abs(a);
+                if top < f64::MIN_POSITIVE {
+                    zero_rows.push(r);
+                    push_unit_row(a, &mut zero_data, &mut zero_scale);
+                    continue;
+                }
+                let p = 1.0 / top;
+                scaled.extend(a.iter().map(|x| x * p));
+                pre.push((r, p));
+            } else {
+                scaled.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
+                pre.push((r, 1.0));
+            }
+        }
+        let mut ldp_to_out = Vec::with_capacity(m_out);
+        let mut out_to_ldp = vec![NONE; m_out];
+        let mut inv_norm = Vec::with_capacity(m_out);
         let mut data = Vec::with_capacity(m_out * n);
         let mut xdata = Vec::with_capacity(m_out * n);
         let mut x_to_v = Vec::with_capacity(m_out);
-        let mut row = vec![0.0; n];
-        for r in 0..m_out {
-            if r < m_a {
-                row.copy_from_slice(problem.a.row(r));
-                // Zero (or subnormal) rows never enter the LDP: their
-                // bounds are checked against 0 directly.
-                if max_abs(&row) < f64::MIN_POSITIVE {
-                    zero_rows.push(r);
-                    push_unit_row(&row, &mut zero_data, &mut zero_scale);
-                    continue;
-                }
-            } else {
-                row.iter_mut().for_each(|x| *x = 0.0);
-                row[r - m_a] = 1.0;
-            }
-            // Normalise by the largest entry first so that the norm neither
-            // overflows nor underflows.
-            let pre = 1.0 / max_abs(&row);
-            row.iter_mut().for_each(|x| *x *= pre);
-            let xnorm = dot(&row, &row).sqrt();
-            let xrow_start = xdata.len();
-            xdata.extend(row.iter().map(|x| x / xnorm));
-            forward_subst(&l, &mut row);
-            let big = max_abs(&row);
-            let norm_scaled = big * (dot(&row, &row) / (big * big)).sqrt();
+        // The rows of C L^-T: L x = c' for each row c.
+        let mut lrow = vec![0.0; n];
+        for (q, &(r, pre)) in pre.iter().enumerate() {
+            let row = &scaled[q * n..(q + 1) * n];
+            lrow.copy_from_slice(row);
+            forward_subst(&l, &mut lrow);
+            let lrow = &lrow[..];
+            let xnorm = dot(row, row).sqrt();
+            let big = max_abs(lrow);
+            let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
             // The scale factors between x-space, the LDP and the QP's units
             // must be representable: else the row is beyond the LDP (a row
             // of entries near f64::MIN_POSITIVE, say) and is left, like a
@@ -405,7 +413,6 @@ impl QpSolver {
                 && representable(pre / norm_scaled)
                 && representable(pre / xnorm);
             if !fits {
-                xdata.truncate(xrow_start);
                 zero_rows.push(r);
                 if r < m_a {
                     push_unit_row(problem.a.row(r), &mut zero_data, &mut zero_scale);
@@ -415,14 +422,14 @@ impl QpSolver {
                 }
                 continue;
             }
+            xdata.extend(row.iter().map(|x| x / xnorm));
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
             x_to_v.push(xnorm / norm_scaled);
             // 1 / ||row of C L^-T||, maps bounds and multipliers.
-            let inv = pre / norm_scaled;
             out_to_ldp[r] = ldp_to_out.len();
             ldp_to_out.push(r);
-            inv_norm.push(inv);
-            data.extend(row.iter().map(|x| x / norm_scaled));
+            inv_norm.push(pre / norm_scaled);
+            data.extend(lrow.iter().map(|x| x / norm_scaled));
         }
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
@@ -437,7 +444,6 @@ impl QpSolver {
             lb_out.extend_from_slice(problem.x_lb.as_deref().unwrap_or(&[]));
             ub_out.extend_from_slice(problem.x_ub.as_deref().unwrap_or(&[]));
         }
-        let phase1 = Phase1::new(&xrows);
         let mut wide_cols = vec![false; n];
         for i in 0..xrows.rows() {
             let row = xrows.row(i);
@@ -458,7 +464,7 @@ impl QpSolver {
             prox_d: vec![0.0; n],
             ws: Workspace::new(mt, cap),
             dual: DualWorkspace::new(mt, cap),
-            phase1,
+            phase1: None,
             backend,
             fallback: None,
             kind,
@@ -929,19 +935,23 @@ impl QpSolver {
         }
         d.p.iter_mut().zip(&d.xc).for_each(|(p, x)| *p = -x);
         self.xrows.mul_vec(&d.xc, &mut d.c);
-        match self.phase1.find(&d.p, &d.c, &d.lb, &d.ub, tol) {
+        let xrows = &self.xrows;
+        let elastic = self
+            .phase1
+            .get_or_insert_with(|| Box::new(Phase1::new(xrows)));
+        match elastic.find(&d.p, &d.c, &d.lb, &d.ub, tol) {
             // Through a wide entry (WIDE_ROW_RATIO) a row can be
-            // satisfiable only far out, beyond the multipliers the elastic
-            // penalty reaches before its rounding dominates: failing to
-            // find a point there is no proof (the fuzzer found such QPs,
-            // feasible at x = 5.7e9 and 1e19). No verdict.
+            // satisfiable only far out (QPs feasible only at x = 1e10 and
+            // beyond exist), beyond the multipliers the elastic penalty
+            // reaches before its rounding dominates: failing to find a
+            // point there is no proof. No verdict.
             Phase1Result::Infeasible { iterations } => Some((iterations, !self.has_wide_entry())),
             Phase1Result::Undecided { iterations } => Some((iterations, false)),
             Phase1Result::Feasible { iterations } => {
                 // x0 = x_c + xrows' mu; v0 = L' x0; s0 from x0 directly.
                 let x0 = &mut self.v;
                 x0.copy_from_slice(&d.xc);
-                for (i, &w) in self.phase1.mu.iter().enumerate() {
+                for (i, &w) in elastic.mu.iter().enumerate() {
                     if w != 0.0 {
                         axpy(w, self.xrows.row(i), x0);
                     }
@@ -1151,6 +1161,7 @@ impl QpSolver {
             let residual = self.reg * step;
             if residual <= tol + floor && residual * x1 <= tol + floor * (1.0 + x1) {
                 converged = true;
+                self.refine_from_x();
                 break;
             }
             if outer >= 2 && step >= 0.5 * prev_step && self.unbounded_direction() {
@@ -1189,6 +1200,38 @@ impl QpSolver {
         if !converged && self.sol.status == Status::Optimal {
             // Feasible, not yet optimal to the tolerance.
             self.sol.status = Status::IterationLimit;
+        }
+    }
+
+    /// One more refinement step of an optimum on its working set, its
+    /// residual taken from `x` itself (`v = L'x`): `x = L^-T v` loses digits
+    /// to the conditioning of `H + reg I`, and a working row then misses its
+    /// bound by more than the rounding of `a x` (the duality gap counts that
+    /// miss times the multiplier). Kept only if the refined answer passes
+    /// the certificate. `O(n^2 + k n)`, no allocation.
+    fn refine_from_x(&mut self) {
+        let k = self.ws.active().len();
+        if k == 0 || self.sol.status != Status::Optimal {
+            return;
+        }
+        self.prox_d.copy_from_slice(&self.sol.x);
+        lt_times(&self.l, &self.sol.x, &mut self.v);
+        self.refine(k);
+        let out = Outcome {
+            status: self.sol.status,
+            iterations: self.sol.iterations,
+        };
+        self.finish(out);
+        let kkt = self.settings.mode == Mode::Exact;
+        if !self.certify(kkt) {
+            // Back to the answer as it was (the multipliers less the step).
+            for p in 0..k {
+                self.refine_d[p] -= self.refine_t[p];
+            }
+            lt_times(&self.l, &self.prox_d, &mut self.v);
+            self.finish(out);
+            self.sol.x.copy_from_slice(&self.prox_d);
+            self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
         }
     }
 
@@ -1656,8 +1699,8 @@ fn scale_bound(b: f64, inv: f64) -> f64 {
 /// `H`: `reg = PROX_REG max_i H_ii` (see [`QpSolver`]).
 pub const PROX_REG: f64 = 1e-9;
 
-/// An eigenvalue of `H` below `-PSD_TOL max_i |lambda_i|` makes `H`
-/// indefinite ([`QpError::NotPositiveDefinite`]); above, it is rounding of a
+/// An eigenvalue of `H` below `-PSD_TOL ||H||_inf` makes `H` indefinite
+/// ([`QpError::NotPositiveDefinite`]); above, it is rounding of a
 /// semidefinite `H`.
 const PSD_TOL: f64 = 1e-10;
 
@@ -1688,19 +1731,18 @@ fn factor_hessian(h: &RowMatrix) -> Result<(RowMatrix, f64), QpError> {
     Ok((cholesky(&shifted)?, reg))
 }
 
-/// Whether the symmetric `h` has no eigenvalue below `-PSD_TOL` times its
-/// largest magnitude (`O(n^3)`, only for an `H` whose Cholesky factorisation
-/// failed).
+/// Whether the symmetric `h` has no eigenvalue below `-PSD_TOL ||h||_inf`
+/// (the largest absolute row sum, at least the largest eigenvalue's
+/// magnitude): whether `h + PSD_TOL ||h||_inf I` has a Cholesky factor
+/// (`n^3 / 3` flops, only for an `H` whose own factorisation failed).
 fn semidefinite(h: &RowMatrix) -> bool {
     let n = h.rows();
-    let hm = faer::Mat::<f64>::from_fn(n, n, |i, j| h.row(i)[j]);
-    match hm.self_adjoint_eigenvalues(faer::Side::Lower) {
-        Ok(ev) => {
-            let big = ev.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-            ev.iter().all(|&x| x >= -PSD_TOL * big)
-        }
-        Err(_) => false,
+    let norm = (0..n).fold(0.0f64, |a, i| a.max(h.row(i).iter().map(|x| x.abs()).sum()));
+    let mut shifted = h.clone();
+    for i in 0..n {
+        shifted.row_mut(i)[i] += PSD_TOL * norm;
     }
+    norm == 0.0 || cholesky(&shifted).is_ok()
 }
 
 /// `H = L L'` by faer; a pivot that is not positive, or numerically zero

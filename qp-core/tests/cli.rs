@@ -468,10 +468,11 @@ fn every_backend_and_mode_works() {
 }
 
 #[test]
-fn default_options_are_exact_cholesky() {
+fn default_options_are_exact_and_the_documented_backend() {
+    // 9 rows for n = 6: at most 4 n, so the default backend is gram.
     let p = random_problem(6, 9, 7);
     let default = solve(&p, &[]).json();
-    let explicit = solve(&p, &["--mode", "exact", "--backend", "cholesky"]).json();
+    let explicit = solve(&p, &["--mode", "exact", "--backend", "gram"]).json();
     assert_eq!(default["x"], explicit["x"]);
     assert_eq!(default["active"], explicit["active"]);
     assert_kkt(&p, &default, 1e-7);

@@ -508,7 +508,7 @@ fn phase1_near_parallel_duplicated_equalities_are_feasible() {
             assert_eq!(cold.status, Status::Optimal, "{what}: {cold:?}");
             // The rows fix x (six independent directions among them).
             for xi in &cold.x {
-                assert_abs_diff_eq!(*xi, -5.0, epsilon = 1e-6);
+                assert!((*xi + 5.0).abs() <= 1e-6, "{what}: x = {:?}", cold.x);
             }
             if mode == Mode::Exact {
                 assert_kkt(&p, &cold, KKT_TOL, &what);

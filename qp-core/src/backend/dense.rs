@@ -159,18 +159,30 @@ pub struct PrecomputedGram {
 }
 
 impl PrecomputedGram {
-    /// Form `G = M M'`.
+    /// Form `G = M M'` (one matrix product by faer, then made exactly
+    /// symmetric from its lower triangle).
     pub fn new(m: &RowMatrix) -> Self {
-        let rows = m.rows();
+        let (rows, n) = (m.rows(), m.cols());
         let mut g = RowMatrix::zeros(rows, rows);
+        if rows > 0 && n > 0 {
+            let lhs = faer::MatRef::from_row_major_slice(m.as_slice(), rows, n);
+            let dst = faer::MatMut::from_row_major_slice_mut(&mut g.data, rows, rows);
+            faer::linalg::matmul::matmul(
+                dst,
+                faer::Accum::Replace,
+                lhs,
+                lhs.transpose(),
+                1.0,
+                faer::Par::Seq,
+            );
+        }
         for i in 0..rows {
-            for j in 0..=i {
-                let v = dot(m.row(i), m.row(j));
-                g.row_mut(i)[j] = v;
+            for j in 0..i {
+                let v = g.row(i)[j];
                 g.row_mut(j)[i] = v;
             }
         }
-        PrecomputedGram { g, n: m.cols() }
+        PrecomputedGram { g, n }
     }
 
     /// From a Gram matrix already at hand (symmetric, m x m) for an LDP in

@@ -9,8 +9,8 @@ use super::{DependentRow, RangeSpace, RowMatrix};
 /// `remainder^2 <= DEP_TOL * ||e||^2`, a remainder below 1e-9 of the row's
 /// norm after two orthogonalisation passes. QR does not square the
 /// conditioning of the working rows, so rows independent at 1e-6..1e-8
-/// relative (which an answer may need: the fuzzer found equalities
-/// independent only at 1e-6) join; the Cholesky backends cannot hold them
+/// relative (which an answer may need: equalities independent only at 1e-6
+/// occur in ordinary data) join; the Cholesky backends cannot hold them
 /// (their pivots square it) and reach them through their Gram-Schmidt
 /// fallback. Below about 1e-11 rounding remainders of truly dependent rows
 /// pass as independent and the loop cycles.
