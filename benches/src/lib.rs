@@ -111,7 +111,7 @@ impl Runner {
     /// Set up `qp` for `kind` in `mode`.
     pub fn new(qp: &QpProblem, kind: BackendKind, mode: Mode) -> Runner {
         let mut solver = QpSolver::new(qp, kind).expect("positive definite");
-        solver.set_mode(mode);
+        solver.settings.mode = mode;
         let rows = solver.num_rows();
         Runner {
             solver,

@@ -520,7 +520,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
     let mut answers = Vec::new();
     for s in solvers.iter_mut() {
         for mode in [Mode::Exact, Mode::AddOnly] {
-            s.set_mode(mode);
+            s.settings.mode = mode;
             s.settings.max_iter = extra.max_iter;
             let sol = s.solve().clone();
             let kind = s.backend();
@@ -597,7 +597,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
     // Round 2: warm starts from an exact answer, and from the fuzzed start.
     for s in solvers.iter_mut() {
         let kind = s.backend();
-        s.set_mode(Mode::Exact);
+        s.settings.mode = Mode::Exact;
         s.settings.max_iter = extra.max_iter;
         if let Some(a) = answers
             .iter()

@@ -64,9 +64,16 @@ pub struct Constraints {
     pub ub: Vec<f64>,
 }
 
-/// Read and check the problem file at `path` (the file name starts the
-/// messages about the file itself).
+/// Read and check the problem file at `path`, or standard input for `-`
+/// (the file name, or "standard input", starts the messages about the file
+/// itself).
 pub fn read_problem(path: &Path) -> Result<ProblemData, String> {
+    if path.as_os_str() == "-" {
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes)
+            .map_err(|e| format!("standard input: cannot read it: {e}"))?;
+        return parse_problem(&bytes, "standard input");
+    }
     let bytes = std::fs::read(path)
         .map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
     parse_problem(&bytes, &path.display().to_string())

@@ -162,6 +162,7 @@
 pub mod active_set;
 pub mod backend;
 mod dual;
+#[cfg(feature = "cli")]
 pub mod format;
 pub mod problem;
 pub mod simd;
@@ -171,7 +172,7 @@ pub use active_set::{Mode, Settings, Side, Status};
 pub use backend::RowMatrix;
 pub use problem::{QpError, QpProblem, MAX_CONDITION_ESTIMATE};
 pub use solver::{
-    ActiveConstraint, BackendKind, QpSolver, Solution, Start, PROX_REG, WIDE_ROW_RATIO,
+    solve_qp, ActiveConstraint, BackendKind, QpSolver, Solution, Start, PROX_REG, WIDE_ROW_RATIO,
 };
 
 /// The examples of the workspace README, compiled as doctests.

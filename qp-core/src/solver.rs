@@ -47,6 +47,21 @@ impl BackendKind {
         }
     }
 
+    /// The backend for a QP in `n` variables with `rows` rows (of `A` and
+    /// simple bounds together): [`BackendKind::Gram`] when `rows <= 4 n` and
+    /// `rows <= 3000`, else [`BackendKind::Cholesky`]. Forming `G = M M'`
+    /// costs `rows^2 n / 2` flops at setup and then an iteration costs
+    /// `O(rows m_a)` without `n`; for a few rows per variable that pays off
+    /// even for one solve, beyond it Cholesky's `O(rows n)` iterations with
+    /// nothing formed up front are faster.
+    pub fn for_size(n: usize, rows: usize) -> Self {
+        if rows <= 4 * n && rows <= 3000 {
+            BackendKind::Gram
+        } else {
+            BackendKind::Cholesky
+        }
+    }
+
     /// The name `parse` accepts.
     pub fn name(self) -> &'static str {
         match self {
@@ -176,6 +191,32 @@ pub struct Solution {
     pub certificate: Vec<(usize, f64)>,
 }
 
+/// Solve one QP: a [`QpSolver`] on the backend [`BackendKind::for_size`]
+/// picks, with `settings`, solved cold. For a sequence of QPs that share
+/// `H` and `A`, keep a [`QpSolver`] instead (its setup is most of the cost
+/// of a one-shot solve).
+///
+/// ```
+/// use qp_core::{solve_qp, QpProblem, RowMatrix, Settings, Status};
+///
+/// // min 1/2 ||x||^2 - x1 - x2  s.t.  x1 + x2 <= 1
+/// let h = RowMatrix::from_row_major(2, 2, vec![1.0, 0.0, 0.0, 1.0]).unwrap();
+/// let a = RowMatrix::from_row_major(1, 2, vec![1.0, 1.0]).unwrap();
+/// let qp = QpProblem::new(h, vec![-1.0, -1.0])?
+///     .with_constraints(a, vec![f64::NEG_INFINITY], vec![1.0])?;
+/// let sol = solve_qp(&qp, &Settings::default())?;
+/// assert_eq!(sol.status, Status::Optimal);
+/// assert!((sol.x[0] - 0.5).abs() < 1e-12 && (sol.x[1] - 0.5).abs() < 1e-12);
+/// # Ok::<(), qp_core::QpError>(())
+/// ```
+pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, QpError> {
+    let rows = problem.m() + if problem.has_bounds() { problem.n() } else { 0 };
+    let mut solver = QpSolver::new(problem, BackendKind::for_size(problem.n(), rows))?;
+    solver.settings = *settings;
+    solver.solve();
+    Ok(solver.sol)
+}
+
 /// Where a solve started from (see [`QpSolver::solve_warm`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -227,6 +268,12 @@ const MAX_RESTARTS: usize = 2;
 /// needs more ends [`Status::IterationLimit`] with its feasible point.
 const MAX_PROX: usize = 10_000;
 
+/// Every `STALL_WINDOW` proximal subproblems the KKT residual must have
+/// shrunk below `STALL_RATIO` times what it was: else the solve stops,
+/// [`Status::IterationLimit`] with its feasible point.
+const STALL_WINDOW: usize = 100;
+const STALL_RATIO: f64 = 0.9;
+
 /// A dense QP prepared for repeated solves.
 ///
 /// `new` does all the offline work: `H = L L'`, `M = A L^-T` with its rows
@@ -255,8 +302,10 @@ const MAX_PROX: usize = 10_000;
 /// in all. A QP whose objective has no lower bound shows itself by steps
 /// that settle on a direction `d` with `H d = 0`, `g'd < 0` that every row
 /// allows: [`Status::Unbounded`]. At most 10 000 outer iterations (or the
-/// iteration limit over all of them): then [`Status::IterationLimit`] with
-/// the feasible point. An `H` with a clearly negative eigenvalue is refused
+/// iteration limit over all of them), and the residual must shrink by 10 %
+/// every 100 (it does not when `H` spans more than double precision,
+/// entries of 1e20 beside 1e2): else [`Status::IterationLimit`] with the
+/// feasible point. An `H` with a clearly negative eigenvalue is refused
 /// ([`QpError::NotPositiveDefinite`]).
 ///
 /// # Infeasibility
@@ -1145,6 +1194,7 @@ impl QpSolver {
         let tol = 0.1 * self.settings.feas_tol;
         let gtop = max_abs(&self.g);
         let mut prev_step = f64::INFINITY;
+        let mut checkpoint = f64::INFINITY;
         let mut converged = false;
         for outer in 0..MAX_PROX {
             if self.sol.status != Status::Optimal {
@@ -1174,6 +1224,17 @@ impl QpSolver {
                 return;
             }
             prev_step = step;
+            // Stagnation: the residual shrinks by a factor reg / (reg +
+            // lambda) per iteration along a direction of curvature lambda;
+            // when `H` spans more than double precision (a diagonal of 1e20
+            // beside 1e2) that factor is 1 to the digits carried, and
+            // waiting for it only costs time.
+            if outer % STALL_WINDOW == 0 {
+                if outer > 0 && residual > STALL_RATIO * checkpoint {
+                    break;
+                }
+                checkpoint = residual;
+            }
             if budget.is_some_and(|k| used >= k) {
                 break;
             }
@@ -1614,11 +1675,6 @@ impl QpSolver {
     /// The last answer.
     pub fn solution(&self) -> &Solution {
         &self.sol
-    }
-
-    /// Mode of the next solves.
-    pub fn set_mode(&mut self, mode: Mode) {
-        self.settings.mode = mode;
     }
 }
 

@@ -88,7 +88,7 @@ fn backends_agree_in_add_only_mode() {
             .iter()
             .map(|&k| {
                 let mut s = QpSolver::new(&p, k).unwrap();
-                s.set_mode(Mode::AddOnly);
+                s.settings.mode = Mode::AddOnly;
                 s.solve_warm(&x_feas, &[]).unwrap().clone()
             })
             .collect();

@@ -1061,3 +1061,57 @@ fn bad_options() {
         "bad option and bad file",
     );
 }
+
+#[test]
+fn problem_from_standard_input() {
+    use std::io::Write;
+    use std::process::Stdio;
+    let text = std::fs::read(example_path("hand.json")).expect("read example");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_qp"))
+        .args(["solve", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run qp");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(&text)
+        .expect("write stdin");
+    let out = child.wait_with_output().expect("wait qp");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ans: Value = serde_json::from_slice(&out.stdout).expect("JSON answer");
+    assert_kkt(&hand(), &ans, 1e-9);
+    assert!((ans["objective"].as_f64().unwrap() - 1.88).abs() < 1e-12);
+    // Malformed input on stdin: exit 2, one line that says so.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_qp"))
+        .args(["solve", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run qp");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(b"{\"H\": [[1]]")
+        .expect("write stdin");
+    let out = child.wait_with_output().expect("wait qp");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("qp: error: ")
+            && err.contains("malformed JSON")
+            && err.lines().count() == 1,
+        "{err}"
+    );
+}

@@ -44,7 +44,7 @@ fn check_against_clarabel(qp: &QpProblem, starts: &[&[f64]], name: &str) -> f64 
                 sol.objective
             );
         }
-        s.set_mode(Mode::AddOnly);
+        s.settings.mode = Mode::AddOnly;
         let mut answers = vec![s.solve().clone()];
         for x0 in starts {
             answers.push(s.solve_warm(x0, &[]).unwrap().clone());
@@ -489,7 +489,7 @@ fn phase1_near_parallel_duplicated_equalities_are_feasible() {
         ] {
             let what = format!("{} / {mode:?} / max_iter {max_iter:?}", kind.name());
             let mut s = QpSolver::new(&p, kind).unwrap();
-            s.set_mode(mode);
+            s.settings.mode = mode;
             s.settings.max_iter = max_iter;
             let cold = s.solve().clone();
             assert_ne!(cold.status, Status::Infeasible, "{what}: {cold:?}");
@@ -745,7 +745,7 @@ fn warm_start_off_warm_rows_parallel_row_blocks() {
         for kind in BACKENDS {
             for mode in [Mode::Exact, Mode::AddOnly] {
                 let mut s = QpSolver::new(&p, kind).unwrap();
-                s.set_mode(mode);
+                s.settings.mode = mode;
                 let sol = s
                     .solve_warm(&[0.0, 0.0], &[(0, Side::Upper)])
                     .unwrap()
@@ -782,7 +782,7 @@ fn warm_start_off_warm_rows_combination_blocks() {
     for kind in BACKENDS {
         for mode in [Mode::Exact, Mode::AddOnly] {
             let mut s = QpSolver::new(&p, kind).unwrap();
-            s.set_mode(mode);
+            s.settings.mode = mode;
             let sol = s
                 .solve_warm(&[0.0, 0.0, 0.0], &[(0, Side::Upper), (1, Side::Upper)])
                 .unwrap()

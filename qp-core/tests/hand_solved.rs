@@ -75,7 +75,7 @@ fn check_all(qp: &QpProblem, e: &Expected<'_>, x_start: &[f64], name: &str) {
 
         // Add-only.
         let what = format!("{name} / {} / add-only", kind.name());
-        s.set_mode(Mode::AddOnly);
+        s.settings.mode = Mode::AddOnly;
         for sol in [
             s.solve().clone(),
             s.solve_warm(x_start, &[]).unwrap().clone(),

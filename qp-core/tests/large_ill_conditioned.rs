@@ -45,7 +45,7 @@ fn large_problems_match_clarabel() {
                     sol.status
                 ));
             }
-            s.set_mode(Mode::AddOnly);
+            s.settings.mode = Mode::AddOnly;
             assert_ne!(s.solve().status, Status::Infeasible, "seed {seed} {kind:?}");
         }
     }

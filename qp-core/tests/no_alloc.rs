@@ -146,7 +146,7 @@ fn check_solver(kind: BackendKind, mode: Mode) {
     let n = 14;
     let qp = hard_qp(20_240_901, n, 2 * n);
     let mut solver = QpSolver::new(&qp, kind).unwrap();
-    solver.set_mode(mode);
+    solver.settings.mode = mode;
 
     // Warm-up: one cold and one warm solve outside the counted region.
     let first = solver.solve().clone();

@@ -207,7 +207,7 @@ proptest! {
         for kind in BACKENDS {
             let what = format!("{c:?} / {} / add-only", kind.name());
             let mut s = QpSolver::new(&qp, kind).unwrap();
-            s.set_mode(Mode::AddOnly);
+            s.settings.mode = Mode::AddOnly;
             let sol = s.solve().clone();
             prop_assert_eq!(sol.status, Status::Optimal, "{}: {:?}", what, sol);
             assert_feasible_not_better(&qp, &sol, f_opt, FEAS_TOL, OBJ_REL, &what);

@@ -259,7 +259,7 @@ fn judge(name: &str) -> Result<(), String> {
         .map_err(|e| format!("{name}: {e}"))?;
     let mut solver =
         QpSolver::new(&qp, BackendKind::default()).map_err(|e| format!("{name}: {e}"))?;
-    solver.set_mode(Mode::Exact);
+    solver.settings.mode = Mode::Exact;
     let sol = solver.solve();
     if sol.status != Status::Optimal {
         return Err(format!("{name}: status {:?}, expected Optimal", sol.status));

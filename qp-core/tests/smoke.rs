@@ -112,7 +112,7 @@ fn random_kkt_all_backends() {
                 w.iterations
             );
             // Add-only: feasible, not better than the optimum.
-            s.set_mode(Mode::AddOnly);
+            s.settings.mode = Mode::AddOnly;
             let ao = s.solve().clone();
             let (_, feas, _) = kkt_residuals(&qp, &ao.x, &[]);
             assert!(
@@ -158,7 +158,7 @@ fn vertex_with_many_duplicated_rows() {
     ] {
         for mode in [Mode::Exact, Mode::AddOnly] {
             let mut s = QpSolver::new(&qp, kind).unwrap();
-            s.set_mode(mode);
+            s.settings.mode = mode;
             let sol = s.solve().clone();
             assert_eq!(sol.status, Status::Optimal, "{kind:?} {mode:?}");
             assert!(

@@ -85,7 +85,8 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct SolveArgs {
-    /// The problem file (JSON; see `qp solve --help` for the format).
+    /// The problem file (JSON; see `qp solve --help` for the format), or `-`
+    /// to read it from standard input.
     #[arg(value_name = "FILE")]
     file: PathBuf,
 
@@ -339,7 +340,7 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
 
     let t0 = Instant::now();
     let rows = m + if qp.has_bounds() { n } else { 0 };
-    let kind = opts.backend.unwrap_or(default_backend(n, rows));
+    let kind = opts.backend.unwrap_or(BackendKind::for_size(n, rows));
     let mut solver = QpSolver::new(&qp, kind).map_err(|e| e.to_string())?;
     solver.settings.mode = opts.mode;
     if let Some(k) = opts.max_iter {
@@ -433,13 +434,4 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
     let json = serde_json::to_string(&output)
         .map_err(|e| format!("internal error (please report): cannot write JSON: {e}"))?;
     Ok((json, if infeasible { 1 } else { 0 }))
-}
-
-/// The backend `qp solve` uses when `--backend` is not given (see its help).
-fn default_backend(n: usize, rows: usize) -> BackendKind {
-    if rows <= 4 * n && rows <= 3000 {
-        BackendKind::Gram
-    } else {
-        BackendKind::Cholesky
-    }
 }
