@@ -1,35 +1,86 @@
 //! The `qp` binary over the problem-file corpus (its parser is private to
 //! `qp-core/src/bin/qp.rs`, so it is driven as a process): the contract of
-//! problem-format.md (exit 0/1/2, one-line message and empty stdout on exit
-//! 2, never an internal error), agreement with the library path of the
-//! `qp_text` fuzz body on what is invalid, and feasible answers.
+//! `qp_core::format` and `qp solve --help` (exit 0/1/2, one-line message and
+//! empty stdout on exit 2, never an internal error), agreement with the
+//! library path of the `qp_text` fuzz body on what is invalid, and feasible
+//! answers.
 
 use qp_core::{BackendKind, QpSolver};
 use qp_fuzz::check::{worst_violation, Metric, Rows};
 use qp_fuzz::{files_in, text};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::SystemTime;
 
-/// Build the `qp` binary (debug) with the cargo running this test; its path.
+/// The `qp` binary; its path.
+///
+/// `CARGO_BIN_EXE_qp` is only set for qp-core's own integration tests, so
+/// this looks where cargo puts it for them: `cargo test` (the `test`
+/// profile) links it as `debug/qp` in the target directory
+/// (`CARGO_TARGET_DIR`, else the workspace's `target/`). That binary is used
+/// when it is there and not older than qp-core's sources, as after
+/// `cargo test --workspace`; otherwise it is built with the cargo running
+/// this test, in the same profile (`cargo build --profile test` links it at
+/// the same path).
 fn qp_binary() -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .unwrap()
         .to_path_buf();
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
-    let status = Command::new(&cargo)
-        .args(["build", "-q", "-p", "qp-core", "--bin", "qp"])
-        .current_dir(&root)
-        .status()
-        .expect("run cargo build");
-    assert!(status.success(), "cargo build -p qp-core --bin qp failed");
     let target = std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .map(|p| if p.is_absolute() { p } else { root.join(p) })
         .unwrap_or_else(|| root.join("target"));
     let bin = target.join("debug").join("qp");
+    let sources = root.join("qp-core");
+    let newest_source = [
+        newest_mtime(&sources.join("src")),
+        mtime(&sources.join("Cargo.toml")),
+        mtime(&root.join("Cargo.toml")),
+        mtime(&root.join("Cargo.lock")),
+    ]
+    .into_iter()
+    .flatten()
+    .max();
+    let fresh = match (mtime(&bin), newest_source) {
+        (Some(built), Some(source)) => built >= source,
+        _ => false,
+    };
+    if !fresh {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+        let status = Command::new(&cargo)
+            .args(["build", "-q", "-p", "qp-core", "--bin", "qp"])
+            .args(["--profile", "test"])
+            .current_dir(&root)
+            .status()
+            .expect("run cargo build");
+        assert!(
+            status.success(),
+            "cargo build -p qp-core --bin qp --profile test failed"
+        );
+    }
     assert!(bin.exists(), "no qp binary at {}", bin.display());
     bin
+}
+
+/// The modification time of `path`, if it has one.
+fn mtime(path: &Path) -> Option<SystemTime> {
+    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+}
+
+/// The latest modification time of the files below `dir`.
+fn newest_mtime(dir: &Path) -> Option<SystemTime> {
+    let mut newest = None;
+    for entry in std::fs::read_dir(dir).ok()?.flatten() {
+        let path = entry.path();
+        let t = if path.is_dir() {
+            newest_mtime(&path)
+        } else {
+            mtime(&path)
+        };
+        newest = newest.max(t);
+    }
+    newest
 }
 
 #[test]
