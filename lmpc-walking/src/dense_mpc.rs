@@ -208,19 +208,13 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
             lb: &self.lb,
             ub: &self.ub,
         };
-        let outcome = match self.ws.solve(
+        let outcome = self.warm.run(
+            &mut self.ws,
             &mut self.backend,
             &ldp,
             &self.s0,
-            &self.warm.set,
             &self.settings,
-        ) {
-            Ok(o) => o,
-            Err(e) => {
-                self.reset();
-                return Err(e.into());
-            }
-        };
+        )?;
 
         // v = theta0 v0 - (1 - theta0) p + M' mu, U = L_Q^-T v.
         let pt = self.ws.point();

@@ -253,19 +253,13 @@ impl TickSolver for StructuredMpc {
             lb: rows.lo,
             ub: rows.hi,
         };
-        let outcome = match self.ws.solve(
+        let outcome = self.warm.run(
+            &mut self.ws,
             &mut self.backend,
             &ldp,
             &self.s0,
-            &self.warm.set,
             &self.settings,
-        ) {
-            Ok(o) => o,
-            Err(e) => {
-                self.reset();
-                return Err(e.into());
-            }
-        };
+        )?;
 
         // The loop returns the row values s = D Z of its point, and each
         // sample's 2 x 2 block of D is invertible: Z comes back in O(1) per

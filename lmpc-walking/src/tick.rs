@@ -3,7 +3,10 @@
 //! warm start's working-set shift, and the tick interface
 //! ([`TickSolver`]) that the closed loop ([`crate::closed_loop`]) drives.
 
-use qp_core::active_set::{ActiveRow, Mode, Outcome, Settings, Side, StartError, Status};
+use qp_core::active_set::{
+    ActiveRow, Ldp, Mode, Outcome, Settings, Side, StartError, Status, Workspace,
+};
+use qp_core::backend::RangeSpace;
 
 use crate::cache::{MpcCache, State, StateError};
 use crate::horizon::Horizon;
@@ -168,6 +171,23 @@ impl WarmChain {
             self.set.clear();
         }
         warm
+    }
+
+    /// qp-core's loop on `backend` from the start row values `s0` and this
+    /// chain's warm set; a start the loop refuses resets the chain.
+    pub(crate) fn run<B: RangeSpace + ?Sized>(
+        &mut self,
+        ws: &mut Workspace,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        s0: &[f64],
+        settings: &Settings,
+    ) -> Result<Outcome, SolveError> {
+        ws.solve(backend, ldp, s0, &self.set, settings)
+            .map_err(|e| {
+                self.reset();
+                e.into()
+            })
     }
 
     /// The end of tick `tick`'s solve: the answer's first `jerk`, checked

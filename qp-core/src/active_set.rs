@@ -1078,6 +1078,23 @@ fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), Star
     }
 }
 
+/// The side a warm-start row named at `side` is held at, for bounds `lb`,
+/// `ub`: an equality is held as one whatever side is named, `Equal` on a
+/// row that is not an equality means its lower bound; `None` when the bound
+/// of that side is infinite (the row cannot be held).
+pub(crate) fn warm_side(side: Side, lb: f64, ub: f64) -> Option<Side> {
+    let side = match side {
+        _ if lb == ub => Side::Equal,
+        Side::Equal => Side::Lower,
+        side => side,
+    };
+    let finite = match side {
+        Side::Lower | Side::Equal => lb.is_finite(),
+        Side::Upper => ub.is_finite(),
+    };
+    finite.then_some(side)
+}
+
 fn normalise_side(side: Side, lb: f64, ub: f64) -> Side {
     if lb == ub {
         Side::Equal

@@ -12,7 +12,7 @@
 //! An iteration (one step towards adding a row) costs what a primal one
 //! does: `G[:, j]`, one solve of eq. 21's system and one `G[:, W] r`.
 
-use crate::active_set::{bound, Ldp, Side};
+use crate::active_set::{bound, warm_side, Ldp, Side};
 use crate::backend::RangeSpace;
 
 /// How the dual phase ended.
@@ -247,17 +247,10 @@ impl DualWorkspace {
             if row >= self.m || self.in_w[row] {
                 continue;
             }
-            let (lo, hi) = (ldp.lb[row], ldp.ub[row]);
-            let side = match side {
-                _ if lo == hi => Side::Equal,
-                Side::Equal => Side::Lower,
-                side => side,
+            let Some(side) = warm_side(side, ldp.lb[row], ldp.ub[row]) else {
+                continue;
             };
-            let finite = match side {
-                Side::Lower | Side::Equal => lo.is_finite(),
-                Side::Upper => hi.is_finite(),
-            };
-            if finite && backend.add(row).is_ok() {
+            if backend.add(row).is_ok() {
                 self.in_w[row] = true;
                 self.sides.push(side);
             }

@@ -1,7 +1,9 @@
 //! The dense QP front end: offline change of variable, phase 1, warm start,
 //! and the mapping of answers back to the QP.
 
-use crate::active_set::{Ldp, Mode, Outcome, Settings, Side, StartError, Status, Workspace};
+use crate::active_set::{
+    warm_side, Ldp, Mode, Outcome, Settings, Side, StartError, Status, Workspace,
+};
 use crate::backend::{
     axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
 };
@@ -232,9 +234,16 @@ pub enum Start {
 }
 
 impl Solution {
-    /// The working set to warm-start the next, similar QP: rows whose
-    /// multiplier has the wrong sign (beyond `tol` relative to the largest)
-    /// are dropped, as the paper does before every warm start.
+    /// The working set to warm-start the next, similar QP, as the paper
+    /// forms it before every warm start: a row is dropped when its
+    /// multiplier has the wrong sign by more than `tol` times the largest
+    /// multiplier magnitude (or `tol`, if all are below 1). An exact-mode
+    /// optimum's signs are right up to rounding, so `1e-9` drops nothing of
+    /// it and `0.0` drops rows whose multiplier is wrong by rounding only
+    /// (they rejoin when they block); an add-only or iteration-limited
+    /// answer can carry clearly wrong signs, which any small `tol` drops.
+    /// The loop itself copes with either: a wrongly signed warm row leaves
+    /// at its first full step.
     pub fn warm_start_set(&self, tol: f64) -> Vec<(usize, Side)> {
         let mut out = Vec::with_capacity(self.active.len());
         self.warm_start_set_into(tol, &mut out);
@@ -1118,28 +1127,19 @@ impl QpSolver {
     }
 
     /// Append the warm row `row` (output numbering) at `side` to `warm` in
-    /// the LDP's numbering; false if the row does not exist. An equality is
-    /// held as one whatever side is named, and `Equal` on a row that is not
-    /// an equality means its lower bound. Zero rows are not in the LDP
-    /// (their bounds are checked directly), and a side whose bound the new
-    /// data made infinite cannot be held: both are left out.
+    /// the LDP's numbering, at the side `warm_side` gives; false if the row
+    /// does not exist. Zero rows are not in the LDP (their bounds are
+    /// checked directly), and a side whose bound the new data made infinite
+    /// cannot be held: both are left out.
     fn push_warm(&mut self, row: usize, side: Side) -> bool {
         if row >= self.m_out {
             return false;
         }
-        let (lo, hi) = (self.lb_out[row], self.ub_out[row]);
-        let side = match side {
-            _ if lo == hi => Side::Equal,
-            Side::Equal => Side::Lower,
-            side => side,
-        };
-        let finite = match side {
-            Side::Lower | Side::Equal => lo.is_finite(),
-            Side::Upper => hi.is_finite(),
-        };
         let ldp = self.out_to_ldp[row];
-        if ldp != NONE && finite {
-            self.warm.push((ldp, side));
+        if ldp != NONE {
+            if let Some(side) = warm_side(side, self.lb_out[row], self.ub_out[row]) {
+                self.warm.push((ldp, side));
+            }
         }
         true
     }

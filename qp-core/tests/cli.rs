@@ -1062,13 +1062,12 @@ fn bad_options() {
     );
 }
 
-#[test]
-fn problem_from_standard_input() {
+/// `qp ARGS` with `input` on standard input.
+fn qp_stdin(args: &[&str], input: &[u8]) -> Run {
     use std::io::Write;
     use std::process::Stdio;
-    let text = std::fs::read(example_path("hand.json")).expect("read example");
     let mut child = Command::new(env!("CARGO_BIN_EXE_qp"))
-        .args(["solve", "-"])
+        .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -1078,36 +1077,29 @@ fn problem_from_standard_input() {
         .stdin
         .take()
         .expect("stdin")
-        .write_all(&text)
+        .write_all(input)
         .expect("write stdin");
     let out = child.wait_with_output().expect("wait qp");
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let ans: Value = serde_json::from_slice(&out.stdout).expect("JSON answer");
+    Run {
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+#[test]
+fn problem_from_standard_input() {
+    let text = std::fs::read(example_path("hand.json")).expect("read example");
+    let run = qp_stdin(&["solve", "-"], &text);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    let ans = run.json();
     assert_kkt(&hand(), &ans, 1e-9);
     assert!((ans["objective"].as_f64().unwrap() - 1.88).abs() < 1e-12);
     // Malformed input on stdin: exit 2, one line that says so.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_qp"))
-        .args(["solve", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run qp");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(b"{\"H\": [[1]]")
-        .expect("write stdin");
-    let out = child.wait_with_output().expect("wait qp");
-    assert_eq!(out.status.code(), Some(2));
-    assert!(out.stdout.is_empty());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let run = qp_stdin(&["solve", "-"], b"{\"H\": [[1]]");
+    assert_eq!(run.code, Some(2));
+    assert!(run.stdout.is_empty());
+    let err = &run.stderr;
     assert!(
         err.starts_with("qp: error: ")
             && err.contains("malformed JSON")
