@@ -242,11 +242,12 @@ fn judge(name: &str) -> Result<(), String> {
     let data = read_problem(&path)?;
     let form = QpsolversForm::new(&data);
     let n = data.n;
-    let h = RowMatrix::from_row_major(n, n, data.h.clone()).ok_or("H: wrong dimension")?;
+    let h = RowMatrix::from_row_major(n, n, data.h.clone()).map_err(|_| "H: wrong dimension")?;
     let mut qp = QpProblem::new(h, data.g.clone()).map_err(|e| format!("{name}: {e}"))?;
     let m = match &data.constraints {
         Some(Constraints { m, a, lb, ub }) => {
-            let a = RowMatrix::from_row_major(*m, n, a.clone()).ok_or("A: wrong dimension")?;
+            let a =
+                RowMatrix::from_row_major(*m, n, a.clone()).map_err(|_| "A: wrong dimension")?;
             qp = qp
                 .with_constraints(a, lb.clone(), ub.clone())
                 .map_err(|e| format!("{name}: {e}"))?;

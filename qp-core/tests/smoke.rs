@@ -185,3 +185,26 @@ fn vertex_with_many_duplicated_rows() {
         }
     }
 }
+
+#[test]
+fn row_major_data_of_the_wrong_length_is_a_typed_error() {
+    use qp_core::QpError;
+    let m = RowMatrix::from_row_major(2, 3, vec![1.0; 6]).unwrap();
+    assert_eq!((m.rows(), m.cols()), (2, 3));
+    match RowMatrix::from_row_major(2, 3, vec![1.0; 5]) {
+        Err(e @ QpError::Dimension { .. }) => {
+            assert_eq!(
+                e,
+                QpError::Dimension {
+                    field: "matrix data",
+                    expected: 6,
+                    got: 5
+                }
+            );
+            assert!(e.to_string().starts_with("matrix data: "), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // rows * cols beyond usize: never a matrix.
+    assert!(RowMatrix::from_row_major(usize::MAX, 2, vec![]).is_err());
+}

@@ -1,6 +1,7 @@
 //! Dense constraint matrices: rows of `M` and the precomputed Gram `M M'`.
 
 use super::GramSource;
+use crate::problem::QpError;
 
 /// A dense row-major matrix: row `i` is contiguous.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,9 +21,20 @@ impl RowMatrix {
         }
     }
 
-    /// A matrix from row-major data; `None` if the length is not `rows * cols`.
-    pub fn from_row_major(rows: usize, cols: usize, data: Vec<f64>) -> Option<Self> {
-        (data.len() == rows * cols).then_some(RowMatrix { rows, cols, data })
+    /// A matrix from row-major data: [`QpError::Dimension`] (field
+    /// `"matrix data"`, the length expected and given) if the length is not
+    /// `rows * cols`.
+    pub fn from_row_major(rows: usize, cols: usize, data: Vec<f64>) -> Result<Self, QpError> {
+        let expected = rows.saturating_mul(cols);
+        if data.len() == expected {
+            Ok(RowMatrix { rows, cols, data })
+        } else {
+            Err(QpError::Dimension {
+                field: "matrix data",
+                expected,
+                got: data.len(),
+            })
+        }
     }
 
     /// Number of rows.

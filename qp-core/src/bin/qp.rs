@@ -324,11 +324,11 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
     let data = read_problem(&args.file)?;
     let n = data.n;
 
-    let h = RowMatrix::from_row_major(n, n, data.h).ok_or("H: wrong dimension")?;
+    let h = RowMatrix::from_row_major(n, n, data.h).map_err(|_| "H: wrong dimension")?;
     let mut qp = QpProblem::new(h, data.g).map_err(|e| e.to_string())?;
     let m = match data.constraints {
         Some(Constraints { m, a, lb, ub }) => {
-            let a = RowMatrix::from_row_major(m, n, a).ok_or("A: wrong dimension")?;
+            let a = RowMatrix::from_row_major(m, n, a).map_err(|_| "A: wrong dimension")?;
             qp = qp.with_constraints(a, lb, ub).map_err(|e| e.to_string())?;
             m
         }
