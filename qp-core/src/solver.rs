@@ -128,6 +128,15 @@ impl Backend {
         }
     }
 
+    /// The rows of the working set the factor holds.
+    fn working_rows(&self) -> &[usize] {
+        match self {
+            Backend::Cholesky(b) => b.working_rows(),
+            Backend::GramSchmidt(b) => b.working_rows(),
+            Backend::Gram(b) => b.working_rows(),
+        }
+    }
+
     /// Solve with the factor of the current working set.
     fn solve_working(&mut self, rhs: &[f64], out: &mut [f64]) {
         match self {
@@ -1272,7 +1281,17 @@ impl QpSolver {
     /// the certificate. `O(n^2 + k n)`, no allocation.
     fn refine_from_x(&mut self) {
         let k = self.ws.active().len();
-        if k == 0 || self.sol.status != Status::Optimal {
+        // The factor must be the one of the answer's working set (after an
+        // answer of the Gram-Schmidt fallback the primary backend holds the
+        // working set of its own attempt).
+        let same = self.backend.working_rows().len() == k
+            && self
+                .backend
+                .working_rows()
+                .iter()
+                .zip(self.ws.active())
+                .all(|(&r, a)| r == a.row);
+        if k == 0 || !same || self.sol.status != Status::Optimal {
             return;
         }
         self.prox_d.copy_from_slice(&self.sol.x);
