@@ -40,6 +40,12 @@
 //! # Ok::<(), qp_core::QpError>(())
 //! ```
 //!
+//! For linear MPC, [`mpc::CondensedMpc`] condenses a discrete-time LTI
+//! system into the QP of a tick (fixed `H` and rows, `g` and the row bounds
+//! written from the measured state without allocating) and shifts a horizon
+//! solution and its working set into the next tick's warm start; the `qp
+//! mpc` command runs it in closed loop.
+//!
 //! # Modes, limits, warm starts
 //!
 //! `QpSolver::settings` holds the mode (`Mode::Exact`, KKT; `Mode::AddOnly`,
@@ -164,6 +170,7 @@ pub mod backend;
 mod dual;
 #[cfg(feature = "cli")]
 pub mod format;
+pub mod mpc;
 pub mod problem;
 pub mod simd;
 pub mod solver;
