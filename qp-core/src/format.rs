@@ -179,6 +179,185 @@ pub fn parse_problem(bytes: &[u8], source: &str) -> Result<ProblemData, String> 
     })
 }
 
+/// A system file of `qp mpc`: the [`crate::mpc::LtiSystem`], the initial
+/// state and the number of closed-loop steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SystemData {
+    /// The system, its cost, horizon and bounds (checked for shape and
+    /// numbers; [`crate::mpc::CondensedMpc::new`] checks the rest).
+    pub system: crate::mpc::LtiSystem,
+    /// The initial state `x0`, `nx`.
+    pub x0: Vec<f64>,
+    /// `steps`, if given (a positive integer).
+    pub steps: Option<usize>,
+}
+
+/// Read and check the system file of `qp mpc` at `path` (`-`: standard
+/// input), as [`read_problem`] does for a problem file.
+pub fn read_system(path: &Path) -> Result<SystemData, String> {
+    if path.as_os_str() == "-" {
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes)
+            .map_err(|e| format!("standard input: cannot read it: {e}"))?;
+        return parse_system(&bytes, "standard input");
+    }
+    let bytes = std::fs::read(path)
+        .map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+    parse_system(&bytes, &path.display().to_string())
+}
+
+/// Check the text of a system file: `A` (`nx x nx`, fixes `nx`), `B`
+/// (`nx x nu`, fixes `nu`), `Q` (`nx x nx`), `R` (`nu x nu`), optional `P`
+/// (`nx x nx`), `N` (a positive integer), `x0` (`nx`), optional `u_min`,
+/// `u_max` (`nu`), `x_min`, `x_max` (`nx`; `null` entries unbounded) and
+/// `steps` (a positive integer). Every error is one line naming the field.
+pub fn parse_system(bytes: &[u8], source: &str) -> Result<SystemData, String> {
+    let root: Value = serde_json::from_slice(bytes).map_err(|e| json_error(bytes, &e, source))?;
+    let obj = root.as_object().ok_or_else(|| {
+        format!(
+            "{source}: the system must be a JSON object, got {}",
+            kind(&root)
+        )
+    })?;
+    let present = |key: &str| obj.get(key).filter(|v| !v.is_null());
+    let rows_of = |key: &'static str, what: &str| -> Result<&Vec<Value>, String> {
+        let v = present(key).ok_or_else(|| format!("{key}: missing ({what} is required)"))?;
+        v.as_array()
+            .ok_or_else(|| format!("{key}: expected an array of rows, got {}", kind(v)))
+    };
+    let count = |key: &'static str| -> Result<Option<usize>, String> {
+        match present(key) {
+            None => Ok(None),
+            Some(v) => match v.as_u64() {
+                Some(k) if k > 0 && k <= 1_000_000_000 => Ok(Some(k as usize)),
+                _ => Err(format!("{key}: expected a positive integer, got {v}")),
+            },
+        }
+    };
+
+    let arows = rows_of("A", "the nx x nx state matrix")?;
+    let nx = arows.len();
+    if nx == 0 {
+        return Err("A: empty (the system needs at least one state)".to_string());
+    }
+    let a = matrix(
+        arows,
+        "A",
+        nx,
+        "A must be nx x nx with nx = its number of rows",
+    )?;
+    let brows = rows_of("B", "the nx x nu input matrix")?;
+    if brows.len() != nx {
+        return Err(format!(
+            "B: wrong number of rows, expected {nx} (nx, the size of A), got {}",
+            brows.len()
+        ));
+    }
+    let nu = match brows[0].as_array() {
+        Some(r) if !r.is_empty() => r.len(),
+        Some(_) => return Err("B[0]: empty (the system needs at least one input)".to_string()),
+        None => {
+            return Err(format!(
+                "B[0]: expected a row (an array of numbers), got {}",
+                kind(&brows[0])
+            ))
+        }
+    };
+    let b = matrix(brows, "B", nu, "nu, the length of B[0]")?;
+    let square = |key: &'static str, size: usize, what: &str, rows: &Vec<Value>| {
+        if rows.len() != size {
+            return Err(format!(
+                "{key}: wrong number of rows, expected {size} ({what}), got {}",
+                rows.len()
+            ));
+        }
+        matrix(rows, key, size, what)
+    };
+    let q = square(
+        "Q",
+        nx,
+        "nx, the size of A",
+        rows_of("Q", "the nx x nx state weight")?,
+    )?;
+    let r = square(
+        "R",
+        nu,
+        "nu, the columns of B",
+        rows_of("R", "the nu x nu input weight")?,
+    )?;
+    let p = match present("P") {
+        None => None,
+        Some(_) => Some(square("P", nx, "nx, the size of A", rows_of("P", "")?)?),
+    };
+    let horizon = count("N")?.ok_or("N: missing (the horizon, a positive integer, is required)")?;
+    let x0v = present("x0").ok_or("x0: missing (the initial state is required)")?;
+    let x0 = vector(x0v, "x0", nx, "nx, the size of A", None)?;
+    let inf = f64::INFINITY;
+    let bound = |key: &'static str, len: usize, what: &str, null_as: f64| {
+        present(key)
+            .map(|v| vector(v, key, len, what, Some(null_as)))
+            .transpose()
+    };
+    let u_min = bound("u_min", nu, "nu, the columns of B", -inf)?;
+    let u_max = bound("u_max", nu, "nu, the columns of B", inf)?;
+    let x_min = bound("x_min", nx, "nx, the size of A", -inf)?;
+    let x_max = bound("x_max", nx, "nx, the size of A", inf)?;
+    let steps = count("steps")?;
+    Ok(SystemData {
+        system: crate::mpc::LtiSystem {
+            nx,
+            nu,
+            a,
+            b,
+            q,
+            r,
+            p,
+            horizon,
+            u_min,
+            u_max,
+            x_min,
+            x_max,
+        },
+        x0,
+        steps,
+    })
+}
+
+/// The problem file (this module's format) of `qp`, as one JSON object:
+/// infinite bounds are `null`, `x_lb`/`x_ub` only when it has bounds, `x0`
+/// and `name` when given. What `qp solve` reads back as the same problem.
+pub fn problem_json(qp: &crate::QpProblem, name: Option<&str>, x0: Option<&[f64]>) -> String {
+    let num = |x: f64| -> Value {
+        if x.is_finite() {
+            serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
+        } else {
+            Value::Null
+        }
+    };
+    let vec_of = |v: &[f64]| Value::Array(v.iter().map(|&x| num(x)).collect());
+    let mat_of =
+        |m: &crate::RowMatrix| Value::Array((0..m.rows()).map(|i| vec_of(m.row(i))).collect());
+    let mut obj = serde_json::Map::new();
+    if let Some(name) = name {
+        obj.insert("name".into(), Value::String(name.to_string()));
+    }
+    obj.insert("H".into(), mat_of(qp.h()));
+    obj.insert("g".into(), vec_of(qp.g()));
+    if qp.m() > 0 {
+        obj.insert("A".into(), mat_of(qp.a()));
+        obj.insert("lb".into(), vec_of(qp.lb()));
+        obj.insert("ub".into(), vec_of(qp.ub()));
+    }
+    if let (Some(lo), Some(hi)) = (qp.x_lb(), qp.x_ub()) {
+        obj.insert("x_lb".into(), vec_of(lo));
+        obj.insert("x_ub".into(), vec_of(hi));
+    }
+    if let Some(x0) = x0 {
+        obj.insert("x0".into(), vec_of(x0));
+    }
+    Value::Object(obj).to_string()
+}
+
 fn kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",
