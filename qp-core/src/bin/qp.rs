@@ -1,4 +1,6 @@
-//! `qp`: solve a dense convex QP given as a JSON file.
+//! `qp`: solve a dense convex QP given as a JSON file (`qp solve`), or run
+//! a condensed linear MPC of an LTI system in closed loop (`qp mpc`, see
+//! `MPC_HELP` and `qp_core::mpc`).
 //!
 //! The file format ([`qp_core::format`]), the output and the exit statuses
 //! are a contract that other tools rely on:
@@ -32,6 +34,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
+
+#[path = "qp/mpc.rs"]
+mod mpc;
 
 const FORMAT_HELP: &str = "\
 Problem file (JSON object):
@@ -81,7 +86,65 @@ enum Command {
     /// Solve the QP in a JSON problem file; print the answer as JSON.
     #[command(after_long_help = FORMAT_HELP)]
     Solve(SolveArgs),
+    /// Run a condensed linear MPC of an LTI system in closed loop on one
+    /// persistent solver; time every tick.
+    #[command(after_long_help = MPC_HELP)]
+    Mpc(MpcArgs),
 }
+
+const MPC_HELP: &str = "\
+System file (JSON object):
+  A      [[...], ...]   nx x nx, discrete-time state matrix (required)
+  B      [[...], ...]   nx x nu, input matrix (required)
+  Q      [[...], ...]   nx x nx, state weight, symmetric PSD (required)
+  R      [[...], ...]   nu x nu, input weight, symmetric PD (required)
+  P      [[...], ...]   nx x nx, terminal weight (optional, default Q)
+  N      integer        horizon, >= 1 (required)
+  x0     [...]          nx, initial state (required)
+  u_min  [number|null]  nu, optional input bounds (null = unbounded)
+  u_max  [number|null]  nu, optional
+  x_min  [number|null]  nx, optional state bounds on x_1..x_N
+  x_max  [number|null]  nx, optional
+  steps  integer        closed-loop ticks (optional, default 100; --steps
+                        overrides)
+The QP of a tick, in U = (u_0..u_{N-1}) (n = N nu variables): minimise
+1/2 (sum_{k=1..N-1} x_k'Q x_k + x_N'P x_N + sum_{k=0..N-1} u_k'R u_k) with
+x_{k+1} = A x_k + B u_k from the measured x_0; the state bounds are general
+rows (one per step and per component with a finite bound, m in all), the
+input bounds the variable bounds. Each tick applies u_0 and steps the model
+exactly. The solver is built once; per tick g and the row bounds change.
+Warm ticks start from the previous answer shifted by one sample
+(u_1..u_{N-1}, u_{N-1} repeated; its working set shifted the same way).
+
+Timing: per tick, set_linear_cost + set_bounds + the solve (the condensing
+of g and bounds excluded), the fastest of R repeats, each from a copy of the
+solver as it was before the tick (the same QP from the same start).
+
+Output:
+  stdout               one line: ticks, start, n, m, time_us, iterations,
+                       how many ticks were optimal, final_state
+  DIR/summary.json     ticks (solved ticks), n (variables), m (general
+                       rows, bounds not counted), start, repeat, backend,
+                       optimal (ticks optimal), time_us {mean, median, p99,
+                       max} (per-tick time in microseconds), iterations
+                       {mean, max} (primal iterations + phase-1 iterations
+                       per tick), final_state (the state after the last
+                       tick), stopped (null, or the status of the tick that
+                       ended the run early)
+  DIR/timings.csv      one row per tick: tick, time_us, iterations, status
+                       (optimal|iteration_limit|infeasible|unbounded|
+                       numerical_failure), start (cold|warm|repaired: how the
+                       solve started), objective (1/2 U'HU + g'U of the
+                       answer: the MPC cost less its constant in x_0),
+                       x_0..x_{nx-1}
+                       (the measured state), u_0..u_{nu-1} (the input applied)
+  --dump-qps DIR       DIR/qp_TTTT.json, the QP of tick TTTT in the format of
+                       qp solve (null for an infinite bound)
+
+Exit status: 0 every tick solved (optimal or iteration_limit), 1 a tick had
+no answer (infeasible, unbounded or a numerical failure: the run stops there,
+the outputs are still written), 2 invalid input or options (one line on
+stderr naming the field, nothing on stdout).";
 
 #[derive(Args, Debug)]
 struct SolveArgs {
@@ -119,6 +182,44 @@ struct SolveArgs {
     /// finite number; sets both. [default: 1e-9]
     #[arg(long, value_name = "T", allow_hyphen_values = true)]
     tol: Option<String>,
+}
+
+#[derive(Args, Debug)]
+struct MpcArgs {
+    /// The system file (JSON; see `qp mpc --help` for the format), or `-`
+    /// to read it from standard input.
+    #[arg(value_name = "SYSTEM")]
+    file: PathBuf,
+
+    /// Number of closed-loop ticks, a positive integer. [default: the
+    /// file's `steps`, else 100]
+    #[arg(long, value_name = "K", allow_hyphen_values = true)]
+    steps: Option<String>,
+
+    /// warm: each tick starts from the previous answer and working set
+    /// shifted by one sample (the first tick is cold); cold: every tick is
+    /// solved cold. [default: warm]
+    #[arg(long, value_name = "START", allow_hyphen_values = true)]
+    start: Option<String>,
+
+    /// Time each tick R times from identical state and keep the fastest, a
+    /// positive integer. [default: 5]
+    #[arg(long, value_name = "R", allow_hyphen_values = true)]
+    repeat: Option<String>,
+
+    /// Write DIR/summary.json and DIR/timings.csv (DIR is created).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Write the QP of every tick as DIR/qp_TTTT.json in the format of `qp
+    /// solve` (DIR is created).
+    #[arg(long = "dump-qps", value_name = "DIR")]
+    dump_qps: Option<PathBuf>,
+
+    /// Range-space backend: cholesky, gram-schmidt or gram [default: as
+    /// for `qp solve`].
+    #[arg(long, value_name = "BACKEND", allow_hyphen_values = true)]
+    backend: Option<String>,
 }
 
 /// The validated options of `qp solve`.
@@ -243,6 +344,10 @@ fn run() -> Outcome {
             Ok((json, code)) => Outcome::Answer { json, code },
             Err(msg) => Outcome::Error(msg),
         },
+        Command::Mpc(args) => match mpc::run(&args) {
+            Ok((json, code)) => Outcome::Answer { json, code },
+            Err(msg) => Outcome::Error(msg),
+        },
     }
 }
 
@@ -257,7 +362,9 @@ fn clap_outcome(e: &clap::Error) -> Outcome {
         ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand
     ) {
         return Outcome::Error(
-            "missing command: usage is 'qp solve FILE [OPTIONS]' (try 'qp --help')".to_string(),
+            "missing command: usage is 'qp solve FILE [OPTIONS]' or 'qp mpc SYSTEM [OPTIONS]' \
+             (try 'qp --help')"
+                .to_string(),
         );
     }
     let parts: Vec<&str> = text
@@ -269,7 +376,11 @@ fn clap_outcome(e: &clap::Error) -> Outcome {
         .collect();
     let joined = parts.join("; ");
     let msg = joined.strip_prefix("error: ").unwrap_or(&joined);
-    Outcome::Error(format!("{msg} (try 'qp solve --help')"))
+    let sub = match std::env::args().nth(1).as_deref() {
+        Some("mpc") => "mpc",
+        _ => "solve",
+    };
+    Outcome::Error(format!("{msg} (try 'qp {sub} --help')"))
 }
 
 fn parse_options(args: &SolveArgs) -> Result<Options, String> {
