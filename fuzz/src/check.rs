@@ -659,7 +659,17 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                         &rows,
                         (full_metric.as_ref(), metric.as_ref()),
                         &w,
-                        (kind, Mode::Exact, ordinary && well_scaled_values(&extra.x0)),
+                        // An answer is owed where x0 was used as the start
+                        // (so the QP is feasible) or feasibility is known;
+                        // a repaired start on a QP infeasible by a hair may
+                        // honestly end without one.
+                        (
+                            kind,
+                            Mode::Exact,
+                            ordinary
+                                && well_scaled_values(&extra.x0)
+                                && (w.start == Start::Warm || proven_feasible),
+                        ),
                         extra,
                     );
                     if let (true, Some((f, scale))) = (ok, reference) {

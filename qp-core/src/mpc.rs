@@ -508,21 +508,12 @@ impl CondensedMpc {
         let (n, m) = (self.n(), self.m());
         let mut g = vec![0.0; n];
         self.linear_cost_into(x0, &mut g);
-        let h = RowMatrix::from_row_major(n, n, self.h.clone()).ok_or(QpError::Dimension {
-            field: "H",
-            expected: n * n,
-            got: self.h.len(),
-        })?;
+        let h = RowMatrix::from_row_major(n, n, self.h.clone())?;
         let mut qp = QpProblem::new(h, g)?;
         if m > 0 {
             let (mut lb, mut ub) = (vec![0.0; m], vec![0.0; m]);
             self.row_bounds_into(x0, &mut lb, &mut ub);
-            let a =
-                RowMatrix::from_row_major(m, n, self.rows.clone()).ok_or(QpError::Dimension {
-                    field: "A",
-                    expected: m * n,
-                    got: self.rows.len(),
-                })?;
+            let a = RowMatrix::from_row_major(m, n, self.rows.clone())?;
             qp = qp.with_constraints(a, lb, ub)?;
         }
         if let Some((lo, hi)) = self.var_bounds() {
