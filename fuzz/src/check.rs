@@ -275,8 +275,13 @@ pub fn kkt(
 
 /// What the row tolerance lets an objective move to first order at an
 /// answer: `sum_i |lam_i| TOL row_scale_i` over its working rows (rows
-/// scaled to largest entry 1, the multiplier scaled inversely).
-fn row_slack(rows: &Rows, metric: &Metric, sol: &Solution) -> f64 {
+/// scaled to largest entry 1, the multiplier scaled inversely), the scale
+/// taken at `x`. At the answer's own `x` it bounds what its rows' own
+/// misses are worth; at another answer's `x` it bounds, by convexity,
+/// how far below this answer's objective that one may lie:
+/// `f(x') >= f(x) - sum_i |lam_i| viol_i(x')`, each `viol_i(x')` at most
+/// `TOL row_scale_i(x')` for a point the row check accepted.
+fn row_slack(rows: &Rows, metric: &Metric, sol: &Solution, x: &[f64]) -> f64 {
     let mut total = 0.0;
     for c in &sol.active {
         let Some((a, lo, hi)) = rows.rows.get(c.row) else {
@@ -289,7 +294,7 @@ fn row_slack(rows: &Rows, metric: &Metric, sol: &Solution) -> f64 {
         };
         let b = if b.is_finite() { b } else { 0.0 };
         let hn = norm(&metric.solve_l(&a));
-        total += (c.multiplier * rs).abs() * TOL * row_scale(&a, &sol.x, b, hn);
+        total += (c.multiplier * rs).abs() * TOL * row_scale(&a, x, b, hn);
     }
     total
 }
@@ -561,13 +566,25 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
     // tolerance on the rows allows to first order (multiplier times the
     // violation the row may have), for the reference and for the answer.
     let mut reference: Option<(f64, f64)> = None;
-    let slack = |sol: &Solution| metric.as_ref().map_or(0.0, |m| row_slack(&rows, m, sol));
+    let slack =
+        |sol: &Solution, x: &[f64]| metric.as_ref().map_or(0.0, |m| row_slack(&rows, m, sol, x));
+    let mut reference_answer = None;
     if let Some(m) = &metric {
         if let Some(r) = answers.iter().find(|a| a.kkt_ok) {
-            let tol = OBJ_TOL * obj_scale(&qp, m, &r.sol.x) + slack(&r.sol);
+            let tol = OBJ_TOL * obj_scale(&qp, m, &r.sol.x) + slack(&r.sol, &r.sol.x);
             reference = Some((r.sol.objective, tol + f64::MIN_POSITIVE));
+            reference_answer = Some(r.sol.clone());
         }
     }
+    // Two KKT points within the tolerance: each objective is bounded below
+    // by the other's less its multipliers times the misses the tolerance
+    // allows this one (`row_slack` at the other point).
+    let allowed = |w: &Solution, scale: f64| {
+        let cross = reference_answer
+            .as_ref()
+            .map_or(0.0, |r| slack(r, &w.x) + slack(w, &r.x));
+        scale + slack(w, &w.x) + cross
+    };
     if let Some((f, scale)) = reference {
         for a in &answers {
             if matches!(a.sol.status, Status::Infeasible | Status::NumericalFailure) {
@@ -576,7 +593,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             let d = a.sol.objective - f;
             if a.kkt_ok {
                 assert!(
-                    d.abs() <= scale + slack(&a.sol),
+                    d.abs() <= allowed(&a.sol, scale),
                     "{:?}: optimal objective {} differs from {f} (tolerance {scale:e})",
                     a.kind,
                     a.sol.objective
@@ -619,7 +636,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
             if let Some((f, scale)) = reference {
                 if w.status == Status::Optimal {
                     assert!(
-                        (w.objective - f).abs() <= scale + slack(&w),
+                        (w.objective - f).abs() <= allowed(&w, scale),
                         "{kind:?}: warm objective {} differs from {f}",
                         w.objective
                     );
@@ -674,7 +691,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     );
                     if let (true, Some((f, scale))) = (ok, reference) {
                         assert!(
-                            (w.objective - f).abs() <= scale + slack(&w),
+                            (w.objective - f).abs() <= allowed(&w, scale),
                             "{kind:?}: objective {} from x0 differs from {f}",
                             w.objective
                         );

@@ -186,7 +186,11 @@ pub struct Solution {
     /// (at most `Settings::max_iter`).
     pub iterations: usize,
     /// Iterations phase 1 spent finding that start (cold solves whose
-    /// unconstrained minimiser is infeasible); not in `iterations`.
+    /// unconstrained minimiser is infeasible); not in `iterations`. Where
+    /// phase 1 could only give a start that misses a row (rows independent
+    /// near double precision), an iteration-limited run from it that ended
+    /// without a feasible answer counts here too, and the loop's run
+    /// without the limit is `iterations`.
     pub phase1_iterations: usize,
     /// The working set with sides and multipliers.
     pub active: Vec<ActiveConstraint>,
@@ -403,6 +407,10 @@ pub struct QpSolver {
     warm: Vec<(usize, Side)>,
     /// Rows of the start polish (`QpSolver::polish_start`).
     polish: Vec<(usize, Side)>,
+    /// Whether phase 1 left a start that misses the certificate (see
+    /// `QpSolver::run_main`), and that start's warm set.
+    start_uncertified: bool,
+    start_warm: Vec<(usize, Side)>,
     /// The working set the dual phase 1 starts from (LDP numbering; empty
     /// for a cold solve, the caller's warm set for a repaired warm start).
     hint: Vec<(usize, Side)>,
@@ -565,6 +573,8 @@ impl QpSolver {
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(cap),
+            start_uncertified: false,
+            start_warm: Vec::with_capacity(mt),
             hint: Vec::with_capacity(mt),
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
@@ -737,6 +747,7 @@ impl QpSolver {
     /// The cold solve on the current backend: phase 1 if needed, the loop.
     fn solve_cold(&mut self) {
         self.sol.phase1_iterations = 0;
+        self.start_uncertified = false;
         self.sol.certificate.clear();
         if self.zero_rows_infeasible() {
             self.set_infeasible(0);
@@ -924,6 +935,7 @@ impl QpSolver {
         if !(self.worst_row(&self.v).1 > self.cert_tol()) {
             return;
         }
+        self.start_uncertified = true;
         self.backend.clear();
         let cap = self.refine_r.len();
         let mut rows = std::mem::take(&mut self.polish);
@@ -962,6 +974,7 @@ impl QpSolver {
             self.v.copy_from_slice(&self.v0);
             back_subst_t(&self.l, &mut self.v);
             if self.worst_row(&self.v).1 <= self.cert_tol() {
+                self.start_uncertified = false;
                 for i in 0..self.s0.len() {
                     self.s0[i] = dot(self.mrows.row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
                 }
@@ -1039,6 +1052,7 @@ impl QpSolver {
     /// start within the tolerance of a bound is put on it; a NaN stays, for
     /// the loop to refuse).
     fn start_from_x(&mut self, x: &[f64]) {
+        self.start_uncertified = false;
         lt_times(&self.l, x, &mut self.v0);
         for i in 0..self.s0.len() {
             let s = dot(self.xrows.row(i), x) * self.x_to_v[i];
@@ -1371,7 +1385,35 @@ impl QpSolver {
         self.fallback = Some(std::mem::replace(&mut self.backend, primary));
     }
 
+    ///
+    /// A start that phase 1 could not certify (rows independent only near
+    /// double precision: `polish_start` left it missing a row) is not
+    /// feasible, and neither are the loop's iterates until the rows it
+    /// misses join the working set: an iteration limit could then only end
+    /// in a numerical failure. So when such a start's limited run ends
+    /// without a certified answer, the loop runs once more from the same
+    /// start without the limit; the limited run's iterations count as
+    /// phase-1 iterations (spent finding a feasible point). A start that
+    /// phase 1 certified, the usual case, keeps the limit exactly.
     fn run_main(&mut self) {
+        let retry = self.start_uncertified && self.settings.max_iter.is_some();
+        if retry {
+            self.start_warm.clear();
+            self.start_warm.extend_from_slice(&self.warm);
+        }
+        self.run_main_once();
+        if retry && self.sol.status == Status::NumericalFailure {
+            let limited = self.settings.max_iter.take();
+            let spent = self.sol.iterations;
+            self.warm.clear();
+            self.warm.extend_from_slice(&self.start_warm);
+            self.run_main_once();
+            self.settings.max_iter = limited;
+            self.sol.phase1_iterations += spent;
+        }
+    }
+
+    fn run_main_once(&mut self) {
         // The start came from v0 = -p or phase 1, clamped into the bounds:
         // the loop refuses it only if it holds a NaN, which magnitudes beyond
         // double precision produce.

@@ -702,6 +702,71 @@ fn iteration_limited_cold_solve_on_rows_independent_at_1e7() {
     }
 }
 
+/// Five equalities that pin `x = -5` in five variables, two of them
+/// independent only at 1.5e-7 relative (`x3 = -5` beside `-8 x3 + 1.2e-6
+/// x4 - 1.24e-6 x5 = 40.0000002`), plus two duplicates of the sum row.
+/// Phase 1 cannot certify its start on such rows (it misses the second by
+/// about 1e-6), so an iteration-limited run from it has no feasible iterate
+/// at the limit: the solver runs the loop once more without the limit and
+/// answers, the limited run counted as phase-1 iterations.
+#[test]
+fn iteration_limited_solve_from_an_uncertified_start_answers() {
+    let h = mat(&[
+        &[15892.289062501, 655.375, 639.375, 7.875, -519.8125],
+        &[
+            655.375,
+            102.640625001,
+            39.375,
+            5.625000000000001,
+            -20.7265625,
+        ],
+        &[639.375, 39.375, 51.562500001, 2.65625, -20.9375],
+        &[7.875, 5.625000000000001, 2.65625, 5.515625001, 0.0],
+        &[-519.8125, -20.7265625, -20.9375, 0.0, 17.019531251],
+    ]);
+    let g = vec![0.0, 0.0, 0.0, 0.0, -2.0625];
+    let a = mat(&[
+        &[0.0, 0.0, -4.375, 0.0, 0.0],
+        &[0.0, 0.0, -8.0, 1.2e-6, -1.24e-6],
+        &[-0.0625, 1.0000000000000002, 0.0, 0.0, 0.0],
+        &[0.0, 0.0, 0.0, 0.0, -4.625],
+        &[-5.0; 5],
+        &[-5.0; 5],
+        &[-5.0; 5],
+    ]);
+    let b = vec![
+        21.875,
+        40.0000002,
+        -4.687500000000001,
+        23.125,
+        125.0,
+        125.0,
+        125.0,
+    ];
+    let p = qp(h, g, a, b.clone(), b)
+        .with_bounds(Some(vec![-10.0; 5]), Some(vec![0.0; 5]))
+        .unwrap();
+    assert!(common::max_violation(&p, &[-5.0; 5]) <= 1e-12);
+    for kind in BACKENDS {
+        for max_iter in [1, 6] {
+            let mut s = QpSolver::new(&p, kind).unwrap();
+            s.settings.max_iter = Some(max_iter);
+            let sol = s.solve().clone();
+            let what = format!("{} / max_iter {max_iter}", kind.name());
+            assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
+            assert!(sol.iterations <= max_iter + sol.phase1_iterations, "{what}");
+            for (xi, e) in sol.x.iter().zip([-5.0; 5]) {
+                assert!((xi - e).abs() <= 1e-6, "{what}: x = {:?}", sol.x);
+            }
+            assert!(
+                common::max_violation(&p, &sol.x) <= 1e-7,
+                "{what}: violation {}",
+                common::max_violation(&p, &sol.x)
+            );
+        }
+    }
+}
+
 /// Rows, lower and upper bounds, the row expected in the working set and
 /// its multiplier.
 type Variant = (&'static [&'static [f64]], Vec<f64>, Vec<f64>, usize, f64);
