@@ -364,6 +364,16 @@ pub struct QpSolver {
     xrows: RowMatrix,
     /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
     x_to_v: Vec<f64>,
+    /// LDP rows `0..n_general` come from `A`; the rest are the variable
+    /// bounds, unit rows of `x` (`ldp_to_out[i] - m_a` the variable).
+    n_general: usize,
+    /// Per LDP row, for the x-space checks (`worst_row`): the bounds of
+    /// the normalised row `xrows_i x` (kept with the bounds), its `H^-1`
+    /// length `1 / x_to_v`, and the factor back to the row's own units.
+    xlo: Vec<f64>,
+    xhi: Vec<f64>,
+    xhn: Vec<f64>,
+    xunit: Vec<f64>,
     /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
     /// whether they are free depends on the current bounds.
     wide_cols: Vec<bool>,
@@ -507,6 +517,13 @@ impl QpSolver {
             data.extend(lrow.iter().map(|x| x / norm_scaled));
         }
         let mt = ldp_to_out.len();
+        let n_general = ldp_to_out.iter().filter(|&&r| r < m_a).count();
+        let xhn: Vec<f64> = x_to_v.iter().map(|&t| 1.0 / t).collect();
+        let xunit: Vec<f64> = inv_norm
+            .iter()
+            .zip(&x_to_v)
+            .map(|(&i, &t)| 1.0 / (i / t))
+            .collect();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
         let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
         let zero_data =
@@ -546,6 +563,11 @@ impl QpSolver {
             mrows,
             xrows,
             x_to_v,
+            n_general,
+            xlo: vec![0.0; mt],
+            xhi: vec![0.0; mt],
+            xhn,
+            xunit,
             wide_cols,
             p1: Phase1Data {
                 xc: vec![0.0; n],
@@ -697,6 +719,9 @@ impl QpSolver {
             // A finite bound stays finite even if scaling would overflow.
             self.lb[i] = scale_bound(self.lb_out[r], self.inv_norm[i]);
             self.ub[i] = scale_bound(self.ub_out[r], self.inv_norm[i]);
+            let xinv = self.inv_norm[i] / self.x_to_v[i];
+            self.xlo[i] = scale_bound(self.lb_out[r], xinv);
+            self.xhi[i] = scale_bound(self.ub_out[r], xinv);
         }
     }
 
@@ -1052,11 +1077,24 @@ impl QpSolver {
     /// start within the tolerance of a bound is put on it; a NaN stays, for
     /// the loop to refuse).
     fn start_from_x(&mut self, x: &[f64]) {
+        let mut s0 = std::mem::take(&mut self.s0);
+        for (i, s) in s0.iter_mut().enumerate() {
+            *s = if i < self.n_general {
+                dot(self.xrows.row(i), x)
+            } else {
+                x[self.ldp_to_out[i] - self.m_a]
+            } * self.x_to_v[i];
+        }
+        self.s0 = s0;
+        self.start_from_measured(x);
+    }
+
+    /// [`QpSolver::start_from_x`] with `s0` already holding `M v0`.
+    fn start_from_measured(&mut self, x: &[f64]) {
         self.start_uncertified = false;
         lt_times(&self.l, x, &mut self.v0);
         for i in 0..self.s0.len() {
-            let s = dot(self.xrows.row(i), x) * self.x_to_v[i];
-            self.s0[i] = s.clamp(self.lb[i], self.ub[i]);
+            self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
         }
     }
 
@@ -1121,7 +1159,9 @@ impl QpSolver {
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
         // rows included.
-        let usable = !(self.worst_row(x0).1 > self.cert_tol());
+        let mut s0 = std::mem::take(&mut self.s0);
+        let usable = !(self.worst_row_with(x0, Some(&mut s0)).1 > self.cert_tol());
+        self.s0 = s0;
         let mut repaired = !usable;
         if self.reg > 0.0 {
             // The first proximal subproblem is centred at the hint.
@@ -1130,7 +1170,7 @@ impl QpSolver {
         }
         // The loop's own start test, in the LDP's units, may refuse what
         // x-space accepted: then start from the working set too.
-        if usable && !self.run_from_point(x0) {
+        if usable && !self.run_from_point(x0, true) {
             repaired = true;
         }
         if repaired {
@@ -1173,8 +1213,13 @@ impl QpSolver {
     /// backend is tried once more on the Gram-Schmidt fallback, from the
     /// same start (and the warm set of the last attempt). False when the
     /// loop refused the start (nothing solved).
-    fn run_from_point(&mut self, x0: &[f64]) -> bool {
-        self.start_from_x(x0);
+    /// `measured`: `s0` already holds `M v0` (from the start check).
+    fn run_from_point(&mut self, x0: &[f64], measured: bool) -> bool {
+        if measured {
+            self.start_from_measured(x0);
+        } else {
+            self.start_from_x(x0);
+        }
         if self.run_main_checked().is_err() {
             return false;
         }
@@ -1271,7 +1316,7 @@ impl QpSolver {
             }
             self.settings.max_iter = budget.map(|k| k - used);
             let x0 = std::mem::take(&mut self.anchor);
-            if !self.run_from_point(&x0) {
+            if !self.run_from_point(&x0, false) {
                 self.sol.status = Status::NumericalFailure;
             }
             self.anchor = x0;
@@ -1409,7 +1454,14 @@ impl QpSolver {
             self.warm.extend_from_slice(&self.start_warm);
             self.run_main_once();
             self.settings.max_iter = limited;
-            self.sol.phase1_iterations += spent;
+            if self.sol.status == Status::NumericalFailure {
+                // No answer either way: the failure stands, its iterations
+                // those of the limited run, the retry's spent in phase 1.
+                self.sol.phase1_iterations += self.sol.iterations;
+                self.sol.iterations = spent;
+            } else {
+                self.sol.phase1_iterations += spent;
+            }
         }
     }
 
@@ -1605,10 +1657,19 @@ impl QpSolver {
     /// (the rounding scale of `a x` and of the LDP row `L^-1 a`); NaN counts
     /// as infinitely violated. `O(n m)`, no allocation.
     fn worst_row(&self, x: &[f64]) -> (usize, f64, f64) {
+        self.worst_row_with(x, None)
+    }
+
+    /// [`QpSolver::worst_row`], also writing each LDP row's `M_i v` for
+    /// `v = L'x` into `s` (the start values: one pass over the rows serves
+    /// the start check and the start).
+    fn worst_row_with(&self, x: &[f64], mut s: Option<&mut [f64]>) -> (usize, f64, f64) {
         let mut worst = (NONE, 0.0f64, 0.0f64);
+        // Only a violation (or a NaN) can be the worst: the scale and the
+        // division are paid for those rows alone.
         let mut judge = |r: usize, t: f64, sabs: f64, hn: f64, lo: f64, hi: f64, unit: f64| {
             for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
-                if !b.is_finite() {
+                if viol <= 0.0 || !b.is_finite() {
                     continue;
                 }
                 let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
@@ -1624,13 +1685,26 @@ impl QpSolver {
         };
         for (i, &r) in self.ldp_to_out.iter().enumerate() {
             // The row normalised in x-space, a / ||a||: its bounds are
-            // b / ||a|| and its H^-1 length is 1 / x_to_v.
-            let row = self.xrows.row(i);
-            let (t, sabs) = dot_and_abs(row, x);
-            let xinv = self.inv_norm[i] / self.x_to_v[i];
-            let lo = scale_bound(self.lb_out[r], xinv);
-            let hi = scale_bound(self.ub_out[r], xinv);
-            judge(r, t, sabs, 1.0 / self.x_to_v[i], lo, hi, 1.0 / xinv);
+            // b / ||a|| and its H^-1 length is 1 / x_to_v. A bound's row is
+            // the unit row of its variable.
+            let (t, sabs) = if i < self.n_general {
+                dot_and_abs(self.xrows.row(i), x)
+            } else {
+                let xj = x[r - self.m_a];
+                (xj, xj.abs())
+            };
+            if let Some(s) = s.as_deref_mut() {
+                s[i] = t * self.x_to_v[i];
+            }
+            judge(
+                r,
+                t,
+                sabs,
+                self.xhn[i],
+                self.xlo[i],
+                self.xhi[i],
+                self.xunit[i],
+            );
         }
         for (k, &r) in self.zero_rows.iter().enumerate() {
             let row = self.zero_data.row(k);
@@ -1757,13 +1831,26 @@ fn condition_estimate(l: &RowMatrix) -> f64 {
 
 /// `(a x, sum_j |a_j x_j|)`: a row's value and the scale of its rounding.
 fn dot_and_abs(a: &[f64], x: &[f64]) -> (f64, f64) {
-    let (mut t, mut sabs) = (0.0, 0.0);
-    for (aj, xj) in a.iter().zip(x) {
-        let y = aj * xj;
-        t += y;
-        sabs += y.abs();
+    // Four lanes: the sums are latency-bound otherwise.
+    let (mut t, mut sabs) = ([0.0f64; 4], [0.0f64; 4]);
+    let (ac, xc) = (a.chunks_exact(4), x.chunks_exact(4));
+    let (ar, xr) = (ac.remainder(), xc.remainder());
+    for (ca, cx) in ac.zip(xc) {
+        for k in 0..4 {
+            let y = ca[k] * cx[k];
+            t[k] += y;
+            sabs[k] += y.abs();
+        }
     }
-    (t, sabs)
+    for (k, (aj, xj)) in ar.iter().zip(xr).enumerate() {
+        let y = aj * xj;
+        t[k] += y;
+        sabs[k] += y.abs();
+    }
+    (
+        (t[0] + t[1]) + (t[2] + t[3]),
+        (sabs[0] + sabs[1]) + (sabs[2] + sabs[3]),
+    )
 }
 
 /// `out = L' x`.
