@@ -1,5 +1,7 @@
 //! Where the one-shot time goes: `QpSolver::new` and the first `solve` of a
-//! problem file, best of R runs each.
+//! problem file, best of R runs each; beside them the same-shape update
+//! `QpSolver::update_matrices(H, A)` of an existing solver (what a
+//! time-varying MPC pays instead of a new solver).
 //!
 //! `cargo run --release -p qp-core --example setup_profile -- FILE [R]`
 use qp_core::format::{read_problem, Constraints};
@@ -20,22 +22,28 @@ fn main() {
     }
     qp = qp.with_bounds(data.x_lb, data.x_ub).expect("bounds");
     for kind in [BackendKind::Cholesky, BackendKind::Gram] {
-        let (mut setup, mut solve) = (f64::INFINITY, f64::INFINITY);
+        let (mut setup, mut solve, mut update) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let mut kept = QpSolver::new(&qp, kind).expect("setup");
         for _ in 0..reps {
             let t0 = Instant::now();
             let mut s = QpSolver::new(&qp, kind).expect("setup");
             let t1 = Instant::now();
             let _ = s.solve();
             let t2 = Instant::now();
+            kept.update_matrices(Some(qp.h()), Some(qp.a()))
+                .expect("update");
+            let t3 = Instant::now();
             setup = setup.min((t1 - t0).as_secs_f64());
             solve = solve.min((t2 - t1).as_secs_f64());
+            update = update.min((t3 - t2).as_secs_f64());
         }
         println!(
-            "{}: n {n} m {} setup {:.1} us, solve {:.1} us",
+            "{}: n {n} m {} setup {:.1} us, solve {:.1} us, update_matrices {:.1} us",
             kind.name(),
             qp.m(),
             setup * 1e6,
-            solve * 1e6
+            solve * 1e6,
+            update * 1e6
         );
     }
 }

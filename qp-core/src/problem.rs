@@ -167,21 +167,9 @@ impl QpProblem {
             });
         }
         check_len("g", &g, n)?;
-        check_finite_matrix("H", &h)?;
         check_finite("g", &g)?;
-        let scale = h.as_slice().iter().fold(0.0f64, |a, x| a.max(x.abs()));
         let mut h = h;
-        for i in 0..n {
-            for j in 0..i {
-                let (a, b) = (h.row(i)[j], h.row(j)[i]);
-                if (a - b).abs() > 1e-9 * scale.max(f64::MIN_POSITIVE) {
-                    return Err(QpError::NotSymmetric { row: i, col: j });
-                }
-                let avg = 0.5 * (a + b);
-                h.row_mut(i)[j] = avg;
-                h.row_mut(j)[i] = avg;
-            }
-        }
+        check_symmetrise(&mut h)?;
         Ok(QpProblem {
             a: RowMatrix::zeros(0, n),
             h,
@@ -324,7 +312,31 @@ pub(crate) fn check_finite(field: &'static str, v: &[f64]) -> Result<(), QpError
     }
 }
 
-fn check_finite_matrix(field: &'static str, a: &RowMatrix) -> Result<(), QpError> {
+/// Check a square `h` (finite, symmetric within `1e-9` of its largest
+/// entry) and make it exactly symmetric; on error `h` may be half done.
+pub(crate) fn check_symmetrise(h: &mut RowMatrix) -> Result<(), QpError> {
+    check_finite_matrix("H", h)?;
+    let n = h.rows();
+    let scale = h.as_slice().iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    for i in 0..n {
+        for j in 0..i {
+            let (a, b) = (h.row(i)[j], h.row(j)[i]);
+            if (a - b).abs() > 1e-9 * scale.max(f64::MIN_POSITIVE) {
+                return Err(QpError::NotSymmetric { row: i, col: j });
+            }
+        }
+    }
+    for i in 0..n {
+        for j in 0..i {
+            let avg = 0.5 * (h.row(i)[j] + h.row(j)[i]);
+            h.row_mut(i)[j] = avg;
+            h.row_mut(j)[i] = avg;
+        }
+    }
+    Ok(())
+}
+
+pub(crate) fn check_finite_matrix(field: &'static str, a: &RowMatrix) -> Result<(), QpError> {
     for i in 0..a.rows() {
         if let Some(j) = a.row(i).iter().position(|x| !x.is_finite()) {
             return Err(QpError::NonFinite {

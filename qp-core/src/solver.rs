@@ -9,8 +9,8 @@ use crate::backend::{
 };
 use crate::dual::{DualStatus, DualWorkspace};
 use crate::problem::{
-    check_finite, check_len, clean_bounds_into, objective, QpError, QpProblem,
-    MAX_CONDITION_ESTIMATE,
+    check_finite, check_finite_matrix, check_len, check_symmetrise, clean_bounds_into, objective,
+    QpError, QpProblem, MAX_CONDITION_ESTIMATE,
 };
 use std::time::Instant;
 
@@ -91,6 +91,25 @@ impl Backend {
             }
             BackendKind::GramSchmidt => Backend::GramSchmidt(GramSchmidt::new(m.clone())),
             BackendKind::Gram => Backend::Gram(GramCholesky::new(PrecomputedGram::new(m))),
+        }
+    }
+
+    /// New rows `M` of the same shape (a same-shape update), working set
+    /// emptied; no allocation.
+    fn reload(&mut self, m: &RowMatrix) {
+        match self {
+            Backend::Cholesky(b) => {
+                b.clear();
+                b.source_mut().matrix_mut().copy_from(m);
+            }
+            Backend::GramSchmidt(b) => {
+                b.clear();
+                b.matrix_mut().copy_from(m);
+            }
+            Backend::Gram(b) => {
+                b.clear();
+                b.source_mut().recompute(m);
+            }
         }
     }
 
@@ -351,6 +370,15 @@ pub struct QpSolver {
     h: RowMatrix,
     /// `L` of `H + reg I = L L'`, row-major lower triangle.
     l: RowMatrix,
+    /// `A` as given (a same-shape update may rebuild from it).
+    a: RowMatrix,
+    /// Scratch of `update_matrices`: the factorisation's stack, the next
+    /// `H` and `L` (swapped in once accepted), a row and its LDP row.
+    factoring: Factoring,
+    h_next: RowMatrix,
+    l_next: RowMatrix,
+    srow: Vec<f64>,
+    lrow: Vec<f64>,
     /// The proximal regularisation (0 for a well-conditioned positive
     /// definite `H`): see [`QpSolver`]'s section on semidefinite Hessians.
     reg: f64,
@@ -444,70 +472,34 @@ impl QpSolver {
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
-        let (l, reg) = factor_hessian(&problem.h)?;
+        let mut factoring = Factoring::new(n);
+        let (l, reg) = factor_hessian(&problem.h, &mut factoring)?;
 
-        // Rows of C = [A; I], each scaled by its largest entry first so that
-        // norms neither overflow nor underflow. Zero (or subnormal) rows of
-        // A never enter the LDP: their bounds are checked against 0 directly.
+        // Rows of C = [A; I] (see `scaled_row` and `map_row`): zero rows,
+        // and rows whose scale factors are not representable, never enter
+        // the LDP: their bounds are checked directly.
         let mut zero_rows = Vec::new();
         let mut zero_data = Vec::new();
         let mut zero_scale = Vec::new();
-        let mut pre = Vec::with_capacity(m_out);
-        let mut scaled = Vec::with_capacity(m_out * n);
-        for r in 0..m_out {
-            if r < m_a {
-                let a = problem.a.row(r);
-                let top = max_abs(a);
-                if top < f64::MIN_POSITIVE {
-                    zero_rows.push(r);
-                    push_unit_row(a, &mut zero_data, &mut zero_scale);
-                    continue;
-                }
-                let p = 1.0 / top;
-                scaled.extend(a.iter().map(|x| x * p));
-                pre.push((r, p));
-            } else {
-                scaled.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
-                pre.push((r, 1.0));
-            }
-        }
         let mut ldp_to_out = Vec::with_capacity(m_out);
         let mut out_to_ldp = vec![NONE; m_out];
         let mut inv_norm = Vec::with_capacity(m_out);
         let mut data = Vec::with_capacity(m_out * n);
         let mut xdata = Vec::with_capacity(m_out * n);
         let mut x_to_v = Vec::with_capacity(m_out);
-        // The rows of C L^-T: L x = c' for each row c.
+        let mut srow = vec![0.0; n];
         let mut lrow = vec![0.0; n];
-        for (q, &(r, pre)) in pre.iter().enumerate() {
-            let row = &scaled[q * n..(q + 1) * n];
-            lrow.copy_from_slice(row);
-            forward_subst(&l, &mut lrow);
-            let lrow = &lrow[..];
-            let xnorm = dot(row, row).sqrt();
-            let big = max_abs(lrow);
-            let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
-            // The scale factors between x-space, the LDP and the QP's units
-            // must be representable: else the row is beyond the LDP (a row
-            // of entries near f64::MIN_POSITIVE, say) and is left, like a
-            // zero row, to the start check and the certificate.
-            let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
-            let fits = norm_scaled > 0.0
-                && norm_scaled.is_finite()
-                && representable(xnorm / norm_scaled)
-                && representable(pre / norm_scaled)
-                && representable(pre / xnorm);
-            if !fits {
+        for r in 0..m_out {
+            let mapped = scaled_row(&problem.a, r, &mut srow)
+                .and_then(|pre| map_row(&l, &srow, pre, &mut lrow).map(|s| (pre, s)));
+            let Some((pre, RowScale { xnorm, norm_scaled })) = mapped else {
                 zero_rows.push(r);
-                if r < m_a {
-                    push_unit_row(problem.a.row(r), &mut zero_data, &mut zero_scale);
-                } else {
-                    zero_data.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
-                    zero_scale.push(1.0);
-                }
+                zero_data.resize(zero_data.len() + n, 0.0);
+                let k = zero_scale.len();
+                zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
                 continue;
-            }
-            xdata.extend(row.iter().map(|x| x / xnorm));
+            };
+            xdata.extend(srow.iter().map(|x| x / xnorm));
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
             x_to_v.push(xnorm / norm_scaled);
             // 1 / ||row of C L^-T||, maps bounds and multipliers.
@@ -517,13 +509,6 @@ impl QpSolver {
             data.extend(lrow.iter().map(|x| x / norm_scaled));
         }
         let mt = ldp_to_out.len();
-        let n_general = ldp_to_out.iter().filter(|&&r| r < m_a).count();
-        let xhn: Vec<f64> = x_to_v.iter().map(|&t| 1.0 / t).collect();
-        let xunit: Vec<f64> = inv_norm
-            .iter()
-            .zip(&x_to_v)
-            .map(|(&i, &t)| 1.0 / (i / t))
-            .collect();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
         let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
         let zero_data =
@@ -536,14 +521,6 @@ impl QpSolver {
             lb_out.extend_from_slice(problem.x_lb.as_deref().unwrap_or(&[]));
             ub_out.extend_from_slice(problem.x_ub.as_deref().unwrap_or(&[]));
         }
-        let mut wide_cols = vec![false; n];
-        for i in 0..xrows.rows() {
-            let row = xrows.row(i);
-            let top = max_abs(row);
-            for (w, &a) in wide_cols.iter_mut().zip(row) {
-                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
-            }
-        }
         let mut s = QpSolver {
             n,
             m_a,
@@ -552,6 +529,12 @@ impl QpSolver {
             h: problem.h.clone(),
             l,
             reg,
+            a: problem.a.clone(),
+            factoring,
+            h_next: RowMatrix::zeros(n, n),
+            l_next: RowMatrix::zeros(n, n),
+            srow,
+            lrow,
             anchor: vec![0.0; n],
             prox_d: vec![0.0; n],
             ws: Workspace::new(mt, cap),
@@ -563,12 +546,12 @@ impl QpSolver {
             mrows,
             xrows,
             x_to_v,
-            n_general,
+            n_general: 0,
             xlo: vec![0.0; mt],
             xhi: vec![0.0; mt],
-            xhn,
-            xunit,
-            wide_cols,
+            xhn: vec![0.0; mt],
+            xunit: vec![0.0; mt],
+            wide_cols: vec![false; n],
             p1: Phase1Data {
                 xc: vec![0.0; n],
                 p: vec![0.0; n],
@@ -615,9 +598,188 @@ impl QpSolver {
             },
             last_time: 0.0,
         };
+        s.refresh_row_data();
         s.refresh_cost()?;
         s.refresh_bounds();
         Ok(s)
+    }
+
+    /// What follows from the LDP rows alone: where the bounds' rows start,
+    /// the x-space scales of `worst_row`, the wide columns.
+    fn refresh_row_data(&mut self) {
+        let m_a = self.m_a;
+        self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
+        for (i, &t) in self.x_to_v.iter().enumerate() {
+            self.xhn[i] = 1.0 / t;
+            self.xunit[i] = 1.0 / (self.inv_norm[i] / t);
+        }
+        self.wide_cols.iter_mut().for_each(|w| *w = false);
+        for i in 0..self.xrows.rows() {
+            let row = self.xrows.row(i);
+            let top = max_abs(row);
+            for (w, &a) in self.wide_cols.iter_mut().zip(row) {
+                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
+            }
+        }
+    }
+
+    /// A new `H` and/or `A` of the same dimensions (time-varying MPC:
+    /// linearised models, real-time iterations), `g` and every bound kept:
+    /// the change of variable is redone in place, `O(n^3 / 3 + m n^2)` (plus
+    /// `O(m^2 n)` for the gram backend's `G = M M'`), and nothing is
+    /// allocated as long as the same rows of `A` stay zero (rows of entries
+    /// near the limits of double precision are left out of the LDP like
+    /// zero ones; a new `A` that changes which rows those are rebuilds the
+    /// solver, which allocates). The elastic phase 1, if a solve had built
+    /// it, is dropped and rebuilt by the next solve that needs it.
+    ///
+    /// `H` is checked as [`QpProblem::new`] checks it (finite, symmetric,
+    /// then symmetrised; semidefinite goes the proximal way, indefinite is
+    /// [`QpError::NotPositiveDefinite`]), `A` as
+    /// [`QpProblem::with_constraints`] does; on any such error the solver is
+    /// left as it was. The warm start of the next solve is the caller's
+    /// (the previous answer stays readable through [`QpSolver::solution`]).
+    ///
+    /// ```
+    /// use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix, Status};
+    ///
+    /// let h = RowMatrix::from_row_major(2, 2, vec![2.0, 0.0, 0.0, 2.0]).unwrap();
+    /// let a = RowMatrix::from_row_major(1, 2, vec![1.0, 1.0]).unwrap();
+    /// let qp = QpProblem::new(h, vec![-2.0, -2.0])?
+    ///     .with_constraints(a, vec![f64::NEG_INFINITY], vec![1.0])?;
+    /// let mut solver = QpSolver::new(&qp, BackendKind::Cholesky)?;
+    /// assert!((solver.solve().x[0] - 0.5).abs() < 1e-12);
+    /// // The model changed: x1 + 3 x2 <= 1 now.
+    /// let a2 = RowMatrix::from_row_major(1, 2, vec![1.0, 3.0]).unwrap();
+    /// solver.update_matrices(None, Some(&a2))?;
+    /// let sol = solver.solve();
+    /// assert_eq!(sol.status, Status::Optimal);
+    /// assert!((sol.x[0] + 3.0 * sol.x[1] - 1.0).abs() < 1e-12);
+    /// # Ok::<(), qp_core::QpError>(())
+    /// ```
+    pub fn update_matrices(
+        &mut self,
+        h: Option<&RowMatrix>,
+        a: Option<&RowMatrix>,
+    ) -> Result<(), QpError> {
+        let n = self.n;
+        if let Some(h) = h {
+            for (got, field) in [(h.rows(), "H rows"), (h.cols(), "H columns")] {
+                if got != n {
+                    return Err(QpError::Dimension {
+                        field,
+                        expected: n,
+                        got,
+                    });
+                }
+            }
+            self.h_next.copy_from(h);
+            check_symmetrise(&mut self.h_next)?;
+        }
+        if let Some(a) = a {
+            if a.rows() != self.m_a {
+                return Err(QpError::Dimension {
+                    field: "A rows",
+                    expected: self.m_a,
+                    got: a.rows(),
+                });
+            }
+            if a.cols() != n && a.rows() > 0 {
+                return Err(QpError::Dimension {
+                    field: "A columns",
+                    expected: n,
+                    got: a.cols(),
+                });
+            }
+            check_finite_matrix("A", a)?;
+        }
+        if h.is_some() {
+            let reg = factor_hessian_into(&self.h_next, &mut self.l_next, &mut self.factoring)?;
+            std::mem::swap(&mut self.h, &mut self.h_next);
+            std::mem::swap(&mut self.l, &mut self.l_next);
+            self.reg = reg;
+        }
+        if let Some(a) = a {
+            if a.rows() > 0 {
+                self.a.copy_from(a);
+            }
+        }
+        if h.is_none() && a.is_none() {
+            return Ok(());
+        }
+        if !self.remap_rows() {
+            return self.rebuild();
+        }
+        self.refresh_row_data();
+        self.backend.reload(&self.mrows);
+        if let Some(f) = self.fallback.as_mut() {
+            f.reload(&self.mrows);
+        }
+        self.phase1 = None;
+        self.anchor.iter_mut().for_each(|x| *x = 0.0);
+        self.refresh_bounds();
+        self.refresh_cost()
+    }
+
+    /// The LDP rows of the current `L` and `A`, in place; false (part
+    /// written) when a row would enter or leave the LDP.
+    fn remap_rows(&mut self) -> bool {
+        let n = self.n;
+        for r in 0..self.m_out {
+            let mapped = scaled_row(&self.a, r, &mut self.srow).and_then(|pre| {
+                map_row(&self.l, &self.srow, pre, &mut self.lrow).map(|s| (pre, s))
+            });
+            let i = self.out_to_ldp[r];
+            match (mapped, i == NONE) {
+                (None, true) => {}
+                (Some((pre, RowScale { xnorm, norm_scaled })), false) => {
+                    self.xrows
+                        .row_mut(i)
+                        .iter_mut()
+                        .zip(&self.srow)
+                        .for_each(|(o, x)| *o = x / xnorm);
+                    self.x_to_v[i] = xnorm / norm_scaled;
+                    self.inv_norm[i] = pre / norm_scaled;
+                    self.mrows
+                        .row_mut(i)
+                        .iter_mut()
+                        .zip(&self.lrow)
+                        .for_each(|(o, x)| *o = x / norm_scaled);
+                }
+                _ => return false,
+            }
+        }
+        for (k, &r) in self.zero_rows.iter().enumerate() {
+            self.zero_scale[k] = zero_row_into(&self.a, r, &mut self.zero_data.row_mut(k)[..n]);
+        }
+        true
+    }
+
+    /// A solver built afresh from the current data (`H`, `g`, `A`, every
+    /// bound), the settings kept: when an update changes the LDP's rows.
+    fn rebuild(&mut self) -> Result<(), QpError> {
+        let m = self.m_a;
+        let (x_lb, x_ub) = if self.has_bounds {
+            (
+                Some(self.lb_out[m..].to_vec()),
+                Some(self.ub_out[m..].to_vec()),
+            )
+        } else {
+            (None, None)
+        };
+        let problem = QpProblem {
+            h: self.h.clone(),
+            g: self.g.clone(),
+            a: self.a.clone(),
+            lb: self.lb_out[..m].to_vec(),
+            ub: self.ub_out[..m].to_vec(),
+            x_lb,
+            x_ub,
+        };
+        let settings = self.settings;
+        *self = QpSolver::new(&problem, self.kind)?;
+        self.settings = settings;
+        Ok(())
     }
 
     /// Number of variables.
@@ -1876,14 +2038,72 @@ fn norm2(x: &[f64]) -> f64 {
 
 /// Append `a / max|a|` to `data` and `max|a|` to `scale` (a zero row as it
 /// is, with scale 0).
-fn push_unit_row(a: &[f64], data: &mut Vec<f64>, scale: &mut Vec<f64>) {
-    let s = max_abs(a);
-    if s > 0.0 && s.is_finite() {
-        data.extend(a.iter().map(|x| x / s));
-        scale.push(s);
+/// Row `r` of `C = [A; I]` scaled by its largest entry into `out`, and
+/// that factor; `None` for a row of `A` that is zero (or subnormal).
+fn scaled_row(a: &RowMatrix, r: usize, out: &mut [f64]) -> Option<f64> {
+    let m_a = a.rows();
+    if r < m_a {
+        let row = a.row(r);
+        let top = max_abs(row);
+        if top < f64::MIN_POSITIVE {
+            return None;
+        }
+        let p = 1.0 / top;
+        out.iter_mut().zip(row).for_each(|(o, x)| *o = x * p);
+        Some(p)
     } else {
-        data.extend_from_slice(a);
-        scale.push(0.0);
+        out.iter_mut().for_each(|o| *o = 0.0);
+        out[r - m_a] = 1.0;
+        Some(1.0)
+    }
+}
+
+/// Norms of a row of `C` (scaled to largest entry 1) and of its LDP row.
+struct RowScale {
+    /// `||c||`.
+    xnorm: f64,
+    /// `||L^-1 c||`.
+    norm_scaled: f64,
+}
+
+/// The LDP row `L^-1 c` of a scaled row `c` (its scale `pre`) into `lrow`,
+/// with its norms; `None` when the scale factors between x-space, the LDP
+/// and the QP's units are not representable (a row of entries near
+/// `f64::MIN_POSITIVE`, say): such a row is left, like a zero row, to the
+/// start check and the certificate. `n^2 / 2` flops.
+fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> Option<RowScale> {
+    lrow.copy_from_slice(row);
+    forward_subst(l, lrow);
+    let xnorm = dot(row, row).sqrt();
+    let big = max_abs(lrow);
+    let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
+    let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
+    let fits = norm_scaled > 0.0
+        && norm_scaled.is_finite()
+        && representable(xnorm / norm_scaled)
+        && representable(pre / norm_scaled)
+        && representable(pre / xnorm);
+    fits.then_some(RowScale { xnorm, norm_scaled })
+}
+
+/// Row `r` of `C = [A; I]` kept out of the LDP, scaled to largest entry 1,
+/// into `out`; returns the scale (0 for a row that is exactly zero or not
+/// finite-scaled, whose entries are copied as they are).
+fn zero_row_into(a: &RowMatrix, r: usize, out: &mut [f64]) -> f64 {
+    let n = out.len();
+    if r >= a.rows() {
+        out[..n].iter_mut().for_each(|o| *o = 0.0);
+        out[r - a.rows()] = 1.0;
+        return 1.0;
+    }
+    let row = a.row(r);
+    let s = max_abs(row);
+    if s > 0.0 && s.is_finite() {
+        out[..n].iter_mut().zip(row).for_each(|(o, x)| *o = x / s);
+        s
+    } else {
+        out[..n].copy_from_slice(row);
+        0.0
     }
 }
 
@@ -1914,12 +2134,28 @@ const PSD_TOL: f64 = 1e-10;
 /// ill-conditioned `H`, `H + reg I = L L'` with `reg = PROX_REG max_i H_ii`
 /// (or `PROX_REG` for `H = 0`). An `H` with a clearly negative eigenvalue
 /// is refused.
-fn factor_hessian(h: &RowMatrix) -> Result<(RowMatrix, f64), QpError> {
-    match cholesky(h) {
-        Ok(l) if condition_estimate(&l) <= MAX_CONDITION_ESTIMATE => return Ok((l, 0.0)),
-        Ok(_) => {}
+fn factor_hessian(h: &RowMatrix, f: &mut Factoring) -> Result<(RowMatrix, f64), QpError> {
+    let mut l = RowMatrix::zeros(h.rows(), h.rows());
+    let reg = factor_hessian_into(h, &mut l, f)?;
+    Ok((l, reg))
+}
+
+/// [`factor_hessian`] into `l` (`n x n`), no allocation: `Ok(reg)`.
+fn factor_hessian_into(
+    h: &RowMatrix,
+    l: &mut RowMatrix,
+    f: &mut Factoring,
+) -> Result<f64, QpError> {
+    match cholesky_into(h, 0.0, l, f) {
+        Ok(()) if condition_estimate(l) <= MAX_CONDITION_ESTIMATE => return Ok(0.0),
+        Ok(()) => {}
         Err(QpError::NotPositiveDefinite { pivot }) => {
-            if !semidefinite(h) {
+            // Semidefinite: `H + PSD_TOL ||H||_inf I` has a factor (`||H||_inf`,
+            // the largest absolute row sum, bounds the largest eigenvalue's
+            // magnitude), i.e. no eigenvalue below `-PSD_TOL ||H||_inf`.
+            let n = h.rows();
+            let norm = (0..n).fold(0.0f64, |a, i| a.max(h.row(i).iter().map(|x| x.abs()).sum()));
+            if !(norm == 0.0 || cholesky_into(h, PSD_TOL * norm, l, f).is_ok()) {
                 return Err(QpError::NotPositiveDefinite { pivot });
             }
         }
@@ -1928,50 +2164,76 @@ fn factor_hessian(h: &RowMatrix) -> Result<(RowMatrix, f64), QpError> {
     let n = h.rows();
     let top = (0..n).fold(0.0f64, |a, i| a.max(h.row(i)[i]));
     let reg = PROX_REG * if top > 0.0 { top } else { 1.0 };
-    let mut shifted = h.clone();
-    for i in 0..n {
-        shifted.row_mut(i)[i] += reg;
-    }
-    Ok((cholesky(&shifted)?, reg))
+    cholesky_into(h, reg, l, f)?;
+    Ok(reg)
 }
 
-/// Whether the symmetric `h` has no eigenvalue below `-PSD_TOL ||h||_inf`
-/// (the largest absolute row sum, at least the largest eigenvalue's
-/// magnitude): whether `h + PSD_TOL ||h||_inf I` has a Cholesky factor
-/// (`n^3 / 3` flops, only for an `H` whose own factorisation failed).
-fn semidefinite(h: &RowMatrix) -> bool {
-    let n = h.rows();
-    let norm = (0..n).fold(0.0f64, |a, i| a.max(h.row(i).iter().map(|x| x.abs()).sum()));
-    let mut shifted = h.clone();
-    for i in 0..n {
-        shifted.row_mut(i)[i] += PSD_TOL * norm;
-    }
-    norm == 0.0 || cholesky(&shifted).is_ok()
+/// Scratch of the factorisation of `H`: a column-major `n x n` matrix
+/// (faer's native layout) and faer's stack for `n`.
+#[derive(Debug, Clone)]
+struct Factoring {
+    work: Vec<f64>,
+    stack: Vec<std::mem::MaybeUninit<u8>>,
 }
 
-/// `H = L L'` by faer; a pivot that is not positive, or numerically zero
-/// against the diagonal of `H`, means `H` is not positive definite.
-fn cholesky(h: &RowMatrix) -> Result<RowMatrix, QpError> {
+impl Factoring {
+    fn new(n: usize) -> Self {
+        let req = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
+            n,
+            faer::Par::Seq,
+            Default::default(),
+        );
+        Factoring {
+            work: vec![0.0; n * n],
+            stack: vec![std::mem::MaybeUninit::new(0); req.size_bytes() + req.align_bytes()],
+        }
+    }
+}
+
+/// `H + shift I = L L'` into `l` by faer, in place (no allocation); a
+/// pivot that is not positive, or numerically zero against the diagonal,
+/// means `H + shift I` is not positive definite. The upper triangle of `l`
+/// is zero.
+fn cholesky_into(
+    h: &RowMatrix,
+    shift: f64,
+    l: &mut RowMatrix,
+    f: &mut Factoring,
+) -> Result<(), QpError> {
     let n = h.rows();
-    let hm = faer::Mat::<f64>::from_fn(n, n, |i, j| h.row(i)[j]);
-    let llt = hm.llt(faer::Side::Lower).map_err(|e| match e {
-        faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
-            QpError::NotPositiveDefinite { pivot: index }
-        }
-    })?;
-    let lf = llt.L();
-    let mut l = RowMatrix::zeros(n, n);
+    // Column-major copy: `H` is symmetric, so its row-major data serve.
+    f.work.copy_from_slice(h.as_slice());
     for i in 0..n {
-        let hii = h.row(i)[i];
-        for j in 0..=i {
-            l.row_mut(i)[j] = lf[(i, j)];
+        f.work[i * n + i] += shift;
+    }
+    {
+        let view = faer::MatMut::from_column_major_slice_mut(&mut f.work, n, n);
+        let stack = faer::dyn_stack::MemStack::new(&mut f.stack);
+        faer::linalg::cholesky::llt::factor::cholesky_in_place(
+            view,
+            Default::default(),
+            faer::Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .map_err(|e| match e {
+            faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
+                QpError::NotPositiveDefinite { pivot: index }
+            }
+        })?;
+    }
+    for i in 0..n {
+        let hii = h.row(i)[i] + shift;
+        let row = l.row_mut(i);
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = if j <= i { f.work[j * n + i] } else { 0.0 };
         }
-        let lii = l.row(i)[i];
+        let lii = row[i];
         if !(lii > 0.0) || !(lii * lii > 1e-14 * hii.abs()) || !lii.is_finite() {
             return Err(QpError::NotPositiveDefinite { pivot: i });
         }
     }
-    Ok(l)
+    Ok(())
 }
 
 /// `x <- L^-1 x`.

@@ -185,6 +185,40 @@ fn no_alloc_gram_add_only() {
     check_solver(BACKENDS[2], Mode::AddOnly);
 }
 
+/// The same-shape update (`QpSolver::update_matrices`) of `H` and `A`,
+/// the new model's bounds and cost, then a warm solve, over a sequence of
+/// models: nothing allocated, from
+/// the first update on, for every backend.
+#[test]
+fn no_alloc_same_shape_update() {
+    let n = 14;
+    for kind in BACKENDS {
+        let qp = hard_qp(7, n, 2 * n);
+        let mut solver = QpSolver::new(&qp, kind).unwrap();
+        let first = solver.solve().clone();
+        assert_eq!(first.status, Status::Optimal, "{kind:?}");
+        let mut warm: Vec<(usize, Side)> = Vec::with_capacity(solver.num_rows());
+        let mut x = first.x.clone();
+        for step in 0..4 {
+            let next = hard_qp(100 + step, n, 2 * n);
+            let (res, count) = count_allocs(|| {
+                solver.update_matrices(Some(next.h()), Some(next.a()))?;
+                solver.set_bounds(next.lb(), next.ub())?;
+                solver.set_linear_cost(next.g())?;
+                solver.solution().warm_start_set_into(1e-9, &mut warm);
+                solver.solve_warm(&x, &warm).map(|s| s.status)
+            });
+            assert_eq!(res, Ok(Status::Optimal), "{kind:?} step {step}");
+            assert_eq!(
+                count, 0,
+                "{kind:?} step {step}: update + solve allocated {count} times"
+            );
+            x.clear();
+            x.extend_from_slice(&solver.solution().x);
+        }
+    }
+}
+
 #[test]
 fn no_alloc_infeasible_detection() {
     // Phase 1 proving infeasibility: x1 + x2 >= 3 with 0 <= x <= 1.

@@ -64,6 +64,12 @@ impl RowMatrix {
         &self.data
     }
 
+    /// Overwrite with `other`, of the same dimensions (no allocation).
+    pub(crate) fn copy_from(&mut self, other: &RowMatrix) {
+        debug_assert!(self.rows == other.rows && self.cols == other.cols);
+        self.data.copy_from_slice(&other.data);
+    }
+
     /// `out = self * x`.
     pub fn mul_vec(&self, x: &[f64], out: &mut [f64]) {
         for (i, o) in out.iter_mut().enumerate().take(self.rows) {
@@ -174,8 +180,20 @@ impl PrecomputedGram {
     /// Form `G = M M'` (one matrix product by faer, then made exactly
     /// symmetric from its lower triangle).
     pub fn new(m: &RowMatrix) -> Self {
+        let mut g = PrecomputedGram {
+            g: RowMatrix::zeros(m.rows(), m.rows()),
+            n: m.cols(),
+        };
+        g.recompute(m);
+        g
+    }
+
+    /// `G = M M'` anew for rows `M` of the shape this was built for, in
+    /// place.
+    pub fn recompute(&mut self, m: &RowMatrix) {
         let (rows, n) = (m.rows(), m.cols());
-        let mut g = RowMatrix::zeros(rows, rows);
+        debug_assert!(rows == self.g.rows() && n == self.n);
+        let g = &mut self.g;
         if rows > 0 && n > 0 {
             let lhs = faer::MatRef::from_row_major_slice(m.as_slice(), rows, n);
             let dst = faer::MatMut::from_row_major_slice_mut(&mut g.data, rows, rows);
@@ -194,7 +212,6 @@ impl PrecomputedGram {
                 g.row_mut(j)[i] = v;
             }
         }
-        PrecomputedGram { g, n }
     }
 
     /// From a Gram matrix already at hand (symmetric, m x m) for an LDP in
