@@ -176,9 +176,13 @@ pub struct PrecomputedGram {
     n: usize,
 }
 
+/// Below this many `rows^2 n`, [`PrecomputedGram::recompute`] forms `G`
+/// by dots (`rows^2 n / 2` flops) rather than faer's product.
+const SMALL_GRAM: usize = 1 << 20;
+
 impl PrecomputedGram {
-    /// Form `G = M M'` (one matrix product by faer, then made exactly
-    /// symmetric from its lower triangle).
+    /// Form `G = M M'` (its lower triangle by dots for a small `M`, by one
+    /// faer product beyond, then made exactly symmetric from it).
     pub fn new(m: &RowMatrix) -> Self {
         let mut g = PrecomputedGram {
             g: RowMatrix::zeros(m.rows(), m.rows()),
@@ -194,7 +198,18 @@ impl PrecomputedGram {
         let (rows, n) = (m.rows(), m.cols());
         debug_assert!(rows == self.g.rows() && n == self.n);
         let g = &mut self.g;
-        if rows > 0 && n > 0 {
+        if rows * rows * n <= SMALL_GRAM {
+            // Small: one dot per entry of the lower triangle. faer's
+            // product is faster beyond, but its first call in a process
+            // sets up packing buffers (about 50 us), which a one-shot
+            // solve of a small QP would pay in full.
+            for i in 0..rows {
+                for j in 0..=i {
+                    let v = dot(m.row(i), m.row(j));
+                    g.row_mut(i)[j] = v;
+                }
+            }
+        } else {
             let lhs = faer::MatRef::from_row_major_slice(m.as_slice(), rows, n);
             let dst = faer::MatMut::from_row_major_slice_mut(&mut g.data, rows, rows);
             faer::linalg::matmul::matmul(
