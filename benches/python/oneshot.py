@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""One-shot time, qp-core against DAQP's own timers, on a qpbenchmark test set.
+
+    python oneshot.py DIR --oneshot BIN [--repeat R] [--only NAME ...] [--out FILE.md]
+
+DIR is a test-set directory (a clone of qpsolvers/mpc_qpbenchmark, say; the
+layouts of to_qp_json.load_test_set). Every problem is written in `qp
+solve`'s JSON format and timed twice, each the fastest of R runs in a warm
+process:
+
+* ours: `BIN` (qp-core's `oneshot` example, `cargo build --release -p
+  qp-core --example oneshot`): `QpSolver::new` + `solve`, the backend `qp
+  solve` picks;
+* DAQP: `daqp.solve` as qpsolvers calls it at qpbenchmark's high-accuracy
+  settings, timed by DAQP's own `setup_time + solve_time` (qpsolvers'
+  Python-side conversion excluded).
+
+Prints (and with --out writes) a table of the shifted geometric mean
+(shift 10 us) over the problems both end optimal on, and the per-family
+ratios. Success at 1e-9 is mpc_success.py's job; this is time only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import daqp
+import qpsolvers
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import to_qp_json as conv  # noqa: E402
+
+SHIFT_US = 10.0
+
+
+def shgeom(times_us):
+    logs = [math.log(t + SHIFT_US) for t in times_us]
+    return math.exp(sum(logs) / len(logs)) - SHIFT_US
+
+
+def daqp_own_time(problem, kwargs, reps):
+    """Best of `reps` DAQP setup + solve (its own timers); found or not."""
+    seen = {}
+    real = daqp.solve
+
+    def spy(*a, **k):
+        out = real(*a, **k)
+        seen["info"] = out[3]
+        seen["exitflag"] = out[2]
+        return out
+
+    best = math.inf
+    found = False
+    daqp.solve = spy
+    try:
+        for _ in range(reps):
+            sol = qpsolvers.solve_problem(problem, "daqp", **kwargs)
+            info = seen["info"]
+            best = min(best, float(info["setup_time"]) + float(info["solve_time"]))
+            found = bool(sol.found)
+    finally:
+        daqp.solve = real
+    return best * 1e6, found
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("dir", help="test-set directory")
+    ap.add_argument("--oneshot", required=True, help="qp-core's oneshot example binary")
+    ap.add_argument("--repeat", type=int, default=10, help="runs per problem, fastest kept")
+    ap.add_argument("--only", nargs="+", help="only these problems")
+    ap.add_argument("--out", help="write the table to this markdown file")
+    a = ap.parse_args(argv)
+
+    problems, test_set = conv.load_test_set(a.dir)
+    problems = conv.select(problems, a.only)
+    kwargs = conv.high_accuracy_settings(test_set, "daqp")
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        files = []
+        for p in problems:
+            f = Path(tmp) / f"{p.name}.json"
+            f.write_text(conv.dumps_problem(conv.problem_to_json(p)))
+            files.append(str(f))
+        out = subprocess.run(
+            [a.oneshot, "--repeat", str(a.repeat), *files],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        for line in out.splitlines():
+            name, status, _iters, t = line.split()[:4]
+            rows[name] = {"ours_status": status, "ours_us": float(t)}
+    for p in problems:
+        t, found = daqp_own_time(p, kwargs, a.repeat)
+        rows[p.name].update({"daqp_us": t, "daqp_found": found})
+
+    both = [r for r in rows.values() if r["ours_status"] == "Optimal" and r["daqp_found"]]
+    fam = {}
+    for name, r in rows.items():
+        if r in both:
+            fam.setdefault(name.rstrip("0123456789"), []).append(r)
+    lines = [
+        "| problems | count | ours shgeom us | DAQP shgeom us | ours / DAQP |",
+        "|---|---:|---:|---:|---:|",
+    ]
+
+    def line(label, rs):
+        o = shgeom([r["ours_us"] for r in rs])
+        d = shgeom([r["daqp_us"] for r in rs])
+        lines.append(f"| {label} | {len(rs)} | {o:.1f} | {d:.1f} | {o / d:.2f} |")
+
+    for f in sorted(fam):
+        line(f, fam[f])
+    line("all", both)
+    text = "\n".join(lines)
+    text += (
+        f"\n\nBoth timed in a warm process, fastest of {a.repeat}; ours "
+        "`QpSolver::new` + `solve`, DAQP its own setup_time + solve_time "
+        f"(daqp {getattr(daqp, '__version__', '?')}, settings {kwargs}). "
+        f"{len(both)} of {len(rows)} problems end optimal in both.\n"
+    )
+    print(text)
+    if a.out:
+        Path(a.out).write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
