@@ -23,6 +23,7 @@ ratios. Success at 1e-9 is mpc_success.py's job; this is time only.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import math
 import subprocess
 import sys
@@ -122,7 +123,7 @@ def main(argv=None) -> int:
     text += (
         f"\n\nBoth timed in a warm process, fastest of {a.repeat}; ours "
         "`QpSolver::new` + `solve`, DAQP its own setup_time + solve_time "
-        f"(daqp {getattr(daqp, '__version__', '?')}, settings {kwargs}). "
+        f"(daqp {importlib.metadata.version('daqp')}, settings {kwargs}). "
         f"{len(both)} of {len(rows)} problems end optimal in both.\n"
     )
     print(text)

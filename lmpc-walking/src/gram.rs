@@ -221,7 +221,7 @@ qp_core::avx2_dispatch! {
     /// Some((c, s, check))` it is [`GramSource::direction`] instead: `out = c
     /// + G[:, W] lam - s`, returning the largest of `|G[:, W] lam|, |c|, |s|`
     /// and the full-step check's answer (the values of
-    /// `qp_core::backend::finish_direction`), else `(0, true)`. Compiled for
+    /// `qp_core::backend::kernels::finish_direction`), else `(0, true)`. Compiled for
     /// the baseline and for AVX2 (see `qp_core::simd`).
     #[allow(clippy::too_many_arguments)]
     fn gram_times_kernel(
@@ -289,7 +289,7 @@ qp_core::avx2_dispatch! {
         gram_out(sample, dx, dy, paired, ax, ay, out);
         match combine {
             None => (0.0, true),
-            Some((c, s, check)) => qp_core::backend::finish_direction(out, c, s, check),
+            Some((c, s, check)) => qp_core::backend::kernels::finish_direction(out, c, s, check),
         }
     }
 }
@@ -330,10 +330,10 @@ fn gram_out(
 
 /// [`WalkingGram`]'s fused direction pass for the paired layout (rows `2k`,
 /// `2k + 1` on sample `k`), two samples (four rows) per step with AVX2: the
-/// same operations as [`gram_out`] then `qp_core::backend::combine_direction`
+/// same operations as [`gram_out`] then `qp_core::backend::kernels::combine_direction`
 /// (`t = dx x + dy y`, `out = t + (c - s)`, maximum of `|t|, |c|, |s|`), so
 /// the same bits; with `check = Some(..)` also those of
-/// `qp_core::backend::full_step` (`full = s + out`, and whether a row free
+/// `qp_core::backend::kernels::full_step` (`full = s + out`, and whether a row free
 /// to block could stop a full step), else `true` for the latter.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -348,7 +348,7 @@ fn fused_direction_avx2(
     check: Option<FullStep<'_>>,
     out: &mut [f64],
 ) -> (f64, bool) {
-    use qp_core::backend::{fmax, full_step_row, lanes_max_avx2};
+    use qp_core::backend::kernels::{fmax, full_step_row, lanes_max_avx2};
     use std::arch::x86_64::*;
     let n = ax.len().min(ay.len());
     let m = 2 * n;
@@ -452,7 +452,7 @@ unsafe fn fused4(
         let t = d_rows4(dx, dy, ax, ay, k);
         let cv = _mm256_loadu_pd(c.as_ptr().add(r));
         let sv = _mm256_loadu_pd(s.as_ptr().add(r));
-        qp_core::backend::combine4_avx2(t, cv, sv)
+        qp_core::backend::kernels::combine4_avx2(t, cv, sv)
     }
 }
 

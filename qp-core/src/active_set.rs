@@ -18,7 +18,8 @@
 //!
 //! which a problem turns back into its own variables once, at the end.
 
-use crate::backend::{finish_direction, fmax, FullStep, RangeSpace};
+use crate::backend::kernels::{finish_direction, fmax};
+use crate::backend::{FullStep, RangeSpace};
 use std::time::{Duration, Instant};
 
 /// Which side of a row is held in the working set.
@@ -602,7 +603,7 @@ impl Workspace {
     }
 
     /// Solve (21) for `lam` and fill `md = c + G[:, W] lam - s` (eq. 20, 25).
-    /// With `check`, also the full-step check ([`crate::backend::full_step`]):
+    /// With `check`, also the full-step check ([`crate::backend::kernels::full_step`]):
     /// `true` when no row can stop a full step, whose row values are then
     /// in `ratio`.
     #[inline(always)]
