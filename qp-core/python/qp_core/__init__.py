@@ -37,7 +37,7 @@ Settings (keywords of every function and of :class:`Solver`):
   ``"gram"`` when the rows, box included, number at most ``4 n`` and 3000,
   else ``"cholesky"``);
 - ``max_iter``: positive int, iteration limit (default: an internal guard);
-- ``time_budget``: seconds (float >= 0), stop once spent (default: none);
+- ``time_budget``: seconds (0 to 1e12), stop once spent (default: none);
 - ``feas_tol``, ``dual_tol``: positive floats, the primal and dual
   tolerances (default ``1e-9`` both; relative, see qp-core's docs).
 
@@ -120,10 +120,15 @@ def _settings(kwargs) -> tuple:
     if max_iter is not None:
         if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 1:
             raise QpError(f"max_iter: expected a positive integer or None, got {max_iter!r}")
-        max_iter = int(max_iter)
+        # No solve reaches 2^63 iterations: a larger limit is that one.
+        max_iter = min(int(max_iter), sys.maxsize)
     time_budget = get("time_budget")
     if time_budget is not None:
         time_budget = _real("time_budget", time_budget, allow_zero=True)
+        if time_budget > 1e12:
+            raise QpError(
+                f"time_budget: expected at most 1e12 seconds (None for no limit), got {time_budget:g}"
+            )
     feas_tol = _real("feas_tol", get("feas_tol", 1e-9))
     dual_tol = _real("dual_tol", get("dual_tol", 1e-9))
     return mode, backend, max_iter, time_budget, feas_tol, dual_tol

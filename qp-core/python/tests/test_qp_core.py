@@ -189,6 +189,19 @@ def test_layouts_dtypes_and_sparse_agree():
     np.testing.assert_allclose(x, [1.0, 0.5], atol=1e-12)
 
 
+def test_verbose_and_limits(capsys):
+    P, q, A, b, lb, ub = hand_problem()
+    x = qp_core.solve_qp(P, q, A=A, b=b, lb=lb, ub=ub, verbose=True, max_iter=10**30)
+    np.testing.assert_allclose(x, [0.3, 0.7], atol=1e-12)
+    out = capsys.readouterr().out
+    assert out.startswith("qp_core: optimal,") and "iterations" in out
+    sol = qp_core.solve_problem(qpsolvers.Problem(np.eye(2), q, np.eye(2), np.zeros(2)), time_budget=0.0)
+    assert sol.extras["status"] in ("time_limit", "optimal")
+    assert qp_core.solve_qp(np.zeros((0, 0)), np.zeros(0)).shape == (0,)
+    x = qp_core.solve_qp(np.eye(2), q, np.zeros((0, 2)), np.zeros(0))  # no rows
+    np.testing.assert_allclose(x, [-1.0, -1.0], atol=1e-12)
+
+
 def test_settings_are_used():
     P, q, A, b, lb, ub = hand_problem()
     for mode in ("exact", "add_only"):
@@ -221,6 +234,9 @@ NAN, INF = np.nan, np.inf
         ("max_iter:", (I2, Q2), {"max_iter": 0}),
         ("max_iter:", (I2, Q2), {"max_iter": 2.5}),
         ("time_budget:", (I2, Q2), {"time_budget": -1.0}),
+        ("time_budget: expected at most 1e12 seconds", (I2, Q2), {"time_budget": 1e300}),
+        ("time_budget:", (I2, Q2), {"time_budget": "1"}),
+        ("max_iter:", (I2, Q2), {"max_iter": True}),
         ("feas_tol:", (I2, Q2), {"feas_tol": 0.0}),
         ("dual_tol:", (I2, Q2), {"dual_tol": NAN}),
         # dtypes and ranks
