@@ -199,7 +199,7 @@ def main(argv=None) -> int:
     parser.add_argument("--solvers", default=None, help="comma-separated (default: qp_core and every solver qpsolvers finds)")
     parser.add_argument("--test-set", metavar="FILE.py", help="the test-set module (default: found in DIR)")
     parser.add_argument("--rerun", action="store_true", help="rerun instances already in OUT_DIR/results.csv")
-    parser.add_argument("--author", default="qp-core benches", help="author line of qpbenchmark's report")
+    parser.add_argument("--author", default="qp-core", help="author line of qpbenchmark's report")
     args = parser.parse_args(argv)
 
     register()

@@ -55,7 +55,15 @@ import numpy as np
 from ._qp_core import NativeSolver as _NativeSolver
 from ._qp_core import QpError
 
+try:
+    from importlib.metadata import version as _version
+
+    __version__ = _version("qp-core")
+except Exception:  # not installed as a distribution (a bare build tree)
+    __version__ = "unknown"
+
 __all__ = [
+    "__version__",
     "QpError",
     "Solver",
     "register",

@@ -12,6 +12,7 @@ Backend = Literal["cholesky", "gram_schmidt", "gram"]
 Side = Literal["lower", "upper", "equal"]
 
 SETTINGS: Dict[str, Any]
+__version__: str
 
 class QpError(ValueError):
     """Invalid problem data, settings or warm start; the message names the field."""

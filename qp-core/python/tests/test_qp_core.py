@@ -405,5 +405,6 @@ def test_docs_and_stubs():
         assert f.__doc__ and len(f.__doc__) > 80
     import importlib.resources
 
+    assert qp_core.__version__ not in ("", "unknown")
     files = importlib.resources.files("qp_core")
     assert (files / "__init__.pyi").is_file() and (files / "py.typed").is_file()
