@@ -403,8 +403,10 @@ class Solver:
 
         ``None`` keeps the current value. ``lb``/``ub`` can be given only
         if the solver was built with a box (``-inf``/``inf`` entries for no
-        bound). A change of ``P``, ``G`` or ``A`` rebuilds the factorisation;
-        ``q``, ``h``, ``b``, ``lb``, ``ub`` are updated in place. The last
+        bound). A change of ``P``, ``G`` or ``A`` redoes the factorisation
+        and the change of variable in place (qp-core's same-shape update,
+        no new solver); ``q``, ``h``, ``b``, ``lb``, ``ub`` are updated in
+        place. The last
         point and working set are kept for the next warm start. On error
         nothing changes.
         """
@@ -433,23 +435,35 @@ class Solver:
         if not changed:
             return
         if any(c in ("P", "G", "A") for c in changed):
-            self._update_matrices(new)
+            self._update_matrices(new, changed)
         else:
             self._update_vectors(new, changed)
         self._data = new
         self._problem = None
 
-    def _update_matrices(self, new) -> None:
-        """Apply a change of P, G or A (and whatever else changed).
+    def _update_matrices(self, new, changed) -> None:
+        """Apply a change of P, G or A (and whatever else changed), all or
+        nothing.
 
-        qp-core has no same-shape matrix update yet: this rebuilds the
-        native solver from all the data (the full setup cost), keeping the
-        working set. To be replaced by ``QpSolver::update_matrices`` once
-        qp-core has it.
+        The matrices go through qp-core's same-shape update
+        (``QpSolver::update_matrices``: the change of variable redone in
+        place, no new solver); the vectors as ``_update_vectors`` does, and
+        back to their old values if the matrices are refused.
         """
-        native = _native(new, self._settings)
-        native.set_working_set(self._native.get_working_set())
-        self._native = native
+        vectors = [c for c in changed if c not in ("P", "G", "A")]
+        if vectors:
+            self._update_vectors(new, vectors)
+        rows = any(c in ("G", "A") for c in changed)
+        try:
+            self._native.set_matrices(
+                new[0] if "P" in changed else None,
+                new[2] if rows else None,
+                new[4] if rows else None,
+            )
+        except Exception:
+            if vectors:
+                self._update_vectors(self._data, vectors)
+            raise
 
     def _update_vectors(self, new, changed) -> None:
         """Apply a change of q, h, b, lb, ub in place (all or nothing)."""

@@ -655,6 +655,73 @@ impl NativeSolver {
         Ok(())
     }
 
+    /// Replace `P` and/or the rows `[G; A]` (same shapes) in place, by
+    /// qp-core's same-shape update `QpSolver::update_matrices`: `q` and
+    /// every bound kept; on error nothing changes. With either of `g`, `a`
+    /// given, both must be (the stacked rows are replaced together).
+    #[pyo3(signature = (p=None, g=None, a=None))]
+    fn set_matrices(
+        &mut self,
+        p: Option<PyReadonlyArray2<'_, f64>>,
+        g: Option<PyReadonlyArray2<'_, f64>>,
+        a: Option<PyReadonlyArray2<'_, f64>>,
+    ) -> PyResult<()> {
+        let lay = self.lay;
+        let n = lay.n;
+        let h = match p {
+            Some(p) => {
+                let p = p.as_array();
+                if p.nrows() != n || p.ncols() != n {
+                    return Err(qp_err(format!(
+                        "P: wrong shape, expected ({n}, {n}), got ({}, {})",
+                        p.nrows(),
+                        p.ncols()
+                    )));
+                }
+                let mut d = Vec::with_capacity(n * n);
+                extend2(&mut d, &p);
+                Some(
+                    RowMatrix::from_row_major(n, n, d)
+                        .map_err(|_| qp_err("P: wrong dimension".into()))?,
+                )
+            }
+            None => None,
+        };
+        let rows = if g.is_some() || a.is_some() {
+            let m = lay.m_g + lay.m_a;
+            let mut d = Vec::with_capacity(m * n);
+            for (field, v, want) in [("G", g, lay.m_g), ("A", a, lay.m_a)] {
+                if want == 0 {
+                    continue;
+                }
+                let Some(v) = v else {
+                    return Err(qp_err(format!(
+                        "{field}: needed with a change of the other constraint matrix"
+                    )));
+                };
+                let v = v.as_array();
+                check_cols(field, &v, n)?;
+                if v.nrows() != want {
+                    return Err(qp_err(format!(
+                        "{field}: wrong shape, expected ({want}, {n}), got ({}, {})",
+                        v.nrows(),
+                        v.ncols()
+                    )));
+                }
+                extend2(&mut d, &v);
+            }
+            Some(
+                RowMatrix::from_row_major(m, n, d)
+                    .map_err(|_| qp_err("G/A: wrong dimension".into()))?,
+            )
+        } else {
+            None
+        };
+        self.solver
+            .update_matrices(h.as_ref(), rows.as_ref())
+            .map_err(|e| qp_err(message(&e, &lay)))
+    }
+
     /// Replace the box (both full vectors; -inf/+inf for no bound).
     fn set_box(
         &mut self,

@@ -302,6 +302,23 @@ def test_bad_input_problem_and_solver():
     np.testing.assert_allclose(sol.x, qp_core.solve_qp(I2, Q2, np.ones((1, 2)), np.ones(1), lb=np.zeros(2)), atol=1e-12)
 
 
+def test_failed_matrix_update_changes_nothing():
+    rng = np.random.default_rng(8)
+    P, G, h, lb, ub = mpc_like(rng)
+    q = rng.standard_normal(10)
+    s = qp_core.Solver(P, q, G, h, lb=lb, ub=ub)
+    before = s.solve().x.copy()
+    bad = P.copy()
+    bad[0, 1] += 1.0
+    # q is valid, P is not symmetric: neither is applied
+    _raises("P: not symmetric", s.update, q=q + 1.0, P=bad)
+    np.testing.assert_allclose(s.solve(warm=False).x, before, atol=1e-12)
+    np.testing.assert_allclose(s.problem.q, q)
+    indefinite = -np.eye(10)
+    _raises("P: not positive semidefinite", s.update, P=indefinite)
+    np.testing.assert_allclose(s.solve(warm=False).x, before, atol=1e-12)
+
+
 def test_failed_update_changes_nothing():
     s = qp_core.Solver(I2, np.array([-1.0, -1.0]), np.ones((1, 2)), np.ones(1), lb=np.zeros(2), ub=np.ones(2))
     before = s.solve().x.copy()
@@ -354,7 +371,7 @@ def test_warm_start_sequence():
     assert warm_iters < cold_iters
 
 
-def test_update_matrices_rebuild_and_repair():
+def test_update_matrices_in_place_and_repair():
     rng = np.random.default_rng(5)
     P, G, h, lb, ub = mpc_like(rng)
     q = 4.0 * rng.standard_normal(10)
@@ -362,10 +379,12 @@ def test_update_matrices_rebuild_and_repair():
     s.solve()
     ws = s.working_set
     assert ws and all(side in ("lower", "upper") for _, side in ws)
+    native = s._native
     P2 = P + 0.5 * np.eye(10)
     G2 = G * 1.1
     s.update(P=P2, G=G2)
-    assert s.working_set == ws  # kept through the rebuild
+    assert s._native is native  # the same-shape update, no new solver
+    assert s.working_set == ws  # kept through the update
     assert s.backend == "cholesky"
     sol = s.solve()
     ref = qp_core.solve_qp(P2, q, G2, h, lb=lb, ub=ub)
