@@ -8,14 +8,15 @@
 //! carry over from call to call as in `simulate`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use lmpc_walking::closed_loop::{Scenario, Variant};
+use lmpc_walking::closed_loop::Scenario;
+use lmpc_walking::variants::Variant;
 use qp_benches::walking::{scaling_scenario, Preview, ScalingSolver, WalkLoop, SCALING_HORIZONS};
 use std::hint::black_box;
 use std::time::Duration;
 
 fn sequence(c: &mut Criterion) {
     let mut group = c.benchmark_group("walking/default");
-    for v in Variant::ALL {
+    for v in Variant::all() {
         let mut lp = WalkLoop::variant(Scenario::default_walk(), v);
         group.bench_function(v.name(), |b| b.iter(|| black_box(lp.step().out)));
     }

@@ -13,11 +13,12 @@
 //! support after every tick, and the loop starts over after its last tick.
 
 use lmpc_walking::cache::{MpcCache, State};
-use lmpc_walking::closed_loop::{cache_for, ClosedLoop, Scenario, Variant};
+use lmpc_walking::closed_loop::{cache_for, ClosedLoop, Scenario};
 use lmpc_walking::dense_mpc::CholeskyMpc;
 use lmpc_walking::plan::PlanTable;
 use lmpc_walking::structured::StructuredMpc;
 use lmpc_walking::tick::{SolveOptions, Start, TickOutput, TickSolver};
+use lmpc_walking::variants::Variant;
 use qp_core::Mode;
 use std::sync::Arc;
 use std::time::Instant;
@@ -294,8 +295,8 @@ pub fn run_loop(mut lp: WalkLoop, warmup: usize) -> (Vec<(f64, TickOutput)>, f64
 /// clarabel on every `every`-th QP of the `structured-cold-exact` loop of
 /// `scn` (the same QPs, states included, as the exact variant's loop).
 pub fn clarabel_subset(scn: &Scenario, every: usize) -> Vec<(f64, TickOutput)> {
-    let mut exact = WalkLoop::variant(scn.clone(), Variant::StructuredColdExact);
-    let mut clar = WalkLoop::variant(scn.clone(), Variant::Clarabel);
+    let mut exact = WalkLoop::variant(scn.clone(), Variant::STRUCTURED_COLD_EXACT);
+    let mut clar = WalkLoop::variant(scn.clone(), Variant::CLARABEL);
     let mut out = Vec::new();
     for _ in 0..exact.ticks() {
         let s = exact.step();
@@ -365,9 +366,9 @@ mod tests {
         let cache = cache_for(&scn).unwrap();
         let table = scn.table();
         for v in [
-            Variant::StructuredWarmExact,
-            Variant::CholeskyWarm2Iter,
-            Variant::GramSchmidtColdAddOnly,
+            Variant::STRUCTURED_WARM_EXACT,
+            Variant::CHOLESKY_WARM_2ITER,
+            Variant::GRAM_SCHMIDT_COLD_ADD_ONLY,
         ] {
             let timing = Timing {
                 repeats: 1,

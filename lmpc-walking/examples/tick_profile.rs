@@ -8,16 +8,17 @@
 
 use std::time::Instant;
 
-use lmpc_walking::closed_loop::{Scenario, Variant};
+use lmpc_walking::closed_loop::Scenario;
 use lmpc_walking::structured::StructuredMpc;
 use lmpc_walking::tick::TickSolver;
+use lmpc_walking::variants::Variant;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let variant = match args.get(1).map(String::as_str) {
-        Some("cold") => Variant::StructuredColdExact,
-        Some("2iter") => Variant::StructuredWarm2Iter,
-        _ => Variant::StructuredWarmExact,
+        Some("cold") => Variant::STRUCTURED_COLD_EXACT,
+        Some("2iter") => Variant::STRUCTURED_WARM_2ITER,
+        _ => Variant::STRUCTURED_WARM_EXACT,
     };
     let repeats: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
     let scn = Scenario::default_walk();

@@ -11,43 +11,8 @@ use clarabel::solver::{
 use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
 use crate::plan::PlanTable;
+pub use crate::tick::ClarabelError;
 use crate::tick::{Diagnostics, SolveError, TickOutput, TickSolver};
-
-/// Why clarabel gave no usable answer.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ClarabelError {
-    /// Setup refused the data.
-    Setup(String),
-    /// The solve ended without a solution.
-    Status(String),
-    /// A state component is not finite or beyond its physical bound
-    /// (1e6 m, m/s, m/s^2; see [`crate::cache::check_state`]).
-    BadState {
-        /// Axis: 0 for `x`, 1 for `y`.
-        axis: usize,
-        /// Component: 0 position, 1 velocity, 2 acceleration.
-        index: usize,
-        /// The offending value.
-        value: f64,
-    },
-}
-
-impl std::fmt::Display for ClarabelError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ClarabelError::Setup(s) => write!(f, "clarabel setup failed: {s}"),
-            ClarabelError::Status(s) => write!(f, "clarabel ended with status {s}"),
-            ClarabelError::BadState { axis, index, value } => crate::cache::StateError {
-                axis: *axis,
-                index: *index,
-                value: *value,
-            }
-            .fmt(f),
-        }
-    }
-}
-
-impl std::error::Error for ClarabelError {}
 
 /// Relative dual threshold above which clarabel's multiplier marks a row active.
 const ACTIVE_DUAL_TOL: f64 = 1e-6;

@@ -1,8 +1,8 @@
-//! Closed-loop simulation: the scenario, the variants by name, the one
-//! closed-loop stepper ([`ClosedLoop`]: pushes, the timed solve, the LIPM
-//! step) and a variant's whole run with its untimed diagnostics
-//! ([`run_variant`]), each tick compared with an exact solve of the very
-//! same QP.
+//! Closed-loop simulation: the scenario, the one closed-loop stepper
+//! ([`ClosedLoop`]: pushes, the timed solve, the LIPM step) and a
+//! variant's whole run with its untimed diagnostics ([`run_variant`]), each
+//! tick compared with an exact solve of the very same QP. The variants
+//! themselves are registered in [`crate::variants`].
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -10,8 +10,6 @@ use std::time::Instant;
 use qp_core::active_set::{ActiveRow, Mode};
 
 use crate::cache::{MpcCache, State, Weights};
-use crate::clarabel_mpc::ClarabelMpc;
-use crate::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
 use crate::jerk_qp::DenseQp;
 use crate::model::Lipm;
 use crate::plan::{FootstepPlan, PlanTable, WalkParams};
@@ -19,99 +17,7 @@ use crate::structured::StructuredMpc;
 use crate::tick::{
     shift_working_set, Diagnostics, SolveError, SolveOptions, Start, TickOutput, TickSolver,
 };
-
-/// The variants `simulate` compares, by their command-line names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Variant {
-    /// Generic interior point (clarabel), the role of QL in the paper.
-    Clarabel,
-    /// Dense Cholesky, cold start, add-only: the paper's PLDP.
-    CholeskyColdAddOnly,
-    /// Dense Cholesky, warm start, add-only, at most 2 iterations: the paper's real-time scheme.
-    CholeskyWarm2Iter,
-    /// Gram-Schmidt (Gill et al.), cold start, add-only.
-    GramSchmidtColdAddOnly,
-    /// Structured Gram, cold start, exact.
-    StructuredColdExact,
-    /// Structured Gram, warm start, exact.
-    StructuredWarmExact,
-    /// Structured Gram, warm start, add-only, at most 2 iterations.
-    StructuredWarm2Iter,
-}
-
-impl Variant {
-    /// Every variant, in the order of the issue.
-    pub const ALL: [Variant; 7] = [
-        Variant::Clarabel,
-        Variant::CholeskyColdAddOnly,
-        Variant::CholeskyWarm2Iter,
-        Variant::GramSchmidtColdAddOnly,
-        Variant::StructuredColdExact,
-        Variant::StructuredWarmExact,
-        Variant::StructuredWarm2Iter,
-    ];
-
-    /// Command-line name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Variant::Clarabel => "clarabel",
-            Variant::CholeskyColdAddOnly => "cholesky-cold-add-only",
-            Variant::CholeskyWarm2Iter => "cholesky-warm-2iter",
-            Variant::GramSchmidtColdAddOnly => "gram-schmidt-cold-add-only",
-            Variant::StructuredColdExact => "structured-cold-exact",
-            Variant::StructuredWarmExact => "structured-warm-exact",
-            Variant::StructuredWarm2Iter => "structured-warm-2iter",
-        }
-    }
-
-    /// The variant of a command-line name.
-    pub fn from_name(s: &str) -> Option<Variant> {
-        Variant::ALL.into_iter().find(|v| v.name() == s)
-    }
-
-    /// Loop options (none for clarabel).
-    pub fn options(self) -> Option<SolveOptions> {
-        let (start, mode, max_iter) = match self {
-            Variant::Clarabel => return None,
-            Variant::CholeskyColdAddOnly | Variant::GramSchmidtColdAddOnly => {
-                (Start::Cold, Mode::AddOnly, None)
-            }
-            Variant::CholeskyWarm2Iter | Variant::StructuredWarm2Iter => {
-                (Start::Warm, Mode::AddOnly, Some(2))
-            }
-            Variant::StructuredColdExact => (Start::Cold, Mode::Exact, None),
-            Variant::StructuredWarmExact => (Start::Warm, Mode::Exact, None),
-        };
-        Some(SolveOptions {
-            start,
-            mode,
-            max_iter,
-        })
-    }
-
-    /// The per-tick solver of this variant, on `cache`.
-    pub fn solver(self, cache: &Arc<MpcCache>) -> Box<dyn TickSolver> {
-        let cache = cache.clone();
-        match self.options() {
-            None => Box::new(ClarabelMpc::new(cache)),
-            Some(o) => match self {
-                Variant::CholeskyColdAddOnly | Variant::CholeskyWarm2Iter => {
-                    Box::new(CholeskyMpc::new(cache, o))
-                }
-                Variant::GramSchmidtColdAddOnly => Box::new(GramSchmidtMpc::new(cache, o)),
-                _ => Box::new(StructuredMpc::new(cache, o)),
-            },
-        }
-    }
-
-    /// Whether the variant solves each QP exactly (its QPs are dumped).
-    pub fn is_exact(self) -> bool {
-        matches!(
-            self,
-            Variant::Clarabel | Variant::StructuredColdExact | Variant::StructuredWarmExact
-        )
-    }
-}
+use crate::variants::Variant;
 
 /// A push: a velocity change of the CoM at a given time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -466,7 +372,7 @@ pub fn run_variant(
     mut progress: impl FnMut(usize),
 ) -> (VariantRun, Vec<DumpedQp>) {
     let n = cache.n;
-    let repeats = if variant == Variant::Clarabel {
+    let repeats = if variant.is_interior_point() {
         timing.reference_repeats
     } else {
         timing.repeats

@@ -29,15 +29,16 @@
 //! pushes and timing.
 //!
 //! ```
-//! use lmpc_walking::closed_loop::{Scenario, Variant};
+//! use lmpc_walking::closed_loop::Scenario;
 //! use lmpc_walking::structured::StructuredMpc;
 //! use lmpc_walking::tick::TickSolver; // solve: state in, first jerk out
+//! use lmpc_walking::variants::Variant;
 //!
 //! let scn = Scenario::default_walk(); // N = 75, T = 20 ms, turning steps
 //! let cache = lmpc_walking::closed_loop::cache_for(&scn).unwrap(); // offline, once
 //! let table = scn.table(); // the footstep plan, sampled
 //! let lipm = cache.lipm;
-//! let mut mpc = StructuredMpc::new(cache.clone(), Variant::StructuredWarmExact.options().unwrap());
+//! let mut mpc = StructuredMpc::new(cache.clone(), Variant::STRUCTURED_WARM_EXACT.options().unwrap());
 //! let mut state = [[0.0; 3]; 2]; // (x, x', x''), (y, y', y'')
 //! for tick in 0..100 {
 //!     let out = mpc.solve(&table, tick, &state).unwrap();
@@ -49,11 +50,21 @@
 //! }
 //! ```
 //!
-//! The `lmpc-walking simulate` command ([`simulate`]) runs that loop for
+//! The `lmpc-walking simulate` command (`simulate`) runs that loop for
 //! every variant of the paper's comparison and writes the table, JSON, CSV
-//! and SVG figures described in this crate's README. With
-//! `default-features = false` the crate is the controller alone: the `cli`
-//! feature (on by default) adds the command-line parser and the plots.
+//! and SVG figures described in this crate's README.
+//!
+//! # Features
+//!
+//! * `clarabel`: the interior-point reference variant (`clarabel_mpc`).
+//! * `json`: footstep plan files (`FootstepPlan::from_json`) and the
+//!   `simulate` command's outputs (`report`, `simulate`).
+//! * `cli` (default): the `lmpc-walking` command; brings in the two above,
+//!   the argument parser and the SVG plots (`plots`).
+//!
+//! With `default-features = false` the crate is the controller alone, on
+//! qp-core and faer: the model, the plan, the cache, the active-set
+//! variants, their registry and the closed loop.
 //!
 //! # Modules
 //!
@@ -69,13 +80,17 @@
 //! * [`dense_mpc`]: the MPC on qp-core's dense Cholesky and Gram-Schmidt
 //!   backends, for comparison.
 //! * [`jerk_qp`]: the walking QP in jerk space, as a generic solver sees it.
-//! * [`clarabel_mpc`]: the clarabel (interior-point) variant.
-//! * [`closed_loop`]: scenarios, the variants by name, the closed-loop
-//!   stepper, a variant's run with diagnostics.
-//! * [`report`], `plots` (feature `cli`), [`simulate`]: the `simulate`
-//!   command's outputs and driver.
+//! * `clarabel_mpc` (feature `clarabel`): the clarabel (interior-point)
+//!   variant.
+//! * [`variants`]: the variants by name, registered in one table
+//!   ([`variants::REGISTRY`]).
+//! * [`closed_loop`]: scenarios, the closed-loop stepper, a variant's run
+//!   with diagnostics.
+//! * `report`, `simulate` (feature `json`), `plots` (feature `cli`): the
+//!   `simulate` command's outputs and driver.
 
 pub mod cache;
+#[cfg(feature = "clarabel")]
 pub mod clarabel_mpc;
 pub mod closed_loop;
 pub mod dense_mpc;
@@ -86,7 +101,10 @@ pub mod model;
 pub mod plan;
 #[cfg(feature = "cli")]
 pub mod plots;
+#[cfg(feature = "json")]
 pub mod report;
+#[cfg(feature = "json")]
 pub mod simulate;
 pub mod structured;
 pub mod tick;
+pub mod variants;

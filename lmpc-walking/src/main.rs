@@ -5,9 +5,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use lmpc_walking::closed_loop::{Push, Scenario, Variant};
+use lmpc_walking::closed_loop::{Push, Scenario};
 use lmpc_walking::plan::FootstepPlan;
 use lmpc_walking::simulate::{horizon_and_period, simulate, SimulateConfig};
+use lmpc_walking::variants::Variant;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -28,10 +29,8 @@ enum Command {
 
 #[derive(clap::Args, Debug)]
 struct SimulateArgs {
-    /// Comma-separated variants (default: all): clarabel, cholesky-cold-add-only,
-    /// cholesky-warm-2iter, gram-schmidt-cold-add-only, structured-cold-exact,
-    /// structured-warm-exact, structured-warm-2iter.
-    #[arg(long, value_delimiter = ',')]
+    // The help lists `lmpc_walking::variants::REGISTRY`'s names.
+    #[arg(long, value_delimiter = ',', help = variants_help())]
     variants: Option<Vec<String>>,
     /// Horizon N (samples, 1..=2000). Alone, it keeps the default 1.5 s
     /// preview: T = 1.5 s / N. Default: 75, or round(1.5 s / T) with
@@ -81,6 +80,15 @@ struct SimulateArgs {
     no_plots: bool,
 }
 
+/// `--variants`' help: every registered name, in order.
+fn variants_help() -> String {
+    let names: Vec<&str> = Variant::all().map(Variant::name).collect();
+    format!(
+        "Comma-separated variants (default: all): {}",
+        names.join(", ")
+    )
+}
+
 fn parse_push(s: &str) -> Result<Push, String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 3 {
@@ -106,12 +114,12 @@ fn run(args: SimulateArgs) -> Result<(), String> {
         return Err("--turn must be finite".into());
     }
     let variants = match &args.variants {
-        None => Variant::ALL.to_vec(),
+        None => Variant::all().collect(),
         Some(names) => names
             .iter()
             .map(|n| {
                 Variant::from_name(n.trim()).ok_or_else(|| {
-                    let all: Vec<&str> = Variant::ALL.iter().map(|v| v.name()).collect();
+                    let all: Vec<&str> = Variant::all().map(Variant::name).collect();
                     format!("unknown variant {n}; expected one of {}", all.join(", "))
                 })
             })

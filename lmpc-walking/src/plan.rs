@@ -10,10 +10,9 @@
 //! c_1 - hy <= -sin(theta) z_x + cos(theta) z_y <= c_1 + hy,   c_1 = -sin(theta) c_x + cos(theta) c_y
 //! ```
 
-use serde::{Deserialize, Serialize};
-
 /// One support polygon: a rectangle in the ground plane.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "json", derive(serde::Serialize, serde::Deserialize))]
 pub struct Support {
     /// Centre `(x, y)`, m.
     pub center: [f64; 2],
@@ -190,7 +189,8 @@ impl Default for WalkParams {
 }
 
 /// A footstep plan: supports sorted by start time, the first at `t = 0`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "json", derive(serde::Serialize, serde::Deserialize))]
 pub struct FootstepPlan {
     supports: Vec<Support>,
 }
@@ -228,7 +228,8 @@ impl FootstepPlan {
     }
 
     /// A plan read from JSON: `{"supports": [{"center": [x, y], "yaw": r,
-    /// "half_size": [hx, hy], "start": t}, ...]}`.
+    /// "half_size": [hx, hy], "start": t}, ...]}` (feature `json`).
+    #[cfg(feature = "json")]
     pub fn from_json(text: &str) -> Result<Self, String> {
         let raw: FootstepPlan = serde_json::from_str(text).map_err(|e| e.to_string())?;
         FootstepPlan::new(raw.supports).map_err(|e| e.to_string())

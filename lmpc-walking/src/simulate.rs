@@ -7,8 +7,9 @@ use std::io::{IsTerminal, Write as _};
 use std::path::PathBuf;
 
 use crate::cache::PERIOD_RANGE;
-use crate::closed_loop::{self as sim, DumpRequest, Scenario, Variant};
+use crate::closed_loop::{self as sim, DumpRequest, Scenario};
 use crate::report::{self, SimulationResult, Summary};
+use crate::variants::Variant;
 
 /// Horizon `N` of the default scenario ([`Scenario::default_walk`]).
 pub const DEFAULT_HORIZON: usize = 75;
@@ -117,8 +118,8 @@ pub fn run_all(
     let dump_variant = variants
         .iter()
         .copied()
-        .find(|v| v.is_exact() && *v != Variant::Clarabel);
-    let dump_variant = dump_variant.or(Some(Variant::StructuredColdExact));
+        .find(|v| v.is_exact() && !v.is_interior_point());
+    let dump_variant = dump_variant.or(Some(Variant::STRUCTURED_COLD_EXACT));
     let mut runs = Vec::new();
     let mut reference = None;
     for &v in variants {
@@ -127,8 +128,9 @@ pub fn run_all(
             .as_ref()
             .filter(|_| want_dump)
             .map(|(_, every)| DumpRequest { every: *every });
-        // clarabel takes tens of milliseconds per QP: show progress.
-        let show = v == Variant::Clarabel;
+        // An interior-point variant takes tens of milliseconds per QP: show
+        // progress.
+        let show = v.is_interior_point();
         let tty = std::io::stderr().is_terminal();
         let (run, dumps) = sim::run_variant(scn, &cache, &table, v, request, timing, |t| {
             if show && tty && (t % 5 == 0 || t + 1 == ticks) {
@@ -152,7 +154,7 @@ pub fn run_all(
             report::write_dumps(dir, v.name(), &dumps)
                 .map_err(|e| format!("{}: {e}", dir.display()))?;
         }
-        if v == Variant::StructuredColdExact {
+        if v == Variant::STRUCTURED_COLD_EXACT {
             reference = Some(run.clone());
         }
         runs.push(run);
@@ -164,21 +166,21 @@ pub fn run_all(
             let request = dump
                 .as_ref()
                 .filter(|_| {
-                    !variants.contains(&Variant::StructuredColdExact)
-                        && dump_variant == Some(Variant::StructuredColdExact)
+                    !variants.contains(&Variant::STRUCTURED_COLD_EXACT)
+                        && dump_variant == Some(Variant::STRUCTURED_COLD_EXACT)
                 })
                 .map(|(_, every)| DumpRequest { every: *every });
             let (run, dumps) = sim::run_variant(
                 scn,
                 &cache,
                 &table,
-                Variant::StructuredColdExact,
+                Variant::STRUCTURED_COLD_EXACT,
                 request,
                 timing,
                 |_| {},
             );
             if let (Some((dir, _)), Some(_)) = (dump.as_ref(), request) {
-                report::write_dumps(dir, Variant::StructuredColdExact.name(), &dumps)
+                report::write_dumps(dir, Variant::STRUCTURED_COLD_EXACT.name(), &dumps)
                     .map_err(|e| format!("{}: {e}", dir.display()))?;
             }
             run
@@ -192,7 +194,7 @@ pub fn run_all(
         period_s: scn.lipm.period,
         preview_s: scn.horizon as f64 * scn.lipm.period,
         duration_s: scn.duration,
-        reference: Variant::StructuredColdExact.name().to_string(),
+        reference: Variant::STRUCTURED_COLD_EXACT.name().to_string(),
         variants: runs
             .iter()
             .map(|r| report::summarise(r, &reference))

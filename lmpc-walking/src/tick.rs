@@ -95,7 +95,7 @@ pub enum SolveError {
         jerk: [f64; 2],
     },
     /// clarabel refused the data or ended without a solution.
-    Clarabel(crate::clarabel_mpc::ClarabelError),
+    Clarabel(ClarabelError),
 }
 
 impl std::fmt::Display for SolveError {
@@ -125,6 +125,43 @@ impl std::error::Error for SolveError {
         }
     }
 }
+
+/// Why clarabel (the reference variant, feature `clarabel`) gave no
+/// usable answer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ClarabelError {
+    /// Setup refused the data.
+    Setup(String),
+    /// The solve ended without a solution.
+    Status(String),
+    /// A state component is not finite or beyond its physical bound
+    /// (1e6 m, m/s, m/s^2; see [`crate::cache::check_state`]).
+    BadState {
+        /// Axis: 0 for `x`, 1 for `y`.
+        axis: usize,
+        /// Component: 0 position, 1 velocity, 2 acceleration.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+}
+
+impl std::fmt::Display for ClarabelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ClarabelError::Setup(s) => write!(f, "clarabel setup failed: {s}"),
+            ClarabelError::Status(s) => write!(f, "clarabel ended with status {s}"),
+            ClarabelError::BadState { axis, index, value } => StateError {
+                axis: *axis,
+                index: *index,
+                value: *value,
+            }
+            .fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for ClarabelError {}
 
 impl From<StartError> for SolveError {
     fn from(e: StartError) -> Self {
@@ -251,8 +288,6 @@ pub(crate) fn shift_working_set(active: &[ActiveRow], out: &mut Vec<(usize, Side
     }
 }
 
-/// The walking MPC on the structured Gram backend: a constant
-/// [`MpcCache`], then per tick `solve(plan, tick, state)` and the first jerk.
 /// One walking MPC variant, tick by tick: state in, first jerk out.
 ///
 /// [`TickSolver::solve`] is the timed online work and nothing else; what a
@@ -260,7 +295,7 @@ pub(crate) fn shift_working_set(active: &[ActiveRow], out: &mut Vec<(usize, Side
 /// rows, the working set) comes from [`TickSolver::diagnose`], called
 /// outside the timed region, which reads the solver without changing it. A
 /// new variant is one type implementing this trait, registered by name in
-/// [`crate::closed_loop::Variant`].
+/// [`crate::variants::REGISTRY`].
 pub trait TickSolver {
     /// Solve the QP of tick `tick` (time `tick * T`, horizon samples
     /// `tick + 1 ..= tick + N` of `table`) from `state`. Any error forgets

@@ -2,12 +2,13 @@
 //! fall detection.
 
 use lmpc_walking::cache::State;
-use lmpc_walking::closed_loop::{self as sim, Push, Scenario, Timing, Variant, VariantRun};
+use lmpc_walking::closed_loop::{self as sim, Push, Scenario, Timing, VariantRun};
 use lmpc_walking::dense_mpc::CholeskyMpc;
 use lmpc_walking::report::{com_deviation, summarise};
 use lmpc_walking::structured::StructuredMpc;
 use lmpc_walking::tick::SolveError;
 use lmpc_walking::tick::TickSolver;
+use lmpc_walking::variants::Variant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -25,13 +26,13 @@ fn run(scn: &Scenario, v: Variant) -> VariantRun {
 #[test]
 fn default_closed_loop_every_fast_variant() {
     let scn = Scenario::default_walk();
-    let reference = run(&scn, Variant::StructuredColdExact);
+    let reference = run(&scn, Variant::STRUCTURED_COLD_EXACT);
     assert_eq!(reference.records.len(), 500);
-    for v in Variant::ALL {
-        if v == Variant::Clarabel {
+    for v in Variant::all() {
+        if v.is_interior_point() {
             continue;
         }
-        let r = if v == Variant::StructuredColdExact {
+        let r = if v == Variant::STRUCTURED_COLD_EXACT {
             reference.clone()
         } else {
             run(&scn, v)
@@ -53,7 +54,7 @@ fn default_closed_loop_every_fast_variant() {
             s.com_deviation_max_m
         );
         match v {
-            Variant::StructuredColdExact | Variant::StructuredWarmExact => {
+            Variant::STRUCTURED_COLD_EXACT | Variant::STRUCTURED_WARM_EXACT => {
                 // Exact solvers find the exact active set of every QP.
                 assert_eq!(s.active_minus_exact.min, 0.0, "{}", v.name());
                 assert_eq!(s.active_minus_exact.max, 0.0, "{}", v.name());
@@ -65,7 +66,7 @@ fn default_closed_loop_every_fast_variant() {
                 );
                 assert!(s.com_deviation_max_m < 1e-9, "{}", v.name());
             }
-            Variant::CholeskyColdAddOnly | Variant::GramSchmidtColdAddOnly => {
+            Variant::CHOLESKY_COLD_ADD_ONLY | Variant::GRAM_SCHMIDT_COLD_ADD_ONLY => {
                 // Add-only over-activates by a few rows at most.
                 assert!(
                     s.active_minus_exact.min >= -1.0 && s.active_minus_exact.max <= 8.0,
@@ -75,7 +76,7 @@ fn default_closed_loop_every_fast_variant() {
                 );
                 assert!(s.iterations.mean > 3.0 && s.iterations.mean < 12.0);
             }
-            Variant::CholeskyWarm2Iter | Variant::StructuredWarm2Iter => {
+            Variant::CHOLESKY_WARM_2ITER | Variant::STRUCTURED_WARM_2ITER => {
                 assert!(s.iterations.max <= 2.0);
                 assert!(
                     s.active_minus_exact.min >= -20.0 && s.active_minus_exact.max <= 4.0,
@@ -84,7 +85,7 @@ fn default_closed_loop_every_fast_variant() {
                     s.active_minus_exact
                 );
             }
-            Variant::Clarabel => unreachable!(),
+            _ => unreachable!("{v:?}"),
         }
         // Walking really activates rows; warm starts really save iterations.
         assert!(
@@ -93,7 +94,7 @@ fn default_closed_loop_every_fast_variant() {
             v.name(),
             s.active
         );
-        if v == Variant::StructuredWarmExact {
+        if v == Variant::STRUCTURED_WARM_EXACT {
             assert!(
                 s.iterations.mean < 2.0,
                 "warm exact iterations {}",
@@ -109,7 +110,7 @@ fn default_closed_loop_every_fast_variant() {
                 push.iterations
             );
         }
-        if v == Variant::StructuredColdExact {
+        if v == Variant::STRUCTURED_COLD_EXACT {
             assert!(
                 s.iterations.mean > 4.0,
                 "cold exact iterations {}",
@@ -127,8 +128,8 @@ fn clarabel_closed_loop_on_a_subset() {
         time: 0.6,
         dv: [0.1, 0.1],
     }];
-    let reference = run(&scn, Variant::StructuredColdExact);
-    let r = run(&scn, Variant::Clarabel);
+    let reference = run(&scn, Variant::STRUCTURED_COLD_EXACT);
+    let r = run(&scn, Variant::CLARABEL);
     let s = summarise(&r, &reference);
     assert!(r.error.is_none(), "{:?}", r.error);
     assert_eq!(r.records.len(), 60);
@@ -156,9 +157,9 @@ fn warm_start_feasible_after_pushes() {
     let table = scn.table();
     let lipm = cache.lipm;
     for v in [
-        Variant::StructuredWarmExact,
-        Variant::StructuredWarm2Iter,
-        Variant::CholeskyWarm2Iter,
+        Variant::STRUCTURED_WARM_EXACT,
+        Variant::STRUCTURED_WARM_2ITER,
+        Variant::CHOLESKY_WARM_2ITER,
     ] {
         let opts = v.options().unwrap();
         let mut s = StructuredMpc::new(cache.clone(), opts);
@@ -171,7 +172,7 @@ fn warm_start_feasible_after_pushes() {
                 state[1][1] += rng.gen_range(-0.12..0.12);
                 pushes += 1;
             }
-            let out = if v == Variant::CholeskyWarm2Iter {
+            let out = if v == Variant::CHOLESKY_WARM_2ITER {
                 d.solve(&table, tick, &state)
             } else {
                 s.solve(&table, tick, &state)
@@ -182,7 +183,7 @@ fn warm_start_feasible_after_pushes() {
                 Err(SolveError::BadState { .. }) => break,
                 o => o.unwrap(),
             };
-            let (_, lb, ub, s0) = if v == Variant::CholeskyWarm2Iter {
+            let (_, lb, ub, s0) = if v == Variant::CHOLESKY_WARM_2ITER {
                 d.ldp()
             } else {
                 s.ldp(&table, tick)
@@ -217,9 +218,9 @@ fn strong_lateral_push_is_a_fall() {
         dv: [0.0, 0.25],
     }];
     for v in [
-        Variant::StructuredWarmExact,
-        Variant::StructuredWarm2Iter,
-        Variant::CholeskyColdAddOnly,
+        Variant::STRUCTURED_WARM_EXACT,
+        Variant::STRUCTURED_WARM_2ITER,
+        Variant::CHOLESKY_COLD_ADD_ONLY,
     ] {
         let r = run(&scn, v);
         let t = r
@@ -243,7 +244,7 @@ fn strong_lateral_push_is_a_fall() {
         }
     }
     // The default push does not cause a fall, and the margin is not close.
-    let ok = run(&Scenario::default_walk(), Variant::StructuredWarmExact);
+    let ok = run(&Scenario::default_walk(), Variant::STRUCTURED_WARM_EXACT);
     assert!(ok.fell_at.is_none());
     let worst = ok
         .records

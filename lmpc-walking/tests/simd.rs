@@ -3,9 +3,10 @@
 //!
 //! Its own test binary: `force_baseline` is process-wide.
 
-use lmpc_walking::closed_loop::{cache_for, Scenario, Variant};
+use lmpc_walking::closed_loop::{cache_for, Scenario};
 use lmpc_walking::structured::StructuredMpc;
 use lmpc_walking::tick::TickSolver;
+use lmpc_walking::variants::Variant;
 use qp_core::simd::{avx2_enabled, force_baseline};
 
 /// Per tick: jerk bits, iterations, active rows.
@@ -50,9 +51,9 @@ fn avx2_and_baseline_walks_agree_bit_for_bit() {
         eprintln!("no AVX2 on this CPU: both runs take the baseline copy");
     }
     for variant in [
-        Variant::StructuredColdExact,
-        Variant::StructuredWarmExact,
-        Variant::StructuredWarm2Iter,
+        Variant::STRUCTURED_COLD_EXACT,
+        Variant::STRUCTURED_WARM_EXACT,
+        Variant::STRUCTURED_WARM_2ITER,
     ] {
         let fast = closed_loop(variant, false);
         let base = closed_loop(variant, true);

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use lmpc_walking::cache::{MpcCache, State, Weights};
 use lmpc_walking::clarabel_mpc::ClarabelMpc;
-use lmpc_walking::closed_loop::{Scenario, Variant};
+use lmpc_walking::closed_loop::Scenario;
 use lmpc_walking::dense_mpc::{CholeskyMpc, GramSchmidtMpc};
 use lmpc_walking::jerk_qp::DenseQp;
 use lmpc_walking::model::Lipm;
@@ -13,6 +13,7 @@ use lmpc_walking::plan::{FootstepPlan, PlanTable, Support};
 use lmpc_walking::structured::StructuredMpc;
 use lmpc_walking::tick::TickSolver;
 use lmpc_walking::tick::{SolveOptions, Start};
+use lmpc_walking::variants::Variant;
 use qp_core::active_set::{Ldp, Mode, Settings, Workspace};
 use qp_core::backend::{GramCholesky, GramSource, PrecomputedGram, RangeSpace, RowMatrix};
 use rand::{Rng, SeedableRng};
@@ -300,7 +301,7 @@ fn point_combination_equals_row_values() {
     let scn = Scenario::default_walk();
     let cache = lmpc_walking::closed_loop::cache_for(&scn).unwrap();
     let table = scn.table();
-    let opts = Variant::StructuredWarmExact.options().unwrap();
+    let opts = Variant::STRUCTURED_WARM_EXACT.options().unwrap();
     let mut s = StructuredMpc::new(cache.clone(), opts);
     let lipm = cache.lipm;
     let mut state: State = [[0.0; 3]; 2];

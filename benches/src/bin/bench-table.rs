@@ -166,7 +166,8 @@ fn us(s: f64) -> String {
 
 /// Every `simulate` variant over the default scenario's QP sequence.
 fn walking(quick: bool) {
-    use lmpc_walking::closed_loop::{Scenario, Variant};
+    use lmpc_walking::closed_loop::Scenario;
+    use lmpc_walking::variants::Variant;
     let scn = Scenario::default_walk();
     let every = if quick { 10 } else { 1 };
     let ticks = scn.ticks();
@@ -188,8 +189,8 @@ fn walking(quick: bool) {
         if every == 1 { "st" } else { "th" }
     );
     let mut rows: Vec<(Variant, RunStats, f64)> = Vec::new();
-    for v in Variant::ALL {
-        if v == Variant::Clarabel {
+    for v in Variant::all() {
+        if v.is_interior_point() {
             let s = clarabel_subset(&scn, every);
             rows.push((v, RunStats::new(&s), f64::NAN));
         } else {
@@ -201,7 +202,7 @@ fn walking(quick: bool) {
     let clar = rows[0].1.median;
     let swe = rows
         .iter()
-        .find(|r| r.0 == Variant::StructuredWarmExact)
+        .find(|r| r.0 == Variant::STRUCTURED_WARM_EXACT)
         .map(|r| r.1.median)
         .expect("every variant ran");
     println!("| variant | QPs | median us | mean us | p99 us | max us | x clar | / swe | iterations | active | zmp viol |");
