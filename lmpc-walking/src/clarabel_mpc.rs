@@ -92,8 +92,7 @@ impl ClarabelMpc {
         let cache = &*self.cache;
         let n = cache.n;
         let (nv, m) = (2 * n, 2 * n);
-        self.hz.fill_rows(table, tick);
-        self.hz.fill_free(cache, state);
+        self.hz.fill(cache, table, tick, state);
         for ax in 0..2 {
             cache.linear_term(
                 &state[ax],
@@ -195,7 +194,7 @@ impl TickSolver for ClarabelMpc {
     fn reset(&mut self) {}
 
     fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {
-        out.fill_horizon(&self.cache, table, tick, state);
+        out.horizon.fill(&self.cache, table, tick, state);
         out.jerks.copy_from_slice(&self.u);
         out.working_set.clear();
     }

@@ -156,8 +156,7 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
         let cache = &*self.cache;
         let n = cache.n;
         let m = 2 * n;
-        self.hz.fill_rows(table, tick);
-        self.hz.fill_free(cache, state);
+        self.hz.fill(cache, table, tick, state);
 
         // M = D blockdiag(R, R): row r = [dx R_k, dy R_k].
         let mat = self.backend.matrix_mut();
@@ -253,7 +252,7 @@ impl<B: DenseBackend + Clone + 'static> TickSolver for DenseMpc<B> {
     }
 
     fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {
-        out.fill_horizon(&self.cache, table, tick, state);
+        out.horizon.fill(&self.cache, table, tick, state);
         out.jerks.copy_from_slice(&self.u);
         out.working_set.clear();
         out.working_set.extend_from_slice(self.ws.active());

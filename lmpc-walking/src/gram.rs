@@ -334,7 +334,8 @@ fn gram_out(
 /// (`t = dx x + dy y`, `out = t + (c - s)`, maximum of `|t|, |c|, |s|`), so
 /// the same bits; with `check = Some(..)` also those of
 /// `qp_core::backend::full_step` (`full = s + out`, and whether a row free
-/// to block could stop a full step), else `true` for the latter.
+/// to block could stop a full step), else `true` for the latter. The rows
+/// of an odd last sample go through qp-core's own passes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
@@ -348,42 +349,20 @@ fn fused_direction_avx2(
     check: Option<FullStep<'_>>,
     out: &mut [f64],
 ) -> (f64, bool) {
-    use qp_core::backend::{fmax, full_step_row, lanes_max_avx2};
+    use qp_core::backend::{combine_direction, fmax, full_step, lanes_max_avx2};
     use std::arch::x86_64::*;
     let n = ax.len().min(ay.len());
     let m = 2 * n;
     let (dx, dy, c, s, out) = (&dx[..m], &dy[..m], &c[..m], &s[..m], &mut out[..m]);
+    let mut check = check.map(|fs| FullStep {
+        lb: &fs.lb[..m],
+        ub: &fs.ub[..m],
+        blocked: &fs.blocked[..m],
+        full: &mut fs.full[..m],
+    });
     let mut acc = _mm256_setzero_pd();
-    let two = n - n % 2;
-    let Some(FullStep {
-        lb,
-        ub,
-        blocked,
-        full,
-    }) = check
-    else {
-        let mut k = 0;
-        while k < two {
-            // SAFETY: k + 2 <= n and 2k + 4 <= m for every slice (cut above).
-            let (o, a) = unsafe { fused4(dx, dy, ax, ay, c, s, k) };
-            acc = _mm256_max_pd(a, acc);
-            // SAFETY: as above.
-            unsafe { _mm256_storeu_pd(out.as_mut_ptr().add(2 * k), o) };
-            k += 2;
-        }
-        let mut big = lanes_max_avx2(acc);
-        for k in two..n {
-            for r in [2 * k, 2 * k + 1] {
-                let t = dx[r] * ax[k] + dy[r] * ay[k];
-                big = fmax(fmax(fmax(big, t.abs()), c[r].abs()), s[r].abs());
-                out[r] = t + (c[r] - s[r]);
-            }
-        }
-        return (big, true);
-    };
-    let (lb, ub, blocked, full) = (&lb[..m], &ub[..m], &blocked[..m], &mut full[..m]);
-    let zero = _mm256_setzero_pd();
     let mut any = _mm256_setzero_pd();
+    let two = n - n % 2;
     let mut k = 0;
     while k < two {
         let r = 2 * k;
@@ -392,38 +371,76 @@ fn fused_direction_avx2(
             let (o, a) = fused4(dx, dy, ax, ay, c, s, k);
             acc = _mm256_max_pd(a, acc);
             _mm256_storeu_pd(out.as_mut_ptr().add(r), o);
-            // full_step_row, four rows at a time (same compares).
-            let sv = _mm256_loadu_pd(s.as_ptr().add(r));
-            let lbv = _mm256_loadu_pd(lb.as_ptr().add(r));
-            let ubv = _mm256_loadu_pd(ub.as_ptr().add(r));
-            let bl = _mm256_loadu_pd(blocked.as_ptr().add(r));
-            let up = _mm256_and_pd(
-                _mm256_cmp_pd::<_CMP_GT_OQ>(o, zero),
-                _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_sub_pd(ubv, sv), o),
-            );
-            let down = _mm256_and_pd(
-                _mm256_cmp_pd::<_CMP_LT_OQ>(o, zero),
-                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_sub_pd(lbv, sv), o),
-            );
-            let free = _mm256_cmp_pd::<_CMP_EQ_OQ>(bl, zero);
-            any = _mm256_or_pd(any, _mm256_and_pd(_mm256_or_pd(up, down), free));
-            _mm256_storeu_pd(full.as_mut_ptr().add(r), _mm256_add_pd(sv, o));
+            if let Some(fs) = &mut check {
+                any = _mm256_or_pd(any, full_step4(o, s, fs, r));
+            }
         }
         k += 2;
     }
-    let mut big = lanes_max_avx2(acc);
-    let mut may_block = _mm256_movemask_pd(any) != 0;
+    // The odd last sample: its two rows' `t`, then qp-core's passes.
+    let tail = 2 * two;
     for k in two..n {
         for r in [2 * k, 2 * k + 1] {
-            let t = dx[r] * ax[k] + dy[r] * ay[k];
-            big = fmax(fmax(fmax(big, t.abs()), c[r].abs()), s[r].abs());
-            let o = t + (c[r] - s[r]);
-            out[r] = o;
-            may_block |= full_step_row(o, s[r], lb[r], ub[r], blocked[r]);
-            full[r] = s[r] + o;
+            out[r] = dx[r] * ax[k] + dy[r] * ay[k];
         }
     }
-    (big, may_block)
+    let big = fmax(
+        lanes_max_avx2(acc),
+        combine_direction(&mut out[tail..], &c[tail..], &s[tail..]),
+    );
+    let Some(fs) = check else {
+        return (big, true);
+    };
+    let tail_step = FullStep {
+        lb: &fs.lb[tail..],
+        ub: &fs.ub[tail..],
+        blocked: &fs.blocked[tail..],
+        full: &mut fs.full[tail..],
+    };
+    let may_block = _mm256_movemask_pd(any) != 0;
+    (
+        big,
+        full_step(&out[tail..], &s[tail..], tail_step) | may_block,
+    )
+}
+
+/// Rows `r .. r + 4` of `qp_core::backend::full_step` with AVX2, on the
+/// direction `o` of those rows: `full = s + o` stored, and the lanes of the
+/// rows free to block that a full step would reach or pass a bound on
+/// (`full_step_row`'s compares).
+///
+/// # Safety
+///
+/// AVX2, and `r + 4 <=` every length.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn full_step4(
+    o: std::arch::x86_64::__m256d,
+    s: &[f64],
+    fs: &mut FullStep<'_>,
+    r: usize,
+) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's bounds.
+    unsafe {
+        let zero = _mm256_setzero_pd();
+        let sv = _mm256_loadu_pd(s.as_ptr().add(r));
+        let lbv = _mm256_loadu_pd(fs.lb.as_ptr().add(r));
+        let ubv = _mm256_loadu_pd(fs.ub.as_ptr().add(r));
+        let bl = _mm256_loadu_pd(fs.blocked.as_ptr().add(r));
+        let up = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(o, zero),
+            _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_sub_pd(ubv, sv), o),
+        );
+        let down = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_LT_OQ>(o, zero),
+            _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_sub_pd(lbv, sv), o),
+        );
+        let free = _mm256_cmp_pd::<_CMP_EQ_OQ>(bl, zero);
+        _mm256_storeu_pd(fs.full.as_mut_ptr().add(r), _mm256_add_pd(sv, o));
+        _mm256_and_pd(_mm256_or_pd(up, down), free)
+    }
 }
 
 /// Rows `2k .. 2k + 4` of [`fused_direction_avx2`]: `(t + (c - s), max(|t|,

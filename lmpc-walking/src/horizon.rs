@@ -164,6 +164,14 @@ impl Horizon {
         }
     }
 
+    /// Fill everything of tick `tick` at `state`: the rows and references
+    /// ([`Horizon::fill_rows`]) and the free response
+    /// ([`Horizon::fill_free`]).
+    pub fn fill(&mut self, cache: &MpcCache, table: &PlanTable, tick: usize, state: &State) {
+        self.fill_rows(table, tick);
+        self.fill_free(cache, state);
+    }
+
     /// Fill the free response `P_zs x_hat` from the state: `3N` flops per axis.
     pub fn fill_free(&mut self, cache: &MpcCache, state: &State) {
         let [c0, c1, c2] = &cache.zs_cols;

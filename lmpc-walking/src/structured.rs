@@ -89,8 +89,7 @@ impl StructuredMpc {
     /// free response included (untimed diagnostics: a copy).
     pub fn horizon(&self, table: &PlanTable, tick: usize, state: &State) -> Horizon {
         let mut hz = Horizon::new(self.cache.n);
-        hz.fill_rows(table, tick);
-        hz.fill_free(&self.cache, state);
+        hz.fill(&self.cache, table, tick, state);
         hz
     }
 
@@ -288,7 +287,7 @@ impl TickSolver for StructuredMpc {
 
     fn diagnose(&self, table: &PlanTable, tick: usize, state: &State, out: &mut Diagnostics) {
         let n = self.cache.n;
-        out.fill_horizon(&self.cache, table, tick, state);
+        out.horizon.fill(&self.cache, table, tick, state);
         let [zx, zy] = &mut out.zmp;
         zmp_from_rows_kernel(self.ws.row_values(), &out.horizon.inv, zx, zy);
         let (ux, uy) = out.jerks.split_at_mut(n);

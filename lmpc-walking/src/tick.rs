@@ -8,7 +8,7 @@ use qp_core::active_set::{
 };
 use qp_core::backend::RangeSpace;
 
-use crate::cache::{MpcCache, State, StateError};
+use crate::cache::{State, StateError};
 use crate::horizon::Horizon;
 use crate::plan::PlanTable;
 
@@ -356,18 +356,6 @@ impl Diagnostics {
             working_set: Vec::new(),
             zmp: [vec![0.0; n], vec![0.0; n]],
         }
-    }
-
-    /// Fill the horizon (rows and free response) of tick `tick` at `state`.
-    pub(crate) fn fill_horizon(
-        &mut self,
-        cache: &MpcCache,
-        table: &PlanTable,
-        tick: usize,
-        state: &State,
-    ) {
-        self.horizon.fill_rows(table, tick);
-        self.horizon.fill_free(cache, state);
     }
 
     /// The jerks per axis, `[U_x, U_y]`.
