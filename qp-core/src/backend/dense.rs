@@ -178,7 +178,7 @@ pub struct PrecomputedGram {
 
 /// Below this many `rows^2 n`, [`PrecomputedGram::recompute`] forms `G`
 /// by dots (`rows^2 n / 2` flops) rather than faer's product.
-const SMALL_GRAM: usize = 1 << 20;
+const SMALL_GRAM: usize = 1 << 16;
 
 impl PrecomputedGram {
     /// Form `G = M M'` (its lower triangle by dots for a small `M`, by one
