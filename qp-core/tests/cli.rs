@@ -1,4 +1,4 @@
-//! The `qp` command against the contract of `problem-format.md`: the answer
+//! The `qp` command against its contract (`qp_core::format`, `qp --help`): the answer
 //! JSON, the exit statuses, and a one-line message naming the field for
 //! every class of bad input.
 
