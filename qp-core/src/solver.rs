@@ -5,7 +5,8 @@ use crate::active_set::{
     warm_side, Ldp, Mode, Outcome, Settings, Side, StartError, Status, Workspace,
 };
 use crate::backend::{
-    axpy, dot, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, lt_times, max_abs, norm2, DenseRows,
+    GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
 };
 use crate::dual::{DualStatus, DualWorkspace};
 use crate::problem::{
@@ -1991,51 +1992,6 @@ fn condition_estimate(l: &RowMatrix) -> f64 {
     r * r
 }
 
-/// `(a x, sum_j |a_j x_j|)`: a row's value and the scale of its rounding.
-fn dot_and_abs(a: &[f64], x: &[f64]) -> (f64, f64) {
-    // Four lanes: the sums are latency-bound otherwise.
-    let (mut t, mut sabs) = ([0.0f64; 4], [0.0f64; 4]);
-    let (ac, xc) = (a.chunks_exact(4), x.chunks_exact(4));
-    let (ar, xr) = (ac.remainder(), xc.remainder());
-    for (ca, cx) in ac.zip(xc) {
-        for k in 0..4 {
-            let y = ca[k] * cx[k];
-            t[k] += y;
-            sabs[k] += y.abs();
-        }
-    }
-    for (k, (aj, xj)) in ar.iter().zip(xr).enumerate() {
-        let y = aj * xj;
-        t[k] += y;
-        sabs[k] += y.abs();
-    }
-    (
-        (t[0] + t[1]) + (t[2] + t[3]),
-        (sabs[0] + sabs[1]) + (sabs[2] + sabs[3]),
-    )
-}
-
-/// `out = L' x`.
-fn lt_times(l: &RowMatrix, x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    for i in 0..n {
-        let mut acc = 0.0;
-        for j in i..n {
-            acc += l.row(j)[i] * x[j];
-        }
-        out[i] = acc;
-    }
-}
-
-/// Euclidean norm, scaled so that it neither overflows nor underflows.
-fn norm2(x: &[f64]) -> f64 {
-    let s = max_abs(x);
-    if s == 0.0 || !s.is_finite() {
-        return s;
-    }
-    s * x.iter().map(|v| (v / s) * (v / s)).sum::<f64>().sqrt()
-}
-
 /// Append `a / max|a|` to `data` and `max|a|` to `scale` (a zero row as it
 /// is, with scale 0).
 /// Row `r` of `C = [A; I]` scaled by its largest entry into `out`, and
@@ -2105,10 +2061,6 @@ fn zero_row_into(a: &RowMatrix, r: usize, out: &mut [f64]) -> f64 {
         out[..n].copy_from_slice(row);
         0.0
     }
-}
-
-fn max_abs(x: &[f64]) -> f64 {
-    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
 }
 
 fn scale_bound(b: f64, inv: f64) -> f64 {
@@ -2234,27 +2186,6 @@ fn cholesky_into(
         }
     }
     Ok(())
-}
-
-/// `x <- L^-1 x`.
-fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
-    for i in 0..x.len() {
-        let li = l.row(i);
-        let s = dot(&li[..i], &x[..i]);
-        x[i] = (x[i] - s) / li[i];
-    }
-}
-
-/// `x <- L^-T x`.
-fn back_subst_t(l: &RowMatrix, x: &mut [f64]) {
-    let n = x.len();
-    for i in (0..n).rev() {
-        let xi = x[i] / l.row(i)[i];
-        x[i] = xi;
-        for j in 0..i {
-            x[j] -= l.row(i)[j] * xi;
-        }
-    }
 }
 
 /// Phase-1 data of one QP, in x-space.

@@ -1,4 +1,7 @@
-//! Dense constraint matrices: rows of `M` and the precomputed Gram `M M'`.
+//! Dense constraint matrices (rows of `M` and the precomputed Gram `M M'`)
+//! and the dense kernels the solver and its front end share: dot products,
+//! `y += a x`, norms, and the products and triangular solves with the
+//! factor `L` of the change of variable.
 
 use super::GramSource;
 use crate::problem::QpError;
@@ -112,6 +115,84 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
 pub(crate) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     for (yi, &xi) in y.iter_mut().zip(x) {
         *yi += a * xi;
+    }
+}
+
+/// `(a x, sum_j |a_j x_j|)`: a row's value and the scale of its rounding.
+#[inline]
+pub(crate) fn dot_and_abs(a: &[f64], x: &[f64]) -> (f64, f64) {
+    // Four lanes: the sums are latency-bound otherwise.
+    let (mut t, mut sabs) = ([0.0f64; 4], [0.0f64; 4]);
+    let (ac, xc) = (a.chunks_exact(4), x.chunks_exact(4));
+    let (ar, xr) = (ac.remainder(), xc.remainder());
+    for (ca, cx) in ac.zip(xc) {
+        for k in 0..4 {
+            let y = ca[k] * cx[k];
+            t[k] += y;
+            sabs[k] += y.abs();
+        }
+    }
+    for (k, (aj, xj)) in ar.iter().zip(xr).enumerate() {
+        let y = aj * xj;
+        t[k] += y;
+        sabs[k] += y.abs();
+    }
+    (
+        (t[0] + t[1]) + (t[2] + t[3]),
+        (sabs[0] + sabs[1]) + (sabs[2] + sabs[3]),
+    )
+}
+
+/// `out = L' x`.
+#[inline]
+pub(crate) fn lt_times(l: &RowMatrix, x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    for i in 0..n {
+        let mut acc = 0.0;
+        for j in i..n {
+            acc += l.row(j)[i] * x[j];
+        }
+        out[i] = acc;
+    }
+}
+
+/// Euclidean norm, scaled so that it neither overflows nor underflows.
+#[inline]
+pub(crate) fn norm2(x: &[f64]) -> f64 {
+    let s = max_abs(x);
+    if s == 0.0 || !s.is_finite() {
+        return s;
+    }
+    s * x.iter().map(|v| (v / s) * (v / s)).sum::<f64>().sqrt()
+}
+
+/// The largest magnitude of `x` (0 for an empty `x`; NaN entries are
+/// skipped by `f64::max`).
+#[inline]
+pub(crate) fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+/// `x <- L^-1 x`.
+#[inline]
+pub(crate) fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
+    for i in 0..x.len() {
+        let li = l.row(i);
+        let s = dot(&li[..i], &x[..i]);
+        x[i] = (x[i] - s) / li[i];
+    }
+}
+
+/// `x <- L^-T x`.
+#[inline]
+pub(crate) fn back_subst_t(l: &RowMatrix, x: &mut [f64]) {
+    let n = x.len();
+    for i in (0..n).rev() {
+        let xi = x[i] / l.row(i)[i];
+        x[i] = xi;
+        for j in 0..i {
+            x[j] -= l.row(i)[j] * xi;
+        }
     }
 }
 

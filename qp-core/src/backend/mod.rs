@@ -64,7 +64,9 @@ mod dense;
 mod gram_schmidt;
 
 pub use cholesky::GramCholesky;
-pub(crate) use dense::{axpy, dot};
+pub(crate) use dense::{
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, lt_times, max_abs, norm2,
+};
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;
 
