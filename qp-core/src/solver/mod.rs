@@ -5,15 +5,19 @@ use crate::active_set::{
     warm_side, Ldp, Mode, Outcome, Settings, Side, StartError, Status, Workspace,
 };
 use crate::backend::{
-    axpy, back_subst_t, dot, dot_and_abs, forward_subst, lt_times, max_abs, norm2, DenseRows,
-    GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
+    axpy, dot, dot_and_abs, max_abs, norm2, DenseRows, GramCholesky, GramSchmidt, PrecomputedGram,
+    RangeSpace, RowMatrix,
 };
 use crate::dual::{DualStatus, DualWorkspace};
 use crate::problem::{
     check_finite, check_finite_matrix, check_len, check_symmetrise, clean_bounds_into, objective,
-    QpError, QpProblem, MAX_CONDITION_ESTIMATE,
+    QpError, QpProblem,
 };
+use map::{add_rows_t, LdpMap};
 use std::time::Instant;
+
+mod factor;
+mod map;
 
 /// A nonzero entry of a row of `A` below this ratio to the row's largest
 /// entry is "wide" when its variable has an infinite bound. On a QP with a
@@ -329,7 +333,8 @@ const STALL_RATIO: f64 = 0.9;
 ///
 /// When `H` is singular (positive semidefinite: its Cholesky factorisation
 /// fails but no eigenvalue is below `-1e-10 ||H||_inf`), or its
-/// condition estimate exceeds [`MAX_CONDITION_ESTIMATE`], the change of
+/// condition estimate exceeds
+/// [`MAX_CONDITION_ESTIMATE`](crate::MAX_CONDITION_ESTIMATE), the change of
 /// variable uses `H + reg I` with `reg = PROX_REG max_i H_ii` ([`PROX_REG`] is
 /// `1e-9`), and a solve runs proximal-point outer iterations: the
 /// subproblem `min 1/2 x'(H + reg I)x + (g - reg x_k)'x` over the same rows,
@@ -369,56 +374,19 @@ pub struct QpSolver {
     m_out: usize,
     has_bounds: bool,
     h: RowMatrix,
-    /// `L` of `H + reg I = L L'`, row-major lower triangle.
-    l: RowMatrix,
     /// `A` as given (a same-shape update may rebuild from it).
     a: RowMatrix,
-    /// Scratch of `update_matrices`: the factorisation's stack, the next
-    /// `H` and `L` (swapped in once accepted), a row and its LDP row.
-    factoring: Factoring,
+    /// Scratch of `update_matrices`: the next `H` (swapped in once
+    /// accepted).
     h_next: RowMatrix,
-    l_next: RowMatrix,
-    srow: Vec<f64>,
-    lrow: Vec<f64>,
-    /// The proximal regularisation (0 for a well-conditioned positive
-    /// definite `H`): see [`QpSolver`]'s section on semidefinite Hessians.
-    reg: f64,
+    /// The change of variable: `L`, `reg`, the LDP rows and their maps.
+    map: LdpMap,
     /// The centre `x_k` of the current proximal subproblem.
     anchor: Vec<f64>,
     /// Scratch of the proximal iteration (length n).
     prox_d: Vec<f64>,
-    /// LDP rows: normalised rows of `C L^-T`, `C = [A; I]`.
-    mrows: RowMatrix,
-    /// The same rows of `C`, normalised in x-space (phase 1, start values).
-    xrows: RowMatrix,
-    /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
-    x_to_v: Vec<f64>,
-    /// LDP rows `0..n_general` come from `A`; the rest are the variable
-    /// bounds, unit rows of `x` (`ldp_to_out[i] - m_a` the variable).
-    n_general: usize,
-    /// Per LDP row, for the x-space checks (`worst_row`): the bounds of
-    /// the normalised row `xrows_i x` (kept with the bounds), its `H^-1`
-    /// length `1 / x_to_v`, and the factor back to the row's own units.
-    xlo: Vec<f64>,
-    xhi: Vec<f64>,
-    xhn: Vec<f64>,
-    xunit: Vec<f64>,
-    /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
-    /// whether they are free depends on the current bounds.
-    wide_cols: Vec<bool>,
     /// Phase-1 data of the current QP (x-space).
     p1: Phase1Data,
-    /// Output row of each LDP row, and 1 / ||row of C L^-T||.
-    ldp_to_out: Vec<usize>,
-    out_to_ldp: Vec<usize>,
-    inv_norm: Vec<f64>,
-    /// Output rows that are zero in `A` (bounds checked directly).
-    zero_rows: Vec<usize>,
-    /// Their coefficients scaled to largest magnitude 1, one row each (for
-    /// the start check and the certificate: a subnormal row is zero only at
-    /// moderate `x`), and the scale (0 for a row that is exactly zero).
-    zero_data: RowMatrix,
-    zero_scale: Vec<f64>,
     // Per-QP data.
     g: Vec<f64>,
     g_prev: Vec<f64>,
@@ -473,48 +441,9 @@ impl QpSolver {
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
-        let mut factoring = Factoring::new(n);
-        let (l, reg) = factor_hessian(&problem.h, &mut factoring)?;
-
-        // Rows of C = [A; I] (see `scaled_row` and `map_row`): zero rows,
-        // and rows whose scale factors are not representable, never enter
-        // the LDP: their bounds are checked directly.
-        let mut zero_rows = Vec::new();
-        let mut zero_data = Vec::new();
-        let mut zero_scale = Vec::new();
-        let mut ldp_to_out = Vec::with_capacity(m_out);
-        let mut out_to_ldp = vec![NONE; m_out];
-        let mut inv_norm = Vec::with_capacity(m_out);
-        let mut data = Vec::with_capacity(m_out * n);
-        let mut xdata = Vec::with_capacity(m_out * n);
-        let mut x_to_v = Vec::with_capacity(m_out);
-        let mut srow = vec![0.0; n];
-        let mut lrow = vec![0.0; n];
-        for r in 0..m_out {
-            let mapped = scaled_row(&problem.a, r, &mut srow)
-                .and_then(|pre| map_row(&l, &srow, pre, &mut lrow).map(|s| (pre, s)));
-            let Some((pre, RowScale { xnorm, norm_scaled })) = mapped else {
-                zero_rows.push(r);
-                zero_data.resize(zero_data.len() + n, 0.0);
-                let k = zero_scale.len();
-                zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
-                continue;
-            };
-            xdata.extend(srow.iter().map(|x| x / xnorm));
-            // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
-            x_to_v.push(xnorm / norm_scaled);
-            // 1 / ||row of C L^-T||, maps bounds and multipliers.
-            out_to_ldp[r] = ldp_to_out.len();
-            ldp_to_out.push(r);
-            inv_norm.push(pre / norm_scaled);
-            data.extend(lrow.iter().map(|x| x / norm_scaled));
-        }
-        let mt = ldp_to_out.len();
-        let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
-        let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
-        let zero_data =
-            RowMatrix::from_row_major(zero_rows.len(), n, zero_data).expect("sized above");
-        let backend = Backend::new(kind, &mrows);
+        let map = LdpMap::new(problem)?;
+        let mt = map.rows();
+        let backend = Backend::new(kind, &map.mrows);
         let cap = mt.min(n);
         let mut lb_out = problem.lb.clone();
         let mut ub_out = problem.ub.clone();
@@ -528,14 +457,8 @@ impl QpSolver {
             m_out,
             has_bounds,
             h: problem.h.clone(),
-            l,
-            reg,
             a: problem.a.clone(),
-            factoring,
             h_next: RowMatrix::zeros(n, n),
-            l_next: RowMatrix::zeros(n, n),
-            srow,
-            lrow,
             anchor: vec![0.0; n],
             prox_d: vec![0.0; n],
             ws: Workspace::new(mt, cap),
@@ -544,15 +467,7 @@ impl QpSolver {
             backend,
             fallback: None,
             kind,
-            mrows,
-            xrows,
-            x_to_v,
-            n_general: 0,
-            xlo: vec![0.0; mt],
-            xhi: vec![0.0; mt],
-            xhn: vec![0.0; mt],
-            xunit: vec![0.0; mt],
-            wide_cols: vec![false; n],
+            map,
             p1: Phase1Data {
                 xc: vec![0.0; n],
                 p: vec![0.0; n],
@@ -560,12 +475,6 @@ impl QpSolver {
                 lb: vec![0.0; mt],
                 ub: vec![0.0; mt],
             },
-            ldp_to_out,
-            out_to_ldp,
-            inv_norm,
-            zero_rows,
-            zero_data,
-            zero_scale,
             g: problem.g.clone(),
             g_prev: problem.g.clone(),
             lb_out,
@@ -599,29 +508,9 @@ impl QpSolver {
             },
             last_time: 0.0,
         };
-        s.refresh_row_data();
         s.refresh_cost()?;
         s.refresh_bounds();
         Ok(s)
-    }
-
-    /// What follows from the LDP rows alone: where the bounds' rows start,
-    /// the x-space scales of `worst_row`, the wide columns.
-    fn refresh_row_data(&mut self) {
-        let m_a = self.m_a;
-        self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
-        for (i, &t) in self.x_to_v.iter().enumerate() {
-            self.xhn[i] = 1.0 / t;
-            self.xunit[i] = 1.0 / (self.inv_norm[i] / t);
-        }
-        self.wide_cols.iter_mut().for_each(|w| *w = false);
-        for i in 0..self.xrows.rows() {
-            let row = self.xrows.row(i);
-            let top = max_abs(row);
-            for (w, &a) in self.wide_cols.iter_mut().zip(row) {
-                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
-            }
-        }
     }
 
     /// A new `H` and/or `A` of the same dimensions (time-varying MPC:
@@ -695,10 +584,8 @@ impl QpSolver {
             check_finite_matrix("A", a)?;
         }
         if h.is_some() {
-            let reg = factor_hessian_into(&self.h_next, &mut self.l_next, &mut self.factoring)?;
+            self.map.refactor(&self.h_next)?;
             std::mem::swap(&mut self.h, &mut self.h_next);
-            std::mem::swap(&mut self.l, &mut self.l_next);
-            self.reg = reg;
         }
         if let Some(a) = a {
             if a.rows() > 0 {
@@ -708,52 +595,17 @@ impl QpSolver {
         if h.is_none() && a.is_none() {
             return Ok(());
         }
-        if !self.remap_rows() {
+        if !self.map.remap_rows(&self.a) {
             return self.rebuild();
         }
-        self.refresh_row_data();
-        self.backend.reload(&self.mrows);
+        self.backend.reload(&self.map.mrows);
         if let Some(f) = self.fallback.as_mut() {
-            f.reload(&self.mrows);
+            f.reload(&self.map.mrows);
         }
         self.phase1 = None;
         self.anchor.iter_mut().for_each(|x| *x = 0.0);
         self.refresh_bounds();
         self.refresh_cost()
-    }
-
-    /// The LDP rows of the current `L` and `A`, in place; false (part
-    /// written) when a row would enter or leave the LDP.
-    fn remap_rows(&mut self) -> bool {
-        let n = self.n;
-        for r in 0..self.m_out {
-            let mapped = scaled_row(&self.a, r, &mut self.srow).and_then(|pre| {
-                map_row(&self.l, &self.srow, pre, &mut self.lrow).map(|s| (pre, s))
-            });
-            let i = self.out_to_ldp[r];
-            match (mapped, i == NONE) {
-                (None, true) => {}
-                (Some((pre, RowScale { xnorm, norm_scaled })), false) => {
-                    self.xrows
-                        .row_mut(i)
-                        .iter_mut()
-                        .zip(&self.srow)
-                        .for_each(|(o, x)| *o = x / xnorm);
-                    self.x_to_v[i] = xnorm / norm_scaled;
-                    self.inv_norm[i] = pre / norm_scaled;
-                    self.mrows
-                        .row_mut(i)
-                        .iter_mut()
-                        .zip(&self.lrow)
-                        .for_each(|(o, x)| *o = x / norm_scaled);
-                }
-                _ => return false,
-            }
-        }
-        for (k, &r) in self.zero_rows.iter().enumerate() {
-            self.zero_scale[k] = zero_row_into(&self.a, r, &mut self.zero_data.row_mut(k)[..n]);
-        }
-        true
     }
 
     /// A solver built afresh from the current data (`H`, `g`, `A`, every
@@ -861,14 +713,14 @@ impl QpSolver {
     /// regularisation); refuses a `g` whose image overflows.
     fn refresh_cost(&mut self) -> Result<(), QpError> {
         self.p.copy_from_slice(&self.g);
-        if self.reg > 0.0 {
+        if self.map.reg > 0.0 {
             for (p, &x) in self.p.iter_mut().zip(&self.anchor) {
-                *p -= self.reg * x;
+                *p -= self.map.reg * x;
             }
         }
-        forward_subst(&self.l, &mut self.p);
+        self.map.p_of_g(&mut self.p);
         for (i, ci) in self.c.iter_mut().enumerate() {
-            *ci = -dot(self.mrows.row(i), &self.p);
+            *ci = -dot(self.map.mrows.row(i), &self.p);
         }
         if self.p.iter().chain(&self.c).all(|x| x.is_finite()) {
             Ok(())
@@ -877,28 +729,10 @@ impl QpSolver {
         }
     }
 
+    /// The bounds into the LDP's units and the map's x-space ones.
     fn refresh_bounds(&mut self) {
-        for (i, &r) in self.ldp_to_out.iter().enumerate() {
-            // A finite bound stays finite even if scaling would overflow.
-            self.lb[i] = scale_bound(self.lb_out[r], self.inv_norm[i]);
-            self.ub[i] = scale_bound(self.ub_out[r], self.inv_norm[i]);
-            let xinv = self.inv_norm[i] / self.x_to_v[i];
-            self.xlo[i] = scale_bound(self.lb_out[r], xinv);
-            self.xhi[i] = scale_bound(self.ub_out[r], xinv);
-        }
-    }
-
-    /// Zero rows of `A` whose bounds exclude 0 make the problem infeasible.
-    /// (Rows that are tiny but not zero, whose LDP row is not representable,
-    /// are left to the certificate: feasible only at a huge `x`, they end in
-    /// a numerical failure if the answer violates them.)
-    fn zero_rows_infeasible(&self) -> bool {
-        let tol = self.settings.feas_tol;
-        self.zero_rows.iter().zip(&self.zero_scale).any(|(&r, &s)| {
-            s == 0.0
-                && (self.lb_out[r] > tol * (1.0 + self.lb_out[r].abs())
-                    || self.ub_out[r] < -tol * (1.0 + self.ub_out[r].abs()))
-        })
+        self.map
+            .refresh_bounds(&self.lb_out, &self.ub_out, &mut self.lb, &mut self.ub);
     }
 
     /// Solve from no start: from `x = -H^-1 g` if it is feasible, else from
@@ -906,7 +740,7 @@ impl QpSolver {
     pub fn solve(&mut self) -> &Solution {
         let t0 = Instant::now();
         self.hint.clear();
-        if self.reg > 0.0 {
+        if self.map.reg > 0.0 {
             self.anchor.iter_mut().for_each(|x| *x = 0.0);
             self.refresh_prox_cost();
         }
@@ -937,7 +771,10 @@ impl QpSolver {
         self.sol.phase1_iterations = 0;
         self.start_uncertified = false;
         self.sol.certificate.clear();
-        if self.zero_rows_infeasible() {
+        if self
+            .map
+            .zero_rows_infeasible(&self.lb_out, &self.ub_out, self.settings.feas_tol)
+        {
             self.set_infeasible(0);
         } else {
             // v0 = -p: s0 = c. Taken only if it is feasible exactly: a
@@ -984,7 +821,7 @@ impl QpSolver {
         // x-space (see `infeasibility_certified`); only a verdict that is
         // not goes to the elastic problem.
         if status == DualStatus::Infeasible
-            && !self.has_wide_entry()
+            && !self.map.has_wide_entry(&self.lb_out, &self.ub_out)
             && self.infeasibility_certified()
         {
             return Some((it, true));
@@ -993,7 +830,7 @@ impl QpSolver {
             // v0 = -p + M_W' lam over the dual's working set.
             self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
             for (&(r, _), &l) in self.dual.warm.iter().zip(&self.dual.lam) {
-                axpy(l, self.mrows.row(r), &mut self.v0);
+                axpy(l, self.map.mrows.row(r), &mut self.v0);
             }
             for i in 0..self.s0.len() {
                 self.s0[i] = self.dual.s[i].clamp(self.lb[i], self.ub[i]);
@@ -1007,7 +844,7 @@ impl QpSolver {
             // is replaced by the elastic one, measured in x-space, if
             // that finds a start; else it is kept.
             self.v.copy_from_slice(&self.v0);
-            back_subst_t(&self.l, &mut self.v);
+            self.map.x_of_v(&mut self.v);
             if self.worst_row(&self.v).1 > self.cert_tol() {
                 if let Some((it2, _)) = self.phase1_start(tol) {
                     self.sol.phase1_iterations += it2;
@@ -1050,16 +887,15 @@ impl QpSolver {
         rabs.iter_mut().for_each(|x| *x = 0.0);
         let (mut lsum, mut slack, mut bmax) = (0.0f64, 0.0f64, 0.0f64);
         for &(i, y) in &self.dual.ray {
-            let w = y * self.x_to_v[i];
+            let w = self.map.xrow_weight(i, y);
             if w == 0.0 {
                 continue;
             }
-            let out = self.ldp_to_out[i];
-            let xinv = self.inv_norm[i] / self.x_to_v[i];
+            let out = self.map.ldp_to_out[i];
             let b = if w > 0.0 {
-                scale_bound(self.lb_out[out], xinv)
+                self.map.x_bound(i, self.lb_out[out])
             } else {
-                scale_bound(self.ub_out[out], xinv)
+                self.map.x_bound(i, self.ub_out[out])
             };
             if !b.is_finite() || !w.is_finite() {
                 return false;
@@ -1067,7 +903,7 @@ impl QpSolver {
             lsum += w * b;
             slack += w.abs() * tol * (1.0 + b.abs());
             bmax = bmax.max(b.abs());
-            let row = self.xrows.row(i);
+            let row = self.map.xrows.row(i);
             for j in 0..n {
                 r[j] += w * row[j];
                 rabs[j] += (w * row[j]).abs();
@@ -1098,7 +934,7 @@ impl QpSolver {
                 if y != 0.0 {
                     self.sol
                         .certificate
-                        .push((self.ldp_to_out[i], y * self.inv_norm[i]));
+                        .push((self.map.ldp_to_out[i], self.map.multiplier_out(i, y)));
                 }
             }
         }
@@ -1119,7 +955,7 @@ impl QpSolver {
     /// `O(m n + k^3)`, no allocation.
     fn polish_start(&mut self) {
         self.v.copy_from_slice(&self.v0);
-        back_subst_t(&self.l, &mut self.v);
+        self.map.x_of_v(&mut self.v);
         if !(self.worst_row(&self.v).1 > self.cert_tol()) {
             return;
         }
@@ -1132,7 +968,7 @@ impl QpSolver {
             if rows.len() >= cap {
                 break;
             }
-            let t = dot(self.mrows.row(i), &self.v0);
+            let t = dot(self.map.mrows.row(i), &self.v0);
             let (lo, hi) = (self.lb[i], self.ub[i]);
             let near = |b: f64| (t - b).abs() <= 1e-6 * (1.0 + b.abs());
             let side = if lo == hi && (near(lo) || t < lo || t > hi) {
@@ -1157,14 +993,14 @@ impl QpSolver {
             // Keep the unrefined start in cert_v until the refined one passes.
             self.cert_v.copy_from_slice(&self.v0);
             for (p, &(r, _)) in rows.iter().enumerate() {
-                axpy(self.refine_t[p], self.mrows.row(r), &mut self.v0);
+                axpy(self.refine_t[p], self.map.mrows.row(r), &mut self.v0);
             }
             self.v.copy_from_slice(&self.v0);
-            back_subst_t(&self.l, &mut self.v);
+            self.map.x_of_v(&mut self.v);
             if self.worst_row(&self.v).1 <= self.cert_tol() {
                 self.start_uncertified = false;
                 for i in 0..self.s0.len() {
-                    self.s0[i] = dot(self.mrows.row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
+                    self.s0[i] = dot(self.map.mrows.row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
                 }
                 self.warm.clear();
                 self.warm.extend_from_slice(&rows);
@@ -1186,12 +1022,11 @@ impl QpSolver {
         let d = &mut self.p1;
         // x_u = L^-T (-p)
         d.xc.iter_mut().zip(&self.p).for_each(|(x, p)| *x = -p);
-        back_subst_t(&self.l, &mut d.xc);
+        self.map.x_of_v(&mut d.xc);
         let mut bmax = 0.0f64;
-        for (i, &r) in self.ldp_to_out.iter().enumerate() {
-            let xinv = self.inv_norm[i] / self.x_to_v[i];
-            d.lb[i] = scale_bound(self.lb_out[r], xinv);
-            d.ub[i] = scale_bound(self.ub_out[r], xinv);
+        for (i, &r) in self.map.ldp_to_out.iter().enumerate() {
+            d.lb[i] = self.map.x_bound(i, self.lb_out[r]);
+            d.ub[i] = self.map.x_bound(i, self.ub_out[r]);
             for b in [d.lb[i], d.ub[i]] {
                 if b.is_finite() {
                     bmax = bmax.max(b.abs());
@@ -1202,8 +1037,8 @@ impl QpSolver {
             d.xc.iter_mut().for_each(|x| *x = 0.0);
         }
         d.p.iter_mut().zip(&d.xc).for_each(|(p, x)| *p = -x);
-        self.xrows.mul_vec(&d.xc, &mut d.c);
-        let xrows = &self.xrows;
+        self.map.xrows.mul_vec(&d.xc, &mut d.c);
+        let xrows = &self.map.xrows;
         let elastic = self
             .phase1
             .get_or_insert_with(|| Box::new(Phase1::new(xrows)));
@@ -1213,17 +1048,16 @@ impl QpSolver {
             // beyond exist), beyond the multipliers the elastic penalty
             // reaches before its rounding dominates: failing to find a
             // point there is no proof. No verdict.
-            Phase1Result::Infeasible { iterations } => Some((iterations, !self.has_wide_entry())),
+            Phase1Result::Infeasible { iterations } => Some((
+                iterations,
+                !self.map.has_wide_entry(&self.lb_out, &self.ub_out),
+            )),
             Phase1Result::Undecided { iterations } => Some((iterations, false)),
             Phase1Result::Feasible { iterations } => {
                 // x0 = x_c + xrows' mu; v0 = L' x0; s0 from x0 directly.
                 let x0 = &mut self.v;
                 x0.copy_from_slice(&d.xc);
-                for (i, &w) in elastic.mu.iter().enumerate() {
-                    if w != 0.0 {
-                        axpy(w, self.xrows.row(i), x0);
-                    }
-                }
+                add_rows_t(&self.map.xrows, &elastic.mu, x0);
                 // Within phase 1's rounding of the bounds.
                 let x0 = std::mem::take(&mut self.v);
                 self.start_from_x(&x0);
@@ -1240,36 +1074,17 @@ impl QpSolver {
     /// start within the tolerance of a bound is put on it; a NaN stays, for
     /// the loop to refuse).
     fn start_from_x(&mut self, x: &[f64]) {
-        let mut s0 = std::mem::take(&mut self.s0);
-        for (i, s) in s0.iter_mut().enumerate() {
-            *s = if i < self.n_general {
-                dot(self.xrows.row(i), x)
-            } else {
-                x[self.ldp_to_out[i] - self.m_a]
-            } * self.x_to_v[i];
-        }
-        self.s0 = s0;
+        self.map.s_of_x(x, &mut self.s0);
         self.start_from_measured(x);
     }
 
     /// [`QpSolver::start_from_x`] with `s0` already holding `M v0`.
     fn start_from_measured(&mut self, x: &[f64]) {
         self.start_uncertified = false;
-        lt_times(&self.l, x, &mut self.v0);
+        self.map.v_of_x(x, &mut self.v0);
         for i in 0..self.s0.len() {
             self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
         }
-    }
-
-    /// Whether a row of `A` has a wide entry (see [`WIDE_ROW_RATIO`]) on a
-    /// variable with an infinite bound (`O(n)`: the entries are found at
-    /// setup, the bounds may have changed since).
-    fn has_wide_entry(&self) -> bool {
-        self.wide_cols.iter().enumerate().any(|(j, &w)| {
-            w && (!self.has_bounds
-                || !self.lb_out[self.m_a + j].is_finite()
-                || !self.ub_out[self.m_a + j].is_finite())
-        })
     }
 
     /// Solve from the point `x0` and the working set `warm` (rows in the
@@ -1322,11 +1137,12 @@ impl QpSolver {
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
         // rows included.
-        let mut s0 = std::mem::take(&mut self.s0);
-        let usable = !(self.worst_row_with(x0, Some(&mut s0)).1 > self.cert_tol());
-        self.s0 = s0;
+        let worst = self
+            .map
+            .worst_row_with(x0, &self.lb_out, &self.ub_out, Some(&mut self.s0));
+        let usable = !(worst.1 > self.cert_tol());
         let mut repaired = !usable;
-        if self.reg > 0.0 {
+        if self.map.reg > 0.0 {
             // The first proximal subproblem is centred at the hint.
             self.anchor.copy_from_slice(x0);
             self.refresh_prox_cost();
@@ -1361,7 +1177,7 @@ impl QpSolver {
         if row >= self.m_out {
             return false;
         }
-        let ldp = self.out_to_ldp[row];
+        let ldp = self.map.out_to_ldp[row];
         if ldp != NONE {
             if let Some(side) = warm_side(side, self.lb_out[row], self.ub_out[row]) {
                 self.warm.push((ldp, side));
@@ -1416,7 +1232,7 @@ impl QpSolver {
     /// ([`QpSolver::unbounded_direction`]). The iteration limit counts the
     /// subproblems' iterations together.
     fn prox_iterate(&mut self) {
-        if self.reg == 0.0 {
+        if self.map.reg == 0.0 {
             return;
         }
         let budget = self.settings.max_iter;
@@ -1438,8 +1254,8 @@ impl QpSolver {
             }
             let step = max_abs(&self.prox_d);
             let x1 = x.iter().map(|v| v.abs()).sum::<f64>();
-            let floor = 1e3 * f64::EPSILON * (gtop + self.reg * max_abs(x));
-            let residual = self.reg * step;
+            let floor = 1e3 * f64::EPSILON * (gtop + self.map.reg * max_abs(x));
+            let residual = self.map.reg * step;
             if residual <= tol + floor && residual * x1 <= tol + floor * (1.0 + x1) {
                 converged = true;
                 self.refine_from_x();
@@ -1517,7 +1333,7 @@ impl QpSolver {
             return;
         }
         self.prox_d.copy_from_slice(&self.sol.x);
-        lt_times(&self.l, &self.sol.x, &mut self.v);
+        self.map.v_of_x(&self.sol.x, &mut self.v);
         self.refine(k);
         let out = Outcome {
             status: self.sol.status,
@@ -1530,7 +1346,7 @@ impl QpSolver {
             for p in 0..k {
                 self.refine_d[p] -= self.refine_t[p];
             }
-            lt_times(&self.l, &self.prox_d, &mut self.v);
+            self.map.v_of_x(&self.prox_d, &mut self.v);
             self.finish(out);
             self.sol.x.copy_from_slice(&self.prox_d);
             self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
@@ -1567,8 +1383,8 @@ impl QpSolver {
         let gap = |t: f64, sabs: f64, lo: f64, hi: f64| {
             (hi.is_finite() && t > REL * sabs) || (lo.is_finite() && t < -REL * sabs)
         };
-        for (i, &r) in self.ldp_to_out.iter().enumerate() {
-            let (t, sabs) = dot_and_abs(self.xrows.row(i), d);
+        for (i, &r) in self.map.ldp_to_out.iter().enumerate() {
+            let (t, sabs) = dot_and_abs(self.map.xrows.row(i), d);
             if gap(t, sabs.max(1e-14 * dn), self.lb_out[r], self.ub_out[r]) {
                 return false;
             }
@@ -1586,7 +1402,7 @@ impl QpSolver {
         }
         let gs = match self.fallback.take() {
             Some(b) => b,
-            None => Backend::new(BackendKind::GramSchmidt, &self.mrows),
+            None => Backend::new(BackendKind::GramSchmidt, &self.map.mrows),
         };
         let primary = std::mem::replace(&mut self.backend, gs);
         f(self);
@@ -1676,7 +1492,7 @@ impl QpSolver {
             }
             let (row, rel, _) = self.worst_row(&self.sol.x);
             let i = if row < self.m_out {
-                self.out_to_ldp[row]
+                self.map.out_to_ldp[row]
             } else {
                 NONE
             };
@@ -1689,7 +1505,7 @@ impl QpSolver {
                 None => None,
             };
             // The side it violates, in LDP units.
-            let t = dot(self.xrows.row(i), &self.sol.x) * self.x_to_v[i];
+            let t = self.map.row_s_of_x(i, &self.sol.x);
             let side = if self.lb[i] == self.ub[i] {
                 Side::Equal
             } else if t < self.lb[i] {
@@ -1720,15 +1536,8 @@ impl QpSolver {
     fn form_answer(&mut self, out: Outcome) -> bool {
         // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
         let pt = self.ws.point();
-        let th = pt.theta0;
-        for i in 0..self.n {
-            self.v[i] = th * self.v0[i] - (1.0 - th) * self.p[i];
-        }
-        for (i, &w) in pt.mu.iter().enumerate() {
-            if w != 0.0 {
-                axpy(w, self.mrows.row(i), &mut self.v);
-            }
-        }
+        self.map
+            .point(pt.theta0, &self.v0, &self.p, pt.mu, &mut self.v);
         let k = self.ws.active().len();
         let optimal = out.status == Status::Optimal;
         self.refine_d[..k].iter_mut().for_each(|d| *d = 0.0);
@@ -1741,7 +1550,7 @@ impl QpSolver {
         let kkt = optimal && self.settings.mode == Mode::Exact;
         let mut ok = self.certify(kkt);
         if !ok && optimal && k > 0 {
-            lt_times(&self.l, &self.sol.x, &mut self.v);
+            self.map.v_of_x(&self.sol.x, &mut self.v);
             self.refine(k);
             self.finish(out);
             ok = self.certify(kkt);
@@ -1752,7 +1561,7 @@ impl QpSolver {
     /// `x = L^-T v` and the solution from the loop's outcome (multipliers
     /// corrected by the refinement when optimal). Overwrites `v` with `x`.
     fn finish(&mut self, out: Outcome) {
-        back_subst_t(&self.l, &mut self.v);
+        self.map.x_of_v(&mut self.v);
         self.sol.x.clear();
         self.sol.x.extend_from_slice(&self.v);
         self.sol.status = out.status;
@@ -1765,7 +1574,7 @@ impl QpSolver {
             } else {
                 a.multiplier
             };
-            let row = self.ldp_to_out[a.row];
+            let row = self.map.ldp_to_out[a.row];
             // Scaling can make distinct tiny bounds equal: report the side.
             let side = match a.side {
                 Side::Equal if self.lb_out[row] != self.ub_out[row] => {
@@ -1780,7 +1589,7 @@ impl QpSolver {
             self.sol.active.push(ActiveConstraint {
                 row,
                 side,
-                multiplier: lam * self.inv_norm[a.row],
+                multiplier: self.map.multiplier_out(a.row, lam),
             });
         }
     }
@@ -1796,12 +1605,12 @@ impl QpSolver {
                 Side::Lower | Side::Equal => self.lb[a.row],
                 Side::Upper => self.ub[a.row],
             };
-            self.refine_r[p] = b - dot(self.mrows.row(a.row), &self.v);
+            self.refine_r[p] = b - dot(self.map.mrows.row(a.row), &self.v);
         }
         self.backend
             .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
         for (p, a) in self.ws.active().iter().enumerate() {
-            axpy(self.refine_t[p], self.mrows.row(a.row), &mut self.v);
+            axpy(self.refine_t[p], self.map.mrows.row(a.row), &mut self.v);
             self.refine_d[p] += self.refine_t[p];
         }
     }
@@ -1813,78 +1622,11 @@ impl QpSolver {
         10.0 * self.settings.feas_tol
     }
 
-    /// The most violated row at `x`, in x-space: `(output row, violation
-    /// relative to its scale, violation in the units of the row)`, the
-    /// relative one `0` when `x` is feasible. A row `a` with bound `b` is
-    /// violated by `viol` relative to `||a||_{H^-1} + |b| + sum_j |a_j x_j|`
-    /// (the rounding scale of `a x` and of the LDP row `L^-1 a`); NaN counts
-    /// as infinitely violated. `O(n m)`, no allocation.
+    /// [`LdpMap::worst_row`] on the current bounds: the most violated row
+    /// at `x`, in x-space, `(output row, relative violation, violation in
+    /// the row's units)`.
     fn worst_row(&self, x: &[f64]) -> (usize, f64, f64) {
-        self.worst_row_with(x, None)
-    }
-
-    /// [`QpSolver::worst_row`], also writing each LDP row's `M_i v` for
-    /// `v = L'x` into `s` (the start values: one pass over the rows serves
-    /// the start check and the start).
-    fn worst_row_with(&self, x: &[f64], mut s: Option<&mut [f64]>) -> (usize, f64, f64) {
-        let mut worst = (NONE, 0.0f64, 0.0f64);
-        // Only a violation (or a NaN) can be the worst: the scale and the
-        // division are paid for those rows alone.
-        let mut judge = |r: usize, t: f64, sabs: f64, hn: f64, lo: f64, hi: f64, unit: f64| {
-            for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
-                if viol <= 0.0 || !b.is_finite() {
-                    continue;
-                }
-                let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
-                let rel = if viol.is_nan() || t.is_nan() {
-                    f64::INFINITY
-                } else {
-                    viol / scale
-                };
-                if rel > worst.1 {
-                    worst = (r, rel, viol * unit);
-                }
-            }
-        };
-        for (i, &r) in self.ldp_to_out.iter().enumerate() {
-            // The row normalised in x-space, a / ||a||: its bounds are
-            // b / ||a|| and its H^-1 length is 1 / x_to_v. A bound's row is
-            // the unit row of its variable.
-            let (t, sabs) = if i < self.n_general {
-                dot_and_abs(self.xrows.row(i), x)
-            } else {
-                let xj = x[r - self.m_a];
-                (xj, xj.abs())
-            };
-            if let Some(s) = s.as_deref_mut() {
-                s[i] = t * self.x_to_v[i];
-            }
-            judge(
-                r,
-                t,
-                sabs,
-                self.xhn[i],
-                self.xlo[i],
-                self.xhi[i],
-                self.xunit[i],
-            );
-        }
-        for (k, &r) in self.zero_rows.iter().enumerate() {
-            let row = self.zero_data.row(k);
-            let rs = self.zero_scale[k];
-            // In units of the row scaled to largest entry 1.
-            // A row that is exactly zero compares 0 with its bounds: judged,
-            // like the loop's own start test, on the scale `1 + |b|` (a bound
-            // of -2.8e-17 is 0 within any tolerance).
-            let (lo, hi, unit, floor) = if rs > 0.0 {
-                (self.lb_out[r] / rs, self.ub_out[r] / rs, rs, 0.0)
-            } else {
-                (self.lb_out[r], self.ub_out[r], 1.0, 1.0)
-            };
-            let (t, sabs) = dot_and_abs(row, x);
-            judge(r, t, sabs, floor, lo, hi, unit);
-        }
-        worst
+        self.map.worst_row(x, &self.lb_out, &self.ub_out)
     }
 
     /// Whether the solution holds what its status promises, checked once at
@@ -1920,7 +1662,7 @@ impl QpSolver {
         }
         let x = &self.sol.x;
         let r = &mut self.cert_v;
-        lt_times(&self.l, x, r);
+        self.map.v_of_x(x, r);
         let mut scale = norm2(r) + norm2(&self.p);
         for (ri, pi) in r.iter_mut().zip(&self.p) {
             *ri += pi;
@@ -1934,22 +1676,23 @@ impl QpSolver {
         for (p, a) in self.ws.active().iter().enumerate() {
             // The multiplier as reported (in the QP's units), back in the
             // LDP's: one that underflowed there no longer balances `g`.
-            let lam = self.sol.active[p].multiplier / self.inv_norm[a.row];
+            let lam = self
+                .map
+                .multiplier_ldp(a.row, self.sol.active[p].multiplier);
             scale += lam.abs();
-            axpy(-lam, self.mrows.row(a.row), r);
+            axpy(-lam, self.map.mrows.row(a.row), r);
             let side = self.sol.active[p].side;
             if !side.sign_ok(lam, 0.0) {
                 wrong = wrong.max(lam.abs());
             }
             // At its bound, on the scale of the feasibility check.
-            let r_out = self.ldp_to_out[a.row];
-            let xinv = self.inv_norm[a.row] / self.x_to_v[a.row];
+            let r_out = self.map.ldp_to_out[a.row];
             let b = match side {
-                Side::Lower | Side::Equal => scale_bound(self.lb_out[r_out], xinv),
-                Side::Upper => scale_bound(self.ub_out[r_out], xinv),
+                Side::Lower | Side::Equal => self.map.x_bound(a.row, self.lb_out[r_out]),
+                Side::Upper => self.map.x_bound(a.row, self.ub_out[r_out]),
             };
-            let (t, sabs) = dot_and_abs(self.xrows.row(a.row), x);
-            let scale_row = 1.0 / self.x_to_v[a.row] + b.abs() + sabs;
+            let (t, sabs) = dot_and_abs(self.map.xrows.row(a.row), x);
+            let scale_row = self.map.xhn[a.row] + b.abs() + sabs;
             if !((t - b).abs() <= tol * scale_row) {
                 return false;
             }
@@ -1976,217 +1719,9 @@ impl QpSolver {
     }
 }
 
-/// `max_i l_ii^2 / min_i l_ii^2` for `H = L L'`: the ratio of the extreme
-/// pivots, a lower bound on `cond(H)` (see [`MAX_CONDITION_ESTIMATE`]).
-fn condition_estimate(l: &RowMatrix) -> f64 {
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    for i in 0..l.rows() {
-        let d = l.row(i)[i];
-        lo = lo.min(d);
-        hi = hi.max(d);
-    }
-    if l.rows() == 0 {
-        return 1.0;
-    }
-    let r = hi / lo;
-    r * r
-}
-
-/// Append `a / max|a|` to `data` and `max|a|` to `scale` (a zero row as it
-/// is, with scale 0).
-/// Row `r` of `C = [A; I]` scaled by its largest entry into `out`, and
-/// that factor; `None` for a row of `A` that is zero (or subnormal).
-fn scaled_row(a: &RowMatrix, r: usize, out: &mut [f64]) -> Option<f64> {
-    let m_a = a.rows();
-    if r < m_a {
-        let row = a.row(r);
-        let top = max_abs(row);
-        if top < f64::MIN_POSITIVE {
-            return None;
-        }
-        let p = 1.0 / top;
-        out.iter_mut().zip(row).for_each(|(o, x)| *o = x * p);
-        Some(p)
-    } else {
-        out.iter_mut().for_each(|o| *o = 0.0);
-        out[r - m_a] = 1.0;
-        Some(1.0)
-    }
-}
-
-/// Norms of a row of `C` (scaled to largest entry 1) and of its LDP row.
-struct RowScale {
-    /// `||c||`.
-    xnorm: f64,
-    /// `||L^-1 c||`.
-    norm_scaled: f64,
-}
-
-/// The LDP row `L^-1 c` of a scaled row `c` (its scale `pre`) into `lrow`,
-/// with its norms; `None` when the scale factors between x-space, the LDP
-/// and the QP's units are not representable (a row of entries near
-/// `f64::MIN_POSITIVE`, say): such a row is left, like a zero row, to the
-/// start check and the certificate. `n^2 / 2` flops.
-fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> Option<RowScale> {
-    lrow.copy_from_slice(row);
-    forward_subst(l, lrow);
-    let xnorm = dot(row, row).sqrt();
-    let big = max_abs(lrow);
-    let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
-    let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
-    let fits = norm_scaled > 0.0
-        && norm_scaled.is_finite()
-        && representable(xnorm / norm_scaled)
-        && representable(pre / norm_scaled)
-        && representable(pre / xnorm);
-    fits.then_some(RowScale { xnorm, norm_scaled })
-}
-
-/// Row `r` of `C = [A; I]` kept out of the LDP, scaled to largest entry 1,
-/// into `out`; returns the scale (0 for a row that is exactly zero or not
-/// finite-scaled, whose entries are copied as they are).
-fn zero_row_into(a: &RowMatrix, r: usize, out: &mut [f64]) -> f64 {
-    let n = out.len();
-    if r >= a.rows() {
-        out[..n].iter_mut().for_each(|o| *o = 0.0);
-        out[r - a.rows()] = 1.0;
-        return 1.0;
-    }
-    let row = a.row(r);
-    let s = max_abs(row);
-    if s > 0.0 && s.is_finite() {
-        out[..n].iter_mut().zip(row).for_each(|(o, x)| *o = x / s);
-        s
-    } else {
-        out[..n].copy_from_slice(row);
-        0.0
-    }
-}
-
-fn scale_bound(b: f64, inv: f64) -> f64 {
-    if b.is_infinite() {
-        b
-    } else {
-        (b * inv).clamp(-f64::MAX, f64::MAX)
-    }
-}
-
 /// The proximal regularisation relative to the largest diagonal entry of
 /// `H`: `reg = PROX_REG max_i H_ii` (see [`QpSolver`]).
 pub const PROX_REG: f64 = 1e-9;
-
-/// An eigenvalue of `H` below `-PSD_TOL ||H||_inf` makes `H` indefinite
-/// ([`QpError::NotPositiveDefinite`]); above, it is rounding of a
-/// semidefinite `H`.
-const PSD_TOL: f64 = 1e-10;
-
-/// The factor the change of variable uses, and its regularisation: `H = L
-/// L'` for a positive definite `H` whose condition estimate is within
-/// [`MAX_CONDITION_ESTIMATE`] (`reg = 0`); else, for a semidefinite or
-/// ill-conditioned `H`, `H + reg I = L L'` with `reg = PROX_REG max_i H_ii`
-/// (or `PROX_REG` for `H = 0`). An `H` with a clearly negative eigenvalue
-/// is refused.
-fn factor_hessian(h: &RowMatrix, f: &mut Factoring) -> Result<(RowMatrix, f64), QpError> {
-    let mut l = RowMatrix::zeros(h.rows(), h.rows());
-    let reg = factor_hessian_into(h, &mut l, f)?;
-    Ok((l, reg))
-}
-
-/// [`factor_hessian`] into `l` (`n x n`), no allocation: `Ok(reg)`.
-fn factor_hessian_into(
-    h: &RowMatrix,
-    l: &mut RowMatrix,
-    f: &mut Factoring,
-) -> Result<f64, QpError> {
-    match cholesky_into(h, 0.0, l, f) {
-        Ok(()) if condition_estimate(l) <= MAX_CONDITION_ESTIMATE => return Ok(0.0),
-        Ok(()) => {}
-        Err(QpError::NotPositiveDefinite { pivot }) => {
-            // Semidefinite: `H + PSD_TOL ||H||_inf I` has a factor (`||H||_inf`,
-            // the largest absolute row sum, bounds the largest eigenvalue's
-            // magnitude), i.e. no eigenvalue below `-PSD_TOL ||H||_inf`.
-            let n = h.rows();
-            let norm = (0..n).fold(0.0f64, |a, i| a.max(h.row(i).iter().map(|x| x.abs()).sum()));
-            if !(norm == 0.0 || cholesky_into(h, PSD_TOL * norm, l, f).is_ok()) {
-                return Err(QpError::NotPositiveDefinite { pivot });
-            }
-        }
-        Err(e) => return Err(e),
-    }
-    let n = h.rows();
-    let top = (0..n).fold(0.0f64, |a, i| a.max(h.row(i)[i]));
-    let reg = PROX_REG * if top > 0.0 { top } else { 1.0 };
-    cholesky_into(h, reg, l, f)?;
-    Ok(reg)
-}
-
-/// Scratch of the factorisation of `H`: a column-major `n x n` matrix
-/// (faer's native layout) and faer's stack for `n`.
-#[derive(Debug, Clone)]
-struct Factoring {
-    work: Vec<f64>,
-    stack: Vec<std::mem::MaybeUninit<u8>>,
-}
-
-impl Factoring {
-    fn new(n: usize) -> Self {
-        let req = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
-            n,
-            faer::Par::Seq,
-            Default::default(),
-        );
-        Factoring {
-            work: vec![0.0; n * n],
-            stack: vec![std::mem::MaybeUninit::new(0); req.size_bytes() + req.align_bytes()],
-        }
-    }
-}
-
-/// `H + shift I = L L'` into `l` by faer, in place (no allocation); a
-/// pivot that is not positive, or numerically zero against the diagonal,
-/// means `H + shift I` is not positive definite. The upper triangle of `l`
-/// is zero.
-fn cholesky_into(
-    h: &RowMatrix,
-    shift: f64,
-    l: &mut RowMatrix,
-    f: &mut Factoring,
-) -> Result<(), QpError> {
-    let n = h.rows();
-    // Column-major copy: `H` is symmetric, so its row-major data serve.
-    f.work.copy_from_slice(h.as_slice());
-    for i in 0..n {
-        f.work[i * n + i] += shift;
-    }
-    {
-        let view = faer::MatMut::from_column_major_slice_mut(&mut f.work, n, n);
-        let stack = faer::dyn_stack::MemStack::new(&mut f.stack);
-        faer::linalg::cholesky::llt::factor::cholesky_in_place(
-            view,
-            Default::default(),
-            faer::Par::Seq,
-            stack,
-            Default::default(),
-        )
-        .map_err(|e| match e {
-            faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
-                QpError::NotPositiveDefinite { pivot: index }
-            }
-        })?;
-    }
-    for i in 0..n {
-        let hii = h.row(i)[i] + shift;
-        let row = l.row_mut(i);
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = if j <= i { f.work[j * n + i] } else { 0.0 };
-        }
-        let lii = row[i];
-        if !(lii > 0.0) || !(lii * lii > 1e-14 * hii.abs()) || !lii.is_finite() {
-            return Err(QpError::NotPositiveDefinite { pivot: i });
-        }
-    }
-    Ok(())
-}
 
 /// Phase-1 data of one QP, in x-space.
 #[derive(Debug, Clone)]

@@ -1,0 +1,511 @@
+//! The change of variable between the QP and its Least Distance Problem,
+//! owned by one type, [`LdpMap`]: the factor `H + reg I = L L'`, the LDP
+//! rows `M = C L^-T` of `C = [A; I]` (normalised), the same rows normalised
+//! in x-space (where the answer is checked, in the user's units), the index
+//! maps between the QP's rows and the LDP's, and the rows left out of the
+//! LDP (zero, or not representable after scaling). Every conversion
+//! between `x`, `v = L'x`, the row values `s = M v`, bounds and multipliers
+//! is one method here, so that each is written once, and so is the x-space
+//! row scan ([`LdpMap::worst_row`]) that the start check and the
+//! certificate share.
+
+use super::factor::{factor_hessian, factor_hessian_into, Factoring};
+use super::{NONE, WIDE_ROW_RATIO};
+use crate::backend::{
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, lt_times, max_abs, RowMatrix,
+};
+use crate::problem::{QpError, QpProblem};
+
+/// The QP-to-LDP map of one `H` and `A` (see the module docs). Built by
+/// [`LdpMap::new`]; a same-shape update refactors `H`
+/// ([`LdpMap::refactor`]) and redoes the rows in place
+/// ([`LdpMap::remap_rows`]) without allocating.
+#[derive(Debug, Clone)]
+pub(super) struct LdpMap {
+    /// Rows of `A`.
+    m_a: usize,
+    /// Whether the QP has simple bounds (rows `m_a..m_a + n` of `C`).
+    has_bounds: bool,
+    /// `L` of `H + reg I = L L'`, row-major lower triangle.
+    pub(super) l: RowMatrix,
+    /// The proximal regularisation (0 for a well-conditioned positive
+    /// definite `H`): see [`super::QpSolver`]'s section on semidefinite
+    /// Hessians.
+    pub(super) reg: f64,
+    /// LDP rows: normalised rows of `C L^-T`, `C = [A; I]`.
+    pub(super) mrows: RowMatrix,
+    /// The same rows of `C`, normalised in x-space (phase 1, start values).
+    pub(super) xrows: RowMatrix,
+    /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
+    pub(super) x_to_v: Vec<f64>,
+    /// LDP rows `0..n_general` come from `A`; the rest are the variable
+    /// bounds, unit rows of `x` (`ldp_to_out[i] - m_a` the variable).
+    pub(super) n_general: usize,
+    /// Per LDP row, for the x-space checks (`worst_row`): the bounds of
+    /// the normalised row `xrows_i x` (kept with the bounds), its `H^-1`
+    /// length `1 / x_to_v`, and the factor back to the row's own units.
+    xlo: Vec<f64>,
+    xhi: Vec<f64>,
+    pub(super) xhn: Vec<f64>,
+    xunit: Vec<f64>,
+    /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
+    /// whether they are free depends on the current bounds.
+    wide_cols: Vec<bool>,
+    /// Output row of each LDP row, and 1 / ||row of C L^-T||.
+    pub(super) ldp_to_out: Vec<usize>,
+    pub(super) out_to_ldp: Vec<usize>,
+    inv_norm: Vec<f64>,
+    /// Output rows that are zero in `A` (bounds checked directly).
+    zero_rows: Vec<usize>,
+    /// Their coefficients scaled to largest magnitude 1, one row each (for
+    /// the start check and the certificate: a subnormal row is zero only at
+    /// moderate `x`), and the scale (0 for a row that is exactly zero).
+    zero_data: RowMatrix,
+    zero_scale: Vec<f64>,
+    /// Scratch of the in-place rebuild: the factorisation's stack, the next
+    /// `L` (swapped in once accepted), a row and its LDP row.
+    factoring: Factoring,
+    l_next: RowMatrix,
+    srow: Vec<f64>,
+    lrow: Vec<f64>,
+}
+
+impl LdpMap {
+    /// Factor `H` and map every row of `C = [A; I]`: zero rows, and rows
+    /// whose scale factors are not representable, never enter the LDP
+    /// (their bounds are checked directly). The x-space bounds are zero
+    /// until [`LdpMap::refresh_bounds`].
+    pub(super) fn new(problem: &QpProblem) -> Result<Self, QpError> {
+        let n = problem.n();
+        let m_a = problem.m();
+        let has_bounds = problem.has_bounds();
+        let m_out = m_a + if has_bounds { n } else { 0 };
+        let mut factoring = Factoring::new(n);
+        let (l, reg) = factor_hessian(&problem.h, &mut factoring)?;
+
+        // Rows of C = [A; I] (see `scaled_row` and `map_row`): zero rows,
+        // and rows whose scale factors are not representable, never enter
+        // the LDP: their bounds are checked directly.
+        let mut zero_rows = Vec::new();
+        let mut zero_data = Vec::new();
+        let mut zero_scale = Vec::new();
+        let mut ldp_to_out = Vec::with_capacity(m_out);
+        let mut out_to_ldp = vec![NONE; m_out];
+        let mut inv_norm = Vec::with_capacity(m_out);
+        let mut data = Vec::with_capacity(m_out * n);
+        let mut xdata = Vec::with_capacity(m_out * n);
+        let mut x_to_v = Vec::with_capacity(m_out);
+        let mut srow = vec![0.0; n];
+        let mut lrow = vec![0.0; n];
+        for r in 0..m_out {
+            let mapped = scaled_row(&problem.a, r, &mut srow)
+                .and_then(|pre| map_row(&l, &srow, pre, &mut lrow).map(|s| (pre, s)));
+            let Some((pre, RowScale { xnorm, norm_scaled })) = mapped else {
+                zero_rows.push(r);
+                zero_data.resize(zero_data.len() + n, 0.0);
+                let k = zero_scale.len();
+                zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
+                continue;
+            };
+            xdata.extend(srow.iter().map(|x| x / xnorm));
+            // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
+            x_to_v.push(xnorm / norm_scaled);
+            // 1 / ||row of C L^-T||, maps bounds and multipliers.
+            out_to_ldp[r] = ldp_to_out.len();
+            ldp_to_out.push(r);
+            inv_norm.push(pre / norm_scaled);
+            data.extend(lrow.iter().map(|x| x / norm_scaled));
+        }
+        let mt = ldp_to_out.len();
+        let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
+        let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
+        let zero_data =
+            RowMatrix::from_row_major(zero_rows.len(), n, zero_data).expect("sized above");
+        let mut map = LdpMap {
+            m_a,
+            has_bounds,
+            l,
+            reg,
+            mrows,
+            xrows,
+            x_to_v,
+            n_general: 0,
+            xlo: vec![0.0; mt],
+            xhi: vec![0.0; mt],
+            xhn: vec![0.0; mt],
+            xunit: vec![0.0; mt],
+            wide_cols: vec![false; n],
+            ldp_to_out,
+            out_to_ldp,
+            inv_norm,
+            zero_rows,
+            zero_data,
+            zero_scale,
+            factoring,
+            l_next: RowMatrix::zeros(n, n),
+            srow,
+            lrow,
+        };
+        map.refresh_row_data();
+        Ok(map)
+    }
+
+    /// Number of LDP rows.
+    pub(super) fn rows(&self) -> usize {
+        self.mrows.rows()
+    }
+
+    /// What follows from the LDP rows alone: where the bounds' rows start,
+    /// the x-space scales of `worst_row`, the wide columns.
+    fn refresh_row_data(&mut self) {
+        let m_a = self.m_a;
+        self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
+        for (i, &t) in self.x_to_v.iter().enumerate() {
+            self.xhn[i] = 1.0 / t;
+            self.xunit[i] = 1.0 / self.xinv(i);
+        }
+        self.wide_cols.iter_mut().for_each(|w| *w = false);
+        for i in 0..self.xrows.rows() {
+            let row = self.xrows.row(i);
+            let top = max_abs(row);
+            for (w, &a) in self.wide_cols.iter_mut().zip(row) {
+                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
+            }
+        }
+    }
+
+    /// Factor a new `H` (checked and symmetrised by the caller) into the
+    /// spare `L` and swap it in, no allocation; on an error the map is left
+    /// as it was. The rows are stale until [`LdpMap::remap_rows`].
+    pub(super) fn refactor(&mut self, h: &RowMatrix) -> Result<(), QpError> {
+        let reg = factor_hessian_into(h, &mut self.l_next, &mut self.factoring)?;
+        std::mem::swap(&mut self.l, &mut self.l_next);
+        self.reg = reg;
+        Ok(())
+    }
+
+    /// The LDP rows of the current `L` and of `a` (the QP's `A`), in place,
+    /// and what follows from them; false (part written) when a row would
+    /// enter or leave the LDP: then the map must be built anew.
+    pub(super) fn remap_rows(&mut self, a: &RowMatrix) -> bool {
+        let n = self.l.rows();
+        for r in 0..self.out_to_ldp.len() {
+            let mapped = scaled_row(a, r, &mut self.srow).and_then(|pre| {
+                map_row(&self.l, &self.srow, pre, &mut self.lrow).map(|s| (pre, s))
+            });
+            let i = self.out_to_ldp[r];
+            match (mapped, i == NONE) {
+                (None, true) => {}
+                (Some((pre, RowScale { xnorm, norm_scaled })), false) => {
+                    self.xrows
+                        .row_mut(i)
+                        .iter_mut()
+                        .zip(&self.srow)
+                        .for_each(|(o, x)| *o = x / xnorm);
+                    self.x_to_v[i] = xnorm / norm_scaled;
+                    self.inv_norm[i] = pre / norm_scaled;
+                    self.mrows
+                        .row_mut(i)
+                        .iter_mut()
+                        .zip(&self.lrow)
+                        .for_each(|(o, x)| *o = x / norm_scaled);
+                }
+                _ => return false,
+            }
+        }
+        for (k, &r) in self.zero_rows.iter().enumerate() {
+            self.zero_scale[k] = zero_row_into(a, r, &mut self.zero_data.row_mut(k)[..n]);
+        }
+        self.refresh_row_data();
+        true
+    }
+
+    /// The bounds `lb_out`, `ub_out` of the QP's rows (output numbering)
+    /// into the LDP's `lb`, `ub`, and into the x-space bounds of
+    /// `worst_row`.
+    pub(super) fn refresh_bounds(
+        &mut self,
+        lb_out: &[f64],
+        ub_out: &[f64],
+        lb: &mut [f64],
+        ub: &mut [f64],
+    ) {
+        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+            // A finite bound stays finite even if scaling would overflow.
+            lb[i] = self.ldp_bound(i, lb_out[r]);
+            ub[i] = self.ldp_bound(i, ub_out[r]);
+            self.xlo[i] = self.x_bound(i, lb_out[r]);
+            self.xhi[i] = self.x_bound(i, ub_out[r]);
+        }
+    }
+
+    /// A bound `b` of LDP row `i`'s output row, in the LDP's units.
+    pub(super) fn ldp_bound(&self, i: usize, b: f64) -> f64 {
+        scale_bound(b, self.inv_norm[i])
+    }
+
+    /// A bound `b` of LDP row `i`'s output row, for its x-space row
+    /// `xrows_i` (normalised in x-space).
+    pub(super) fn x_bound(&self, i: usize, b: f64) -> f64 {
+        scale_bound(b, self.xinv(i))
+    }
+
+    /// The factor from the units of LDP row `i`'s output row to those of
+    /// its x-space row: `inv_norm / x_to_v`.
+    fn xinv(&self, i: usize) -> f64 {
+        self.inv_norm[i] / self.x_to_v[i]
+    }
+
+    /// A multiplier of LDP row `i` in the QP's units (its output row).
+    pub(super) fn multiplier_out(&self, i: usize, lam: f64) -> f64 {
+        lam * self.inv_norm[i]
+    }
+
+    /// A multiplier of LDP row `i`'s output row, in the QP's units, back
+    /// in the LDP's.
+    pub(super) fn multiplier_ldp(&self, i: usize, lam: f64) -> f64 {
+        lam / self.inv_norm[i]
+    }
+
+    /// A weight `y` on LDP row `M_i` (the dual's ray weighs those) as the
+    /// weight on its x-space row `xrows_i`: `y M_i v = (y x_to_v) xrows_i x`.
+    pub(super) fn xrow_weight(&self, i: usize, y: f64) -> f64 {
+        y * self.x_to_v[i]
+    }
+
+    /// `v = L'x`.
+    pub(super) fn v_of_x(&self, x: &[f64], v: &mut [f64]) {
+        lt_times(&self.l, x, v);
+    }
+
+    /// `x = L^-T v`, in place.
+    pub(super) fn x_of_v(&self, v: &mut [f64]) {
+        back_subst_t(&self.l, v);
+    }
+
+    /// `p = L^-1 g`, in place (the LDP's linear term of a cost `g`).
+    pub(super) fn p_of_g(&self, g: &mut [f64]) {
+        forward_subst(&self.l, g);
+    }
+
+    /// The LDP row values `s = M v` for `v = L'x`, from `x` directly
+    /// (`O(n m)`): a bound's row reads its variable.
+    pub(super) fn s_of_x(&self, x: &[f64], s: &mut [f64]) {
+        for (i, s) in s.iter_mut().enumerate() {
+            *s = if i < self.n_general {
+                dot(self.xrows.row(i), x)
+            } else {
+                x[self.ldp_to_out[i] - self.m_a]
+            } * self.x_to_v[i];
+        }
+    }
+
+    /// LDP row `i`'s value `M_i v` for `v = L'x`, from `x` by its x-space
+    /// row (`O(n)`).
+    pub(super) fn row_s_of_x(&self, i: usize, x: &[f64]) -> f64 {
+        dot(self.xrows.row(i), x) * self.x_to_v[i]
+    }
+
+    /// The loop's point `v = theta v0 - (1 - theta) p + M' mu` (the
+    /// combination the primal loop carries, see
+    /// [`crate::active_set::PrimalCombination`]) into `v`.
+    pub(super) fn point(&self, theta: f64, v0: &[f64], p: &[f64], mu: &[f64], v: &mut [f64]) {
+        for i in 0..v.len() {
+            v[i] = theta * v0[i] - (1.0 - theta) * p[i];
+        }
+        add_rows_t(&self.mrows, mu, v);
+    }
+
+    /// Whether a row of `A` has a wide entry (see [`WIDE_ROW_RATIO`]) on a
+    /// variable with an infinite bound (`O(n)`: the entries are found at
+    /// setup, the bounds may have changed since).
+    pub(super) fn has_wide_entry(&self, lb_out: &[f64], ub_out: &[f64]) -> bool {
+        self.wide_cols.iter().enumerate().any(|(j, &w)| {
+            w && (!self.has_bounds
+                || !lb_out[self.m_a + j].is_finite()
+                || !ub_out[self.m_a + j].is_finite())
+        })
+    }
+
+    /// Zero rows of `A` whose bounds exclude 0 make the problem infeasible.
+    /// (Rows that are tiny but not zero, whose LDP row is not representable,
+    /// are left to the certificate: feasible only at a huge `x`, they end in
+    /// a numerical failure if the answer violates them.)
+    pub(super) fn zero_rows_infeasible(&self, lb_out: &[f64], ub_out: &[f64], tol: f64) -> bool {
+        self.zero_rows.iter().zip(&self.zero_scale).any(|(&r, &s)| {
+            s == 0.0
+                && (lb_out[r] > tol * (1.0 + lb_out[r].abs())
+                    || ub_out[r] < -tol * (1.0 + ub_out[r].abs()))
+        })
+    }
+
+    /// The most violated row at `x`, in x-space: `(output row, violation
+    /// relative to its scale, violation in the units of the row)`, the
+    /// relative one `0` when `x` is feasible. A row `a` with bound `b` is
+    /// violated by `viol` relative to `||a||_{H^-1} + |b| + sum_j |a_j x_j|`
+    /// (the rounding scale of `a x` and of the LDP row `L^-1 a`); NaN counts
+    /// as infinitely violated. `lb_out`, `ub_out` are the QP's bounds (the
+    /// zero rows' are read there). `O(n m)`, no allocation.
+    pub(super) fn worst_row(&self, x: &[f64], lb_out: &[f64], ub_out: &[f64]) -> (usize, f64, f64) {
+        self.worst_row_with(x, lb_out, ub_out, None)
+    }
+
+    /// [`LdpMap::worst_row`], also writing each LDP row's `M_i v` for
+    /// `v = L'x` into `s` (the start values: one pass over the rows serves
+    /// the start check and the start).
+    pub(super) fn worst_row_with(
+        &self,
+        x: &[f64],
+        lb_out: &[f64],
+        ub_out: &[f64],
+        mut s: Option<&mut [f64]>,
+    ) -> (usize, f64, f64) {
+        let mut worst = (NONE, 0.0f64, 0.0f64);
+        // Only a violation (or a NaN) can be the worst: the scale and the
+        // division are paid for those rows alone.
+        let mut judge = |r: usize, t: f64, sabs: f64, hn: f64, lo: f64, hi: f64, unit: f64| {
+            for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
+                if viol <= 0.0 || !b.is_finite() {
+                    continue;
+                }
+                let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
+                let rel = if viol.is_nan() || t.is_nan() {
+                    f64::INFINITY
+                } else {
+                    viol / scale
+                };
+                if rel > worst.1 {
+                    worst = (r, rel, viol * unit);
+                }
+            }
+        };
+        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+            // The row normalised in x-space, a / ||a||: its bounds are
+            // b / ||a|| and its H^-1 length is 1 / x_to_v. A bound's row is
+            // the unit row of its variable.
+            let (t, sabs) = if i < self.n_general {
+                dot_and_abs(self.xrows.row(i), x)
+            } else {
+                let xj = x[r - self.m_a];
+                (xj, xj.abs())
+            };
+            if let Some(s) = s.as_deref_mut() {
+                s[i] = t * self.x_to_v[i];
+            }
+            judge(
+                r,
+                t,
+                sabs,
+                self.xhn[i],
+                self.xlo[i],
+                self.xhi[i],
+                self.xunit[i],
+            );
+        }
+        for (k, &r) in self.zero_rows.iter().enumerate() {
+            let row = self.zero_data.row(k);
+            let rs = self.zero_scale[k];
+            // In units of the row scaled to largest entry 1.
+            // A row that is exactly zero compares 0 with its bounds: judged,
+            // like the loop's own start test, on the scale `1 + |b|` (a bound
+            // of -2.8e-17 is 0 within any tolerance).
+            let (lo, hi, unit, floor) = if rs > 0.0 {
+                (lb_out[r] / rs, ub_out[r] / rs, rs, 0.0)
+            } else {
+                (lb_out[r], ub_out[r], 1.0, 1.0)
+            };
+            let (t, sabs) = dot_and_abs(row, x);
+            judge(r, t, sabs, floor, lo, hi, unit);
+        }
+        worst
+    }
+}
+
+/// `out += m' w` over the rows of `m` with a nonzero weight (a zero weight
+/// adds nothing, not even the `0 * inf` of a huge row).
+pub(super) fn add_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
+    for (i, &w) in w.iter().enumerate() {
+        if w != 0.0 {
+            axpy(w, m.row(i), out);
+        }
+    }
+}
+
+/// Row `r` of `C = [A; I]` scaled by its largest entry into `out`, and
+/// that factor; `None` for a row of `A` that is zero (or subnormal).
+fn scaled_row(a: &RowMatrix, r: usize, out: &mut [f64]) -> Option<f64> {
+    let m_a = a.rows();
+    if r < m_a {
+        let row = a.row(r);
+        let top = max_abs(row);
+        if top < f64::MIN_POSITIVE {
+            return None;
+        }
+        let p = 1.0 / top;
+        out.iter_mut().zip(row).for_each(|(o, x)| *o = x * p);
+        Some(p)
+    } else {
+        out.iter_mut().for_each(|o| *o = 0.0);
+        out[r - m_a] = 1.0;
+        Some(1.0)
+    }
+}
+
+/// Norms of a row of `C` (scaled to largest entry 1) and of its LDP row.
+struct RowScale {
+    /// `||c||`.
+    xnorm: f64,
+    /// `||L^-1 c||`.
+    norm_scaled: f64,
+}
+
+/// The LDP row `L^-1 c` of a scaled row `c` (its scale `pre`) into `lrow`,
+/// with its norms; `None` when the scale factors between x-space, the LDP
+/// and the QP's units are not representable (a row of entries near
+/// `f64::MIN_POSITIVE`, say): such a row is left, like a zero row, to the
+/// start check and the certificate. `n^2 / 2` flops.
+fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> Option<RowScale> {
+    lrow.copy_from_slice(row);
+    forward_subst(l, lrow);
+    let xnorm = dot(row, row).sqrt();
+    let big = max_abs(lrow);
+    let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
+    let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
+    let fits = norm_scaled > 0.0
+        && norm_scaled.is_finite()
+        && representable(xnorm / norm_scaled)
+        && representable(pre / norm_scaled)
+        && representable(pre / xnorm);
+    fits.then_some(RowScale { xnorm, norm_scaled })
+}
+
+/// Row `r` of `C = [A; I]` kept out of the LDP, scaled to largest entry 1,
+/// into `out`; returns the scale (0 for a row that is exactly zero or not
+/// finite-scaled, whose entries are copied as they are).
+fn zero_row_into(a: &RowMatrix, r: usize, out: &mut [f64]) -> f64 {
+    let n = out.len();
+    if r >= a.rows() {
+        out[..n].iter_mut().for_each(|o| *o = 0.0);
+        out[r - a.rows()] = 1.0;
+        return 1.0;
+    }
+    let row = a.row(r);
+    let s = max_abs(row);
+    if s > 0.0 && s.is_finite() {
+        out[..n].iter_mut().zip(row).for_each(|(o, x)| *o = x / s);
+        s
+    } else {
+        out[..n].copy_from_slice(row);
+        0.0
+    }
+}
+
+/// A bound times a scale factor: an infinite bound stays as it is, a
+/// finite one stays finite even if the product would overflow.
+fn scale_bound(b: f64, inv: f64) -> f64 {
+    if b.is_infinite() {
+        b
+    } else {
+        (b * inv).clamp(-f64::MAX, f64::MAX)
+    }
+}
