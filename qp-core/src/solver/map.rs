@@ -27,7 +27,7 @@ pub(super) struct LdpMap {
     /// Whether the QP has simple bounds (rows `m_a..m_a + n` of `C`).
     has_bounds: bool,
     /// `L` of `H + reg I = L L'`, row-major lower triangle.
-    pub(super) l: RowMatrix,
+    l: RowMatrix,
     /// The proximal regularisation (0 for a well-conditioned positive
     /// definite `H`): see [`super::QpSolver`]'s section on semidefinite
     /// Hessians.
@@ -40,13 +40,13 @@ pub(super) struct LdpMap {
     pub(super) x_to_v: Vec<f64>,
     /// LDP rows `0..n_general` come from `A`; the rest are the variable
     /// bounds, unit rows of `x` (`ldp_to_out[i] - m_a` the variable).
-    pub(super) n_general: usize,
+    n_general: usize,
     /// Per LDP row, for the x-space checks (`worst_row`): the bounds of
     /// the normalised row `xrows_i x` (kept with the bounds), its `H^-1`
     /// length `1 / x_to_v`, and the factor back to the row's own units.
     xlo: Vec<f64>,
     xhi: Vec<f64>,
-    pub(super) xhn: Vec<f64>,
+    xhn: Vec<f64>,
     xunit: Vec<f64>,
     /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
     /// whether they are free depends on the current bounds.
@@ -254,6 +254,12 @@ impl LdpMap {
     /// its x-space row: `inv_norm / x_to_v`.
     fn xinv(&self, i: usize) -> f64 {
         self.inv_norm[i] / self.x_to_v[i]
+    }
+
+    /// The `H^-1` length `1 / x_to_v` of LDP row `i`'s x-space row (part
+    /// of the rounding scale of the x-space checks).
+    pub(super) fn xrow_hnorm(&self, i: usize) -> f64 {
+        self.xhn[i]
     }
 
     /// A multiplier of LDP row `i` in the QP's units (its output row).

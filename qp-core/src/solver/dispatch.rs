@@ -1,0 +1,118 @@
+//! The runtime choice of range-space backend ([`Backend`]) and the few
+//! working-set operations the front end calls on it between runs of the
+//! loop (the start polish, the refinement of an answer).
+
+use crate::active_set::{Ldp, Outcome, Settings, Side, StartError, Workspace};
+use crate::backend::{
+    DenseRows, GramCholesky, GramSchmidt, PrecomputedGram, RangeSpace, RowMatrix,
+};
+use crate::dual::{DualStatus, DualWorkspace};
+
+use super::BackendKind;
+
+/// The runtime choice of backend: an enum (not a trait object), so that the
+/// loop is monomorphised for each.
+#[derive(Debug, Clone)]
+pub(super) enum Backend {
+    Cholesky(GramCholesky<DenseRows>),
+    GramSchmidt(GramSchmidt),
+    Gram(GramCholesky<PrecomputedGram>),
+}
+
+impl Backend {
+    pub(super) fn new(kind: BackendKind, m: &RowMatrix) -> Self {
+        match kind {
+            BackendKind::Cholesky => {
+                Backend::Cholesky(GramCholesky::new(DenseRows::new(m.clone())))
+            }
+            BackendKind::GramSchmidt => Backend::GramSchmidt(GramSchmidt::new(m.clone())),
+            BackendKind::Gram => Backend::Gram(GramCholesky::new(PrecomputedGram::new(m))),
+        }
+    }
+
+    /// New rows `M` of the same shape (a same-shape update), working set
+    /// emptied; no allocation.
+    pub(super) fn reload(&mut self, m: &RowMatrix) {
+        match self {
+            Backend::Cholesky(b) => {
+                b.clear();
+                b.source_mut().matrix_mut().copy_from(m);
+            }
+            Backend::GramSchmidt(b) => {
+                b.clear();
+                b.matrix_mut().copy_from(m);
+            }
+            Backend::Gram(b) => {
+                b.clear();
+                b.source_mut().recompute(m);
+            }
+        }
+    }
+
+    /// The dual phase 1 on this backend.
+    pub(super) fn dual(
+        &mut self,
+        ws: &mut DualWorkspace,
+        ldp: &Ldp<'_>,
+        warm: &[(usize, Side)],
+        tol: f64,
+        max_iter: usize,
+    ) -> (DualStatus, usize) {
+        match self {
+            Backend::Cholesky(b) => ws.solve(b, ldp, warm, tol, max_iter),
+            Backend::GramSchmidt(b) => ws.solve(b, ldp, warm, tol, max_iter),
+            Backend::Gram(b) => ws.solve(b, ldp, warm, tol, max_iter),
+        }
+    }
+
+    /// Empty the working set (the start polish).
+    pub(super) fn clear(&mut self) {
+        match self {
+            Backend::Cholesky(b) => b.clear(),
+            Backend::GramSchmidt(b) => b.clear(),
+            Backend::Gram(b) => b.clear(),
+        }
+    }
+
+    /// Append `row` to the working set; false if it is dependent.
+    pub(super) fn add(&mut self, row: usize) -> bool {
+        match self {
+            Backend::Cholesky(b) => b.add(row).is_ok(),
+            Backend::GramSchmidt(b) => b.add(row).is_ok(),
+            Backend::Gram(b) => b.add(row).is_ok(),
+        }
+    }
+
+    /// The rows of the working set the factor holds.
+    pub(super) fn working_rows(&self) -> &[usize] {
+        match self {
+            Backend::Cholesky(b) => b.working_rows(),
+            Backend::GramSchmidt(b) => b.working_rows(),
+            Backend::Gram(b) => b.working_rows(),
+        }
+    }
+
+    /// Solve with the factor of the current working set.
+    pub(super) fn solve_working(&mut self, rhs: &[f64], out: &mut [f64]) {
+        match self {
+            Backend::Cholesky(b) => b.solve(rhs, out),
+            Backend::GramSchmidt(b) => b.solve(rhs, out),
+            Backend::Gram(b) => b.solve(rhs, out),
+        }
+    }
+
+    pub(super) fn run(
+        &mut self,
+        ws: &mut Workspace,
+        ldp: &Ldp<'_>,
+        s0: &[f64],
+        warm: &[(usize, Side)],
+        settings: &Settings,
+    ) -> Result<Outcome, StartError> {
+        match self {
+            Backend::Cholesky(b) => ws.solve(b, ldp, s0, warm, settings),
+            Backend::GramSchmidt(b) => ws.solve(b, ldp, s0, warm, settings),
+            Backend::Gram(b) => ws.solve(b, ldp, s0, warm, settings),
+        }
+    }
+}

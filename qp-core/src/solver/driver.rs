@@ -1,0 +1,272 @@
+//! The main-loop driver: one run of the primal loop
+//! ([`crate::active_set::Workspace::solve`]) from a prepared start, the
+//! answer formed from its point and mapped back to the QP (with one step of
+//! iterative refinement on the working set), restarts when an optimum
+//! fails the certificate on a row, the retry without the iteration limit
+//! from an uncertified start, and the Gram-Schmidt fallback of the
+//! Cholesky backends.
+
+use crate::active_set::{Ldp, Mode, Outcome, Side, StartError, Status};
+use crate::backend::{axpy, dot};
+use crate::problem::objective;
+
+use super::dispatch::Backend;
+use super::{ActiveConstraint, BackendKind, QpSolver, NONE};
+
+/// Restarts of the main loop when its optimum fails the certificate on a
+/// row (see `QpSolver::run_main_checked`).
+const MAX_RESTARTS: usize = 2;
+
+impl QpSolver {
+    /// The primal loop from the feasible point `x0` and the warm set in
+    /// `warm`: `v0 = L' x0`, `s0 = M v0` from `x0` directly (within the
+    /// tolerance of a bound: held at it). A numerical failure on a Cholesky
+    /// backend is tried once more on the Gram-Schmidt fallback, from the
+    /// same start (and the warm set of the last attempt). False when the
+    /// loop refused the start (nothing solved).
+    /// `measured`: `s0` already holds `M v0` (from the start check).
+    pub(super) fn run_from_point(&mut self, x0: &[f64], measured: bool) -> bool {
+        if measured {
+            self.start_from_measured(x0);
+        } else {
+            self.start_from_x(x0);
+        }
+        if self.run_main_checked().is_err() {
+            return false;
+        }
+        if self.sol.status == Status::NumericalFailure {
+            self.on_fallback(|s| s.run_main());
+        }
+        true
+    }
+
+    /// Run `f` with the Gram-Schmidt fallback as the backend, if the backend
+    /// is a Cholesky one (which factors the Gram matrix `M_W M_W'` and so
+    /// squares the conditioning of near-dependent working rows; QR of
+    /// `M_W'` does not). Built (allocating) the first time it is needed.
+    pub(super) fn on_fallback(&mut self, f: impl FnOnce(&mut Self)) {
+        if matches!(self.backend, Backend::GramSchmidt(_)) {
+            return;
+        }
+        let gs = match self.fallback.take() {
+            Some(b) => b,
+            None => Backend::new(BackendKind::GramSchmidt, &self.map.mrows),
+        };
+        let primary = std::mem::replace(&mut self.backend, gs);
+        f(self);
+        self.fallback = Some(std::mem::replace(&mut self.backend, primary));
+    }
+
+    /// The main loop from the start in `v0`, `s0` and `warm`.
+    ///
+    /// A start that phase 1 could not certify (rows independent only near
+    /// double precision: `polish_start` left it missing a row) is not
+    /// feasible, and neither are the loop's iterates until the rows it
+    /// misses join the working set: an iteration limit could then only end
+    /// in a numerical failure. So when such a start's limited run ends
+    /// without a certified answer, the loop runs once more from the same
+    /// start without the limit; the limited run's iterations count as
+    /// phase-1 iterations (spent finding a feasible point). A start that
+    /// phase 1 certified, the usual case, keeps the limit exactly.
+    pub(super) fn run_main(&mut self) {
+        let retry = self.start_uncertified && self.settings.max_iter.is_some();
+        if retry {
+            self.start_warm.clear();
+            self.start_warm.extend_from_slice(&self.warm);
+        }
+        self.run_main_once();
+        if retry && self.sol.status == Status::NumericalFailure {
+            let limited = self.settings.max_iter.take();
+            let spent = self.sol.iterations;
+            self.warm.clear();
+            self.warm.extend_from_slice(&self.start_warm);
+            self.run_main_once();
+            self.settings.max_iter = limited;
+            if self.sol.status == Status::NumericalFailure {
+                // No answer either way: the failure stands, its iterations
+                // those of the limited run, the retry's spent in phase 1.
+                self.sol.phase1_iterations += self.sol.iterations;
+                self.sol.iterations = spent;
+            } else {
+                self.sol.phase1_iterations += spent;
+            }
+        }
+    }
+
+    /// [`QpSolver::run_main_checked`], a refused start turned into a
+    /// numerical failure.
+    pub(super) fn run_main_once(&mut self) {
+        // The start came from v0 = -p or phase 1, clamped into the bounds:
+        // the loop refuses it only if it holds a NaN, which magnitudes beyond
+        // double precision produce.
+        if self.run_main_checked().is_err() {
+            self.sol.status = Status::NumericalFailure;
+            self.sol.x.clear();
+            self.sol.objective = f64::NAN;
+            self.sol.iterations = 0;
+            self.sol.active.clear();
+        }
+    }
+
+    /// The loop from `s0` and `warm`, restarted (at most `MAX_RESTARTS`
+    /// times, within the iteration limit) while an optimum fails the
+    /// certificate on a row; what still fails is a numerical failure. The
+    /// first run's refusal of the start is the error.
+    pub(super) fn run_main_checked(&mut self) -> Result<(), StartError> {
+        let mut settings = self.settings;
+        let mut used = 0usize;
+        for attempt in 0..=MAX_RESTARTS {
+            let ldp = Ldp {
+                c: &self.c,
+                lb: &self.lb,
+                ub: &self.ub,
+            };
+            let run = self
+                .backend
+                .run(&mut self.ws, &ldp, &self.s0, &self.warm, &settings);
+            // The first run's refusal is the caller's (a bad start or warm
+            // set); a restart's is ours, and ends in a numerical failure.
+            let mut out = match run {
+                Ok(out) => out,
+                Err(e) if attempt == 0 => return Err(e),
+                Err(_) => break,
+            };
+            used += out.iterations;
+            out.iterations = used;
+            if self.form_answer(out) {
+                return Ok(());
+            }
+            // An optimum that violates a row: near-dependent working rows
+            // (rank-deficient equalities, say) let the loop step along a
+            // row it had set aside as dependent. Restart from the same
+            // start with that row first in the warm set (the row it is
+            // nearly dependent on is then the one set aside), within what
+            // is left of the iteration limit.
+            if attempt == MAX_RESTARTS || out.status != Status::Optimal {
+                break;
+            }
+            let (row, rel, _) = self.worst_row(&self.sol.x);
+            let i = if row < self.m_out {
+                self.map.out_to_ldp[row]
+            } else {
+                NONE
+            };
+            if !(rel > self.cert_tol()) || i == NONE {
+                break;
+            }
+            settings.max_iter = match self.settings.max_iter {
+                Some(k) if k <= used => break,
+                Some(k) => Some(k - used),
+                None => None,
+            };
+            // The side it violates, in LDP units.
+            let t = self.map.row_s_of_x(i, &self.sol.x);
+            let side = if self.lb[i] == self.ub[i] {
+                Side::Equal
+            } else if t < self.lb[i] {
+                Side::Lower
+            } else if t > self.ub[i] {
+                Side::Upper
+            } else {
+                break;
+            };
+            self.warm.clear();
+            self.warm.push((i, side));
+            for a in self.ws.active() {
+                if a.row != i {
+                    self.warm.push((a.row, a.side));
+                }
+            }
+        }
+        self.sol.status = Status::NumericalFailure;
+        self.sol.x.clear();
+        self.sol.objective = f64::NAN;
+        self.sol.active.clear();
+        Ok(())
+    }
+
+    /// The answer from the loop's state: `v`, `x`, the solution, and its
+    /// certificate (an optimum that fails gets one more refinement step from
+    /// its own `x`). Whether it passed.
+    pub(super) fn form_answer(&mut self, out: Outcome) -> bool {
+        // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
+        let pt = self.ws.point();
+        self.map
+            .point(pt.theta0, &self.v0, &self.p, pt.mu, &mut self.v);
+        let k = self.ws.active().len();
+        let optimal = out.status == Status::Optimal;
+        self.refine_d[..k].iter_mut().for_each(|d| *d = 0.0);
+        if optimal && k > 0 {
+            self.refine(k);
+        }
+        self.finish(out);
+        // The certificate: the answer is checked in x-space, where the user
+        // reads it.
+        let kkt = optimal && self.settings.mode == Mode::Exact;
+        let mut ok = self.certify(kkt);
+        if !ok && optimal && k > 0 {
+            self.map.v_of_x(&self.sol.x, &mut self.v);
+            self.refine(k);
+            self.finish(out);
+            ok = self.certify(kkt);
+        }
+        ok
+    }
+
+    /// `x = L^-T v` and the solution from the loop's outcome (multipliers
+    /// corrected by the refinement when optimal). Overwrites `v` with `x`.
+    pub(super) fn finish(&mut self, out: Outcome) {
+        self.map.x_of_v(&mut self.v);
+        self.sol.x.clear();
+        self.sol.x.extend_from_slice(&self.v);
+        self.sol.status = out.status;
+        self.sol.iterations = out.iterations;
+        self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
+        self.sol.active.clear();
+        for (p, a) in self.ws.active().iter().enumerate() {
+            let lam = if out.status == Status::Optimal {
+                a.multiplier + self.refine_d[p]
+            } else {
+                a.multiplier
+            };
+            let row = self.map.ldp_to_out[a.row];
+            // Scaling can make distinct tiny bounds equal: report the side.
+            let side = match a.side {
+                Side::Equal if self.lb_out[row] != self.ub_out[row] => {
+                    if lam >= 0.0 {
+                        Side::Lower
+                    } else {
+                        Side::Upper
+                    }
+                }
+                side => side,
+            };
+            self.sol.active.push(ActiveConstraint {
+                row,
+                side,
+                multiplier: self.map.multiplier_out(a.row, lam),
+            });
+        }
+    }
+
+    /// One step of iterative refinement on the final working set: the point
+    /// `v = -p + M_W' lam` loses digits when `|p|` is much larger than `|v|`;
+    /// project it back onto the working rows, `v += M_W' d` with
+    /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`
+    /// (accumulated in `refine_d`).
+    pub(super) fn refine(&mut self, k: usize) {
+        for (p, a) in self.ws.active().iter().enumerate() {
+            let b = match a.side {
+                Side::Lower | Side::Equal => self.lb[a.row],
+                Side::Upper => self.ub[a.row],
+            };
+            self.refine_r[p] = b - dot(self.map.mrows.row(a.row), &self.v);
+        }
+        self.backend
+            .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
+        for (p, a) in self.ws.active().iter().enumerate() {
+            axpy(self.refine_t[p], self.map.mrows.row(a.row), &mut self.v);
+            self.refine_d[p] += self.refine_t[p];
+        }
+    }
+}
