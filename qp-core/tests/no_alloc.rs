@@ -191,8 +191,13 @@ fn no_alloc_gram_add_only() {
 /// the first update on, for every backend.
 #[test]
 fn no_alloc_same_shape_update() {
-    let n = 14;
-    for kind in BACKENDS {
+    // n = 14: the row-by-row substitution and the Gram matrix by dots;
+    // n = 70: faer's blocked substitution and product (their scratch is
+    // set up by the first setup on the thread).
+    for (n, kind) in [14, 70]
+        .into_iter()
+        .flat_map(|n| BACKENDS.into_iter().map(move |k| (n, k)))
+    {
         let qp = hard_qp(7, n, 2 * n);
         let mut solver = QpSolver::new(&qp, kind).unwrap();
         let first = solver.solve().clone();

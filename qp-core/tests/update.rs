@@ -274,3 +274,45 @@ fn semidefinite_update_goes_the_proximal_way() {
         );
     }
 }
+
+/// From 64 variables on the change of variable substitutes all rows at
+/// once (faer's blocked triangular solve), in `new` and in the update: the
+/// updated solver still answers as a fresh one, and a row that becomes zero
+/// still rebuilds.
+#[test]
+fn blocked_change_of_variable_updates_as_a_fresh_one() {
+    let (n, m) = (70, 90);
+    let mut r = rng(41);
+    let g: Vec<f64> = (0..n).map(|_| r.gen_range(-3.0..3.0)).collect();
+    let base = problem(42, n, m, &g);
+    let next = problem(43, n, m, &g);
+    let mut zeroed = next.a().as_slice().to_vec();
+    zeroed[5 * n..6 * n].iter_mut().for_each(|x| *x = 0.0);
+    let zeroed = RowMatrix::from_row_major(m, n, zeroed).unwrap();
+    for kind in BACKENDS {
+        let mut solver = QpSolver::new(&base, kind).unwrap();
+        assert_eq!(solver.solve().status, Status::Optimal);
+        solver
+            .update_matrices(Some(next.h()), Some(next.a()))
+            .unwrap();
+        let updated = with_matrices(&base, next.h(), next.a());
+        let want = QpSolver::new(&updated, kind).unwrap().solve().clone();
+        assert_eq!(want.status, Status::Optimal);
+        assert_same(
+            solver.solve(),
+            &want,
+            &format!("{} blocked update", kind.name()),
+        );
+        // Row 5 of A zero: its bounds (around 0) still hold at 0.
+        solver.update_matrices(None, Some(&zeroed)).unwrap();
+        let want = QpSolver::new(&with_matrices(&base, next.h(), &zeroed), kind)
+            .unwrap()
+            .solve()
+            .clone();
+        assert_same(
+            solver.solve(),
+            &want,
+            &format!("{} blocked rebuild", kind.name()),
+        );
+    }
+}

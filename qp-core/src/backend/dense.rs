@@ -67,6 +67,11 @@ impl RowMatrix {
         &self.data
     }
 
+    /// All entries, row-major, mutable.
+    pub(crate) fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
+
     /// Overwrite with `other`, of the same dimensions (no allocation).
     pub(crate) fn copy_from(&mut self, other: &RowMatrix) {
         debug_assert!(self.rows == other.rows && self.cols == other.cols);
@@ -181,6 +186,35 @@ pub(crate) fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
         let s = dot(&li[..i], &x[..i]);
         x[i] = (x[i] - s) / li[i];
     }
+}
+
+/// From this many variables on, [`forward_subst_rows`] uses faer's blocked
+/// triangular solve; below, the row-by-row substitution.
+pub(crate) const BLOCK_SUBST_N: usize = 64;
+
+/// `x <- L^-1 x` for each of the rows of `x` (row-major, a multiple of
+/// `n` long): the rows of `C L^-T` from those of `C`. Below
+/// [`BLOCK_SUBST_N`] variables row by row ([`forward_subst`]); from it on
+/// by faer's blocked triangular solve on all rows at once (the rows of `C`
+/// are the columns of `C'`), the same backward-stable substitution
+/// reordered into matrix products: row by row it is latency-bound, about
+/// 1 Gflop/s, ten times slower at n = 384. faer allocates its scratch once
+/// per thread, on first use.
+pub(crate) fn forward_subst_rows(l: &RowMatrix, x: &mut [f64]) {
+    let n = l.rows();
+    if n == 0 || x.is_empty() {
+        return;
+    }
+    if n < BLOCK_SUBST_N {
+        for row in x.chunks_exact_mut(n) {
+            forward_subst(l, row);
+        }
+        return;
+    }
+    let k = x.len() / n;
+    let lm = faer::MatRef::from_row_major_slice(l.as_slice(), n, n);
+    let rhs = faer::MatMut::from_column_major_slice_mut(&mut x[..k * n], n, k);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(lm, rhs, faer::Par::Seq);
 }
 
 /// `x <- L^-T x`.

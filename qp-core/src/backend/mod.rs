@@ -67,7 +67,8 @@ pub mod kernels;
 
 pub use cholesky::GramCholesky;
 pub(crate) use dense::{
-    axpy, back_subst_t, dot, dot_and_abs, forward_subst, lt_times, max_abs, norm2,
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
+    norm2, BLOCK_SUBST_N,
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;

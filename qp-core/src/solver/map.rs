@@ -12,7 +12,8 @@
 use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
-    axpy, back_subst_t, dot, dot_and_abs, forward_subst, lt_times, max_abs, RowMatrix,
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
+    RowMatrix, BLOCK_SUBST_N,
 };
 use crate::problem::{QpError, QpProblem};
 
@@ -68,6 +69,8 @@ pub(super) struct LdpMap {
     l_next: RowMatrix,
     srow: Vec<f64>,
     lrow: Vec<f64>,
+    /// The scale of each LDP row's row of `C` (the blocked rebuild).
+    pre: Vec<f64>,
 }
 
 impl LdpMap {
@@ -83,39 +86,65 @@ impl LdpMap {
         let mut factoring = Factoring::new(n);
         let (l, reg) = factor_hessian(&problem.h, &mut factoring)?;
 
-        // Rows of C = [A; I] (see `scaled_row` and `map_row`): zero rows,
+        // Rows of C = [A; I] (see `scaled_row` and `row_scale`): zero rows,
         // and rows whose scale factors are not representable, never enter
-        // the LDP: their bounds are checked directly.
+        // the LDP: their bounds are checked directly. The nonzero rows,
+        // scaled, go through one substitution `C L^-T` together.
         let mut zero_rows = Vec::new();
         let mut zero_data = Vec::new();
         let mut zero_scale = Vec::new();
-        let mut ldp_to_out = Vec::with_capacity(m_out);
-        let mut out_to_ldp = vec![NONE; m_out];
-        let mut inv_norm = Vec::with_capacity(m_out);
-        let mut data = Vec::with_capacity(m_out * n);
+        let mut push_zero = |r: usize, zero_rows: &mut Vec<usize>| {
+            zero_rows.push(r);
+            zero_data.resize(zero_data.len() + n, 0.0);
+            let k = zero_scale.len();
+            zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
+        };
         let mut xdata = Vec::with_capacity(m_out * n);
-        let mut x_to_v = Vec::with_capacity(m_out);
+        let mut pre = Vec::with_capacity(m_out);
         let mut srow = vec![0.0; n];
-        let mut lrow = vec![0.0; n];
         for r in 0..m_out {
-            let mapped = scaled_row(&problem.a, r, &mut srow)
-                .and_then(|pre| map_row(&l, &srow, pre, &mut lrow).map(|s| (pre, s)));
-            let Some((pre, RowScale { xnorm, norm_scaled })) = mapped else {
-                zero_rows.push(r);
-                zero_data.resize(zero_data.len() + n, 0.0);
-                let k = zero_scale.len();
-                zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
+            match scaled_row(&problem.a, r, &mut srow) {
+                Some(p) => {
+                    xdata.extend_from_slice(&srow);
+                    pre.push((r, p));
+                }
+                None => push_zero(r, &mut zero_rows),
+            }
+        }
+        let mut data = xdata.clone();
+        forward_subst_rows(&l, &mut data);
+        let mut ldp_to_out = Vec::with_capacity(pre.len());
+        let mut out_to_ldp = vec![NONE; m_out];
+        let mut inv_norm = Vec::with_capacity(pre.len());
+        let mut x_to_v = Vec::with_capacity(pre.len());
+        // Kept rows are moved up in place over the ones left out.
+        let mut w = 0;
+        for (q, &(r, p)) in pre.iter().enumerate() {
+            let (row, lrow) = (&xdata[q * n..(q + 1) * n], &data[q * n..(q + 1) * n]);
+            let Some(RowScale { xnorm, norm_scaled }) = row_scale(row, lrow, p) else {
+                push_zero(r, &mut zero_rows);
                 continue;
             };
-            xdata.extend(srow.iter().map(|x| x / xnorm));
+            xdata.copy_within(q * n..(q + 1) * n, w * n);
+            xdata[w * n..(w + 1) * n]
+                .iter_mut()
+                .for_each(|x| *x /= xnorm);
+            data.copy_within(q * n..(q + 1) * n, w * n);
+            data[w * n..(w + 1) * n]
+                .iter_mut()
+                .for_each(|x| *x /= norm_scaled);
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
             x_to_v.push(xnorm / norm_scaled);
             // 1 / ||row of C L^-T||, maps bounds and multipliers.
             out_to_ldp[r] = ldp_to_out.len();
             ldp_to_out.push(r);
-            inv_norm.push(pre / norm_scaled);
-            data.extend(lrow.iter().map(|x| x / norm_scaled));
+            inv_norm.push(p / norm_scaled);
+            w += 1;
         }
+        xdata.truncate(w * n);
+        data.truncate(w * n);
+        let lrow = vec![0.0; n];
+        let pre = vec![0.0; w];
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
         let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
@@ -145,6 +174,7 @@ impl LdpMap {
             l_next: RowMatrix::zeros(n, n),
             srow,
             lrow,
+            pre,
         };
         map.refresh_row_data();
         Ok(map)
@@ -189,6 +219,9 @@ impl LdpMap {
     /// enter or leave the LDP: then the map must be built anew.
     pub(super) fn remap_rows(&mut self, a: &RowMatrix) -> bool {
         let n = self.l.rows();
+        if n >= BLOCK_SUBST_N {
+            return self.remap_rows_blocked(a);
+        }
         for r in 0..self.out_to_ldp.len() {
             let mapped = scaled_row(a, r, &mut self.srow).and_then(|pre| {
                 map_row(&self.l, &self.srow, pre, &mut self.lrow).map(|s| (pre, s))
@@ -213,11 +246,55 @@ impl LdpMap {
                 _ => return false,
             }
         }
+        self.remap_zero_rows(a);
+        true
+    }
+
+    /// [`LdpMap::remap_rows`] from [`BLOCK_SUBST_N`] variables on: the LDP
+    /// rows substituted together (`forward_subst_rows`) in place of `mrows`,
+    /// a row kept out of the LDP checked on its own.
+    fn remap_rows_blocked(&mut self, a: &RowMatrix) -> bool {
+        for r in 0..self.out_to_ldp.len() {
+            let i = self.out_to_ldp[r];
+            if i != NONE {
+                match scaled_row(a, r, self.xrows.row_mut(i)) {
+                    Some(p) => self.pre[i] = p,
+                    None => return false,
+                }
+            } else if let Some(p) = scaled_row(a, r, &mut self.srow) {
+                if map_row(&self.l, &self.srow, p, &mut self.lrow).is_some() {
+                    return false;
+                }
+            }
+        }
+        self.mrows.copy_from(&self.xrows);
+        forward_subst_rows(&self.l, self.mrows.as_mut_slice());
+        for i in 0..self.mrows.rows() {
+            let Some(RowScale { xnorm, norm_scaled }) =
+                row_scale(self.xrows.row(i), self.mrows.row(i), self.pre[i])
+            else {
+                return false;
+            };
+            self.xrows.row_mut(i).iter_mut().for_each(|x| *x /= xnorm);
+            self.mrows
+                .row_mut(i)
+                .iter_mut()
+                .for_each(|x| *x /= norm_scaled);
+            self.x_to_v[i] = xnorm / norm_scaled;
+            self.inv_norm[i] = self.pre[i] / norm_scaled;
+        }
+        self.remap_zero_rows(a);
+        true
+    }
+
+    /// The rows kept out of the LDP from `a`, and what follows from the
+    /// rows.
+    fn remap_zero_rows(&mut self, a: &RowMatrix) {
+        let n = self.l.rows();
         for (k, &r) in self.zero_rows.iter().enumerate() {
             self.zero_scale[k] = zero_row_into(a, r, &mut self.zero_data.row_mut(k)[..n]);
         }
         self.refresh_row_data();
-        true
     }
 
     /// The bounds `lb_out`, `ub_out` of the QP's rows (output numbering)
@@ -473,6 +550,12 @@ struct RowScale {
 fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> Option<RowScale> {
     lrow.copy_from_slice(row);
     forward_subst(l, lrow);
+    row_scale(row, lrow, pre)
+}
+
+/// The norms of a scaled row `row` of `C` (scale `pre`) and of its LDP row
+/// `lrow = L^-1 row`, as [`map_row`] judges them.
+fn row_scale(row: &[f64], lrow: &[f64], pre: f64) -> Option<RowScale> {
     let xnorm = dot(row, row).sqrt();
     let big = max_abs(lrow);
     let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();

@@ -412,8 +412,11 @@ impl QpSolver {
     /// allocated as long as the same rows of `A` stay zero (rows of entries
     /// near the limits of double precision are left out of the LDP like
     /// zero ones; a new `A` that changes which rows those are rebuilds the
-    /// solver, which allocates). The elastic phase 1, if a solve had built
-    /// it, is dropped and rebuilt by the next solve that needs it.
+    /// solver, which allocates). From 64 variables on, the substitution and
+    /// the Gram product are faer's blocked kernels, whose scratch faer sets
+    /// up once per thread (the solver's setup did, on its thread). The
+    /// elastic phase 1, if a solve had built it, is dropped and rebuilt by
+    /// the next solve that needs it.
     ///
     /// `H` is checked as [`QpProblem::new`] checks it (finite, symmetric,
     /// then symmetrised; semidefinite goes the proximal way, indefinite is
