@@ -104,6 +104,20 @@ impl WalkingGram {
         std::mem::swap(&mut self.dy, dy);
     }
 
+    /// Replace `Gamma` by another matrix of the same size, in O(1): the
+    /// footstep solver's Gram structure changes with the phase of the step
+    /// cycle ([`crate::footsteps::phase`]), each phase's `Gamma` computed
+    /// offline.
+    ///
+    /// # Panics
+    ///
+    /// If `gamma` does not have `N * N` entries.
+    #[inline]
+    pub fn set_gamma(&mut self, gamma: Arc<[f64]>) {
+        assert_eq!(gamma.len(), self.n * self.n, "Gamma must be N x N");
+        self.gamma = gamma;
+    }
+
     /// Row coefficients `(dx, dy)`, `2N` each.
     #[inline]
     pub fn coefficients(&self) -> (&[f64], &[f64]) {
