@@ -79,6 +79,7 @@ pub mod cache;
 pub mod clarabel_mpc;
 pub mod closed_loop;
 pub mod dense_mpc;
+pub mod footsteps;
 pub mod gram;
 pub mod horizon;
 pub mod jerk_qp;

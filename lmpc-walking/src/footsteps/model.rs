@@ -1,0 +1,492 @@
+//! The QP of one tick with the footstep positions as variables, in the
+//! form both the dense reference and the structured solver read.
+//!
+//! # Variables and the selection of feet
+//!
+//! At tick `k` (state `x_hat`) the horizon holds samples `k + 1 ..= k + N`
+//! (0-based `i = 0..N` in the horizon). The feet that start inside it and
+//! have not landed are the variables `F_0 .. F_{K-1}` ([`super::schedule`]);
+//! per axis the decision vector is
+//!
+//! ```text
+//! x_ax = [U_ax (N jerks); F_ax (K_max foot coordinates)],   nb = N + K_max
+//! ```
+//!
+//! padded to the largest count `K_max` of the cycle so that every tick has
+//! the same size; a padding foot has cost `1/2 F^2`, no linear term and rows
+//! without bounds, so it stays 0 and never meets a constraint.
+//!
+//! Sample `i` stands on foot `j(i)` (a variable) or on a fixed support with
+//! centre `C_i`. With the selection matrix `U_f` (`N x K_max`, `U_f[i, j] =
+//! 1` when sample `i` stands on variable foot `j`) and `C` (the fixed
+//! centres, 0 on variable samples), the ZMP minus the centre of its support
+//! is
+//!
+//! ```text
+//! Z - Z_c = P_zs x_hat + P_zu U - C - U_f F = S x + f_S,   S = [P_zu, -U_f],   f_S = P_zs x_hat - C
+//! ```
+//!
+//! # Bases and rows
+//!
+//! Every constraint reads one of `nb` *bases* per axis, affine in `x`:
+//! `q_b = B_b x + f_b`,
+//!
+//! * `b = i < N`: `q_i = z_i - c_{j(i)}`, the ZMP in its support's frame
+//!   origin (`B_i` = row `i` of `S`);
+//! * `b = N + j`, `j < K`: `q = F_j - F_{j-1}` (`F_{-1}` the fixed foot
+//!   before the first variable one, moved into `f`);
+//! * `b = N + j`, `j >= K`: padding, `q = F_j`.
+//!
+//! and two rows per base, `r = 2 b + a`, coefficients `(dx_r, dy_r)` on
+//! `(q_x, q_y)`: the rotation rows of the support's yaw (ZMP: bounds `+-`
+//! the half sizes; the rectangle of a variable foot is linear in the jerks
+//! and in that foot's position) or of the previous foot's yaw (reachable
+//! region: forward and lateral ranges, [`super::schedule::Schedule::reach`]).
+//! Both axes read the same `B`, so every Gram entry of the LDP is `(dx_r
+//! dx_s + dy_r dy_s) Gamma[b_r, b_s]` with `Gamma = B H'^-1 B'` (see
+//! [`super::phase`]).
+//!
+//! # Cost (Herdt et al. 2010)
+//!
+//! ```text
+//! J = sum_ax alpha/2 |P_vs x_hat + P_vu U - V_ref|^2 + beta/2 |Z - Z_c|^2 + gamma/2 |U|^2
+//!   = sum_ax 1/2 x' H' x + g' x + const
+//! H' = gamma I_U + alpha [P_vu 0]'[P_vu 0] + beta S'S  (+ I on padding feet)
+//! g  = alpha [P_vu' (P_vs x_hat - V_ref); 0] + beta S' f_S
+//! ```
+//!
+//! `H'` is positive definite: `gamma > 0` on the jerks, and every variable
+//! foot holds at least one sample.
+
+use crate::cache::State;
+use crate::model::Prediction;
+
+use super::schedule::Schedule;
+use super::FootstepError;
+
+/// Marks a sample on a fixed support in [`TickLayout::foot_of_sample`].
+pub const FIXED: usize = usize::MAX;
+
+/// Weights of the cost of Herdt et al. 2010.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootWeights {
+    /// `alpha`: CoM velocity to the reference.
+    pub velocity: f64,
+    /// `beta`: ZMP to the centre of its support.
+    pub zmp: f64,
+    /// `gamma`: jerk.
+    pub jerk: f64,
+}
+
+impl Default for FootWeights {
+    /// `alpha = 1`, `beta = 3`, `gamma = 1e-5`. Velocity errors of
+    /// centimetres per second, ZMP offsets of centimetres and jerks of a few
+    /// m/s^3 then weigh about alike. A ZMP weight well above the velocity
+    /// weight (10 and more) keeps the ZMP centred but lets the plan trade
+    /// tracking for centring so much that the lateral push of 0.25 m/s at
+    /// 3 s is no longer caught; well below (1) the ZMP rides the edges
+    /// (some 40 active rows per QP instead of about 5). With these weights
+    /// the default walk tracks 0.25 m/s to about 2 % after the first step.
+    fn default() -> Self {
+        FootWeights {
+            velocity: 1.0,
+            zmp: 3.0,
+            jerk: 1e-5,
+        }
+    }
+}
+
+impl FootWeights {
+    /// Check the weights: finite, `alpha, beta >= 0`, `gamma > 0`.
+    pub fn check(&self) -> Result<(), FootstepError> {
+        for (field, value, min) in [
+            ("velocity weight", self.velocity, 0.0),
+            ("zmp weight", self.zmp, 0.0),
+            ("jerk weight", self.jerk, f64::MIN_POSITIVE),
+        ] {
+            if !(value >= min && value <= 1e9) {
+                return Err(FootstepError::BadParameter { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Which samples stand on which variable foot, for a phase of the cycle:
+/// the horizon sample where the first variable foot starts (`key < N`; `N`
+/// when no foot starts inside the horizon). Fills `foot_of_sample` (`N`)
+/// and `var_start` (`K_max`, unused entries `N`), returns `K`.
+pub fn pattern(
+    n: usize,
+    step: usize,
+    key: usize,
+    foot_of_sample: &mut [usize],
+    var_start: &mut [usize],
+) -> usize {
+    var_start.iter_mut().for_each(|v| *v = n);
+    let mut k_var = 0;
+    let mut start = key;
+    while start < n && k_var < var_start.len() {
+        var_start[k_var] = start;
+        k_var += 1;
+        start += step;
+    }
+    for (i, f) in foot_of_sample.iter_mut().enumerate() {
+        *f = FIXED;
+        for j in 0..k_var {
+            if var_start[j] <= i {
+                *f = j;
+            }
+        }
+    }
+    k_var
+}
+
+/// The layout of one tick's QP: the phase, the rows, the bounds, the
+/// references and (per state) the free offsets of the bases.
+#[derive(Debug, Clone)]
+pub struct TickLayout {
+    /// Horizon `N`.
+    pub n: usize,
+    /// Largest number of variable feet, `K_max`.
+    pub kmax: usize,
+    /// The tick filled.
+    pub tick: usize,
+    /// Variable feet at this tick, `K`.
+    pub k_var: usize,
+    /// Support index of variable foot 0.
+    pub first_var: usize,
+    /// The phase: horizon sample of variable foot 0's start (`N` if none).
+    pub key: usize,
+    /// Horizon sample where each variable foot starts (`K_max`; `N` unused).
+    pub var_start: Vec<usize>,
+    /// Variable foot of each sample, or [`FIXED`] (`N`).
+    pub foot_of_sample: Vec<usize>,
+    /// Support index of each sample (`N`).
+    pub support: Vec<usize>,
+    /// Centre of each sample's fixed support, 0 on variable samples, per axis (`N`).
+    pub fixed_center: [Vec<f64>; 2],
+    /// Centre of the fixed foot before variable foot 0.
+    pub prev_center: [f64; 2],
+    /// Row coefficients on `q_x` (`2 nb`).
+    pub dx: Vec<f64>,
+    /// Row coefficients on `q_y` (`2 nb`).
+    pub dy: Vec<f64>,
+    /// Lower bounds of the rows (`2 nb`; `-inf` on padding).
+    pub lo: Vec<f64>,
+    /// Upper bounds of the rows (`2 nb`; `+inf` on padding).
+    pub hi: Vec<f64>,
+    /// Per base `[i00, i01, i10, i11]`: `[q_x; q_y] = I [s_2b; s_2b+1]`.
+    pub inv: Vec<[f64; 4]>,
+    /// Reference velocity per sample, per axis (`N`).
+    pub vref: [Vec<f64>; 2],
+    /// Free offsets `f` of the bases per axis (`nb`), from [`TickLayout::fill_free`].
+    pub free: [Vec<f64>; 2],
+}
+
+impl TickLayout {
+    /// Buffers for `schedule`.
+    pub fn new(schedule: &Schedule) -> Self {
+        let n = schedule.horizon;
+        let kmax = schedule.max_variable_feet();
+        let nb = n + kmax;
+        TickLayout {
+            n,
+            kmax,
+            tick: 0,
+            k_var: 0,
+            first_var: 2,
+            key: n,
+            var_start: vec![n; kmax],
+            foot_of_sample: vec![FIXED; n],
+            support: vec![0; n],
+            fixed_center: [vec![0.0; n], vec![0.0; n]],
+            prev_center: [0.0; 2],
+            dx: vec![0.0; 2 * nb],
+            dy: vec![0.0; 2 * nb],
+            lo: vec![0.0; 2 * nb],
+            hi: vec![0.0; 2 * nb],
+            inv: vec![[1.0, 0.0, 0.0, 1.0]; nb],
+            vref: [vec![0.0; n], vec![0.0; n]],
+            free: [vec![0.0; nb], vec![0.0; nb]],
+        }
+    }
+
+    /// Bases per axis, `nb = N + K_max`.
+    #[inline]
+    pub fn nb(&self) -> usize {
+        self.n + self.kmax
+    }
+
+    /// Rows, `m = 2 nb` (padding included).
+    #[inline]
+    pub fn m(&self) -> usize {
+        2 * self.nb()
+    }
+
+    /// Fill the layout of tick `tick`; `centers[i]` is the centre of every
+    /// support `i` that has landed (at least up to the one before the first
+    /// variable foot). `O(N)`, no allocation.
+    ///
+    /// # Errors
+    ///
+    /// [`FootstepError::MissingFoot`] if `centers` is too short.
+    pub fn fill(
+        &mut self,
+        schedule: &Schedule,
+        centers: &[[f64; 2]],
+        tick: usize,
+    ) -> Result<(), FootstepError> {
+        let n = self.n;
+        let first_var = schedule.first_variable(tick);
+        if centers.len() < first_var {
+            return Err(FootstepError::MissingFoot {
+                support: centers.len(),
+            });
+        }
+        self.tick = tick;
+        self.first_var = first_var;
+        let start = schedule.start_sample(first_var);
+        self.key = (start - (tick + 1)).min(n);
+        self.k_var = pattern(
+            n,
+            schedule.step_samples,
+            self.key,
+            &mut self.foot_of_sample,
+            &mut self.var_start,
+        );
+        self.prev_center = centers[first_var - 1];
+        for i in 0..n {
+            let j = tick + 1 + i;
+            let sup = schedule.support_of_sample(j);
+            self.support[i] = sup;
+            let fixed = self.foot_of_sample[i] == FIXED;
+            for ax in 0..2 {
+                self.fixed_center[ax][i] = if fixed { centers[sup][ax] } else { 0.0 };
+            }
+            let v = schedule.velocity_ref(j);
+            self.vref[0][i] = v[0];
+            self.vref[1][i] = v[1];
+            let (s, c) = schedule.yaw(sup).sin_cos();
+            let h = schedule.half_size(sup);
+            self.set_base(i, s, c, [-h[0], -h[1]], h);
+        }
+        for j in 0..self.kmax {
+            let b = n + j;
+            if j < self.k_var {
+                let foot = first_var + j;
+                let (s, c) = schedule.yaw(foot - 1).sin_cos();
+                let (lo, hi) = schedule.reach(foot);
+                self.set_base(b, s, c, lo, hi);
+            } else {
+                self.set_base(b, 0.0, 1.0, [f64::NEG_INFINITY; 2], [f64::INFINITY; 2]);
+            }
+        }
+        Ok(())
+    }
+
+    /// Base `b`'s two rows: the rotation by `(sin, cos)`, bounds `lo, hi`.
+    fn set_base(&mut self, b: usize, s: f64, c: f64, lo: [f64; 2], hi: [f64; 2]) {
+        let d = [[c, s], [-s, c]];
+        for a in 0..2 {
+            let r = 2 * b + a;
+            self.dx[r] = d[a][0];
+            self.dy[r] = d[a][1];
+            self.lo[r] = lo[a];
+            self.hi[r] = hi[a];
+        }
+        // A rotation: its inverse is its transpose.
+        self.inv[b] = [c, -s, s, c];
+    }
+
+    /// The free offsets `f` of the bases at `state`: `P_zs x_hat - C` on the
+    /// samples, `-F_{-1}` on foot 0's reach base, 0 elsewhere. `O(N)`.
+    pub fn fill_free(&mut self, pred: &Prediction, state: &State) {
+        let n = self.n;
+        for ax in 0..2 {
+            let x = &state[ax];
+            let f = &mut self.free[ax];
+            for i in 0..n {
+                let zs = pred.zs.row(i);
+                f[i] = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2] - self.fixed_center[ax][i];
+            }
+            f[n..].iter_mut().for_each(|v| *v = 0.0);
+            if self.k_var > 0 {
+                f[n] = -self.prev_center[ax];
+            }
+        }
+    }
+
+    /// The bases from the row values `s` (`2 nb`): `q[ax][b]`.
+    pub fn bases_from_rows(&self, s: &[f64], q: [&mut [f64]; 2]) {
+        let [qx, qy] = q;
+        for (b, i) in self.inv.iter().enumerate() {
+            let (s0, s1) = (s[2 * b], s[2 * b + 1]);
+            qx[b] = i[0] * s0 + i[1] * s1;
+            qy[b] = i[2] * s0 + i[3] * s1;
+        }
+    }
+
+    /// The variable feet from the bases: `F_j = F_{j-1} + q_{N+j}`, into
+    /// `feet` (`K` entries written).
+    pub fn feet_from_bases(&self, q: [&[f64]; 2], feet: &mut [[f64; 2]]) {
+        let mut prev = self.prev_center;
+        for j in 0..self.k_var {
+            for ax in 0..2 {
+                prev[ax] += q[ax][self.n + j];
+            }
+            feet[j] = prev;
+        }
+    }
+
+    /// The centre of sample `i`'s support, given the variable feet.
+    #[inline]
+    pub fn center_of_sample(&self, i: usize, feet: &[[f64; 2]]) -> [f64; 2] {
+        match self.foot_of_sample[i] {
+            FIXED => [self.fixed_center[0][i], self.fixed_center[1][i]],
+            j => feet[j],
+        }
+    }
+
+    /// The row values of the cold start: every ZMP at its support's centre
+    /// and every new foot at the centre of its reachable region (eq. 15 with
+    /// feet): the midpoint of every bounded row, 0 on padding.
+    pub fn cold_rows(&self, s0: &mut [f64]) {
+        for r in 0..self.m() {
+            let (lo, hi) = (self.lo[r], self.hi[r]);
+            s0[r] = if lo.is_finite() && hi.is_finite() {
+                0.5 * (lo + hi)
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// Largest violation of the rows by the row values `s` (padding skipped).
+    pub fn violation(&self, s: &[f64]) -> f64 {
+        let mut v = 0.0f64;
+        for r in 0..self.m() {
+            v = v.max(self.lo[r] - s[r]).max(s[r] - self.hi[r]);
+        }
+        v
+    }
+}
+
+/// The cost's matrices for one axis and one phase, dense (offline and for
+/// the reference solvers).
+pub mod dense {
+    use super::*;
+    use qp_core::RowMatrix;
+
+    /// `H'` of the phase (`nb x nb`), padding feet with unit cost.
+    pub fn hessian(
+        pred: &Prediction,
+        w: &super::FootWeights,
+        foot_of_sample: &[usize],
+        k_var: usize,
+        kmax: usize,
+    ) -> RowMatrix {
+        let n = pred.n;
+        let nb = n + kmax;
+        let s = selection_s(pred, foot_of_sample, kmax);
+        let mut h = RowMatrix::zeros(nb, nb);
+        for a in 0..nb {
+            for b in 0..=a {
+                let mut v = 0.0;
+                for i in 0..n {
+                    v += w.zmp * s.row(i)[a] * s.row(i)[b];
+                }
+                if a < n && b < n {
+                    for i in 0..n {
+                        v += w.velocity * pred.vu.row(i)[a] * pred.vu.row(i)[b];
+                    }
+                    if a == b {
+                        v += w.jerk;
+                    }
+                }
+                if a == b && a >= n + k_var {
+                    v += 1.0;
+                }
+                h.row_mut(a)[b] = v;
+                h.row_mut(b)[a] = v;
+            }
+        }
+        h
+    }
+
+    /// `S = [P_zu, -U_f]` (`N x nb`).
+    pub fn selection_s(pred: &Prediction, foot_of_sample: &[usize], kmax: usize) -> RowMatrix {
+        let n = pred.n;
+        let mut s = RowMatrix::zeros(n, n + kmax);
+        for i in 0..n {
+            s.row_mut(i)[..n].copy_from_slice(pred.zu.row(i));
+            if foot_of_sample[i] != FIXED {
+                s.row_mut(i)[n + foot_of_sample[i]] = -1.0;
+            }
+        }
+        s
+    }
+
+    /// The selection matrix `U_f` (`N x K_max`).
+    pub fn selection_feet(foot_of_sample: &[usize], kmax: usize) -> RowMatrix {
+        let n = foot_of_sample.len();
+        let mut u = RowMatrix::zeros(n, kmax);
+        for (i, &j) in foot_of_sample.iter().enumerate() {
+            if j != FIXED {
+                u.row_mut(i)[j] = 1.0;
+            }
+        }
+        u
+    }
+
+    /// `B` (`nb x nb`): the bases' rows (module docs).
+    pub fn bases(
+        pred: &Prediction,
+        foot_of_sample: &[usize],
+        k_var: usize,
+        kmax: usize,
+    ) -> RowMatrix {
+        let n = pred.n;
+        let nb = n + kmax;
+        let s = selection_s(pred, foot_of_sample, kmax);
+        let mut b = RowMatrix::zeros(nb, nb);
+        for i in 0..n {
+            b.row_mut(i).copy_from_slice(s.row(i));
+        }
+        for j in 0..kmax {
+            b.row_mut(n + j)[n + j] = 1.0;
+            if j > 0 && j < k_var {
+                b.row_mut(n + j)[n + j - 1] = -1.0;
+            }
+        }
+        b
+    }
+
+    /// `g` of one axis (`nb`) and the constant of the cost, at the layout's
+    /// free offsets and references.
+    pub fn linear_term(
+        pred: &Prediction,
+        w: &super::FootWeights,
+        layout: &TickLayout,
+        x: &[f64; 3],
+        ax: usize,
+        g: &mut [f64],
+    ) -> f64 {
+        let n = pred.n;
+        let f = &layout.free[ax];
+        g.iter_mut().for_each(|v| *v = 0.0);
+        let mut cst = 0.0;
+        for i in 0..n {
+            let vs = pred.vs.row(i);
+            let ev = vs[0] * x[0] + vs[1] * x[1] + vs[2] * x[2] - layout.vref[ax][i];
+            cst += 0.5 * (w.velocity * ev * ev + w.zmp * f[i] * f[i]);
+            for j in 0..=i {
+                g[j] += w.velocity * pred.vu.row(i)[j] * ev + w.zmp * pred.zu.row(i)[j] * f[i];
+            }
+            if layout.foot_of_sample[i] != FIXED {
+                g[n + layout.foot_of_sample[i]] -= w.zmp * f[i];
+            }
+        }
+        cst
+    }
+}

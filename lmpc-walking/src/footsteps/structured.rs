@@ -1,0 +1,400 @@
+//! The footstep MPC on the structured Gram source: qp-core's one loop
+//! (`Workspace::solve` over `GramCholesky<WalkingGram>`), the phase's
+//! `Gamma` switched in per tick, no factorisation online.
+//!
+//! # The LDP of a tick
+//!
+//! With the phase's `H' = L L'` ([`super::phase`]) and `v = blockdiag(L,
+//! L)' x`, row `r` (base `b`, coefficients `(dx, dy)`) has the Gram entries
+//! `(dx_r dx_s + dy_r dy_s) Gamma[b_r, b_s]`, which is exactly the walking
+//! Gram source's identity with the bases in place of the samples: the
+//! crate's [`WalkingGram`] serves it, `2 nb` rows, two per base. The loop
+//! is handed absolute row values (the loop only uses differences of row
+//! values and bounds): `c = D q_unc` with the unconstrained bases
+//! `q_unc = f - E g`, bounds straight from the layout, and a start:
+//!
+//! * cold: every ZMP at its foot's centre, every new foot at the centre of
+//!   its reachable region (the bounds' midpoints);
+//! * warm: the previous answer's row values shifted one sample (ZMP bases)
+//!   and, when a foot has landed, one foot (reach bases); the new last
+//!   sample and a foot new to the horizon start at their centres. The rows
+//!   are on positions relative to the feet, which the shift keeps, so the
+//!   start is feasible whatever the state did (push included). The working
+//!   set is shifted the same way, wrongly signed rows dropped.
+//!
+//! The answer's bases come back from its row values by each base's 2 x 2
+//! rotation, the feet by summing the reach bases, the first jerk from the
+//! first sample's ZMP (one division).
+//!
+//! # Flops per tick (default `N = 75`, `K_max = 2`, `nb = 77`, `m = 154`)
+//!
+//! | step                                              | flops             |
+//! |---------------------------------------------------|-------------------|
+//! | layout: rows, bounds, references, free offsets    | `~20 N`           |
+//! | `g` per axis (`P_vu'`, `P_zu'` products)          | `2 N^2`           |
+//! | `q_unc = f - E g` per axis                        | `2 nb^2`          |
+//! | `c`, start row values                             | `~4 m`            |
+//! | per iteration of the loop (as the fixed-step one) | `2 nb m_a + 1.5 m_a^2 + 8 m` |
+//!
+//! so about `4 N^2 + 4 nb^2 = 46` kflop per tick besides the iterations
+//! (about 2 kflop each at `m_a = 6`); nothing of size `n x n` is factored or
+//! formed online (`H'`, `L`, `E` and `Gamma` are the phase's). No allocation
+//! after construction.
+
+use std::sync::Arc;
+
+use qp_core::active_set::{ActiveRow, Ldp, Settings, Side, Workspace};
+use qp_core::backend::{GramCholesky, RangeSpace};
+
+use crate::cache::{check_state, State};
+use crate::gram::WalkingGram;
+use crate::tick::{SolveOptions, Start};
+
+use super::model::{dense, TickLayout};
+use super::phase::FootCache;
+use super::{FootDiagnostics, FootTickOutput, FootTickSolver, FootstepError, MAX_FEET};
+
+/// Relative tolerance on the multiplier sign when passing a working set on.
+const WARM_SIGN_TOL: f64 = 1e-9;
+
+/// What the warm start carries from the previous tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Previous {
+    tick: usize,
+    first_var: usize,
+    k_var: usize,
+}
+
+/// The footstep MPC on the structured Gram backend.
+#[derive(Debug, Clone)]
+pub struct FootstepMpc {
+    cache: Arc<FootCache>,
+    options: SolveOptions,
+    settings: Settings,
+    backend: GramCholesky<WalkingGram>,
+    ws: Workspace,
+    layout: TickLayout,
+    prev: Option<Previous>,
+    g: Vec<f64>,
+    qunc: [Vec<f64>; 2],
+    q: [Vec<f64>; 2],
+    c: Vec<f64>,
+    s0: Vec<f64>,
+    warm: Vec<(usize, Side)>,
+    feet: [[f64; 2]; MAX_FEET],
+}
+
+impl FootstepMpc {
+    /// Size every buffer once.
+    pub fn new(cache: Arc<FootCache>, options: SolveOptions) -> Self {
+        let layout = TickLayout::new(&cache.schedule);
+        let nb = layout.nb();
+        let m = layout.m();
+        let gamma = cache.phases.get(layout.key).gamma.clone();
+        let backend = GramCholesky::new(WalkingGram::shared(nb, gamma));
+        let ws = Workspace::new(m, backend.capacity());
+        FootstepMpc {
+            options,
+            settings: options.settings(),
+            backend,
+            ws,
+            layout,
+            prev: None,
+            g: vec![0.0; nb],
+            qunc: [vec![0.0; nb], vec![0.0; nb]],
+            q: [vec![0.0; nb], vec![0.0; nb]],
+            c: vec![0.0; m],
+            s0: vec![0.0; m],
+            warm: Vec::with_capacity(m),
+            feet: [[0.0; 2]; MAX_FEET],
+            cache,
+        }
+    }
+
+    /// The options.
+    pub fn options(&self) -> &SolveOptions {
+        &self.options
+    }
+
+    /// The layout of the last solve.
+    pub fn layout(&self) -> &TickLayout {
+        &self.layout
+    }
+
+    /// The LDP of the last solve in absolute row values: `(c, lb, ub, s0)`.
+    pub fn ldp(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
+        (&self.c, &self.layout.lo, &self.layout.hi, &self.s0)
+    }
+
+    /// The loop's row values at the answer.
+    pub fn row_values(&self) -> &[f64] {
+        self.ws.row_values()
+    }
+
+    /// The final working set of the last solve, with multipliers.
+    pub fn active(&self) -> &[ActiveRow] {
+        self.ws.active()
+    }
+
+    /// The warm-start set of the last solve (after the shift).
+    pub fn warm_set(&self) -> &[(usize, Side)] {
+        &self.warm
+    }
+
+    /// The backend (tests compare its Gram entries with a dense rebuild).
+    pub fn backend(&self) -> &GramCholesky<WalkingGram> {
+        &self.backend
+    }
+
+    /// The shifted start of a warm tick: row values and working set from
+    /// the previous answer (module docs). `land`: foot 0 of the previous
+    /// tick has landed.
+    fn shift(&mut self, prev: Previous) {
+        let lay = &self.layout;
+        let n = lay.n;
+        let land = usize::from(lay.first_var == prev.first_var + 1);
+        let sp = self.ws.row_values();
+        lay.cold_rows(&mut self.s0);
+        self.s0[..2 * (n - 1)].copy_from_slice(&sp[2..2 * n]);
+        for j in 0..lay.k_var {
+            let src = j + land;
+            if src < prev.k_var {
+                let (to, from) = (2 * (n + j), 2 * (n + src));
+                self.s0[to..to + 2].copy_from_slice(&sp[from..from + 2]);
+            }
+        }
+        shift_working_set(self.ws.active(), n, lay.k_var, land == 1, &mut self.warm);
+    }
+}
+
+impl FootTickSolver for FootstepMpc {
+    fn solve(
+        &mut self,
+        centers: &[[f64; 2]],
+        tick: usize,
+        state: &State,
+    ) -> Result<FootTickOutput, FootstepError> {
+        if let Err(e) = check_state(state) {
+            self.reset();
+            return Err(e.into());
+        }
+        let cache_arc = self.cache.clone();
+        let cache = &*cache_arc;
+        if let Err(e) = self.layout.fill(&cache.schedule, centers, tick) {
+            self.prev = None;
+            return Err(e);
+        }
+        self.layout.fill_free(&cache.pred, state);
+        let lay = &self.layout;
+        let m = lay.m();
+        let phase = cache.phases.get(lay.key);
+
+        // Unconstrained bases q_unc = f - E g, per axis.
+        for ax in 0..2 {
+            dense::linear_term(
+                &cache.pred,
+                &cache.weights,
+                lay,
+                &state[ax],
+                ax,
+                &mut self.g,
+            );
+            let f = &lay.free[ax];
+            for (b, q) in self.qunc[ax].iter_mut().enumerate() {
+                let e = phase.e.row(b);
+                let mut s = 0.0;
+                for (ek, gk) in e.iter().zip(&self.g) {
+                    s += ek * gk;
+                }
+                *q = f[b] - s;
+            }
+        }
+        for r in 0..m {
+            let b = r / 2;
+            self.c[r] = lay.dx[r] * self.qunc[0][b] + lay.dy[r] * self.qunc[1][b];
+        }
+
+        let warm = match self.prev {
+            Some(p) if self.options.start == Start::Warm && p.tick + 1 == tick => Some(p),
+            _ => None,
+        };
+        match warm {
+            Some(p) => self.shift(p),
+            None => {
+                self.layout.cold_rows(&mut self.s0);
+                self.warm.clear();
+            }
+        }
+        let lay = &self.layout;
+        let src = self.backend.source_mut();
+        src.set_gamma(phase.gamma.clone());
+        src.set_coefficients(&lay.dx, &lay.dy);
+        let ldp = Ldp {
+            c: &self.c,
+            lb: &lay.lo,
+            ub: &lay.hi,
+        };
+        let outcome = match self.ws.solve(
+            &mut self.backend,
+            &ldp,
+            &self.s0,
+            &self.warm,
+            &self.settings,
+        ) {
+            Ok(o) => o,
+            Err(e) => {
+                self.prev = None;
+                return Err(e.into());
+            }
+        };
+
+        // Bases from the row values, feet by summing the reach bases, the
+        // first sample's ZMP, the first jerk.
+        let [qx, qy] = &mut self.q;
+        lay.bases_from_rows(self.ws.row_values(), [qx, qy]);
+        lay.feet_from_bases([qx, qy], &mut self.feet);
+        let centre = lay.center_of_sample(0, &self.feet);
+        let zs = cache.pred.zs.row(0);
+        let zu00 = cache.pred.zu.row(0)[0];
+        let mut jerk = [0.0; 2];
+        for ax in 0..2 {
+            let x = &state[ax];
+            let z0 = self.q[ax][0] + centre[ax];
+            jerk[ax] = (z0 - (zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2])) / zu00;
+        }
+        let finite = jerk.iter().all(|j| j.is_finite())
+            && self.feet[..lay.k_var]
+                .iter()
+                .flatten()
+                .all(|v| v.is_finite());
+        if !finite {
+            self.prev = None;
+            return Err(FootstepError::NonFinite);
+        }
+        self.prev = Some(Previous {
+            tick,
+            first_var: lay.first_var,
+            k_var: lay.k_var,
+        });
+        Ok(FootTickOutput {
+            jerk,
+            feet: self.feet,
+            k_var: lay.k_var,
+            first_var: lay.first_var,
+            lands: lay.k_var > 0 && lay.key == 0,
+            iterations: outcome.iterations,
+            active: self.ws.active().len(),
+            status: outcome.status,
+        })
+    }
+
+    fn reset(&mut self) {
+        self.prev = None;
+        self.warm.clear();
+    }
+
+    fn diagnose(
+        &self,
+        _centers: &[[f64; 2]],
+        _tick: usize,
+        state: &State,
+        out: &mut FootDiagnostics,
+    ) {
+        let lay = &self.layout;
+        point_from_rows(&self.cache, lay, state, self.ws.row_values(), out);
+        out.violation = lay.violation(self.ws.row_values());
+        out.working_set.clear();
+        out.working_set.extend_from_slice(self.ws.active());
+    }
+
+    fn boxed_clone(&self) -> Box<dyn FootTickSolver> {
+        Box::new(self.clone())
+    }
+}
+
+/// Shift the working set `active` of the previous tick one sample (ZMP
+/// rows) and, when `land`, one foot (reach rows), for a tick of `k_var`
+/// variable feet and horizon `n`: the rows of the sample that left and of
+/// the foot that landed go, wrongly signed rows go, an equality is passed
+/// on as the side its multiplier supports.
+pub fn shift_working_set(
+    active: &[ActiveRow],
+    n: usize,
+    k_var: usize,
+    land: bool,
+    out: &mut Vec<(usize, Side)>,
+) {
+    out.clear();
+    let land = usize::from(land);
+    let scale = active
+        .iter()
+        .fold(0.0f64, |a, r| a.max(r.multiplier.abs()))
+        .max(f64::MIN_POSITIVE);
+    for a in active {
+        let (b, half) = (a.row / 2, a.row % 2);
+        let to = if b < n {
+            if b == 0 {
+                continue;
+            }
+            2 * (b - 1) + half
+        } else {
+            let j = b - n;
+            if j < land || j - land >= k_var {
+                continue;
+            }
+            2 * (n + j - land) + half
+        };
+        let side = match a.side {
+            Side::Equal if a.multiplier >= 0.0 => Side::Lower,
+            Side::Equal if a.multiplier < 0.0 => Side::Upper,
+            Side::Equal => continue,
+            s => s,
+        };
+        if side.sign_ok(a.multiplier, WARM_SIGN_TOL * scale) {
+            out.push((to, side));
+        }
+    }
+}
+
+/// The point of the row values `s` of `layout`'s LDP at `state`: bases,
+/// feet, ZMP trajectory, and the jerks by forward substitution of
+/// `P_zu U = Z - P_zs x_hat` (`O(N^2)`, untimed), into `out` (objective and
+/// violation included).
+pub fn point_from_rows(
+    cache: &FootCache,
+    layout: &TickLayout,
+    state: &State,
+    s: &[f64],
+    out: &mut FootDiagnostics,
+) {
+    let n = layout.n;
+    let nb = layout.nb();
+    let mut q = [vec![0.0; nb], vec![0.0; nb]];
+    let mut feet = [[0.0; 2]; MAX_FEET];
+    {
+        let [qx, qy] = &mut q;
+        layout.bases_from_rows(s, [qx, qy]);
+        layout.feet_from_bases([qx, qy], &mut feet);
+    }
+    out.feet.clear();
+    out.feet.extend_from_slice(&feet[..layout.k_var]);
+    for ax in 0..2 {
+        out.zmp[ax].resize(n, 0.0);
+        out.jerks[ax].resize(n, 0.0);
+        for i in 0..n {
+            out.zmp[ax][i] = q[ax][i] + layout.center_of_sample(i, &feet)[ax];
+        }
+        let x = &state[ax];
+        for i in 0..n {
+            let zs = cache.pred.zs.row(i);
+            let zu = cache.pred.zu.row(i);
+            let mut v = out.zmp[ax][i] - (zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2]);
+            for j in 0..i {
+                v -= zu[j] * out.jerks[ax][j];
+            }
+            out.jerks[ax][i] = v / zu[i];
+        }
+    }
+    out.objective = super::dense::cost_of(cache, layout, state, &out.jerks, &out.feet);
+    out.violation = layout.violation(s);
+}

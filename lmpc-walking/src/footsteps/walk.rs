@@ -1,0 +1,629 @@
+//! The closed loop with automatic footstep placement: the scenario, the
+//! variants by name, the stepper that lands each foot where the last QP
+//! placed it, a variant's run with its untimed checks, and the push limit
+//! of both modes by bisection.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use qp_core::active_set::{Mode, Side};
+
+use crate::cache::State;
+use crate::closed_loop::{
+    self as fixed, DumpedQp, Push, Scenario, TickRecord, Timing, Variant, VariantRun,
+    DEFAULT_FALL_MARGIN,
+};
+use crate::model::Lipm;
+use crate::plan::{FootstepPlan, Support};
+use crate::tick::{SolveOptions, Start};
+
+use super::dense::{DenseFootMpc, DenseFootQp, Reference};
+use super::model::{FootWeights, TickLayout};
+use super::phase::FootCache;
+use super::schedule::{AutoWalkParams, Schedule};
+use super::structured::{shift_working_set, FootstepMpc};
+use super::{FootDiagnostics, FootTickOutput, FootTickSolver, FootstepError};
+
+/// Everything that defines a closed-loop run with automatic footsteps.
+#[derive(Debug, Clone)]
+pub struct AutoScenario {
+    /// Horizon `N`.
+    pub horizon: usize,
+    /// The pendulum.
+    pub lipm: Lipm,
+    /// Timing, feet, references, reachable region.
+    pub params: AutoWalkParams,
+    /// Cost weights.
+    pub weights: FootWeights,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Pushes.
+    pub pushes: Vec<Push>,
+    /// Capture point distance outside the support that counts as a fall, m.
+    pub fall_margin: f64,
+}
+
+impl AutoScenario {
+    /// The default: N = 75, T = 20 ms, h = 0.8 m, 10 s, the default
+    /// reference (0.25 m/s, 0.125 rad/s), the fixed-step default's push of
+    /// (0.1, 0.1) m/s at 3 s.
+    pub fn default_walk() -> Self {
+        AutoScenario::walk(75, 0.02, 10.0)
+    }
+
+    /// The default walk and push with other horizon, period and duration.
+    pub fn walk(horizon: usize, period: f64, duration: f64) -> Self {
+        AutoScenario {
+            horizon,
+            lipm: Lipm::new(period, 0.80),
+            params: AutoWalkParams::default(),
+            weights: FootWeights::default(),
+            duration,
+            pushes: vec![Push {
+                time: 3.0,
+                dv: [0.1, 0.1],
+            }],
+            fall_margin: DEFAULT_FALL_MARGIN,
+        }
+    }
+
+    /// Number of QPs of a full run.
+    pub fn ticks(&self) -> usize {
+        (self.duration / self.lipm.period + 1e-9).floor() as usize
+    }
+
+    /// The step cycle.
+    pub fn schedule(&self) -> Result<Schedule, FootstepError> {
+        Schedule::new(&self.params, self.lipm.period, self.horizon)
+    }
+
+    /// The offline cache.
+    pub fn cache(&self) -> Result<Arc<FootCache>, FootstepError> {
+        FootCache::new(self.schedule()?, self.lipm, self.weights).map(Arc::new)
+    }
+}
+
+/// The variants of `simulate --footsteps auto`, named as the fixed-step ones.
+pub const AUTO_VARIANTS: [Variant; 4] = [
+    Variant::Clarabel,
+    Variant::StructuredColdExact,
+    Variant::StructuredWarmExact,
+    Variant::StructuredWarm2Iter,
+];
+
+/// The footstep solver of a variant ([`AUTO_VARIANTS`]; other variants
+/// have no footstep solver).
+pub fn solver_for(variant: Variant, cache: &Arc<FootCache>) -> Option<Box<dyn FootTickSolver>> {
+    if variant == Variant::Clarabel {
+        return Some(Box::new(DenseFootMpc::new(
+            cache.clone(),
+            Reference::Clarabel,
+        )));
+    }
+    if !AUTO_VARIANTS.contains(&variant) {
+        return None;
+    }
+    let options = auto_options(variant)?;
+    Some(Box::new(FootstepMpc::new(cache.clone(), options)))
+}
+
+/// The loop options of a footstep variant: those of the fixed-step variant
+/// of the same name ([`Variant::options`]), except `structured-warm-2iter`,
+/// which runs in exact mode (still at most 2 iterations per tick). The
+/// paper's add-only mode adds at most one row per iteration; after the
+/// lateral push of 0.25 m/s the footstep QP's working set changes by some
+/// 60 rows, which two added rows per tick do not follow before the robot
+/// falls (at 4.1 s). The exact mode's bulk join of warm starts
+/// ([`crate::tick::WARM_BULK_JOIN`]) brings a push's rows in at once, and
+/// the robot steps out of the push. `None` for clarabel.
+pub fn auto_options(variant: Variant) -> Option<SolveOptions> {
+    let mut o = variant.options()?;
+    if variant == Variant::StructuredWarm2Iter {
+        o.mode = Mode::Exact;
+    }
+    Some(o)
+}
+
+/// The exact cold options, the reference of every comparison.
+pub fn cold_exact() -> SolveOptions {
+    SolveOptions {
+        start: Start::Cold,
+        mode: Mode::Exact,
+        max_iter: None,
+    }
+}
+
+/// One tick of an [`AutoLoop`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AutoStep {
+    /// The tick.
+    pub tick: usize,
+    /// Its time, s.
+    pub t: f64,
+    /// Wall time of the solve (best of the repeats), s.
+    pub seconds: f64,
+    /// The state the QP was solved from (pushes applied).
+    pub from: State,
+    /// The solver's report.
+    pub out: FootTickOutput,
+    /// The state after the first jerk.
+    pub state: State,
+    /// ZMP after the first jerk.
+    pub zmp: [f64; 2],
+    /// Capture point after the first jerk.
+    pub capture_point: [f64; 2],
+    /// Capture point distance outside the support at `t + T`, m.
+    pub capture_margin: f64,
+    /// Closed-loop ZMP distance outside the support at `t + T` (along its rows), m.
+    pub zmp_violation: f64,
+}
+
+impl AutoStep {
+    /// A non-finite state or the capture point beyond `margin` outside.
+    pub fn fell(&self, margin: f64) -> bool {
+        !self.state.iter().flatten().all(|x| x.is_finite()) || self.capture_margin > margin
+    }
+}
+
+/// One solver's closed loop: pushes, the timed solve, the LIPM step, and
+/// the landing of each foot at the position its last QP chose.
+#[derive(Clone)]
+pub struct AutoLoop {
+    solver: Box<dyn FootTickSolver>,
+    schedule: Schedule,
+    lipm: Lipm,
+    pushes: Vec<Push>,
+    done: Vec<bool>,
+    state: State,
+    tick: usize,
+    centers: Vec<[f64; 2]>,
+    repeats: usize,
+}
+
+impl AutoLoop {
+    /// `solver`'s loop over `scn` from rest, each QP timed as the best of
+    /// `repeats` solves (on copies made outside the timed region).
+    pub fn new(
+        solver: Box<dyn FootTickSolver>,
+        scn: &AutoScenario,
+        schedule: &Schedule,
+        repeats: usize,
+    ) -> Self {
+        AutoLoop {
+            solver,
+            schedule: schedule.clone(),
+            lipm: scn.lipm,
+            pushes: scn.pushes.clone(),
+            done: vec![false; scn.pushes.len()],
+            state: [[0.0; 3]; 2],
+            tick: 0,
+            centers: schedule.initial_centers(),
+            repeats: repeats.max(1),
+        }
+    }
+
+    /// The centres of the supports landed so far.
+    pub fn centers(&self) -> &[[f64; 2]] {
+        &self.centers
+    }
+
+    /// The solver.
+    pub fn solver(&self) -> &dyn FootTickSolver {
+        &*self.solver
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The support `i` as a rectangle, if landed.
+    pub fn support(&self, i: usize) -> Option<Support> {
+        let c = *self.centers.get(i)?;
+        Some(support_of(&self.schedule, i, c))
+    }
+
+    /// Run the next tick.
+    ///
+    /// # Errors
+    ///
+    /// The solver's error; the loop does not advance.
+    pub fn step(&mut self) -> Result<AutoStep, FootstepError> {
+        let tick = self.tick;
+        let lipm = self.lipm;
+        let t = tick as f64 * lipm.period;
+        for (p, done) in self.pushes.iter().zip(self.done.iter_mut()) {
+            if !*done && t + 1e-9 >= p.time {
+                self.state[0][1] += p.dv[0];
+                self.state[1][1] += p.dv[1];
+                *done = true;
+            }
+        }
+        let state = self.state;
+        let mut best = f64::INFINITY;
+        for _ in 1..self.repeats {
+            let mut trial = self.solver.boxed_clone();
+            let started = Instant::now();
+            let out = trial.solve(&self.centers, tick, &state);
+            best = best.min(started.elapsed().as_secs_f64());
+            std::hint::black_box(&out);
+        }
+        let started = Instant::now();
+        let out = self.solver.solve(&self.centers, tick, &state);
+        let seconds = best.min(started.elapsed().as_secs_f64());
+        let out = out?;
+        for ax in 0..2 {
+            self.state[ax] = lipm.step(&self.state[ax], out.jerk[ax]);
+        }
+        if out.lands && self.centers.len() == out.first_var {
+            self.centers.push(out.feet[0]);
+        }
+        let s = &self.state;
+        let zmp = [lipm.zmp(&s[0]), lipm.zmp(&s[1])];
+        let capture_point = [lipm.capture_point(&s[0]), lipm.capture_point(&s[1])];
+        let sup = self.schedule.support_of_sample(tick + 1);
+        let (capture_margin, zmp_violation) = match self.support(sup) {
+            Some(r) => (r.distance_outside(capture_point), r.rows().violation(zmp)),
+            None => (f64::INFINITY, f64::INFINITY),
+        };
+        self.tick += 1;
+        Ok(AutoStep {
+            tick,
+            t,
+            seconds,
+            from: state,
+            out,
+            state: self.state,
+            zmp,
+            capture_point,
+            capture_margin,
+            zmp_violation,
+        })
+    }
+}
+
+/// Support `i` of `schedule` centred at `c`, as a plan rectangle.
+pub fn support_of(schedule: &Schedule, i: usize, c: [f64; 2]) -> Support {
+    Support {
+        center: c,
+        yaw: schedule.yaw(i),
+        half_size: schedule.half_size(i),
+        start: schedule.start_sample(i) as f64 * schedule.period,
+    }
+}
+
+/// How far the landed feet lie outside their reachable regions (0 inside), m.
+pub fn reach_violation(schedule: &Schedule, centers: &[[f64; 2]]) -> f64 {
+    let mut v = 0.0f64;
+    for i in 2..centers.len() {
+        let (s, c) = schedule.yaw(i - 1).sin_cos();
+        let d = [
+            centers[i][0] - centers[i - 1][0],
+            centers[i][1] - centers[i - 1][1],
+        ];
+        let local = [c * d[0] + s * d[1], -s * d[0] + c * d[1]];
+        let (lo, hi) = schedule.reach(i);
+        for a in 0..2 {
+            v = v.max(lo[a] - local[a]).max(local[a] - hi[a]);
+        }
+    }
+    v
+}
+
+/// A variant's closed loop with automatic footsteps, and what the fixed
+/// mode's reports need.
+#[derive(Debug, Clone)]
+pub struct AutoRun {
+    /// Records and the working sets, in the fixed mode's shape.
+    pub run: VariantRun,
+    /// Centres of the supports landed by the end.
+    pub centers: Vec<[f64; 2]>,
+    /// The landed feet and the planned ones at the first push (if any).
+    pub feet_at_push: Vec<[f64; 2]>,
+    /// Ticks whose working set (rows and sides) differs from the cold exact one's.
+    pub active_set_mismatches: usize,
+    /// Largest relative objective difference to the cold exact answer.
+    pub objective_gap_max: f64,
+    /// Largest distance of a landed foot outside its reachable region, m.
+    pub reach_violation: f64,
+    /// Mean CoM speed from the end of the first step to the end, m/s.
+    pub mean_speed: f64,
+    /// Largest number of LDP variables and rows over the ticks.
+    pub max_n_m: (usize, usize),
+    /// The dumped QPs (of this variant's exact reference), if asked for.
+    pub dumps: Vec<DumpedQp>,
+}
+
+/// Run one variant with automatic footsteps, each tick checked against a
+/// cold exact structured solve of the same QP (untimed). `dump_every`
+/// dumps every k-th QP densely.
+pub fn run_auto(
+    scn: &AutoScenario,
+    cache: &Arc<FootCache>,
+    variant: Variant,
+    timing: Timing,
+    dump_every: Option<usize>,
+    progress: impl FnMut(usize),
+) -> Result<AutoRun, FootstepError> {
+    let solver = solver_for(variant, cache).ok_or(FootstepError::BadParameter {
+        field: "variant",
+        value: f64::NAN,
+    })?;
+    Ok(run_auto_with(
+        scn, cache, variant, solver, timing, dump_every, progress,
+    ))
+}
+
+/// [`run_auto`] with a given solver, reported under the name of `variant`
+/// (which decides the timing repeats and the exactness checks).
+pub fn run_auto_with(
+    scn: &AutoScenario,
+    cache: &Arc<FootCache>,
+    variant: Variant,
+    solver: Box<dyn FootTickSolver>,
+    timing: Timing,
+    dump_every: Option<usize>,
+    mut progress: impl FnMut(usize),
+) -> AutoRun {
+    let schedule = &cache.schedule;
+    let repeats = if variant == Variant::Clarabel {
+        timing.reference_repeats
+    } else {
+        timing.repeats
+    };
+    let mut lp = AutoLoop::new(solver, scn, schedule, repeats);
+    let mut reference = FootstepMpc::new(cache.clone(), cold_exact());
+    let n = cache.n();
+    let ticks = scn.ticks();
+    let mut records = Vec::with_capacity(ticks);
+    let mut working_sets = Vec::with_capacity(ticks);
+    let mut diag = FootDiagnostics::default();
+    let mut diag_ref = FootDiagnostics::default();
+    let (mut fell_at, mut error) = (None, None);
+    let mut mismatches = 0;
+    let mut gap_max = 0.0f64;
+    let mut feet_at_push = Vec::new();
+    let push_time = scn.pushes.first().map(|p| p.time);
+    let mut dumps = Vec::new();
+    let mut prev_exact: Vec<qp_core::active_set::ActiveRow> = Vec::new();
+    let mut speed_from = None;
+    let mut prev_first_var: Option<usize> = None;
+    let t_first = schedule.start_sample(2) as f64 * schedule.period;
+    let kmax = schedule.max_variable_feet();
+    for tick in 0..ticks {
+        let centers = lp.centers().to_vec();
+        let step = match lp.step() {
+            Ok(s) => s,
+            Err(e) => {
+                fell_at = Some(tick as f64 * scn.lipm.period);
+                error = Some(format!("tick {tick}: {e}"));
+                break;
+            }
+        };
+        let (t, state) = (step.t, step.from);
+        lp.solver().diagnose(&centers, tick, &state, &mut diag);
+        working_sets.push(
+            diag.working_set
+                .iter()
+                .map(|a| (a.row, a.side))
+                .collect::<Vec<(usize, Side)>>(),
+        );
+        let r = match reference.solve(&centers, tick, &state) {
+            Ok(r) => r,
+            Err(e) => {
+                fell_at = Some(t);
+                error = Some(format!("tick {tick}: exact reference: {e}"));
+                break;
+            }
+        };
+        reference.diagnose(&centers, tick, &state, &mut diag_ref);
+        let j_star = diag_ref.objective;
+        let sub = (diag.objective - j_star) / j_star.abs().max(1e-9);
+        if variant.is_exact() {
+            gap_max = gap_max.max(sub.abs());
+        }
+        if variant != Variant::Clarabel && variant.is_exact() {
+            let mut a: Vec<(usize, Side)> = working_sets[tick].clone();
+            let mut b: Vec<(usize, Side)> =
+                reference.active().iter().map(|x| (x.row, x.side)).collect();
+            a.sort_by_key(|x| x.0);
+            b.sort_by_key(|x| x.0);
+            if a != b {
+                mismatches += 1;
+            }
+        }
+        if push_time.is_some_and(|p| (t - p).abs() < 0.5 * scn.lipm.period) {
+            feet_at_push = centers.clone();
+            feet_at_push.extend_from_slice(&diag.feet);
+        }
+        if let Some(every) = dump_every {
+            if tick % every.max(1) == 0 {
+                let layout = reference.layout();
+                let qp = DenseFootQp::build(cache, layout, &state);
+                let mut warm = Vec::new();
+                if let Some(pf) = prev_first_var.filter(|_| tick > 0) {
+                    let land = layout.first_var == pf + 1;
+                    shift_working_set(&prev_exact, n, layout.k_var, land, &mut warm);
+                }
+                dumps.push(DumpedQp {
+                    tick,
+                    qp: dense_to_jerk_qp(cache, &qp, layout, &state),
+                    warm_start: warm,
+                    active: reference.active().to_vec(),
+                });
+            }
+            prev_exact.clear();
+            prev_exact.extend_from_slice(reference.active());
+            prev_first_var = Some(reference.layout().first_var);
+        }
+        if speed_from.is_none() && t + 1e-9 >= t_first {
+            speed_from = Some((t, [state[0][0], state[1][0]]));
+        }
+        records.push(TickRecord {
+            tick,
+            t,
+            time_us: step.seconds * 1e6,
+            iterations: step.out.iterations,
+            active: step.out.active,
+            active_exact: r.active,
+            zmp_violation: diag.violation.max(step.zmp_violation).max(0.0),
+            suboptimality: sub,
+            com: [step.state[0][0], step.state[1][0]],
+            zmp: step.zmp,
+            capture_point: step.capture_point,
+            capture_margin: step.capture_margin,
+            jerk: step.out.jerk,
+        });
+        progress(tick);
+        if step.fell(scn.fall_margin) {
+            fell_at = Some(t + scn.lipm.period);
+            break;
+        }
+    }
+    let mean_speed = match (speed_from, records.last()) {
+        (Some((t0, p0)), Some(last)) if last.t + scn.lipm.period > t0 + 1e-9 => {
+            let len = path_length(&records, t0, p0);
+            len / (last.t + scn.lipm.period - t0)
+        }
+        _ => 0.0,
+    };
+    let centers = lp.centers().to_vec();
+    AutoRun {
+        reach_violation: reach_violation(schedule, &centers),
+        run: VariantRun {
+            variant,
+            records,
+            fell_at,
+            error,
+            working_sets,
+        },
+        centers,
+        feet_at_push,
+        active_set_mismatches: mismatches,
+        objective_gap_max: gap_max,
+        mean_speed,
+        max_n_m: (2 * (n + kmax), 2 * (2 * (n + kmax))),
+        dumps,
+    }
+}
+
+/// Length of the CoM path from `(t0, p0)` on, by straight segments between
+/// ticks: along a turning path, the speed the reference asks for.
+fn path_length(records: &[TickRecord], t0: f64, p0: [f64; 2]) -> f64 {
+    let mut prev = p0;
+    let mut len = 0.0;
+    for r in records.iter().filter(|r| r.t + 1e-9 >= t0) {
+        len += (r.com[0] - prev[0]).hypot(r.com[1] - prev[1]);
+        prev = r.com;
+    }
+    len
+}
+
+/// A dense footstep QP in the problem-file shape of the fixed mode, with
+/// the cold start (every ZMP at its foot's centre, every new foot at the
+/// centre of its reachable region) as its feasible `x0`.
+pub fn dense_to_jerk_qp(
+    cache: &FootCache,
+    qp: &DenseFootQp,
+    layout: &TickLayout,
+    state: &State,
+) -> crate::jerk_qp::DenseQp {
+    let mut s0 = vec![0.0; layout.m()];
+    layout.cold_rows(&mut s0);
+    let mut d = FootDiagnostics::default();
+    super::structured::point_from_rows(cache, layout, state, &s0, &mut d);
+    let mut x0 = Vec::with_capacity(2 * qp.per_axis());
+    for ax in 0..2 {
+        x0.extend_from_slice(&d.jerks[ax]);
+        x0.extend(d.feet.iter().map(|f| f[ax]));
+    }
+    crate::jerk_qp::DenseQp {
+        h: qp.h.clone(),
+        g: qp.g.clone(),
+        a: qp.a.clone(),
+        lb: qp.lb.clone(),
+        ub: qp.ub.clone(),
+        x0,
+    }
+}
+
+/// Whether the robot survives `scn` (no fall and no solver error within
+/// its duration) with the structured warm exact solver.
+pub fn survives_auto(scn: &AutoScenario, cache: &Arc<FootCache>) -> bool {
+    let schedule = &cache.schedule;
+    let solver = Box::new(FootstepMpc::new(
+        cache.clone(),
+        Variant::StructuredWarmExact
+            .options()
+            .unwrap_or_else(cold_exact),
+    ));
+    let mut lp = AutoLoop::new(solver, scn, schedule, 1);
+    for _ in 0..scn.ticks() {
+        match lp.step() {
+            Ok(s) if !s.fell(scn.fall_margin) => {}
+            _ => return false,
+        }
+    }
+    true
+}
+
+/// Whether the robot survives the fixed-step `scn` with the structured warm
+/// exact solver.
+pub fn survives_fixed(scn: &Scenario) -> bool {
+    let Ok(cache) = fixed::cache_for(scn) else {
+        return false;
+    };
+    let table = scn.table();
+    let solver = Variant::StructuredWarmExact.solver(&cache);
+    let mut lp = fixed::ClosedLoop::new(solver, scn, 1);
+    for _ in 0..scn.ticks() {
+        match lp.step(&table) {
+            Ok(s) if !s.fell(scn.fall_margin) => {}
+            _ => return false,
+        }
+    }
+    true
+}
+
+/// The largest push `v` (m/s, to `resolution`) along `axis` (0 = x, 1 = y)
+/// at time `at` that `survives(v)` within `[0, max]`, by bisection
+/// (assuming survival is monotone in `v`). `None` if even no push falls.
+pub fn bisect_push(
+    mut survives: impl FnMut(f64) -> bool,
+    max: f64,
+    resolution: f64,
+) -> Option<f64> {
+    if !survives(0.0) {
+        return None;
+    }
+    if survives(max) {
+        return Some(max);
+    }
+    let (mut lo, mut hi) = (0.0f64, max);
+    while hi - lo > resolution {
+        let mid = 0.5 * (lo + hi);
+        if survives(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(lo)
+}
+
+/// A push of `v` m/s along `axis` at `at` s.
+pub fn push_along(axis: usize, at: f64, v: f64) -> Push {
+    let mut dv = [0.0; 2];
+    dv[axis.min(1)] = v;
+    Push { time: at, dv }
+}
+
+/// The plan of the landed feet, for the fixed mode's top view.
+pub fn landed_plan(schedule: &Schedule, centers: &[[f64; 2]]) -> Result<FootstepPlan, String> {
+    let supports = centers
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| support_of(schedule, i, c))
+        .collect();
+    FootstepPlan::new(supports).map_err(|e| e.to_string())
+}

@@ -1,0 +1,91 @@
+//! The dense references on the footstep QPs: qp-core's generic front end
+//! and clarabel agree with the structured solver in objective (1e-6
+//! relative) on the QPs of a pushed closed loop, and the qp-core dense
+//! closed loop walks the same path and survives the lateral push.
+
+use lmpc_walking::closed_loop::Push;
+use lmpc_walking::footsteps::dense::{
+    solve_clarabel, solve_qp_core, DenseFootMpc, DenseFootQp, Reference,
+};
+use lmpc_walking::footsteps::structured::FootstepMpc;
+use lmpc_walking::footsteps::walk::{cold_exact, AutoLoop, AutoScenario};
+use lmpc_walking::footsteps::{FootDiagnostics, FootTickSolver};
+
+fn pushed() -> AutoScenario {
+    let mut scn = AutoScenario::default_walk();
+    scn.pushes = vec![Push {
+        time: 3.0,
+        dv: [0.0, 0.25],
+    }];
+    scn
+}
+
+#[test]
+fn references_agree_in_objective_with_the_structured_solver() {
+    let scn = pushed();
+    let cache = scn.cache().unwrap();
+    let solver = Box::new(FootstepMpc::new(cache.clone(), cold_exact()));
+    let mut lp = AutoLoop::new(solver, &scn, &cache.schedule, 1);
+    let mut d = FootDiagnostics::default();
+    let mut checked = 0;
+    for tick in 0..scn.ticks() {
+        let centers = lp.centers().to_vec();
+        let step = lp.step().unwrap();
+        assert!(!step.fell(scn.fall_margin));
+        // Every 7th tick, and the ticks around the push and a landing.
+        if !(tick % 7 == 0 || (148..156).contains(&tick) || (168..172).contains(&tick)) {
+            continue;
+        }
+        lp.solver().diagnose(&centers, tick, &step.from, &mut d);
+        let mut reference = FootstepMpc::new(cache.clone(), cold_exact());
+        reference.solve(&centers, tick, &step.from).unwrap();
+        let qp = DenseFootQp::build(&cache, reference.layout(), &step.from);
+        for (name, ans) in [
+            ("qp-core", solve_qp_core(&qp)),
+            ("clarabel", solve_clarabel(&qp)),
+        ] {
+            let ans = ans.unwrap_or_else(|e| panic!("{name} tick {tick}: {e}"));
+            let j = qp.cost(&ans.x);
+            let rel = (j - d.objective).abs() / d.objective.abs().max(1e-12);
+            assert!(
+                rel <= 1e-6,
+                "{name} tick {tick}: J = {j} vs structured {}",
+                d.objective
+            );
+            assert!(qp.violation(&ans.x) <= 1e-7, "{name} tick {tick}");
+        }
+        checked += 1;
+    }
+    assert!(checked > 70);
+}
+
+#[test]
+fn qp_core_dense_closed_loop_survives_the_push() {
+    let scn = pushed();
+    let cache = scn.cache().unwrap();
+    let mut dense = AutoLoop::new(
+        Box::new(DenseFootMpc::new(cache.clone(), Reference::QpCore)),
+        &scn,
+        &cache.schedule,
+        1,
+    );
+    let mut structured = AutoLoop::new(
+        Box::new(FootstepMpc::new(cache.clone(), cold_exact())),
+        &scn,
+        &cache.schedule,
+        1,
+    );
+    for tick in 0..scn.ticks() {
+        let a = dense.step().unwrap_or_else(|e| panic!("tick {tick}: {e}"));
+        let b = structured.step().unwrap();
+        assert!(!a.fell(scn.fall_margin), "tick {tick}");
+        assert!(
+            a.zmp_violation <= 1e-9,
+            "tick {tick}: {:e}",
+            a.zmp_violation
+        );
+        let dcom = (a.state[0][0] - b.state[0][0]).hypot(a.state[1][0] - b.state[1][0]);
+        assert!(dcom < 1e-6, "tick {tick}: CoM paths {dcom:e} apart");
+    }
+    assert_eq!(dense.centers().len(), structured.centers().len());
+}
