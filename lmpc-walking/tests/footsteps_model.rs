@@ -8,7 +8,10 @@ use lmpc_walking::footsteps::dense::{cost_of, DenseFootQp};
 use lmpc_walking::footsteps::model::{dense, FootWeights, TickLayout, FIXED};
 use lmpc_walking::footsteps::phase::FootCache;
 use lmpc_walking::footsteps::schedule::{AutoWalkParams, Schedule};
+use lmpc_walking::footsteps::structured::FootstepMpc;
+use lmpc_walking::footsteps::walk::cold_exact;
 use lmpc_walking::footsteps::walk::AutoScenario;
+use lmpc_walking::footsteps::FootTickSolver;
 use lmpc_walking::model::Lipm;
 use qp_core::backend::GramSource;
 use rand::{Rng, SeedableRng};
@@ -274,7 +277,7 @@ fn phase_precomputation_against_a_dense_rebuild() {
     let s = &cache.schedule;
     let mut lay = TickLayout::new(s);
     let state = [[0.05, 0.2, -0.3], [0.1, -0.1, 0.4]];
-    for tick in [3, 20, 51, 70, 91, 110] {
+    for tick in [3, 20, 48, 49, 51, 70, 91, 110, 400] {
         let centers = centers_until(s, tick);
         lay.fill(s, &centers, tick).unwrap();
         lay.fill_free(&cache.pred, &state);
@@ -319,6 +322,11 @@ fn phase_precomputation_against_a_dense_rebuild() {
         let xs: Vec<f64> = (0..nv).map(|i| xu[(i, 0)]).collect();
         qp.a.mul_vec(&xs, &mut au);
         let mut gax = vec![0.0; nb];
+        // The structured solver's unconstrained bases, from the phase's
+        // affine maps, against the same dense solve.
+        let mut mpc = FootstepMpc::new(cache.clone(), cold_exact());
+        mpc.solve(&centers, tick, &state).unwrap();
+        let qs = mpc.unconstrained_bases();
         for r in 0..m {
             let b = r / 2;
             let mut q = [0.0; 2];
@@ -332,6 +340,13 @@ fn phase_precomputation_against_a_dense_rebuild() {
             assert!(
                 (got - want).abs() < 1e-9 * (1.0 + want.abs()),
                 "tick {tick} row {r}"
+            );
+            let free = lay.dx[r] * lay.free[0][b] + lay.dy[r] * lay.free[1][b];
+            let got = lay.dx[r] * qs[0][b] + lay.dy[r] * qs[1][b];
+            assert!(
+                (got - (want + free)).abs() < 1e-9 * (1.0 + want.abs()),
+                "tick {tick} row {r}: structured {got} dense {}",
+                want + free
             );
         }
     }

@@ -180,6 +180,12 @@ pub struct TickLayout {
     pub inv: Vec<[f64; 4]>,
     /// Reference velocity per sample, per axis (`N`).
     pub vref: [Vec<f64>; 2],
+    /// The heading of the reference at sample 0 when the whole horizon is
+    /// past the double support (the reference then turns at a constant
+    /// rate from it), else `None`.
+    pub turn_heading: Option<f64>,
+    /// The runs of samples on fixed supports, `(first, end, support)`.
+    pub fixed_segments: Vec<(usize, usize, usize)>,
     /// Free offsets `f` of the bases per axis (`nb`), from [`TickLayout::fill_free`].
     pub free: [Vec<f64>; 2],
 }
@@ -208,6 +214,8 @@ impl TickLayout {
             hi: vec![0.0; 2 * nb],
             inv: vec![[1.0, 0.0, 0.0, 1.0]; nb],
             vref: [vec![0.0; n], vec![0.0; n]],
+            turn_heading: None,
+            fixed_segments: Vec::with_capacity(n),
             free: [vec![0.0; nb], vec![0.0; nb]],
         }
     }
@@ -256,21 +264,50 @@ impl TickLayout {
             &mut self.var_start,
         );
         self.prev_center = centers[first_var - 1];
-        for i in 0..n {
-            let j = tick + 1 + i;
-            let sup = schedule.support_of_sample(j);
-            self.support[i] = sup;
-            let fixed = self.foot_of_sample[i] == FIXED;
-            for ax in 0..2 {
-                self.fixed_center[ax][i] = if fixed { centers[sup][ax] } else { 0.0 };
-            }
-            let v = schedule.velocity_ref(j);
-            self.vref[0][i] = v[0];
-            self.vref[1][i] = v[1];
+        // Support by support: one sin_cos each.
+        self.fixed_segments.clear();
+        let mut i = 0;
+        while i < n {
+            let sup = schedule.support_of_sample(tick + 1 + i);
+            let end = (schedule.start_sample(sup + 1) - (tick + 1)).min(n);
+            let fixed = sup < first_var;
             let (s, c) = schedule.yaw(sup).sin_cos();
             let h = schedule.half_size(sup);
-            self.set_base(i, s, c, [-h[0], -h[1]], h);
+            for k in i..end {
+                self.support[k] = sup;
+                for ax in 0..2 {
+                    self.fixed_center[ax][k] = if fixed { centers[sup][ax] } else { 0.0 };
+                }
+                self.set_base(k, s, c, [-h[0], -h[1]], h);
+            }
+            if fixed {
+                self.fixed_segments.push((i, end, sup));
+            }
+            i = end;
         }
+        // The reference: `speed` along the heading, which turns at
+        // `yaw_rate` once the double support is over (a rotation per sample).
+        let ds = schedule.ds_samples;
+        let speed = schedule.params.speed;
+        let (ws, wc) = (schedule.params.yaw_rate * schedule.period).sin_cos();
+        let first_turning = ds.saturating_sub(tick + 1).min(n);
+        for i in 0..first_turning {
+            self.vref[0][i] = speed;
+            self.vref[1][i] = 0.0;
+        }
+        if first_turning < n {
+            let h0 = schedule.params.yaw_rate
+                * ((tick + 1 + first_turning - ds) as f64 * schedule.period);
+            let (s, c) = h0.sin_cos();
+            let mut v = [speed * c, speed * s];
+            for i in first_turning..n {
+                self.vref[0][i] = v[0];
+                self.vref[1][i] = v[1];
+                v = [wc * v[0] - ws * v[1], ws * v[0] + wc * v[1]];
+            }
+        }
+        self.turn_heading = (first_turning == 0)
+            .then(|| schedule.params.yaw_rate * ((tick + 1 - ds) as f64 * schedule.period));
         for j in 0..self.kmax {
             let b = n + j;
             if j < self.k_var {

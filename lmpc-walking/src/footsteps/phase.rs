@@ -14,6 +14,25 @@
 //! With `v = blockdiag(L, L)' x` the LDP rows are `M_r = [dx_r B_b L^-T,
 //! dy_r B_b L^-T]` (`b = b_r`), so `M_r M_s' = (dx_r dx_s + dy_r dy_s)
 //! Gamma[b_r, b_s]`: a tick picks its phase's `Gamma` and never factors.
+//!
+//! The unconstrained bases `q_unc = f - E g` are affine in the tick's data
+//! (state `x`, reference velocities `V`, fixed centres `C`, the fixed foot
+//! `F_-1` before the first variable one), per axis:
+//!
+//! ```text
+//! q_unc = A_x x + A_v V + A_c C - F_-1 e_N          (e_N only with a variable foot)
+//! A_x = [P_zs; 0] - E (alpha [P_vu' P_vs; 0] + beta S' P_zs)       (nb x 3)
+//! A_v = alpha E [P_vu'; 0]                                        (nb x N)
+//! A_c = -[I; 0] + beta E S'                                       (nb x N)
+//! ```
+//!
+//! `C` is constant on each fixed support, so `A_c C` takes prefix sums of
+//! the columns of `A_c` (`2 nb` flops per fixed support in the horizon).
+//! Once the double support is over the reference turns at a constant rate,
+//! `V_i = speed R(h_0) (cos(w T i), sin(w T i))`, so `A_v V` takes the two
+//! columns `A_v cos`, `A_v sin` (`4 nb` flops per axis); only the ticks
+//! whose horizon starts in the double support take the whole product
+//! (`nb N`).
 
 use std::sync::Arc;
 
@@ -41,6 +60,15 @@ pub struct Phase {
     pub e: RowMatrix,
     /// `Gamma = B H'^-1 B'` (`nb x nb` row-major, symmetric), shared with the Gram source.
     pub gamma: Arc<[f64]>,
+    /// `A_x'` (`3 x nb`): row `c` is the map of state component `c`.
+    pub ax: RowMatrix,
+    /// `A_v'` (`N x nb`): row `i` is column `i` of `A_v`.
+    pub av: RowMatrix,
+    /// `A_v cos(w T i)` and `A_v sin(w T i)` over `i` (`nb` each).
+    pub av_turn: [Vec<f64>; 2],
+    /// Prefix sums of the columns of `A_c` (`(N + 1) x nb`): row `j` is
+    /// `sum_{i < j} A_c[:, i]`.
+    pub ac_prefix: RowMatrix,
 }
 
 /// The phases of a schedule, indexed by key `0..=N`.
@@ -80,7 +108,15 @@ impl PhaseTable {
                 &mut foot_of_sample,
                 &mut var_start,
             );
-            phases.push(Phase::new(pred, weights, key, k_var, foot_of_sample, kmax)?);
+            phases.push(Phase::new(
+                schedule,
+                pred,
+                weights,
+                key,
+                k_var,
+                foot_of_sample,
+                kmax,
+            )?);
         }
         Ok(PhaseTable { nb, phases })
     }
@@ -93,7 +129,9 @@ impl PhaseTable {
 }
 
 impl Phase {
+    #[allow(clippy::too_many_arguments)]
     fn new(
+        schedule: &Schedule,
         pred: &Prediction,
         weights: &FootWeights,
         key: usize,
@@ -125,7 +163,71 @@ impl Phase {
                 }
             })
             .collect();
-        let finite = gamma.iter().chain(e.as_slice()).all(|x| x.is_finite());
+        // The affine maps of the unconstrained bases (module docs).
+        let n = pred.n;
+        let (wv, wz) = (weights.velocity, weights.zmp);
+        let sf = faer::Mat::from_fn(n, nb, |i, j| {
+            if j < n {
+                pred.zu.row(i)[j]
+            } else if foot_of_sample[i] == j - n {
+                -1.0
+            } else {
+                0.0
+            }
+        });
+        let vu = faer::Mat::from_fn(n, n, |i, j| pred.vu.row(i)[j]);
+        let vs = faer::Mat::from_fn(n, 3, |i, j| pred.vs.row(i)[j]);
+        let zs = faer::Mat::from_fn(n, 3, |i, j| pred.zs.row(i)[j]);
+        // G_x = alpha [P_vu' P_vs; 0] + beta S' P_zs (nb x 3).
+        let vtv = vu.transpose() * &vs;
+        let stz = sf.transpose() * &zs;
+        let gx = faer::Mat::from_fn(nb, 3, |i, j| {
+            let v = if i < n { wv * vtv[(i, j)] } else { 0.0 };
+            v + wz * stz[(i, j)]
+        });
+        let egx = &ef * &gx;
+        let mut ax = RowMatrix::zeros(3, nb);
+        for c in 0..3 {
+            for b in 0..nb {
+                let f = if b < n { pred.zs.row(b)[c] } else { 0.0 };
+                ax.row_mut(c)[b] = f - egx[(b, c)];
+            }
+        }
+        // A_v = alpha E [P_vu'; 0]: E[:, :N] P_vu'.
+        let e_u = faer::Mat::from_fn(nb, n, |i, j| ef[(i, j)]);
+        let avf = &e_u * vu.transpose();
+        let mut av = RowMatrix::zeros(n, nb);
+        for i in 0..n {
+            for b in 0..nb {
+                av.row_mut(i)[b] = wv * avf[(b, i)];
+            }
+        }
+        let w_t = schedule.params.yaw_rate * schedule.period;
+        let mut av_turn = [vec![0.0; nb], vec![0.0; nb]];
+        for i in 0..n {
+            let (sn, cs) = (w_t * i as f64).sin_cos();
+            for b in 0..nb {
+                av_turn[0][b] += cs * av.row(i)[b];
+                av_turn[1][b] += sn * av.row(i)[b];
+            }
+        }
+        // A_c = -[I; 0] + beta E S'.
+        let esf = &ef * sf.transpose();
+        let mut ac_prefix = RowMatrix::zeros(n + 1, nb);
+        for i in 0..n {
+            for b in 0..nb {
+                let a = wz * esf[(b, i)] - if b == i { 1.0 } else { 0.0 };
+                let v = ac_prefix.row(i)[b] + a;
+                ac_prefix.row_mut(i + 1)[b] = v;
+            }
+        }
+        let finite = gamma
+            .iter()
+            .chain(e.as_slice())
+            .chain(ax.as_slice())
+            .chain(av.as_slice())
+            .chain(ac_prefix.as_slice())
+            .all(|x| x.is_finite());
         if !finite {
             return Err(FootstepError::NotPositiveDefinite { phase: key });
         }
@@ -136,6 +238,10 @@ impl Phase {
             l,
             e,
             gamma: gamma.into(),
+            ax,
+            av,
+            av_turn,
+            ac_prefix,
         })
     }
 }

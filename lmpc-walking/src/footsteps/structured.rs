@@ -28,18 +28,19 @@
 //!
 //! # Flops per tick (default `N = 75`, `K_max = 2`, `nb = 77`, `m = 154`)
 //!
-//! | step                                              | flops             |
-//! |---------------------------------------------------|-------------------|
-//! | layout: rows, bounds, references, free offsets    | `~20 N`           |
-//! | `g` per axis (`P_vu'`, `P_zu'` products)          | `2 N^2`           |
-//! | `q_unc = f - E g` per axis                        | `2 nb^2`          |
-//! | `c`, start row values                             | `~4 m`            |
-//! | per iteration of the loop (as the fixed-step one) | `2 nb m_a + 1.5 m_a^2 + 8 m` |
+//! | step                                                       | flops                |
+//! |------------------------------------------------------------|----------------------|
+//! | layout: rows, bounds, references, free offsets (one `sin_cos` per support) | `~30 N` |
+//! | `q_unc` per axis: state `6 nb`, fixed centres `2 nb` per fixed support, turning reference `4 nb` | `~2 * 16 nb` |
+//! | `c = D q_unc`, start row values                             | `~4 m`               |
+//! | per iteration of the loop (as the fixed-step one)           | `2 nb m_a + 1.5 m_a^2 + 8 m` |
 //!
-//! so about `4 N^2 + 4 nb^2 = 46` kflop per tick besides the iterations
-//! (about 2 kflop each at `m_a = 6`); nothing of size `n x n` is factored or
-//! formed online (`H'`, `L`, `E` and `Gamma` are the phase's). No allocation
-//! after construction.
+//! so about 5 kflop per tick besides the iterations (about 2 kflop each at
+//! `m_a = 6`). Only the ticks whose horizon starts inside the initial
+//! double support take the reference's whole product, `2 nb N` = 11.6
+//! kflop. Nothing of size `nb x nb` is factored, formed or multiplied
+//! online (`H'`, `L`, `E`, `Gamma` and the affine maps are the phase's).
+//! No allocation after construction.
 
 use std::sync::Arc;
 
@@ -50,7 +51,7 @@ use crate::cache::{check_state, State};
 use crate::gram::WalkingGram;
 use crate::tick::{SolveOptions, Start};
 
-use super::model::{dense, TickLayout};
+use super::model::TickLayout;
 use super::phase::FootCache;
 use super::{FootDiagnostics, FootTickOutput, FootTickSolver, FootstepError, MAX_FEET};
 
@@ -75,7 +76,6 @@ pub struct FootstepMpc {
     ws: Workspace,
     layout: TickLayout,
     prev: Option<Previous>,
-    g: Vec<f64>,
     qunc: [Vec<f64>; 2],
     q: [Vec<f64>; 2],
     c: Vec<f64>,
@@ -100,7 +100,6 @@ impl FootstepMpc {
             ws,
             layout,
             prev: None,
-            g: vec![0.0; nb],
             qunc: [vec![0.0; nb], vec![0.0; nb]],
             q: [vec![0.0; nb], vec![0.0; nb]],
             c: vec![0.0; m],
@@ -134,6 +133,11 @@ impl FootstepMpc {
     /// The final working set of the last solve, with multipliers.
     pub fn active(&self) -> &[ActiveRow] {
         self.ws.active()
+    }
+
+    /// The unconstrained bases `q_unc` of the last solve, per axis.
+    pub fn unconstrained_bases(&self) -> [&[f64]; 2] {
+        [&self.qunc[0], &self.qunc[1]]
     }
 
     /// The warm-start set of the last solve (after the shift).
@@ -186,27 +190,51 @@ impl FootTickSolver for FootstepMpc {
         }
         self.layout.fill_free(&cache.pred, state);
         let lay = &self.layout;
-        let m = lay.m();
+        let (n, m) = (lay.n, lay.m());
         let phase = cache.phases.get(lay.key);
 
-        // Unconstrained bases q_unc = f - E g, per axis.
+        // Unconstrained bases q_unc = A_x x + A_v V + A_c C - F_-1 e_N per
+        // axis, from the phase's maps (`super::phase`): O(nb) per term.
+        let speed = cache.schedule.params.speed;
+        let turn = lay.turn_heading.map(|h| h.sin_cos());
         for ax in 0..2 {
-            dense::linear_term(
-                &cache.pred,
-                &cache.weights,
-                lay,
-                &state[ax],
-                ax,
-                &mut self.g,
-            );
-            let f = &lay.free[ax];
-            for (b, q) in self.qunc[ax].iter_mut().enumerate() {
-                let e = phase.e.row(b);
-                let mut s = 0.0;
-                for (ek, gk) in e.iter().zip(&self.g) {
-                    s += ek * gk;
+            let q = &mut self.qunc[ax];
+            let x = &state[ax];
+            let (a0, a1, a2) = (phase.ax.row(0), phase.ax.row(1), phase.ax.row(2));
+            for b in 0..q.len() {
+                q[b] = a0[b] * x[0] + a1[b] * x[1] + a2[b] * x[2];
+            }
+            for &(first, end, _) in &lay.fixed_segments {
+                let c = lay.fixed_center[ax][first];
+                let (pa, pe) = (phase.ac_prefix.row(first), phase.ac_prefix.row(end));
+                for b in 0..q.len() {
+                    q[b] += c * (pe[b] - pa[b]);
                 }
-                *q = f[b] - s;
+            }
+            match turn {
+                Some((s, c)) => {
+                    // V_x = speed (c cos - s sin), V_y = speed (s cos + c sin).
+                    let (kc, ks) = if ax == 0 {
+                        (speed * c, -speed * s)
+                    } else {
+                        (speed * s, speed * c)
+                    };
+                    let [vc, vs] = &phase.av_turn;
+                    for b in 0..q.len() {
+                        q[b] += kc * vc[b] + ks * vs[b];
+                    }
+                }
+                None => {
+                    for i in 0..n {
+                        let v = lay.vref[ax][i];
+                        for (qb, a) in q.iter_mut().zip(phase.av.row(i)) {
+                            *qb += v * a;
+                        }
+                    }
+                }
+            }
+            if lay.k_var > 0 {
+                q[n] -= lay.prev_center[ax];
             }
         }
         for r in 0..m {

@@ -328,7 +328,8 @@ pub struct AutoRun {
     pub reach_violation: f64,
     /// Mean CoM speed from the end of the first step to the end, m/s.
     pub mean_speed: f64,
-    /// Largest number of LDP variables and rows over the ticks.
+    /// Largest number of QP variables and rows over the ticks, `2 (N +
+    /// K_max)` each (jerks and feet on both axes; ZMP and reach rows).
     pub max_n_m: (usize, usize),
     /// The dumped QPs (of this variant's exact reference), if asked for.
     pub dumps: Vec<DumpedQp>,
@@ -502,7 +503,7 @@ pub fn run_auto_with(
         active_set_mismatches: mismatches,
         objective_gap_max: gap_max,
         mean_speed,
-        max_n_m: (2 * (n + kmax), 2 * (2 * (n + kmax))),
+        max_n_m: (2 * (n + kmax), 2 * (n + kmax)),
         dumps,
     }
 }
