@@ -6,6 +6,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use lmpc_walking::closed_loop::{Push, Scenario, Variant};
+use lmpc_walking::footsteps::report::{simulate_auto, FootstepMode, PushLimit};
+use lmpc_walking::footsteps::walk::AutoScenario;
 use lmpc_walking::plan::FootstepPlan;
 use lmpc_walking::simulate::{horizon_and_period, simulate, SimulateConfig};
 
@@ -24,6 +26,29 @@ struct Cli {
 enum Command {
     /// Run the closed-loop walking simulation for several solver variants.
     Simulate(SimulateArgs),
+    /// Find by bisection the largest push the walk survives (no fall within
+    /// the duration), with fixed or automatic footsteps.
+    PushLimit(PushLimitArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct PushLimitArgs {
+    /// Footstep mode: `fixed` (the planned steps) or `auto` (automatic
+    /// placement); both are reported when omitted.
+    #[arg(long)]
+    footsteps: Option<String>,
+    /// Time of the push, s.
+    #[arg(long, default_value_t = 3.0)]
+    at: f64,
+    /// Axis of the push: x or y.
+    #[arg(long, default_value = "y")]
+    axis: String,
+    /// Walking time that counts as survival, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Largest push tried, m/s.
+    #[arg(long, default_value_t = 2.0)]
+    max: f64,
 }
 
 #[derive(clap::Args, Debug)]
@@ -79,6 +104,12 @@ struct SimulateArgs {
     /// Do not draw the SVG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Footstep mode: `fixed` (the planned steps, the default) or `auto`
+    /// (automatic placement, Herdt et al. 2010; variants clarabel,
+    /// structured-cold-exact, structured-warm-exact, structured-warm-2iter;
+    /// the reference turning rate is --turn per 0.8 s step).
+    #[arg(long, default_value = "fixed")]
+    footsteps: String,
 }
 
 fn parse_push(s: &str) -> Result<Push, String> {
@@ -98,6 +129,11 @@ fn parse_push(s: &str) -> Result<Push, String> {
 }
 
 fn run(args: SimulateArgs) -> Result<(), String> {
+    let auto = match args.footsteps.as_str() {
+        "fixed" => false,
+        "auto" => true,
+        other => return Err(format!("--footsteps {other}: expected fixed or auto")),
+    };
     let (horizon, period) = horizon_and_period(args.horizon, args.period)?;
     if !(args.duration > 0.0 && args.duration.is_finite()) {
         return Err("--duration must be positive".into());
@@ -106,6 +142,7 @@ fn run(args: SimulateArgs) -> Result<(), String> {
         return Err("--turn must be finite".into());
     }
     let variants = match &args.variants {
+        None if auto => lmpc_walking::footsteps::walk::AUTO_VARIANTS.to_vec(),
         None => Variant::ALL.to_vec(),
         Some(names) => names
             .iter()
@@ -144,8 +181,65 @@ fn run(args: SimulateArgs) -> Result<(), String> {
             reference_repeats: args.reference_repeat.max(1),
         },
     };
-    let table = simulate(&scn, &config)?;
+    let table = if auto {
+        if args.plan.is_some() {
+            return Err(
+                "--plan gives fixed footsteps; it does not go with --footsteps auto".into(),
+            );
+        }
+        let mut a = AutoScenario::walk(horizon, period, args.duration);
+        a.params.yaw_rate = args.turn / a.params.step_duration;
+        a.pushes = scn.pushes.clone();
+        a.fall_margin = scn.fall_margin;
+        simulate_auto(&a, &config)?
+    } else {
+        simulate(&scn, &config)?
+    };
     print!("{table}");
+    Ok(())
+}
+
+fn push_limit(args: PushLimitArgs) -> Result<(), String> {
+    let modes = match args.footsteps.as_deref() {
+        None => vec![FootstepMode::Fixed, FootstepMode::Auto],
+        Some("fixed") => vec![FootstepMode::Fixed],
+        Some("auto") => vec![FootstepMode::Auto],
+        Some(other) => return Err(format!("--footsteps {other}: expected fixed or auto")),
+    };
+    let axis = match args.axis.as_str() {
+        "x" => 0,
+        "y" => 1,
+        other => return Err(format!("--axis {other}: expected x or y")),
+    };
+    if !(args.at >= 0.0 && args.at.is_finite()) {
+        return Err("--at must be a time >= 0".into());
+    }
+    if !(args.duration > args.at && args.duration.is_finite() && args.duration <= 1e3) {
+        return Err("--duration must be finite, at most 1000 s and after --at".into());
+    }
+    if !(args.max > 0.0 && args.max <= 100.0) {
+        return Err("--max must be in (0, 100] m/s".into());
+    }
+    for mode in modes {
+        let q = PushLimit {
+            at: args.at,
+            axis,
+            duration: args.duration,
+            max: args.max,
+            ..PushLimit::new(mode)
+        };
+        let name = match mode {
+            FootstepMode::Fixed => "fixed",
+            FootstepMode::Auto => "auto",
+        };
+        match q.run()? {
+            Some(v) => println!(
+                "footsteps {name}: largest {} push at {} s survived: {v:.2} m/s (bisection to {} m/s)",
+                args.axis, args.at, q.resolution
+            ),
+            None => println!("footsteps {name}: falls without a push"),
+        }
+    }
     Ok(())
 }
 
@@ -153,6 +247,13 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(args) => match run(args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("lmpc-walking: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::PushLimit(args) => match push_limit(args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("lmpc-walking: {e}");

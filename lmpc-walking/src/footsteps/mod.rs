@@ -21,10 +21,15 @@
 //!   [`qp_core::solve_qp`] and by clarabel (the references).
 //! * [`walk`]: scenarios, the closed loop that lands the feet, the
 //!   variants, the push limit.
+//! * [`report`], `plots` (feature `cli`): `simulate --footsteps auto` and
+//!   `push-limit`.
 
 pub mod dense;
 pub mod model;
 pub mod phase;
+#[cfg(feature = "cli")]
+pub mod plots;
+pub mod report;
 pub mod schedule;
 pub mod structured;
 pub mod walk;
