@@ -70,6 +70,8 @@
 //!   backends, for comparison.
 //! * [`jerk_qp`]: the walking QP in jerk space, as a generic solver sees it.
 //! * [`clarabel_mpc`]: the clarabel (interior-point) variant.
+//! * [`footsteps`]: walking with automatic footstep placement (Herdt et al.
+//!   2010) on the same loop: `simulate --footsteps auto`, `push-limit`.
 //! * [`closed_loop`]: scenarios, the variants by name, the closed-loop
 //!   stepper, a variant's run with diagnostics.
 //! * [`report`], `plots` (feature `cli`), [`simulate`]: the `simulate`

@@ -39,7 +39,9 @@ fn references_agree_in_objective_with_the_structured_solver() {
         lp.solver().diagnose(&centers, tick, &step.from, &mut d);
         let mut reference = FootstepMpc::new(cache.clone(), cold_exact());
         reference.solve(&centers, tick, &step.from).unwrap();
-        let qp = DenseFootQp::build(&cache, reference.layout(), &step.from);
+        let mut layout = reference.layout().clone();
+        layout.fill_free(&cache.pred, &step.from);
+        let qp = DenseFootQp::build(&cache, &layout, &step.from);
         for (name, ans) in [
             ("qp-core", solve_qp_core(&qp)),
             ("clarabel", solve_clarabel(&qp)),

@@ -30,7 +30,7 @@
 //!
 //! | step                                                       | flops                |
 //! |------------------------------------------------------------|----------------------|
-//! | layout: rows, bounds, references, free offsets (one `sin_cos` per support) | `~30 N` |
+//! | layout: rows, bounds, references (one `sin_cos` per support) | `~25 N` |
 //! | `q_unc` per axis: state `6 nb`, fixed centres `2 nb` per fixed support, turning reference `4 nb` | `~2 * 16 nb` |
 //! | `c = D q_unc`, start row values                             | `~4 m`               |
 //! | per iteration of the loop (as the fixed-step one)           | `2 nb m_a + 1.5 m_a^2 + 8 m` |
@@ -115,7 +115,8 @@ impl FootstepMpc {
         &self.options
     }
 
-    /// The layout of the last solve.
+    /// The layout of the last solve (rows and references; its free offsets
+    /// are not filled online, see [`TickLayout::fill_free`]).
     pub fn layout(&self) -> &TickLayout {
         &self.layout
     }
@@ -188,7 +189,6 @@ impl FootTickSolver for FootstepMpc {
             self.prev = None;
             return Err(e);
         }
-        self.layout.fill_free(&cache.pred, state);
         let lay = &self.layout;
         let (n, m) = (lay.n, lay.m());
         let phase = cache.phases.get(lay.key);

@@ -439,7 +439,9 @@ pub fn run_auto_with(
         }
         if let Some(every) = dump_every {
             if tick % every.max(1) == 0 {
-                let layout = reference.layout();
+                let mut layout = reference.layout().clone();
+                layout.fill_free(&cache.pred, &state);
+                let layout = &layout;
                 let qp = DenseFootQp::build(cache, layout, &state);
                 let mut warm = Vec::new();
                 if let Some(pf) = prev_first_var.filter(|_| tick > 0) {
