@@ -166,3 +166,62 @@ fn add_only_variant_stays_feasible() {
         .fold(0.0, f64::max);
     assert!((0.0..0.05).contains(&sub), "sub-optimality {sub}");
 }
+
+/// Bad data is refused with typed errors, and a refused tick forgets the
+/// warm start (the next tick solves cold and agrees with a cold solver).
+#[test]
+fn errors_are_typed() {
+    use lmpc_walking::footsteps::{FootTickSolver, FootstepError};
+    let scn = AutoScenario::default_walk();
+    let cache = scn.cache().unwrap();
+    assert!(matches!(
+        run_auto(
+            &scn,
+            &cache,
+            Variant::CholeskyColdAddOnly,
+            timing(),
+            None,
+            |_| {}
+        ),
+        Err(FootstepError::NoFootstepSolver { .. })
+    ));
+    let mut mpc = FootstepMpc::new(
+        cache.clone(),
+        lmpc_walking::footsteps::walk::auto_options(Variant::StructuredWarmExact).unwrap(),
+    );
+    let centers = cache.schedule.initial_centers();
+    let mut state = [[0.0; 3]; 2];
+    assert!(mpc.solve(&centers, 0, &state).is_ok());
+    state[1][2] = f64::NAN;
+    assert!(matches!(
+        mpc.solve(&centers, 1, &state),
+        Err(FootstepError::BadState(_))
+    ));
+    state[1][2] = 0.0;
+    assert!(matches!(
+        mpc.solve(&centers[..1], 2, &state),
+        Err(FootstepError::MissingFoot { support: 1 })
+    ));
+    // Past the first landing, the landed foot must be given.
+    assert!(matches!(
+        mpc.solve(&centers, 95, &state),
+        Err(FootstepError::MissingFoot { support: 2 })
+    ));
+    let out = mpc.solve(&centers, 3, &state).unwrap();
+    let mut cold = FootstepMpc::new(cache.clone(), lmpc_walking::footsteps::walk::cold_exact());
+    let want = cold.solve(&centers, 3, &state).unwrap();
+    assert_eq!(out.jerk, want.jerk);
+    // Parameters out of range.
+    let mut bad = AutoScenario::default_walk();
+    bad.weights.jerk = 0.0;
+    assert!(matches!(
+        bad.cache(),
+        Err(FootstepError::BadParameter { .. })
+    ));
+    let mut bad = AutoScenario::default_walk();
+    bad.params.step_duration = f64::NAN;
+    assert!(matches!(
+        bad.cache(),
+        Err(FootstepError::BadParameter { .. })
+    ));
+}

@@ -76,6 +76,11 @@ pub enum FootstepError {
     Reference(String),
     /// The pendulum or horizon was refused.
     Model(crate::cache::CacheError),
+    /// The variant has no footstep solver (see `walk::AUTO_VARIANTS`).
+    NoFootstepSolver {
+        /// Its name.
+        variant: &'static str,
+    },
 }
 
 impl std::fmt::Display for FootstepError {
@@ -98,6 +103,9 @@ impl std::fmt::Display for FootstepError {
             FootstepError::NonFinite => write!(f, "the solve ended on a non-finite answer"),
             FootstepError::Reference(s) => write!(f, "reference solver: {s}"),
             FootstepError::Model(e) => e.fmt(f),
+            FootstepError::NoFootstepSolver { variant } => {
+                write!(f, "variant {variant} has no footstep solver")
+            }
         }
     }
 }

@@ -346,9 +346,8 @@ pub fn run_auto(
     dump_every: Option<usize>,
     progress: impl FnMut(usize),
 ) -> Result<AutoRun, FootstepError> {
-    let solver = solver_for(variant, cache).ok_or(FootstepError::BadParameter {
-        field: "variant",
-        value: f64::NAN,
+    let solver = solver_for(variant, cache).ok_or(FootstepError::NoFootstepSolver {
+        variant: variant.name(),
     })?;
     Ok(run_auto_with(
         scn, cache, variant, solver, timing, dump_every, progress,
