@@ -76,7 +76,7 @@ fn warm_exact_has_the_cold_exact_active_set_every_tick() {
     scn.pushes = lateral_push();
     let r = run(&scn, Variant::StructuredWarmExact);
     check_feasible(&r);
-    assert_eq!(r.active_set_mismatches, 0);
+    assert_eq!(r.active_set_mismatches, Some(0));
     assert!(r.objective_gap_max < 1e-9, "{:e}", r.objective_gap_max);
     let cold = run(&scn, Variant::StructuredColdExact);
     let warm_it: usize = r.run.records.iter().map(|x| x.iterations).sum();

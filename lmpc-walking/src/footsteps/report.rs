@@ -25,8 +25,9 @@ pub struct FootstepSummary {
     pub name: String,
     /// Mean CoM speed after the first step, m/s.
     pub mean_speed: f64,
-    /// Ticks whose final working set differs from the cold exact one's.
-    pub active_set_mismatches: usize,
+    /// Ticks whose final working set differs from the cold exact one's
+    /// (null for clarabel).
+    pub active_set_mismatches: Option<usize>,
     /// Largest relative objective difference to the cold exact answer
     /// (exact variants; 0 for the others).
     pub objective_gap_max: f64,
@@ -212,7 +213,8 @@ pub fn simulate_auto(scn: &AutoScenario, config: &SimulateConfig) -> Result<Stri
             "  {:<24} {:.4} m/s  {:>4}  {:.1e}  {:.1e} m  {}\n",
             f.name,
             f.mean_speed,
-            f.active_set_mismatches,
+            f.active_set_mismatches
+                .map_or("-".to_string(), |k| k.to_string()),
             f.objective_gap_max,
             f.reach_violation_max,
             f.supports

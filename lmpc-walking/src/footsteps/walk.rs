@@ -320,8 +320,9 @@ pub struct AutoRun {
     pub centers: Vec<[f64; 2]>,
     /// The landed feet and the planned ones at the first push (if any).
     pub feet_at_push: Vec<[f64; 2]>,
-    /// Ticks whose working set (rows and sides) differs from the cold exact one's.
-    pub active_set_mismatches: usize,
+    /// Ticks whose final working set (rows and sides) differs from the
+    /// cold exact one's (`None` for clarabel, which has none).
+    pub active_set_mismatches: Option<usize>,
     /// Largest relative objective difference to the cold exact answer.
     pub objective_gap_max: f64,
     /// Largest distance of a landed foot outside its reachable region, m.
@@ -422,7 +423,7 @@ pub fn run_auto_with(
         if variant.is_exact() {
             gap_max = gap_max.max(sub.abs());
         }
-        if variant != Variant::Clarabel && variant.is_exact() {
+        if variant != Variant::Clarabel {
             let mut a: Vec<(usize, Side)> = working_sets[tick].clone();
             let mut b: Vec<(usize, Side)> =
                 reference.active().iter().map(|x| (x.row, x.side)).collect();
@@ -501,7 +502,7 @@ pub fn run_auto_with(
         },
         centers,
         feet_at_push,
-        active_set_mismatches: mismatches,
+        active_set_mismatches: (variant != Variant::Clarabel).then_some(mismatches),
         objective_gap_max: gap_max,
         mean_speed,
         max_n_m: (2 * (n + kmax), 2 * (n + kmax)),
