@@ -18,7 +18,8 @@
 //!
 //! which a problem turns back into its own variables once, at the end.
 
-use crate::backend::{finish_direction, fmax, FullStep, RangeSpace};
+use crate::backend::kernels::{finish_direction, fmax};
+use crate::backend::{FullStep, RangeSpace};
 use std::time::{Duration, Instant};
 
 /// Which side of a row is held in the working set.
@@ -115,7 +116,10 @@ pub struct Settings {
     /// Stop after this many iterations (one iteration = one solve of eq. 21
     /// and one step). `None`: a generous internal guard against cycling,
     /// `10 (m + capacity) + 100`. The dense front end applies it to the main
-    /// phase; its phase 1 has its own guard.
+    /// phase; its phase 1 has its own guard. A start phase 1 could not
+    /// certify feasible is the one exception: when its limited run ends
+    /// without a feasible answer, the front end runs the loop once more
+    /// without the limit (see [`crate::Solution::phase1_iterations`]).
     pub max_iter: Option<usize>,
     /// Stop once this much time has passed since the solve began.
     pub time_budget: Option<Duration>,
@@ -599,7 +603,7 @@ impl Workspace {
     }
 
     /// Solve (21) for `lam` and fill `md = c + G[:, W] lam - s` (eq. 20, 25).
-    /// With `check`, also the full-step check ([`crate::backend::full_step`]):
+    /// With `check`, also the full-step check ([`crate::backend::kernels::full_step`]):
     /// `true` when no row can stop a full step, whose row values are then
     /// in `ratio`.
     #[inline(always)]

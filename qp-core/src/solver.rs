@@ -9,8 +9,8 @@ use crate::backend::{
 };
 use crate::dual::{DualStatus, DualWorkspace};
 use crate::problem::{
-    check_finite, check_len, clean_bounds_into, objective, QpError, QpProblem,
-    MAX_CONDITION_ESTIMATE,
+    check_finite, check_finite_matrix, check_len, check_symmetrise, clean_bounds_into, objective,
+    QpError, QpProblem, MAX_CONDITION_ESTIMATE,
 };
 use std::time::Instant;
 
@@ -91,6 +91,25 @@ impl Backend {
             }
             BackendKind::GramSchmidt => Backend::GramSchmidt(GramSchmidt::new(m.clone())),
             BackendKind::Gram => Backend::Gram(GramCholesky::new(PrecomputedGram::new(m))),
+        }
+    }
+
+    /// New rows `M` of the same shape (a same-shape update), working set
+    /// emptied; no allocation.
+    fn reload(&mut self, m: &RowMatrix) {
+        match self {
+            Backend::Cholesky(b) => {
+                b.clear();
+                b.source_mut().matrix_mut().copy_from(m);
+            }
+            Backend::GramSchmidt(b) => {
+                b.clear();
+                b.matrix_mut().copy_from(m);
+            }
+            Backend::Gram(b) => {
+                b.clear();
+                b.source_mut().recompute(m);
+            }
         }
     }
 
@@ -186,7 +205,11 @@ pub struct Solution {
     /// (at most `Settings::max_iter`).
     pub iterations: usize,
     /// Iterations phase 1 spent finding that start (cold solves whose
-    /// unconstrained minimiser is infeasible); not in `iterations`.
+    /// unconstrained minimiser is infeasible); not in `iterations`. Where
+    /// phase 1 could only give a start that misses a row (rows independent
+    /// near double precision), an iteration-limited run from it that ended
+    /// without a feasible answer counts here too, and the loop's run
+    /// without the limit is `iterations`.
     pub phase1_iterations: usize,
     /// The working set with sides and multipliers.
     pub active: Vec<ActiveConstraint>,
@@ -347,6 +370,15 @@ pub struct QpSolver {
     h: RowMatrix,
     /// `L` of `H + reg I = L L'`, row-major lower triangle.
     l: RowMatrix,
+    /// `A` as given (a same-shape update may rebuild from it).
+    a: RowMatrix,
+    /// Scratch of `update_matrices`: the factorisation's stack, the next
+    /// `H` and `L` (swapped in once accepted), a row and its LDP row.
+    factoring: Factoring,
+    h_next: RowMatrix,
+    l_next: RowMatrix,
+    srow: Vec<f64>,
+    lrow: Vec<f64>,
     /// The proximal regularisation (0 for a well-conditioned positive
     /// definite `H`): see [`QpSolver`]'s section on semidefinite Hessians.
     reg: f64,
@@ -360,6 +392,16 @@ pub struct QpSolver {
     xrows: RowMatrix,
     /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
     x_to_v: Vec<f64>,
+    /// LDP rows `0..n_general` come from `A`; the rest are the variable
+    /// bounds, unit rows of `x` (`ldp_to_out[i] - m_a` the variable).
+    n_general: usize,
+    /// Per LDP row, for the x-space checks (`worst_row`): the bounds of
+    /// the normalised row `xrows_i x` (kept with the bounds), its `H^-1`
+    /// length `1 / x_to_v`, and the factor back to the row's own units.
+    xlo: Vec<f64>,
+    xhi: Vec<f64>,
+    xhn: Vec<f64>,
+    xunit: Vec<f64>,
     /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
     /// whether they are free depends on the current bounds.
     wide_cols: Vec<bool>,
@@ -403,6 +445,10 @@ pub struct QpSolver {
     warm: Vec<(usize, Side)>,
     /// Rows of the start polish (`QpSolver::polish_start`).
     polish: Vec<(usize, Side)>,
+    /// Whether phase 1 left a start that misses the certificate (see
+    /// `QpSolver::run_main`), and that start's warm set.
+    start_uncertified: bool,
+    start_warm: Vec<(usize, Side)>,
     /// The working set the dual phase 1 starts from (LDP numbering; empty
     /// for a cold solve, the caller's warm set for a repaired warm start).
     hint: Vec<(usize, Side)>,
@@ -426,70 +472,34 @@ impl QpSolver {
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
-        let (l, reg) = factor_hessian(&problem.h)?;
+        let mut factoring = Factoring::new(n);
+        let (l, reg) = factor_hessian(&problem.h, &mut factoring)?;
 
-        // Rows of C = [A; I], each scaled by its largest entry first so that
-        // norms neither overflow nor underflow. Zero (or subnormal) rows of
-        // A never enter the LDP: their bounds are checked against 0 directly.
+        // Rows of C = [A; I] (see `scaled_row` and `map_row`): zero rows,
+        // and rows whose scale factors are not representable, never enter
+        // the LDP: their bounds are checked directly.
         let mut zero_rows = Vec::new();
         let mut zero_data = Vec::new();
         let mut zero_scale = Vec::new();
-        let mut pre = Vec::with_capacity(m_out);
-        let mut scaled = Vec::with_capacity(m_out * n);
-        for r in 0..m_out {
-            if r < m_a {
-                let a = problem.a.row(r);
-                let top = max_abs(a);
-                if top < f64::MIN_POSITIVE {
-                    zero_rows.push(r);
-                    push_unit_row(a, &mut zero_data, &mut zero_scale);
-                    continue;
-                }
-                let p = 1.0 / top;
-                scaled.extend(a.iter().map(|x| x * p));
-                pre.push((r, p));
-            } else {
-                scaled.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
-                pre.push((r, 1.0));
-            }
-        }
         let mut ldp_to_out = Vec::with_capacity(m_out);
         let mut out_to_ldp = vec![NONE; m_out];
         let mut inv_norm = Vec::with_capacity(m_out);
         let mut data = Vec::with_capacity(m_out * n);
         let mut xdata = Vec::with_capacity(m_out * n);
         let mut x_to_v = Vec::with_capacity(m_out);
-        // The rows of C L^-T: L x = c' for each row c.
+        let mut srow = vec![0.0; n];
         let mut lrow = vec![0.0; n];
-        for (q, &(r, pre)) in pre.iter().enumerate() {
-            let row = &scaled[q * n..(q + 1) * n];
-            lrow.copy_from_slice(row);
-            forward_subst(&l, &mut lrow);
-            let lrow = &lrow[..];
-            let xnorm = dot(row, row).sqrt();
-            let big = max_abs(lrow);
-            let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
-            // The scale factors between x-space, the LDP and the QP's units
-            // must be representable: else the row is beyond the LDP (a row
-            // of entries near f64::MIN_POSITIVE, say) and is left, like a
-            // zero row, to the start check and the certificate.
-            let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
-            let fits = norm_scaled > 0.0
-                && norm_scaled.is_finite()
-                && representable(xnorm / norm_scaled)
-                && representable(pre / norm_scaled)
-                && representable(pre / xnorm);
-            if !fits {
+        for r in 0..m_out {
+            let mapped = scaled_row(&problem.a, r, &mut srow)
+                .and_then(|pre| map_row(&l, &srow, pre, &mut lrow).map(|s| (pre, s)));
+            let Some((pre, RowScale { xnorm, norm_scaled })) = mapped else {
                 zero_rows.push(r);
-                if r < m_a {
-                    push_unit_row(problem.a.row(r), &mut zero_data, &mut zero_scale);
-                } else {
-                    zero_data.extend((0..n).map(|j| if j == r - m_a { 1.0 } else { 0.0 }));
-                    zero_scale.push(1.0);
-                }
+                zero_data.resize(zero_data.len() + n, 0.0);
+                let k = zero_scale.len();
+                zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
                 continue;
-            }
-            xdata.extend(row.iter().map(|x| x / xnorm));
+            };
+            xdata.extend(srow.iter().map(|x| x / xnorm));
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
             x_to_v.push(xnorm / norm_scaled);
             // 1 / ||row of C L^-T||, maps bounds and multipliers.
@@ -511,14 +521,6 @@ impl QpSolver {
             lb_out.extend_from_slice(problem.x_lb.as_deref().unwrap_or(&[]));
             ub_out.extend_from_slice(problem.x_ub.as_deref().unwrap_or(&[]));
         }
-        let mut wide_cols = vec![false; n];
-        for i in 0..xrows.rows() {
-            let row = xrows.row(i);
-            let top = max_abs(row);
-            for (w, &a) in wide_cols.iter_mut().zip(row) {
-                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
-            }
-        }
         let mut s = QpSolver {
             n,
             m_a,
@@ -527,6 +529,12 @@ impl QpSolver {
             h: problem.h.clone(),
             l,
             reg,
+            a: problem.a.clone(),
+            factoring,
+            h_next: RowMatrix::zeros(n, n),
+            l_next: RowMatrix::zeros(n, n),
+            srow,
+            lrow,
             anchor: vec![0.0; n],
             prox_d: vec![0.0; n],
             ws: Workspace::new(mt, cap),
@@ -538,7 +546,12 @@ impl QpSolver {
             mrows,
             xrows,
             x_to_v,
-            wide_cols,
+            n_general: 0,
+            xlo: vec![0.0; mt],
+            xhi: vec![0.0; mt],
+            xhn: vec![0.0; mt],
+            xunit: vec![0.0; mt],
+            wide_cols: vec![false; n],
             p1: Phase1Data {
                 xc: vec![0.0; n],
                 p: vec![0.0; n],
@@ -565,6 +578,8 @@ impl QpSolver {
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(cap),
+            start_uncertified: false,
+            start_warm: Vec::with_capacity(mt),
             hint: Vec::with_capacity(mt),
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
@@ -583,9 +598,188 @@ impl QpSolver {
             },
             last_time: 0.0,
         };
+        s.refresh_row_data();
         s.refresh_cost()?;
         s.refresh_bounds();
         Ok(s)
+    }
+
+    /// What follows from the LDP rows alone: where the bounds' rows start,
+    /// the x-space scales of `worst_row`, the wide columns.
+    fn refresh_row_data(&mut self) {
+        let m_a = self.m_a;
+        self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
+        for (i, &t) in self.x_to_v.iter().enumerate() {
+            self.xhn[i] = 1.0 / t;
+            self.xunit[i] = 1.0 / (self.inv_norm[i] / t);
+        }
+        self.wide_cols.iter_mut().for_each(|w| *w = false);
+        for i in 0..self.xrows.rows() {
+            let row = self.xrows.row(i);
+            let top = max_abs(row);
+            for (w, &a) in self.wide_cols.iter_mut().zip(row) {
+                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
+            }
+        }
+    }
+
+    /// A new `H` and/or `A` of the same dimensions (time-varying MPC:
+    /// linearised models, real-time iterations), `g` and every bound kept:
+    /// the change of variable is redone in place, `O(n^3 / 3 + m n^2)` (plus
+    /// `O(m^2 n)` for the gram backend's `G = M M'`), and nothing is
+    /// allocated as long as the same rows of `A` stay zero (rows of entries
+    /// near the limits of double precision are left out of the LDP like
+    /// zero ones; a new `A` that changes which rows those are rebuilds the
+    /// solver, which allocates). The elastic phase 1, if a solve had built
+    /// it, is dropped and rebuilt by the next solve that needs it.
+    ///
+    /// `H` is checked as [`QpProblem::new`] checks it (finite, symmetric,
+    /// then symmetrised; semidefinite goes the proximal way, indefinite is
+    /// [`QpError::NotPositiveDefinite`]), `A` as
+    /// [`QpProblem::with_constraints`] does; on any such error the solver is
+    /// left as it was. The warm start of the next solve is the caller's
+    /// (the previous answer stays readable through [`QpSolver::solution`]).
+    ///
+    /// ```
+    /// use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix, Status};
+    ///
+    /// let h = RowMatrix::from_row_major(2, 2, vec![2.0, 0.0, 0.0, 2.0]).unwrap();
+    /// let a = RowMatrix::from_row_major(1, 2, vec![1.0, 1.0]).unwrap();
+    /// let qp = QpProblem::new(h, vec![-2.0, -2.0])?
+    ///     .with_constraints(a, vec![f64::NEG_INFINITY], vec![1.0])?;
+    /// let mut solver = QpSolver::new(&qp, BackendKind::Cholesky)?;
+    /// assert!((solver.solve().x[0] - 0.5).abs() < 1e-12);
+    /// // The model changed: x1 + 3 x2 <= 1 now.
+    /// let a2 = RowMatrix::from_row_major(1, 2, vec![1.0, 3.0]).unwrap();
+    /// solver.update_matrices(None, Some(&a2))?;
+    /// let sol = solver.solve();
+    /// assert_eq!(sol.status, Status::Optimal);
+    /// assert!((sol.x[0] + 3.0 * sol.x[1] - 1.0).abs() < 1e-12);
+    /// # Ok::<(), qp_core::QpError>(())
+    /// ```
+    pub fn update_matrices(
+        &mut self,
+        h: Option<&RowMatrix>,
+        a: Option<&RowMatrix>,
+    ) -> Result<(), QpError> {
+        let n = self.n;
+        if let Some(h) = h {
+            for (got, field) in [(h.rows(), "H rows"), (h.cols(), "H columns")] {
+                if got != n {
+                    return Err(QpError::Dimension {
+                        field,
+                        expected: n,
+                        got,
+                    });
+                }
+            }
+            self.h_next.copy_from(h);
+            check_symmetrise(&mut self.h_next)?;
+        }
+        if let Some(a) = a {
+            if a.rows() != self.m_a {
+                return Err(QpError::Dimension {
+                    field: "A rows",
+                    expected: self.m_a,
+                    got: a.rows(),
+                });
+            }
+            if a.cols() != n && a.rows() > 0 {
+                return Err(QpError::Dimension {
+                    field: "A columns",
+                    expected: n,
+                    got: a.cols(),
+                });
+            }
+            check_finite_matrix("A", a)?;
+        }
+        if h.is_some() {
+            let reg = factor_hessian_into(&self.h_next, &mut self.l_next, &mut self.factoring)?;
+            std::mem::swap(&mut self.h, &mut self.h_next);
+            std::mem::swap(&mut self.l, &mut self.l_next);
+            self.reg = reg;
+        }
+        if let Some(a) = a {
+            if a.rows() > 0 {
+                self.a.copy_from(a);
+            }
+        }
+        if h.is_none() && a.is_none() {
+            return Ok(());
+        }
+        if !self.remap_rows() {
+            return self.rebuild();
+        }
+        self.refresh_row_data();
+        self.backend.reload(&self.mrows);
+        if let Some(f) = self.fallback.as_mut() {
+            f.reload(&self.mrows);
+        }
+        self.phase1 = None;
+        self.anchor.iter_mut().for_each(|x| *x = 0.0);
+        self.refresh_bounds();
+        self.refresh_cost()
+    }
+
+    /// The LDP rows of the current `L` and `A`, in place; false (part
+    /// written) when a row would enter or leave the LDP.
+    fn remap_rows(&mut self) -> bool {
+        let n = self.n;
+        for r in 0..self.m_out {
+            let mapped = scaled_row(&self.a, r, &mut self.srow).and_then(|pre| {
+                map_row(&self.l, &self.srow, pre, &mut self.lrow).map(|s| (pre, s))
+            });
+            let i = self.out_to_ldp[r];
+            match (mapped, i == NONE) {
+                (None, true) => {}
+                (Some((pre, RowScale { xnorm, norm_scaled })), false) => {
+                    self.xrows
+                        .row_mut(i)
+                        .iter_mut()
+                        .zip(&self.srow)
+                        .for_each(|(o, x)| *o = x / xnorm);
+                    self.x_to_v[i] = xnorm / norm_scaled;
+                    self.inv_norm[i] = pre / norm_scaled;
+                    self.mrows
+                        .row_mut(i)
+                        .iter_mut()
+                        .zip(&self.lrow)
+                        .for_each(|(o, x)| *o = x / norm_scaled);
+                }
+                _ => return false,
+            }
+        }
+        for (k, &r) in self.zero_rows.iter().enumerate() {
+            self.zero_scale[k] = zero_row_into(&self.a, r, &mut self.zero_data.row_mut(k)[..n]);
+        }
+        true
+    }
+
+    /// A solver built afresh from the current data (`H`, `g`, `A`, every
+    /// bound), the settings kept: when an update changes the LDP's rows.
+    fn rebuild(&mut self) -> Result<(), QpError> {
+        let m = self.m_a;
+        let (x_lb, x_ub) = if self.has_bounds {
+            (
+                Some(self.lb_out[m..].to_vec()),
+                Some(self.ub_out[m..].to_vec()),
+            )
+        } else {
+            (None, None)
+        };
+        let problem = QpProblem {
+            h: self.h.clone(),
+            g: self.g.clone(),
+            a: self.a.clone(),
+            lb: self.lb_out[..m].to_vec(),
+            ub: self.ub_out[..m].to_vec(),
+            x_lb,
+            x_ub,
+        };
+        let settings = self.settings;
+        *self = QpSolver::new(&problem, self.kind)?;
+        self.settings = settings;
+        Ok(())
     }
 
     /// Number of variables.
@@ -687,6 +881,9 @@ impl QpSolver {
             // A finite bound stays finite even if scaling would overflow.
             self.lb[i] = scale_bound(self.lb_out[r], self.inv_norm[i]);
             self.ub[i] = scale_bound(self.ub_out[r], self.inv_norm[i]);
+            let xinv = self.inv_norm[i] / self.x_to_v[i];
+            self.xlo[i] = scale_bound(self.lb_out[r], xinv);
+            self.xhi[i] = scale_bound(self.ub_out[r], xinv);
         }
     }
 
@@ -737,6 +934,7 @@ impl QpSolver {
     /// The cold solve on the current backend: phase 1 if needed, the loop.
     fn solve_cold(&mut self) {
         self.sol.phase1_iterations = 0;
+        self.start_uncertified = false;
         self.sol.certificate.clear();
         if self.zero_rows_infeasible() {
             self.set_infeasible(0);
@@ -924,6 +1122,7 @@ impl QpSolver {
         if !(self.worst_row(&self.v).1 > self.cert_tol()) {
             return;
         }
+        self.start_uncertified = true;
         self.backend.clear();
         let cap = self.refine_r.len();
         let mut rows = std::mem::take(&mut self.polish);
@@ -962,6 +1161,7 @@ impl QpSolver {
             self.v.copy_from_slice(&self.v0);
             back_subst_t(&self.l, &mut self.v);
             if self.worst_row(&self.v).1 <= self.cert_tol() {
+                self.start_uncertified = false;
                 for i in 0..self.s0.len() {
                     self.s0[i] = dot(self.mrows.row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
                 }
@@ -1039,10 +1239,24 @@ impl QpSolver {
     /// start within the tolerance of a bound is put on it; a NaN stays, for
     /// the loop to refuse).
     fn start_from_x(&mut self, x: &[f64]) {
+        let mut s0 = std::mem::take(&mut self.s0);
+        for (i, s) in s0.iter_mut().enumerate() {
+            *s = if i < self.n_general {
+                dot(self.xrows.row(i), x)
+            } else {
+                x[self.ldp_to_out[i] - self.m_a]
+            } * self.x_to_v[i];
+        }
+        self.s0 = s0;
+        self.start_from_measured(x);
+    }
+
+    /// [`QpSolver::start_from_x`] with `s0` already holding `M v0`.
+    fn start_from_measured(&mut self, x: &[f64]) {
+        self.start_uncertified = false;
         lt_times(&self.l, x, &mut self.v0);
         for i in 0..self.s0.len() {
-            let s = dot(self.xrows.row(i), x) * self.x_to_v[i];
-            self.s0[i] = s.clamp(self.lb[i], self.ub[i]);
+            self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
         }
     }
 
@@ -1107,7 +1321,9 @@ impl QpSolver {
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
         // rows included.
-        let usable = !(self.worst_row(x0).1 > self.cert_tol());
+        let mut s0 = std::mem::take(&mut self.s0);
+        let usable = !(self.worst_row_with(x0, Some(&mut s0)).1 > self.cert_tol());
+        self.s0 = s0;
         let mut repaired = !usable;
         if self.reg > 0.0 {
             // The first proximal subproblem is centred at the hint.
@@ -1116,7 +1332,7 @@ impl QpSolver {
         }
         // The loop's own start test, in the LDP's units, may refuse what
         // x-space accepted: then start from the working set too.
-        if usable && !self.run_from_point(x0) {
+        if usable && !self.run_from_point(x0, true) {
             repaired = true;
         }
         if repaired {
@@ -1159,8 +1375,13 @@ impl QpSolver {
     /// backend is tried once more on the Gram-Schmidt fallback, from the
     /// same start (and the warm set of the last attempt). False when the
     /// loop refused the start (nothing solved).
-    fn run_from_point(&mut self, x0: &[f64]) -> bool {
-        self.start_from_x(x0);
+    /// `measured`: `s0` already holds `M v0` (from the start check).
+    fn run_from_point(&mut self, x0: &[f64], measured: bool) -> bool {
+        if measured {
+            self.start_from_measured(x0);
+        } else {
+            self.start_from_x(x0);
+        }
         if self.run_main_checked().is_err() {
             return false;
         }
@@ -1257,7 +1478,7 @@ impl QpSolver {
             }
             self.settings.max_iter = budget.map(|k| k - used);
             let x0 = std::mem::take(&mut self.anchor);
-            if !self.run_from_point(&x0) {
+            if !self.run_from_point(&x0, false) {
                 self.sol.status = Status::NumericalFailure;
             }
             self.anchor = x0;
@@ -1371,7 +1592,42 @@ impl QpSolver {
         self.fallback = Some(std::mem::replace(&mut self.backend, primary));
     }
 
+    ///
+    /// A start that phase 1 could not certify (rows independent only near
+    /// double precision: `polish_start` left it missing a row) is not
+    /// feasible, and neither are the loop's iterates until the rows it
+    /// misses join the working set: an iteration limit could then only end
+    /// in a numerical failure. So when such a start's limited run ends
+    /// without a certified answer, the loop runs once more from the same
+    /// start without the limit; the limited run's iterations count as
+    /// phase-1 iterations (spent finding a feasible point). A start that
+    /// phase 1 certified, the usual case, keeps the limit exactly.
     fn run_main(&mut self) {
+        let retry = self.start_uncertified && self.settings.max_iter.is_some();
+        if retry {
+            self.start_warm.clear();
+            self.start_warm.extend_from_slice(&self.warm);
+        }
+        self.run_main_once();
+        if retry && self.sol.status == Status::NumericalFailure {
+            let limited = self.settings.max_iter.take();
+            let spent = self.sol.iterations;
+            self.warm.clear();
+            self.warm.extend_from_slice(&self.start_warm);
+            self.run_main_once();
+            self.settings.max_iter = limited;
+            if self.sol.status == Status::NumericalFailure {
+                // No answer either way: the failure stands, its iterations
+                // those of the limited run, the retry's spent in phase 1.
+                self.sol.phase1_iterations += self.sol.iterations;
+                self.sol.iterations = spent;
+            } else {
+                self.sol.phase1_iterations += spent;
+            }
+        }
+    }
+
+    fn run_main_once(&mut self) {
         // The start came from v0 = -p or phase 1, clamped into the bounds:
         // the loop refuses it only if it holds a NaN, which magnitudes beyond
         // double precision produce.
@@ -1563,10 +1819,19 @@ impl QpSolver {
     /// (the rounding scale of `a x` and of the LDP row `L^-1 a`); NaN counts
     /// as infinitely violated. `O(n m)`, no allocation.
     fn worst_row(&self, x: &[f64]) -> (usize, f64, f64) {
+        self.worst_row_with(x, None)
+    }
+
+    /// [`QpSolver::worst_row`], also writing each LDP row's `M_i v` for
+    /// `v = L'x` into `s` (the start values: one pass over the rows serves
+    /// the start check and the start).
+    fn worst_row_with(&self, x: &[f64], mut s: Option<&mut [f64]>) -> (usize, f64, f64) {
         let mut worst = (NONE, 0.0f64, 0.0f64);
+        // Only a violation (or a NaN) can be the worst: the scale and the
+        // division are paid for those rows alone.
         let mut judge = |r: usize, t: f64, sabs: f64, hn: f64, lo: f64, hi: f64, unit: f64| {
             for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
-                if !b.is_finite() {
+                if viol <= 0.0 || !b.is_finite() {
                     continue;
                 }
                 let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
@@ -1582,13 +1847,26 @@ impl QpSolver {
         };
         for (i, &r) in self.ldp_to_out.iter().enumerate() {
             // The row normalised in x-space, a / ||a||: its bounds are
-            // b / ||a|| and its H^-1 length is 1 / x_to_v.
-            let row = self.xrows.row(i);
-            let (t, sabs) = dot_and_abs(row, x);
-            let xinv = self.inv_norm[i] / self.x_to_v[i];
-            let lo = scale_bound(self.lb_out[r], xinv);
-            let hi = scale_bound(self.ub_out[r], xinv);
-            judge(r, t, sabs, 1.0 / self.x_to_v[i], lo, hi, 1.0 / xinv);
+            // b / ||a|| and its H^-1 length is 1 / x_to_v. A bound's row is
+            // the unit row of its variable.
+            let (t, sabs) = if i < self.n_general {
+                dot_and_abs(self.xrows.row(i), x)
+            } else {
+                let xj = x[r - self.m_a];
+                (xj, xj.abs())
+            };
+            if let Some(s) = s.as_deref_mut() {
+                s[i] = t * self.x_to_v[i];
+            }
+            judge(
+                r,
+                t,
+                sabs,
+                self.xhn[i],
+                self.xlo[i],
+                self.xhi[i],
+                self.xunit[i],
+            );
         }
         for (k, &r) in self.zero_rows.iter().enumerate() {
             let row = self.zero_data.row(k);
@@ -1715,13 +1993,26 @@ fn condition_estimate(l: &RowMatrix) -> f64 {
 
 /// `(a x, sum_j |a_j x_j|)`: a row's value and the scale of its rounding.
 fn dot_and_abs(a: &[f64], x: &[f64]) -> (f64, f64) {
-    let (mut t, mut sabs) = (0.0, 0.0);
-    for (aj, xj) in a.iter().zip(x) {
-        let y = aj * xj;
-        t += y;
-        sabs += y.abs();
+    // Four lanes: the sums are latency-bound otherwise.
+    let (mut t, mut sabs) = ([0.0f64; 4], [0.0f64; 4]);
+    let (ac, xc) = (a.chunks_exact(4), x.chunks_exact(4));
+    let (ar, xr) = (ac.remainder(), xc.remainder());
+    for (ca, cx) in ac.zip(xc) {
+        for k in 0..4 {
+            let y = ca[k] * cx[k];
+            t[k] += y;
+            sabs[k] += y.abs();
+        }
     }
-    (t, sabs)
+    for (k, (aj, xj)) in ar.iter().zip(xr).enumerate() {
+        let y = aj * xj;
+        t[k] += y;
+        sabs[k] += y.abs();
+    }
+    (
+        (t[0] + t[1]) + (t[2] + t[3]),
+        (sabs[0] + sabs[1]) + (sabs[2] + sabs[3]),
+    )
 }
 
 /// `out = L' x`.
@@ -1747,14 +2038,72 @@ fn norm2(x: &[f64]) -> f64 {
 
 /// Append `a / max|a|` to `data` and `max|a|` to `scale` (a zero row as it
 /// is, with scale 0).
-fn push_unit_row(a: &[f64], data: &mut Vec<f64>, scale: &mut Vec<f64>) {
-    let s = max_abs(a);
-    if s > 0.0 && s.is_finite() {
-        data.extend(a.iter().map(|x| x / s));
-        scale.push(s);
+/// Row `r` of `C = [A; I]` scaled by its largest entry into `out`, and
+/// that factor; `None` for a row of `A` that is zero (or subnormal).
+fn scaled_row(a: &RowMatrix, r: usize, out: &mut [f64]) -> Option<f64> {
+    let m_a = a.rows();
+    if r < m_a {
+        let row = a.row(r);
+        let top = max_abs(row);
+        if top < f64::MIN_POSITIVE {
+            return None;
+        }
+        let p = 1.0 / top;
+        out.iter_mut().zip(row).for_each(|(o, x)| *o = x * p);
+        Some(p)
     } else {
-        data.extend_from_slice(a);
-        scale.push(0.0);
+        out.iter_mut().for_each(|o| *o = 0.0);
+        out[r - m_a] = 1.0;
+        Some(1.0)
+    }
+}
+
+/// Norms of a row of `C` (scaled to largest entry 1) and of its LDP row.
+struct RowScale {
+    /// `||c||`.
+    xnorm: f64,
+    /// `||L^-1 c||`.
+    norm_scaled: f64,
+}
+
+/// The LDP row `L^-1 c` of a scaled row `c` (its scale `pre`) into `lrow`,
+/// with its norms; `None` when the scale factors between x-space, the LDP
+/// and the QP's units are not representable (a row of entries near
+/// `f64::MIN_POSITIVE`, say): such a row is left, like a zero row, to the
+/// start check and the certificate. `n^2 / 2` flops.
+fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> Option<RowScale> {
+    lrow.copy_from_slice(row);
+    forward_subst(l, lrow);
+    let xnorm = dot(row, row).sqrt();
+    let big = max_abs(lrow);
+    let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
+    let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
+    let fits = norm_scaled > 0.0
+        && norm_scaled.is_finite()
+        && representable(xnorm / norm_scaled)
+        && representable(pre / norm_scaled)
+        && representable(pre / xnorm);
+    fits.then_some(RowScale { xnorm, norm_scaled })
+}
+
+/// Row `r` of `C = [A; I]` kept out of the LDP, scaled to largest entry 1,
+/// into `out`; returns the scale (0 for a row that is exactly zero or not
+/// finite-scaled, whose entries are copied as they are).
+fn zero_row_into(a: &RowMatrix, r: usize, out: &mut [f64]) -> f64 {
+    let n = out.len();
+    if r >= a.rows() {
+        out[..n].iter_mut().for_each(|o| *o = 0.0);
+        out[r - a.rows()] = 1.0;
+        return 1.0;
+    }
+    let row = a.row(r);
+    let s = max_abs(row);
+    if s > 0.0 && s.is_finite() {
+        out[..n].iter_mut().zip(row).for_each(|(o, x)| *o = x / s);
+        s
+    } else {
+        out[..n].copy_from_slice(row);
+        0.0
     }
 }
 
@@ -1785,12 +2134,28 @@ const PSD_TOL: f64 = 1e-10;
 /// ill-conditioned `H`, `H + reg I = L L'` with `reg = PROX_REG max_i H_ii`
 /// (or `PROX_REG` for `H = 0`). An `H` with a clearly negative eigenvalue
 /// is refused.
-fn factor_hessian(h: &RowMatrix) -> Result<(RowMatrix, f64), QpError> {
-    match cholesky(h) {
-        Ok(l) if condition_estimate(&l) <= MAX_CONDITION_ESTIMATE => return Ok((l, 0.0)),
-        Ok(_) => {}
+fn factor_hessian(h: &RowMatrix, f: &mut Factoring) -> Result<(RowMatrix, f64), QpError> {
+    let mut l = RowMatrix::zeros(h.rows(), h.rows());
+    let reg = factor_hessian_into(h, &mut l, f)?;
+    Ok((l, reg))
+}
+
+/// [`factor_hessian`] into `l` (`n x n`), no allocation: `Ok(reg)`.
+fn factor_hessian_into(
+    h: &RowMatrix,
+    l: &mut RowMatrix,
+    f: &mut Factoring,
+) -> Result<f64, QpError> {
+    match cholesky_into(h, 0.0, l, f) {
+        Ok(()) if condition_estimate(l) <= MAX_CONDITION_ESTIMATE => return Ok(0.0),
+        Ok(()) => {}
         Err(QpError::NotPositiveDefinite { pivot }) => {
-            if !semidefinite(h) {
+            // Semidefinite: `H + PSD_TOL ||H||_inf I` has a factor (`||H||_inf`,
+            // the largest absolute row sum, bounds the largest eigenvalue's
+            // magnitude), i.e. no eigenvalue below `-PSD_TOL ||H||_inf`.
+            let n = h.rows();
+            let norm = (0..n).fold(0.0f64, |a, i| a.max(h.row(i).iter().map(|x| x.abs()).sum()));
+            if !(norm == 0.0 || cholesky_into(h, PSD_TOL * norm, l, f).is_ok()) {
                 return Err(QpError::NotPositiveDefinite { pivot });
             }
         }
@@ -1799,50 +2164,76 @@ fn factor_hessian(h: &RowMatrix) -> Result<(RowMatrix, f64), QpError> {
     let n = h.rows();
     let top = (0..n).fold(0.0f64, |a, i| a.max(h.row(i)[i]));
     let reg = PROX_REG * if top > 0.0 { top } else { 1.0 };
-    let mut shifted = h.clone();
-    for i in 0..n {
-        shifted.row_mut(i)[i] += reg;
-    }
-    Ok((cholesky(&shifted)?, reg))
+    cholesky_into(h, reg, l, f)?;
+    Ok(reg)
 }
 
-/// Whether the symmetric `h` has no eigenvalue below `-PSD_TOL ||h||_inf`
-/// (the largest absolute row sum, at least the largest eigenvalue's
-/// magnitude): whether `h + PSD_TOL ||h||_inf I` has a Cholesky factor
-/// (`n^3 / 3` flops, only for an `H` whose own factorisation failed).
-fn semidefinite(h: &RowMatrix) -> bool {
-    let n = h.rows();
-    let norm = (0..n).fold(0.0f64, |a, i| a.max(h.row(i).iter().map(|x| x.abs()).sum()));
-    let mut shifted = h.clone();
-    for i in 0..n {
-        shifted.row_mut(i)[i] += PSD_TOL * norm;
-    }
-    norm == 0.0 || cholesky(&shifted).is_ok()
+/// Scratch of the factorisation of `H`: a column-major `n x n` matrix
+/// (faer's native layout) and faer's stack for `n`.
+#[derive(Debug, Clone)]
+struct Factoring {
+    work: Vec<f64>,
+    stack: Vec<std::mem::MaybeUninit<u8>>,
 }
 
-/// `H = L L'` by faer; a pivot that is not positive, or numerically zero
-/// against the diagonal of `H`, means `H` is not positive definite.
-fn cholesky(h: &RowMatrix) -> Result<RowMatrix, QpError> {
+impl Factoring {
+    fn new(n: usize) -> Self {
+        let req = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
+            n,
+            faer::Par::Seq,
+            Default::default(),
+        );
+        Factoring {
+            work: vec![0.0; n * n],
+            stack: vec![std::mem::MaybeUninit::new(0); req.size_bytes() + req.align_bytes()],
+        }
+    }
+}
+
+/// `H + shift I = L L'` into `l` by faer, in place (no allocation); a
+/// pivot that is not positive, or numerically zero against the diagonal,
+/// means `H + shift I` is not positive definite. The upper triangle of `l`
+/// is zero.
+fn cholesky_into(
+    h: &RowMatrix,
+    shift: f64,
+    l: &mut RowMatrix,
+    f: &mut Factoring,
+) -> Result<(), QpError> {
     let n = h.rows();
-    let hm = faer::Mat::<f64>::from_fn(n, n, |i, j| h.row(i)[j]);
-    let llt = hm.llt(faer::Side::Lower).map_err(|e| match e {
-        faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
-            QpError::NotPositiveDefinite { pivot: index }
-        }
-    })?;
-    let lf = llt.L();
-    let mut l = RowMatrix::zeros(n, n);
+    // Column-major copy: `H` is symmetric, so its row-major data serve.
+    f.work.copy_from_slice(h.as_slice());
     for i in 0..n {
-        let hii = h.row(i)[i];
-        for j in 0..=i {
-            l.row_mut(i)[j] = lf[(i, j)];
+        f.work[i * n + i] += shift;
+    }
+    {
+        let view = faer::MatMut::from_column_major_slice_mut(&mut f.work, n, n);
+        let stack = faer::dyn_stack::MemStack::new(&mut f.stack);
+        faer::linalg::cholesky::llt::factor::cholesky_in_place(
+            view,
+            Default::default(),
+            faer::Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .map_err(|e| match e {
+            faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
+                QpError::NotPositiveDefinite { pivot: index }
+            }
+        })?;
+    }
+    for i in 0..n {
+        let hii = h.row(i)[i] + shift;
+        let row = l.row_mut(i);
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = if j <= i { f.work[j * n + i] } else { 0.0 };
         }
-        let lii = l.row(i)[i];
+        let lii = row[i];
         if !(lii > 0.0) || !(lii * lii > 1e-14 * hii.abs()) || !lii.is_finite() {
             return Err(QpError::NotPositiveDefinite { pivot: i });
         }
     }
-    Ok(l)
+    Ok(())
 }
 
 /// `x <- L^-1 x`.

@@ -64,6 +64,12 @@ impl RowMatrix {
         &self.data
     }
 
+    /// Overwrite with `other`, of the same dimensions (no allocation).
+    pub(crate) fn copy_from(&mut self, other: &RowMatrix) {
+        debug_assert!(self.rows == other.rows && self.cols == other.cols);
+        self.data.copy_from_slice(&other.data);
+    }
+
     /// `out = self * x`.
     pub fn mul_vec(&self, x: &[f64], out: &mut [f64]) {
         for (i, o) in out.iter_mut().enumerate().take(self.rows) {
@@ -170,13 +176,40 @@ pub struct PrecomputedGram {
     n: usize,
 }
 
+/// Below this many `rows^2 n`, [`PrecomputedGram::recompute`] forms `G`
+/// by dots (`rows^2 n / 2` flops) rather than faer's product.
+const SMALL_GRAM: usize = 1 << 20;
+
 impl PrecomputedGram {
-    /// Form `G = M M'` (one matrix product by faer, then made exactly
-    /// symmetric from its lower triangle).
+    /// Form `G = M M'` (its lower triangle by dots for a small `M`, by one
+    /// faer product beyond, then made exactly symmetric from it).
     pub fn new(m: &RowMatrix) -> Self {
+        let mut g = PrecomputedGram {
+            g: RowMatrix::zeros(m.rows(), m.rows()),
+            n: m.cols(),
+        };
+        g.recompute(m);
+        g
+    }
+
+    /// `G = M M'` anew for rows `M` of the shape this was built for, in
+    /// place.
+    pub fn recompute(&mut self, m: &RowMatrix) {
         let (rows, n) = (m.rows(), m.cols());
-        let mut g = RowMatrix::zeros(rows, rows);
-        if rows > 0 && n > 0 {
+        debug_assert!(rows == self.g.rows() && n == self.n);
+        let g = &mut self.g;
+        if rows * rows * n <= SMALL_GRAM {
+            // Small: one dot per entry of the lower triangle. faer's
+            // product is faster beyond, but its first call in a process
+            // sets up packing buffers (about 50 us), which a one-shot
+            // solve of a small QP would pay in full.
+            for i in 0..rows {
+                for j in 0..=i {
+                    let v = dot(m.row(i), m.row(j));
+                    g.row_mut(i)[j] = v;
+                }
+            }
+        } else {
             let lhs = faer::MatRef::from_row_major_slice(m.as_slice(), rows, n);
             let dst = faer::MatMut::from_row_major_slice_mut(&mut g.data, rows, rows);
             faer::linalg::matmul::matmul(
@@ -194,7 +227,6 @@ impl PrecomputedGram {
                 g.row_mut(j)[i] = v;
             }
         }
-        PrecomputedGram { g, n }
     }
 
     /// From a Gram matrix already at hand (symmetric, m x m) for an LDP in
