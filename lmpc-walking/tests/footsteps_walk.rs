@@ -218,6 +218,14 @@ fn errors_are_typed() {
         bad.cache(),
         Err(FootstepError::BadParameter { .. })
     ));
+    let bad = AutoScenario::walk(301, 0.01, 1.0);
+    assert!(matches!(
+        bad.cache(),
+        Err(FootstepError::BadParameter {
+            field: "horizon",
+            ..
+        })
+    ));
     let mut bad = AutoScenario::default_walk();
     bad.params.step_duration = f64::NAN;
     assert!(matches!(

@@ -256,6 +256,12 @@ fn matrix(nb: usize, f: impl Fn(usize, usize) -> f64) -> RowMatrix {
     m
 }
 
+/// Largest horizon of a footstep walk. The offline work is one phase per
+/// horizon sample, each `O(nb^3)`, so `O(N^4)` in all: well under a second
+/// at the default N = 75, some 3 s at N = 200 and 15 s at N = 300 on one
+/// core.
+pub const MAX_FOOTSTEP_HORIZON: usize = 300;
+
 /// Everything computed offline for a footstep walk, shared by every solver
 /// of a simulation: the cycle, the pendulum's prediction matrices, the
 /// weights and the phases.
@@ -278,7 +284,8 @@ impl FootCache {
     ///
     /// # Errors
     ///
-    /// Those of [`PhaseTable::new`], [`FootstepError::TooManyFeet`] for a
+    /// Those of [`PhaseTable::new`], [`FootstepError::BadParameter`] for a
+    /// horizon beyond [`MAX_FOOTSTEP_HORIZON`], [`FootstepError::TooManyFeet`] for a
     /// cycle with more than [`super::MAX_FEET`] steps in one horizon, and
     /// [`FootstepError::Model`] for a pendulum the fixed-step cache refuses
     /// (the same ranges).
@@ -287,6 +294,12 @@ impl FootCache {
         lipm: crate::model::Lipm,
         weights: FootWeights,
     ) -> Result<Self, FootstepError> {
+        if schedule.horizon > MAX_FOOTSTEP_HORIZON {
+            return Err(FootstepError::BadParameter {
+                field: "horizon",
+                value: schedule.horizon as f64,
+            });
+        }
         let feet = schedule.max_variable_feet();
         if feet > super::MAX_FEET {
             return Err(FootstepError::TooManyFeet { feet });
