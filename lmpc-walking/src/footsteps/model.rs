@@ -273,13 +273,12 @@ impl TickLayout {
             let fixed = sup < first_var;
             let (s, c) = schedule.yaw(sup).sin_cos();
             let h = schedule.half_size(sup);
-            for k in i..end {
-                self.support[k] = sup;
-                for ax in 0..2 {
-                    self.fixed_center[ax][k] = if fixed { centers[sup][ax] } else { 0.0 };
-                }
-                self.set_base(k, s, c, [-h[0], -h[1]], h);
+            self.support[i..end].fill(sup);
+            for ax in 0..2 {
+                let v = if fixed { centers[sup][ax] } else { 0.0 };
+                self.fixed_center[ax][i..end].fill(v);
             }
+            self.set_bases(i..end, s, c, [-h[0], -h[1]], h);
             if fixed {
                 self.fixed_segments.push((i, end, sup));
             }
@@ -324,16 +323,30 @@ impl TickLayout {
 
     /// Base `b`'s two rows: the rotation by `(sin, cos)`, bounds `lo, hi`.
     fn set_base(&mut self, b: usize, s: f64, c: f64, lo: [f64; 2], hi: [f64; 2]) {
-        let d = [[c, s], [-s, c]];
-        for a in 0..2 {
-            let r = 2 * b + a;
-            self.dx[r] = d[a][0];
-            self.dy[r] = d[a][1];
-            self.lo[r] = lo[a];
-            self.hi[r] = hi[a];
-        }
+        self.set_bases(b..b + 1, s, c, lo, hi);
+    }
+
+    /// [`TickLayout::set_base`] for the bases `bases`, all alike.
+    fn set_bases(
+        &mut self,
+        bases: std::ops::Range<usize>,
+        s: f64,
+        c: f64,
+        lo: [f64; 2],
+        hi: [f64; 2],
+    ) {
+        let rows = 2 * bases.start..2 * bases.end;
+        let pairs = |v: &mut [f64], p: [f64; 2]| {
+            for x in v.chunks_exact_mut(2) {
+                x.copy_from_slice(&p);
+            }
+        };
+        pairs(&mut self.dx[rows.clone()], [c, -s]);
+        pairs(&mut self.dy[rows.clone()], [s, c]);
+        pairs(&mut self.lo[rows.clone()], lo);
+        pairs(&mut self.hi[rows], hi);
         // A rotation: its inverse is its transpose.
-        self.inv[b] = [c, -s, s, c];
+        self.inv[bases].fill([c, -s, s, c]);
     }
 
     /// The free offsets `f` of the bases at `state`: `P_zs x_hat - C` on the
