@@ -2,6 +2,7 @@
 //! and clarabel agree with the structured solver in objective (1e-6
 //! relative) on the QPs of a pushed closed loop, and the qp-core dense
 //! closed loop walks the same path and survives the lateral push.
+#![cfg(feature = "clarabel")]
 
 use lmpc_walking::closed_loop::Push;
 use lmpc_walking::footsteps::dense::{

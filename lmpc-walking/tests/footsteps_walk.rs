@@ -4,12 +4,13 @@
 //! supports and reachable regions respected, the iteration-limited and
 //! add-only variants feasible.
 
-use lmpc_walking::closed_loop::{Push, Scenario, Timing, Variant};
+use lmpc_walking::closed_loop::{Push, Scenario, Timing};
 use lmpc_walking::footsteps::structured::FootstepMpc;
 use lmpc_walking::footsteps::walk::{
     run_auto, run_auto_with, survives_fixed, AutoRun, AutoScenario,
 };
 use lmpc_walking::tick::{SolveOptions, Start};
+use lmpc_walking::variants::Variant;
 use qp_core::Mode;
 
 fn timing() -> Timing {
@@ -55,7 +56,7 @@ fn check_feasible(r: &AutoRun) {
 fn default_walk_tracks_the_reference_speed() {
     let mut scn = AutoScenario::default_walk();
     scn.pushes.clear();
-    let r = run(&scn, Variant::StructuredColdExact);
+    let r = run(&scn, Variant::STRUCTURED_COLD_EXACT);
     check_feasible(&r);
     let err = (r.mean_speed - 0.25).abs() / 0.25;
     assert!(err < 0.1, "mean speed {} m/s", r.mean_speed);
@@ -74,11 +75,11 @@ fn default_walk_tracks_the_reference_speed() {
 fn warm_exact_has_the_cold_exact_active_set_every_tick() {
     let mut scn = AutoScenario::default_walk();
     scn.pushes = lateral_push();
-    let r = run(&scn, Variant::StructuredWarmExact);
+    let r = run(&scn, Variant::STRUCTURED_WARM_EXACT);
     check_feasible(&r);
     assert_eq!(r.active_set_mismatches, Some(0));
     assert!(r.objective_gap_max < 1e-9, "{:e}", r.objective_gap_max);
-    let cold = run(&scn, Variant::StructuredColdExact);
+    let cold = run(&scn, Variant::STRUCTURED_COLD_EXACT);
     let warm_it: usize = r.run.records.iter().map(|x| x.iterations).sum();
     let cold_it: usize = cold.run.records.iter().map(|x| x.iterations).sum();
     assert!(warm_it * 2 < cold_it, "warm {warm_it} cold {cold_it}");
@@ -94,11 +95,11 @@ fn warm_exact_has_the_cold_exact_active_set_every_tick() {
 fn lateral_push_is_survived_by_stepping() {
     let mut scn = AutoScenario::default_walk();
     scn.pushes = lateral_push();
-    let r = run(&scn, Variant::StructuredWarmExact);
+    let r = run(&scn, Variant::STRUCTURED_WARM_EXACT);
     check_feasible(&r);
     let mut calm = AutoScenario::default_walk();
     calm.pushes.clear();
-    let c = run(&calm, Variant::StructuredWarmExact);
+    let c = run(&calm, Variant::STRUCTURED_WARM_EXACT);
     // The left foot landing at 4.2 s (support 5) is placed farther left
     // than without the push.
     assert!(
@@ -118,7 +119,7 @@ fn lateral_push_is_survived_by_stepping() {
 fn iteration_limited_variant_survives_the_push() {
     let mut scn = AutoScenario::default_walk();
     scn.pushes = lateral_push();
-    let r = run(&scn, Variant::StructuredWarm2Iter);
+    let r = run(&scn, Variant::STRUCTURED_WARM_2ITER);
     check_feasible(&r);
     assert!(r.run.records.iter().all(|x| x.iterations <= 2));
     let sub = r
@@ -151,7 +152,7 @@ fn add_only_variant_stays_feasible() {
     let r = run_auto_with(
         &scn,
         &cache,
-        Variant::StructuredWarm2Iter,
+        Variant::STRUCTURED_WARM_2ITER,
         solver,
         timing(),
         None,
@@ -178,7 +179,7 @@ fn errors_are_typed() {
         run_auto(
             &scn,
             &cache,
-            Variant::CholeskyColdAddOnly,
+            Variant::CHOLESKY_COLD_ADD_ONLY,
             timing(),
             None,
             |_| {}
@@ -187,7 +188,7 @@ fn errors_are_typed() {
     ));
     let mut mpc = FootstepMpc::new(
         cache.clone(),
-        lmpc_walking::footsteps::walk::auto_options(Variant::StructuredWarmExact).unwrap(),
+        lmpc_walking::footsteps::walk::auto_options(Variant::STRUCTURED_WARM_EXACT).unwrap(),
     );
     let centers = cache.schedule.initial_centers();
     let mut state = [[0.0; 3]; 2];

@@ -12,7 +12,9 @@
 
 use std::sync::Arc;
 
+#[cfg(feature = "clarabel")]
 use clarabel::algebra::CscMatrix;
+#[cfg(feature = "clarabel")]
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
@@ -164,9 +166,11 @@ pub fn solve_qp_core(qp: &DenseFootQp) -> Result<ReferenceAnswer, FootstepError>
 }
 
 /// Relative dual threshold above which clarabel's multiplier marks a row active.
+#[cfg(feature = "clarabel")]
 const ACTIVE_DUAL_TOL: f64 = 1e-6;
 
-/// Solve with clarabel (interior point, tolerances 1e-10).
+/// Solve with clarabel (interior point, tolerances 1e-10; feature `clarabel`).
+#[cfg(feature = "clarabel")]
 pub fn solve_clarabel(qp: &DenseFootQp) -> Result<ReferenceAnswer, FootstepError> {
     let nv = qp.h.rows();
     let m = qp.a.rows();
@@ -239,7 +243,8 @@ pub fn solve_clarabel(qp: &DenseFootQp) -> Result<ReferenceAnswer, FootstepError
 pub enum Reference {
     /// [`solve_qp_core`].
     QpCore,
-    /// [`solve_clarabel`].
+    /// `solve_clarabel` (feature `clarabel`).
+    #[cfg(feature = "clarabel")]
     Clarabel,
 }
 
@@ -290,6 +295,7 @@ impl FootTickSolver for DenseFootMpc {
         let qp = DenseFootQp::build(&self.cache, &self.layout, state);
         let ans = match self.reference {
             Reference::QpCore => solve_qp_core(&qp)?,
+            #[cfg(feature = "clarabel")]
             Reference::Clarabel => solve_clarabel(&qp)?,
         };
         if !ans.x.iter().all(|v| v.is_finite()) {

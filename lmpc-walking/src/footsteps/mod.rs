@@ -18,17 +18,19 @@
 //! * [`structured`]: the tick solver on the structured Gram source,
 //!   through `qp_core::backend::GramSource` and qp-core's loop.
 //! * [`dense`]: the same QP dense, solved by qp-core's generic
-//!   [`qp_core::solve_qp`] and by clarabel (the references).
+//!   [`qp_core::solve_qp`] and (feature `clarabel`) by clarabel: the
+//!   references.
 //! * [`walk`]: scenarios, the closed loop that lands the feet, the
 //!   variants, the push limit.
-//! * [`report`], `plots` (feature `cli`): `simulate --footsteps auto` and
-//!   `push-limit`.
+//! * `report` (feature `json`), `plots` (feature `cli`): `simulate
+//!   --footsteps auto` and `push-limit`.
 
 pub mod dense;
 pub mod model;
 pub mod phase;
 #[cfg(feature = "cli")]
 pub mod plots;
+#[cfg(feature = "json")]
 pub mod report;
 pub mod schedule;
 pub mod structured;

@@ -9,13 +9,14 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::closed_loop::{Scenario, Timing, Variant};
+use crate::closed_loop::{Scenario, Timing};
 use crate::report::{self, SimulationResult, Summary};
 use crate::simulate::SimulateConfig;
+use crate::variants::Variant;
 
 use super::walk::{
-    bisect_push, landed_plan, push_along, run_auto, survives_auto, survives_fixed, AutoRun,
-    AutoScenario, AUTO_VARIANTS,
+    bisect_push, push_along, run_auto, survives_auto, survives_fixed, AutoRun, AutoScenario,
+    AUTO_VARIANTS,
 };
 
 /// The footstep checks of one variant, in `footsteps.json`.
@@ -86,8 +87,8 @@ pub fn run_all_auto(
     let dump_variant = variants
         .iter()
         .copied()
-        .find(|v| v.is_exact() && *v != Variant::Clarabel)
-        .unwrap_or(Variant::StructuredColdExact);
+        .find(|v| v.is_exact() && !v.is_interior_point())
+        .unwrap_or(Variant::STRUCTURED_COLD_EXACT);
     let mut runs = Vec::new();
     let mut reference = None;
     for &v in variants {
@@ -97,7 +98,7 @@ pub fn run_all_auto(
             report::write_dumps(dir, v.name(), &r.dumps)
                 .map_err(|e| format!("{}: {e}", dir.display()))?;
         }
-        if v == Variant::StructuredColdExact {
+        if v == Variant::STRUCTURED_COLD_EXACT {
             reference = Some(r.clone());
         }
         runs.push(r);
@@ -106,19 +107,19 @@ pub fn run_all_auto(
         Some(r) => r,
         None => {
             let every = dump
-                .filter(|_| dump_variant == Variant::StructuredColdExact)
+                .filter(|_| dump_variant == Variant::STRUCTURED_COLD_EXACT)
                 .map(|(_, e)| e);
             let r = run_auto(
                 scn,
                 &cache,
-                Variant::StructuredColdExact,
+                Variant::STRUCTURED_COLD_EXACT,
                 timing,
                 every,
                 |_| {},
             )
             .map_err(|e| e.to_string())?;
             if let (Some((dir, _)), Some(_)) = (dump, every) {
-                report::write_dumps(dir, Variant::StructuredColdExact.name(), &r.dumps)
+                report::write_dumps(dir, Variant::STRUCTURED_COLD_EXACT.name(), &r.dumps)
                     .map_err(|e| format!("{}: {e}", dir.display()))?;
             }
             r
@@ -136,7 +137,7 @@ pub fn run_all_auto(
         period_s: scn.lipm.period,
         preview_s: scn.horizon as f64 * scn.lipm.period,
         duration_s: scn.duration,
-        reference: Variant::StructuredColdExact.name().to_string(),
+        reference: Variant::STRUCTURED_COLD_EXACT.name().to_string(),
         variants: runs
             .iter()
             .map(|r| report::summarise(&r.run, &reference.run))
@@ -169,6 +170,7 @@ pub fn simulate_auto(scn: &AutoScenario, config: &SimulateConfig) -> Result<Stri
     report::write_trace(&out.join("trace.csv"), &result.runs).map_err(io)?;
     report::write_trajectory(&out.join("trajectory.csv"), &result.runs, scn.lipm.period)
         .map_err(io)?;
+    #[cfg_attr(not(feature = "cli"), allow(unused_mut))]
     let mut files = vec![
         "summary.json",
         "footsteps.json",
@@ -186,7 +188,7 @@ pub fn simulate_auto(scn: &AutoScenario, config: &SimulateConfig) -> Result<Stri
                 weights: crate::cache::Weights::default(),
                 duration: scn.duration,
                 pushes: scn.pushes.clone(),
-                plan: landed_plan(&schedule, &auto.reference.centers)?,
+                plan: super::walk::landed_plan(&schedule, &auto.reference.centers)?,
                 fall_margin: scn.fall_margin,
             };
             crate::plots::write_all(out, &fixed, result).map_err(|e| format!("plots: {e}"))?;

@@ -10,14 +10,14 @@ use qp_core::active_set::{Mode, Side};
 
 use crate::cache::State;
 use crate::closed_loop::{
-    self as fixed, DumpedQp, Push, Scenario, TickRecord, Timing, Variant, VariantRun,
-    DEFAULT_FALL_MARGIN,
+    self as fixed, DumpedQp, Push, Scenario, TickRecord, Timing, VariantRun, DEFAULT_FALL_MARGIN,
 };
 use crate::model::Lipm;
 use crate::plan::{FootstepPlan, Support};
 use crate::tick::{SolveOptions, Start};
+use crate::variants::Variant;
 
-use super::dense::{DenseFootMpc, DenseFootQp, Reference};
+use super::dense::DenseFootQp;
 use super::model::{FootWeights, TickLayout};
 use super::phase::FootCache;
 use super::schedule::{AutoWalkParams, Schedule};
@@ -83,21 +83,24 @@ impl AutoScenario {
     }
 }
 
-/// The variants of `simulate --footsteps auto`, named as the fixed-step ones.
-pub const AUTO_VARIANTS: [Variant; 4] = [
-    Variant::Clarabel,
-    Variant::StructuredColdExact,
-    Variant::StructuredWarmExact,
-    Variant::StructuredWarm2Iter,
+/// The variants of `simulate --footsteps auto`, named as the fixed-step
+/// ones (clarabel with the `clarabel` feature).
+pub const AUTO_VARIANTS: &[Variant] = &[
+    #[cfg(feature = "clarabel")]
+    Variant::CLARABEL,
+    Variant::STRUCTURED_COLD_EXACT,
+    Variant::STRUCTURED_WARM_EXACT,
+    Variant::STRUCTURED_WARM_2ITER,
 ];
 
 /// The footstep solver of a variant ([`AUTO_VARIANTS`]; other variants
 /// have no footstep solver).
 pub fn solver_for(variant: Variant, cache: &Arc<FootCache>) -> Option<Box<dyn FootTickSolver>> {
-    if variant == Variant::Clarabel {
-        return Some(Box::new(DenseFootMpc::new(
+    #[cfg(feature = "clarabel")]
+    if variant == Variant::CLARABEL {
+        return Some(Box::new(super::dense::DenseFootMpc::new(
             cache.clone(),
-            Reference::Clarabel,
+            super::dense::Reference::Clarabel,
         )));
     }
     if !AUTO_VARIANTS.contains(&variant) {
@@ -118,7 +121,7 @@ pub fn solver_for(variant: Variant, cache: &Arc<FootCache>) -> Option<Box<dyn Fo
 /// the robot steps out of the push. `None` for clarabel.
 pub fn auto_options(variant: Variant) -> Option<SolveOptions> {
     let mut o = variant.options()?;
-    if variant == Variant::StructuredWarm2Iter {
+    if variant == Variant::STRUCTURED_WARM_2ITER {
         o.mode = Mode::Exact;
     }
     Some(o)
@@ -367,7 +370,7 @@ pub fn run_auto_with(
     mut progress: impl FnMut(usize),
 ) -> AutoRun {
     let schedule = &cache.schedule;
-    let repeats = if variant == Variant::Clarabel {
+    let repeats = if variant.is_interior_point() {
         timing.reference_repeats
     } else {
         timing.repeats
@@ -423,7 +426,7 @@ pub fn run_auto_with(
         if variant.is_exact() {
             gap_max = gap_max.max(sub.abs());
         }
-        if variant != Variant::Clarabel {
+        if !variant.is_interior_point() {
             let mut a: Vec<(usize, Side)> = working_sets[tick].clone();
             let mut b: Vec<(usize, Side)> =
                 reference.active().iter().map(|x| (x.row, x.side)).collect();
@@ -502,7 +505,7 @@ pub fn run_auto_with(
         },
         centers,
         feet_at_push,
-        active_set_mismatches: (variant != Variant::Clarabel).then_some(mismatches),
+        active_set_mismatches: (!variant.is_interior_point()).then_some(mismatches),
         objective_gap_max: gap_max,
         mean_speed,
         max_n_m: (2 * (n + kmax), 2 * (n + kmax)),
@@ -556,7 +559,7 @@ pub fn survives_auto(scn: &AutoScenario, cache: &Arc<FootCache>) -> bool {
     let schedule = &cache.schedule;
     let solver = Box::new(FootstepMpc::new(
         cache.clone(),
-        Variant::StructuredWarmExact
+        Variant::STRUCTURED_WARM_EXACT
             .options()
             .unwrap_or_else(cold_exact),
     ));
@@ -577,7 +580,7 @@ pub fn survives_fixed(scn: &Scenario) -> bool {
         return false;
     };
     let table = scn.table();
-    let solver = Variant::StructuredWarmExact.solver(&cache);
+    let solver = Variant::STRUCTURED_WARM_EXACT.solver(&cache);
     let mut lp = fixed::ClosedLoop::new(solver, scn, 1);
     for _ in 0..scn.ticks() {
         match lp.step(&table) {
