@@ -82,6 +82,8 @@
 //! * [`jerk_qp`]: the walking QP in jerk space, as a generic solver sees it.
 //! * `clarabel_mpc` (feature `clarabel`): the clarabel (interior-point)
 //!   variant.
+//! * [`footsteps`]: walking with automatic footstep placement (Herdt et al.
+//!   2010) on the same loop: `simulate --footsteps auto`, `push-limit`.
 //! * [`variants`]: the variants by name, registered in one table
 //!   ([`variants::REGISTRY`]).
 //! * [`closed_loop`]: scenarios, the closed-loop stepper, a variant's run
@@ -94,6 +96,7 @@ pub mod cache;
 pub mod clarabel_mpc;
 pub mod closed_loop;
 pub mod dense_mpc;
+pub mod footsteps;
 pub mod gram;
 pub mod horizon;
 pub mod jerk_qp;
