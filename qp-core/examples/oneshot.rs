@@ -40,7 +40,7 @@ fn main() {
             }
         };
         let rows = qp.m() + if qp.has_bounds() { qp.n() } else { 0 };
-        let kind = BackendKind::for_size(qp.n(), rows);
+        let kind = BackendKind::for_one_shot(qp.n(), rows);
         let mut best = f64::INFINITY;
         let mut last = None;
         for _ in 0..reps {

@@ -116,10 +116,10 @@ pub struct Settings {
     /// Stop after this many iterations (one iteration = one solve of eq. 21
     /// and one step). `None`: a generous internal guard against cycling,
     /// `10 (m + capacity) + 100`. The dense front end applies it to the main
-    /// phase; its phase 1 has its own guard. A start phase 1 could not
-    /// certify feasible is the one exception: when its limited run ends
-    /// without a feasible answer, the front end runs the loop once more
-    /// without the limit (see [`crate::Solution::phase1_iterations`]).
+    /// phase; its phase 1 has its own guard. From a start phase 1 could not
+    /// certify feasible, a limited run that ends without a feasible answer
+    /// is followed by one without the limit, counted as phase 1 (see
+    /// [`crate::Solution::phase1_iterations`]).
     pub max_iter: Option<usize>,
     /// Stop once this much time has passed since the solve began.
     pub time_budget: Option<Duration>,

@@ -754,7 +754,7 @@ fn iteration_limited_solve_from_an_uncertified_start_answers() {
             let sol = s.solve().clone();
             let what = format!("{} / max_iter {max_iter}", kind.name());
             assert_eq!(sol.status, Status::Optimal, "{what}: {sol:?}");
-            assert!(sol.iterations <= max_iter + sol.phase1_iterations, "{what}");
+            assert!(sol.iterations <= max_iter, "{what}");
             for (xi, e) in sol.x.iter().zip([-5.0; 5]) {
                 assert!((xi - e).abs() <= 1e-6, "{what}: x = {:?}", sol.x);
             }

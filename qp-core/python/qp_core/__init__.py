@@ -142,6 +142,15 @@ def _settings(kwargs) -> tuple:
     return mode, backend, max_iter, time_budget, feas_tol, dual_tol
 
 
+def _one_shot(settings: tuple) -> tuple:
+    """The settings of a single solve: without a backend given, qp-core's
+    one-shot choice (``BackendKind::for_one_shot``: the Gram matrix only
+    while it is small) rather than the persistent solver's."""
+    if settings[1] is not None:
+        return settings
+    return (settings[0], "_one_shot") + tuple(settings[2:])
+
+
 def _real(name, v, allow_zero=False) -> float:
     ok = type(v) is float or (isinstance(v, numbers.Real) and not isinstance(v, bool))
     f = float(v) if ok else math.nan
@@ -283,7 +292,7 @@ def solve_qp(
     Raises :class:`QpError` (a ``ValueError``) on invalid data or settings,
     with a message naming the field.
     """
-    s = _settings(settings)
+    s = _one_shot(_settings(settings))
     native = _native(_data(P, q, G, h, A, b, lb, ub), s)
     answer = _solve_native(native, initvals)
     if verbose:
@@ -311,7 +320,7 @@ def solve_problem(problem, initvals=None, verbose=False, **settings):
 
     ``initvals``, ``verbose`` and ``settings`` as in :func:`solve_qp`.
     """
-    s = _settings(settings)
+    s = _one_shot(_settings(settings))
     data = _data(problem.P, problem.q, problem.G, problem.h, problem.A, problem.b, problem.lb, problem.ub)
     native = _native(data, s)
     return _solution(problem, native, _solve_native(native, initvals), verbose)

@@ -306,6 +306,8 @@ fn build_problem(
 fn parse_backend(backend: Option<&str>, lay: &Layout) -> PyResult<BackendKind> {
     Ok(match backend {
         None => BackendKind::for_size(lay.n, lay.rows()),
+        // The one-shot functions' default (not a user setting).
+        Some("_one_shot") => BackendKind::for_one_shot(lay.n, lay.rows()),
         Some("cholesky") => BackendKind::Cholesky,
         Some("gram_schmidt") => BackendKind::GramSchmidt,
         Some("gram") => BackendKind::Gram,

@@ -160,15 +160,15 @@ struct SolveArgs {
     mode: Option<String>,
 
     /// Range-space backend: cholesky, gram-schmidt or gram [default: gram
-    /// when the rows (A and bounds) number at most 4n and at most 3000,
-    /// else cholesky]. gram forms G = M M' at setup (m^2 n / 2 flops) and
-    /// then iterates in O(m m_a) without n; a cold solve takes about m_a
-    /// phase-1 iterations, so for m up to a few n this is the fastest even
-    /// for a single solve (measured: 100 x 200 rows, gram 9 ms, cholesky
-    /// 37 ms). Beyond, forming G costs more than it saves and cholesky,
-    /// O(m n) per iteration with nothing formed up front, is faster.
-    /// gram-schmidt (an orthogonal factor, most robust on nearly dependent
-    /// rows) gives the same answers at a cost close to cholesky's.
+    /// when the rows (A and bounds) number at most 2n, else cholesky].
+    /// gram forms G = M M' at setup (m^2 n / 2 flops, within the order of
+    /// the factorisation of H up to 2n rows) and then iterates in O(m m_a)
+    /// without n; cholesky, O(m n) per iteration with nothing formed up
+    /// front, is the faster single solve beyond unless it takes hundreds
+    /// of iterations (100 variables, 200 rows, a hard cold start: gram 9
+    /// ms, cholesky 37 ms). gram-schmidt (an orthogonal factor, most robust
+    /// on nearly dependent rows) gives the same answers at a cost close to
+    /// cholesky's.
     #[arg(long, value_name = "BACKEND", allow_hyphen_values = true)]
     backend: Option<String>,
 
@@ -216,8 +216,10 @@ struct MpcArgs {
     #[arg(long = "dump-qps", value_name = "DIR")]
     dump_qps: Option<PathBuf>,
 
-    /// Range-space backend: cholesky, gram-schmidt or gram [default: as
-    /// for `qp solve`].
+    /// Range-space backend: cholesky, gram-schmidt or gram [default: gram
+    /// when the rows (A and bounds) number at most 4n and at most 3000,
+    /// else cholesky: the persistent solver amortises G = M M' over the
+    /// ticks].
     #[arg(long, value_name = "BACKEND", allow_hyphen_values = true)]
     backend: Option<String>,
 }
@@ -451,7 +453,7 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
 
     let t0 = Instant::now();
     let rows = m + if qp.has_bounds() { n } else { 0 };
-    let kind = opts.backend.unwrap_or(BackendKind::for_size(n, rows));
+    let kind = opts.backend.unwrap_or(BackendKind::for_one_shot(n, rows));
     let mut solver = QpSolver::new(&qp, kind).map_err(|e| e.to_string())?;
     solver.settings.mode = opts.mode;
     if let Some(k) = opts.max_iter {

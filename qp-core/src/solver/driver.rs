@@ -65,9 +65,11 @@ impl QpSolver {
     /// misses join the working set: an iteration limit could then only end
     /// in a numerical failure. So when such a start's limited run ends
     /// without a certified answer, the loop runs once more from the same
-    /// start without the limit; the limited run's iterations count as
-    /// phase-1 iterations (spent finding a feasible point). A start that
-    /// phase 1 certified, the usual case, keeps the limit exactly.
+    /// start without the limit. Both runs count as phase 1: they are what
+    /// found the first feasible point, which is the answer, so the main
+    /// phase reports no iterations of its own and `iterations <= max_iter`
+    /// holds. A start that phase 1 certified, the usual case, keeps the
+    /// limit exactly.
     pub(super) fn run_main(&mut self) {
         let retry = self.start_uncertified && self.settings.max_iter.is_some();
         if retry {
@@ -88,7 +90,8 @@ impl QpSolver {
                 self.sol.phase1_iterations += self.sol.iterations;
                 self.sol.iterations = spent;
             } else {
-                self.sol.phase1_iterations += spent;
+                self.sol.phase1_iterations += spent + self.sol.iterations;
+                self.sol.iterations = 0;
             }
         }
     }

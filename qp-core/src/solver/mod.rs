@@ -88,6 +88,23 @@ impl BackendKind {
         }
     }
 
+    /// The backend for a single solve of such a QP (what [`solve_qp`] and
+    /// the `qp solve` command use): [`BackendKind::Gram`] when `rows <= 2
+    /// n`, else [`BackendKind::Cholesky`]. Up to `2 n` rows, `G = M M'`
+    /// (`rows^2 n / 2` flops) costs no more than the order of the
+    /// factorisation of `H` that every setup pays; beyond, it dominates the
+    /// setup of one solve (the semidefinite MPC problems with 832 rows in
+    /// 384 variables: 31 ms of setup on gram, 16 ms on cholesky) unless the
+    /// solve takes hundreds of iterations. A solver kept for a sequence of
+    /// QPs amortises `G` and is better served by [`BackendKind::for_size`].
+    pub fn for_one_shot(n: usize, rows: usize) -> Self {
+        if rows <= 2 * n {
+            BackendKind::Gram
+        } else {
+            BackendKind::Cholesky
+        }
+    }
+
     /// The name `parse` accepts.
     pub fn name(self) -> &'static str {
         match self {
@@ -124,9 +141,9 @@ pub struct Solution {
     /// Iterations phase 1 spent finding that start (cold solves whose
     /// unconstrained minimiser is infeasible); not in `iterations`. Where
     /// phase 1 could only give a start that misses a row (rows independent
-    /// near double precision), an iteration-limited run from it that ended
-    /// without a feasible answer counts here too, and the loop's run
-    /// without the limit is `iterations`.
+    /// near double precision) and an iteration-limited run from it ended
+    /// without a feasible answer, that run and the loop's run without the
+    /// limit that found the answer count here too (`iterations` is then 0).
     pub phase1_iterations: usize,
     /// The working set with sides and multipliers.
     pub active: Vec<ActiveConstraint>,
@@ -142,7 +159,7 @@ pub struct Solution {
     pub certificate: Vec<(usize, f64)>,
 }
 
-/// Solve one QP: a [`QpSolver`] on the backend [`BackendKind::for_size`]
+/// Solve one QP: a [`QpSolver`] on the backend [`BackendKind::for_one_shot`]
 /// picks, with `settings`, solved cold. For a sequence of QPs that share
 /// `H` and `A`, keep a [`QpSolver`] instead (its setup is most of the cost
 /// of a one-shot solve).
@@ -162,7 +179,7 @@ pub struct Solution {
 /// ```
 pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, QpError> {
     let rows = problem.m() + if problem.has_bounds() { problem.n() } else { 0 };
-    let mut solver = QpSolver::new(problem, BackendKind::for_size(problem.n(), rows))?;
+    let mut solver = QpSolver::new(problem, BackendKind::for_one_shot(problem.n(), rows))?;
     solver.settings = *settings;
     solver.solve();
     Ok(solver.sol)
