@@ -34,8 +34,10 @@ Settings (keywords of every function and of :class:`Solver`):
   or ``"add_only"`` (the paper's: rows are only ever added; feasible,
   possibly slightly sub-optimal);
 - ``backend``: ``"cholesky"``, ``"gram_schmidt"`` or ``"gram"`` (default:
-  ``"gram"`` when the rows, box included, number at most ``4 n`` and 3000,
-  else ``"cholesky"``);
+  for :func:`solve_qp` and :func:`solve_problem` ``"gram"`` when the rows,
+  box included, number at most ``2 n``, else ``"cholesky"``; for a
+  :class:`Solver`, which amortises the Gram matrix over its solves,
+  ``"gram"`` up to ``4 n`` rows and 3000);
 - ``max_iter``: positive int, iteration limit (default: an internal guard);
 - ``time_budget``: seconds (0 to 1e12), stop once spent (default: none);
 - ``feas_tol``, ``dual_tol``: positive floats, the primal and dual
