@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """One-shot time, qp-core against DAQP's own timers, on a qpbenchmark test set.
 
-    python oneshot.py DIR --oneshot BIN [--repeat R] [--only NAME ...] [--out FILE.md]
+    python oneshot.py DIR --oneshot BIN [--repeat R] [--only NAME ...] [--out FILE.md] [--infeasible]
 
 DIR is a test-set directory (a clone of qpsolvers/mpc_qpbenchmark, say; the
 layouts of to_qp_json.load_test_set). Every problem is written in `qp
@@ -17,7 +17,9 @@ process:
 
 Prints (and with --out writes) a table of the shifted geometric mean
 (shift 10 us) over the problems both end optimal on, and the per-family
-ratios. Success at 1e-9 is mpc_success.py's job; this is time only.
+ratios; with --infeasible, over the problems both call infeasible (the
+cost of the verdict: families.py's INFEAS family, say). Success at 1e-9
+is mpc_success.py's job; this is time only.
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import to_qp_json as conv  # noqa: E402
 
 SHIFT_US = 10.0
+# DAQP's exit flag for a proven infeasible problem.
+DAQP_INFEASIBLE = -1
 
 
 def shgeom(times_us):
@@ -57,6 +61,7 @@ def daqp_own_time(problem, kwargs, reps):
 
     best = math.inf
     found = False
+    infeasible = False
     daqp.solve = spy
     try:
         for _ in range(reps):
@@ -64,9 +69,10 @@ def daqp_own_time(problem, kwargs, reps):
             info = seen["info"]
             best = min(best, float(info["setup_time"]) + float(info["solve_time"]))
             found = bool(sol.found)
+            infeasible = int(seen["exitflag"]) == DAQP_INFEASIBLE
     finally:
         daqp.solve = real
-    return best * 1e6, found
+    return best * 1e6, found, infeasible
 
 
 def main(argv=None) -> int:
@@ -76,6 +82,11 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=10, help="runs per problem, fastest kept")
     ap.add_argument("--only", nargs="+", help="only these problems")
     ap.add_argument("--out", help="write the table to this markdown file")
+    ap.add_argument(
+        "--infeasible",
+        action="store_true",
+        help="time the problems both call infeasible instead of those both solve",
+    )
     a = ap.parse_args(argv)
 
     problems, test_set = conv.load_test_set(a.dir)
@@ -98,10 +109,16 @@ def main(argv=None) -> int:
             name, status, _iters, t = line.split()[:4]
             rows[name] = {"ours_status": status, "ours_us": float(t)}
     for p in problems:
-        t, found = daqp_own_time(p, kwargs, a.repeat)
-        rows[p.name].update({"daqp_us": t, "daqp_found": found})
+        t, found, infeasible = daqp_own_time(p, kwargs, a.repeat)
+        rows[p.name].update({"daqp_us": t, "daqp_found": found, "daqp_infeasible": infeasible})
 
-    both = [r for r in rows.values() if r["ours_status"] == "Optimal" and r["daqp_found"]]
+    if a.infeasible:
+        both = [
+            r for r in rows.values() if r["ours_status"] == "Infeasible" and r["daqp_infeasible"]
+        ]
+    else:
+        both = [r for r in rows.values() if r["ours_status"] == "Optimal" and r["daqp_found"]]
+    verdict = "call infeasible" if a.infeasible else "end optimal"
     fam = {}
     for name, r in rows.items():
         if r in both:
@@ -124,7 +141,7 @@ def main(argv=None) -> int:
         f"\n\nBoth timed in a warm process, fastest of {a.repeat}; ours "
         "`QpSolver::new` + `solve`, DAQP its own setup_time + solve_time "
         f"(daqp {importlib.metadata.version('daqp')}, settings {kwargs}). "
-        f"{len(both)} of {len(rows)} problems end optimal in both.\n"
+        f"{len(both)} of {len(rows)} problems {verdict} in both.\n"
     )
     print(text)
     if a.out:
