@@ -190,7 +190,7 @@ pub(crate) fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
 
 /// From this many variables on, [`forward_subst_rows`] uses faer's blocked
 /// triangular solve; below, the row-by-row substitution.
-pub(crate) const BLOCK_SUBST_N: usize = 64;
+const BLOCK_SUBST_N: usize = 64;
 
 /// `x <- L^-1 x` for each of the rows of `x` (row-major, a multiple of
 /// `n` long): the rows of `C L^-T` from those of `C`. Below

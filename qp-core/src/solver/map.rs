@@ -13,7 +13,7 @@ use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
-    RowMatrix, BLOCK_SUBST_N,
+    RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 
@@ -69,7 +69,7 @@ pub(super) struct LdpMap {
     l_next: RowMatrix,
     srow: Vec<f64>,
     lrow: Vec<f64>,
-    /// The scale of each LDP row's row of `C` (the blocked rebuild).
+    /// The scale of each LDP row's row of `C` (the in-place rebuild).
     pre: Vec<f64>,
 }
 
@@ -218,42 +218,9 @@ impl LdpMap {
     /// and what follows from them; false (part written) when a row would
     /// enter or leave the LDP: then the map must be built anew.
     pub(super) fn remap_rows(&mut self, a: &RowMatrix) -> bool {
-        let n = self.l.rows();
-        if n >= BLOCK_SUBST_N {
-            return self.remap_rows_blocked(a);
-        }
-        for r in 0..self.out_to_ldp.len() {
-            let mapped = scaled_row(a, r, &mut self.srow).and_then(|pre| {
-                map_row(&self.l, &self.srow, pre, &mut self.lrow).map(|s| (pre, s))
-            });
-            let i = self.out_to_ldp[r];
-            match (mapped, i == NONE) {
-                (None, true) => {}
-                (Some((pre, RowScale { xnorm, norm_scaled })), false) => {
-                    self.xrows
-                        .row_mut(i)
-                        .iter_mut()
-                        .zip(&self.srow)
-                        .for_each(|(o, x)| *o = x / xnorm);
-                    self.x_to_v[i] = xnorm / norm_scaled;
-                    self.inv_norm[i] = pre / norm_scaled;
-                    self.mrows
-                        .row_mut(i)
-                        .iter_mut()
-                        .zip(&self.lrow)
-                        .for_each(|(o, x)| *o = x / norm_scaled);
-                }
-                _ => return false,
-            }
-        }
-        self.remap_zero_rows(a);
-        true
-    }
-
-    /// [`LdpMap::remap_rows`] from [`BLOCK_SUBST_N`] variables on: the LDP
-    /// rows substituted together (`forward_subst_rows`) in place of `mrows`,
-    /// a row kept out of the LDP checked on its own.
-    fn remap_rows_blocked(&mut self, a: &RowMatrix) -> bool {
+        // The LDP rows are written in place: scaled into `xrows`, then
+        // substituted together into `mrows` (`forward_subst_rows`, as in
+        // `new`); a row kept out of the LDP is checked on its own.
         for r in 0..self.out_to_ldp.len() {
             let i = self.out_to_ldp[r];
             if i != NONE {
@@ -283,18 +250,12 @@ impl LdpMap {
             self.x_to_v[i] = xnorm / norm_scaled;
             self.inv_norm[i] = self.pre[i] / norm_scaled;
         }
-        self.remap_zero_rows(a);
-        true
-    }
-
-    /// The rows kept out of the LDP from `a`, and what follows from the
-    /// rows.
-    fn remap_zero_rows(&mut self, a: &RowMatrix) {
         let n = self.l.rows();
         for (k, &r) in self.zero_rows.iter().enumerate() {
             self.zero_scale[k] = zero_row_into(a, r, &mut self.zero_data.row_mut(k)[..n]);
         }
         self.refresh_row_data();
+        true
     }
 
     /// The bounds `lb_out`, `ub_out` of the QP's rows (output numbering)
