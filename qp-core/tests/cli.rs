@@ -5,16 +5,13 @@
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
+
+#[path = "support/qp_cmd.rs"]
+mod qp_cmd;
+use qp_cmd::{qp, unique_temp_path, Run};
 
 const BACKENDS: [&str; 3] = ["cholesky", "gram-schmidt", "gram"];
 const MODES: [&str; 2] = ["exact", "add-only"];
-
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
 
 impl Run {
     fn json(&self) -> Value {
@@ -35,34 +32,13 @@ impl Run {
     }
 }
 
-fn qp(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_qp"))
-        .args(args)
-        .output()
-        .expect("run qp");
-    Run {
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
-
 /// A file under the temp dir with a name no other test (or process) uses,
 /// removed on drop.
 struct TempFile(PathBuf);
 
 impl TempFile {
     fn new(contents: &[u8]) -> Self {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or(0);
-        let path = std::env::temp_dir().join(format!(
-            "qp-cli-test-{}-{}-{nanos}.json",
-            std::process::id(),
-            COUNTER.fetch_add(1, Ordering::SeqCst)
-        ));
+        let path = unique_temp_path("qp-cli-test", ".json");
         std::fs::write(&path, contents).expect("write temp problem");
         TempFile(path)
     }

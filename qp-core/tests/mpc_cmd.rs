@@ -5,42 +5,17 @@ use qp_core::mpc::{CondensedMpc, LtiSystem};
 use qp_core::Side;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-fn qp(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_qp"))
-        .args(args)
-        .output()
-        .expect("run qp");
-    Run {
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
+#[path = "support/qp_cmd.rs"]
+mod qp_cmd;
+use qp_cmd::{qp, unique_temp_path, Run};
 
 /// A fresh directory under the temp dir, removed on drop.
 struct TempDir(PathBuf);
 
 impl TempDir {
     fn new() -> Self {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or(0);
-        let path = std::env::temp_dir().join(format!(
-            "qp-mpc-test-{}-{}-{nanos}",
-            std::process::id(),
-            COUNTER.fetch_add(1, Ordering::SeqCst)
-        ));
+        let path = unique_temp_path("qp-mpc-test", "");
         std::fs::create_dir_all(&path).expect("create temp dir");
         TempDir(path)
     }
