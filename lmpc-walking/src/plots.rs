@@ -233,6 +233,60 @@ pub fn fig2(
     root.present().map_err(err)
 }
 
+/// An SVG chart of equal scales on both axes around the finite points
+/// `pts` (0.1 m of padding; the unit square when none is finite), white,
+/// captioned, with axes in metres: the frame of the top views.
+pub(crate) fn square_chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    caption_size: u32,
+    pts: &[[f64; 2]],
+) -> Result<
+    ChartContext<
+        'a,
+        SVGBackend<'b>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    String,
+> {
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for p in pts.iter().filter(|p| p[0].is_finite() && p[1].is_finite()) {
+        x0 = x0.min(p[0]);
+        x1 = x1.max(p[0]);
+        y0 = y0.min(p[1]);
+        y1 = y1.max(p[1]);
+    }
+    if !(x0.is_finite() && y0.is_finite()) {
+        (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
+    }
+    let pad = 0.1;
+    let side = (x1 - x0 + 2.0 * pad).max(y1 - y0 + 2.0 * pad);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    root.fill(&WHITE).map_err(err)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", caption_size))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(
+            (cx - side / 2.0)..(cx + side / 2.0),
+            (cy - side / 2.0)..(cy + side / 2.0),
+        )
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
 /// Footprints used during the run, the exact run's ZMP and CoM, and every
 /// variant's CoM.
 pub fn top_view(
@@ -250,47 +304,8 @@ pub fn top_view(
         .collect();
     let mut pts: Vec<[f64; 2]> = supports.iter().flat_map(|s| s.corners()).collect();
     pts.extend(reference.records.iter().map(|r| r.com));
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in &pts {
-        x0 = x0.min(p[0]);
-        x1 = x1.max(p[0]);
-        y0 = y0.min(p[1]);
-        y1 = y1.max(p[1]);
-    }
-    if !(x0.is_finite() && y0.is_finite()) {
-        (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
-    }
-    // Equal scales on both axes.
-    let pad = 0.1;
-    let (w, h) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad);
-    let side = w.max(h);
-    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let root = SVGBackend::new(path, (900, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Top view: footprints, ZMP and CoM paths",
-            ("sans-serif", 22),
-        )
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(
-            (cx - side / 2.0)..(cx + side / 2.0),
-            (cy - side / 2.0)..(cy + side / 2.0),
-        )
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .draw()
-        .map_err(err)?;
+    let mut chart = square_chart(&root, "Top view: footprints, ZMP and CoM paths", 22, &pts)?;
     let foot = RGBColor(120, 120, 120);
     chart
         .draw_series(supports.iter().map(|s| {

@@ -31,45 +31,13 @@ pub fn top_view(path: &Path, schedule: &Schedule, run: &AutoRun) -> Result<(), S
     let mut pts: Vec<[f64; 2]> = final_feet.iter().flat_map(|s| s.corners()).collect();
     pts.extend(at_push.iter().flat_map(|s| s.corners()));
     pts.extend(recs.iter().map(|r| r.com));
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in pts.iter().filter(|p| p[0].is_finite() && p[1].is_finite()) {
-        x0 = x0.min(p[0]);
-        x1 = x1.max(p[0]);
-        y0 = y0.min(p[1]);
-        y1 = y1.max(p[1]);
-    }
-    if !(x0.is_finite() && y0.is_finite()) {
-        (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
-    }
-    let pad = 0.1;
-    let side = (x1 - x0 + 2.0 * pad).max(y1 - y0 + 2.0 * pad);
-    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let root = SVGBackend::new(path, (900, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Automatic footsteps: feet placed, plan at the push, CoM and ZMP",
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(
-            (cx - side / 2.0)..(cx + side / 2.0),
-            (cy - side / 2.0)..(cy + side / 2.0),
-        )
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .draw()
-        .map_err(err)?;
+    let mut chart = crate::plots::square_chart(
+        &root,
+        "Automatic footsteps: feet placed, plan at the push, CoM and ZMP",
+        20,
+        &pts,
+    )?;
     let outline = |s: &crate::plan::Support| {
         let mut c: Vec<(f64, f64)> = s.corners().iter().map(|p| (p[0], p[1])).collect();
         c.push(c[0]);
