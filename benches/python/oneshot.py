@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """One-shot time, qp-core against DAQP's own timers, on a qpbenchmark test set.
 
-    python oneshot.py DIR --oneshot BIN [--repeat R] [--only NAME ...] [--out FILE.md] [--infeasible]
+    python oneshot.py DIR --oneshot BIN [--repeat R] [--backend NAME] [--only NAME ...] [--out FILE.md] [--infeasible]
 
 DIR is a test-set directory (a clone of qpsolvers/mpc_qpbenchmark, say; the
 layouts of to_qp_json.load_test_set). Every problem is written in `qp
@@ -82,6 +82,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=10, help="runs per problem, fastest kept")
     ap.add_argument("--only", nargs="+", help="only these problems")
     ap.add_argument("--out", help="write the table to this markdown file")
+    ap.add_argument("--backend", help="ours on this backend instead of the one `qp solve` picks")
     ap.add_argument(
         "--infeasible",
         action="store_true",
@@ -100,7 +101,13 @@ def main(argv=None) -> int:
             f.write_text(conv.dumps_problem(conv.problem_to_json(p)))
             files.append(str(f))
         out = subprocess.run(
-            [a.oneshot, "--repeat", str(a.repeat), *files],
+            [
+                a.oneshot,
+                "--repeat",
+                str(a.repeat),
+                *(["--backend", a.backend] if a.backend else []),
+                *files,
+            ],
             capture_output=True,
             text=True,
             check=True,

@@ -1,10 +1,12 @@
 //! One-shot time of `qp solve` problem files in a warm process: for each
-//! file, `QpSolver::new` + `solve` (the backend `qp solve` picks), the
+//! file, `QpSolver::for_one_shot` + `solve` (what `qp solve` runs), the
 //! fastest of R runs, as a peer's own timers measure its setup + solve
 //! inside a process that has already run it. One line per file:
 //! `NAME status iterations time_us`.
 //!
-//! `cargo run --release -p qp-core --example oneshot -- [--repeat R] FILE...`
+//! `cargo run --release -p qp-core --example oneshot -- [--repeat R]
+//! [--backend NAME] FILE...` (`--backend`: `QpSolver::new` on `cholesky`,
+//! `gram-schmidt` or `gram` instead).
 use qp_core::format::{read_problem, Constraints};
 use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix};
 use std::time::Instant;
@@ -25,8 +27,19 @@ fn load(path: &std::path::Path) -> Result<QpProblem, String> {
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let mut reps = 10usize;
-    if args.first().map(String::as_str) == Some("--repeat") && args.len() > 1 {
-        reps = args[1].parse().unwrap_or(10).max(1);
+    let mut forced = None;
+    while args.len() > 1 {
+        match args[0].as_str() {
+            "--repeat" => reps = args[1].parse().unwrap_or(10).max(1),
+            "--backend" => match BackendKind::parse(&args[1]) {
+                Some(k) => forced = Some(k),
+                None => {
+                    eprintln!("--backend: unknown backend {}", args[1]);
+                    std::process::exit(2);
+                }
+            },
+            _ => break,
+        }
         args.drain(..2);
     }
     for file in &args {
@@ -39,13 +52,15 @@ fn main() {
                 continue;
             }
         };
-        let rows = qp.m() + if qp.has_bounds() { qp.n() } else { 0 };
-        let kind = BackendKind::for_one_shot(qp.n(), rows);
         let mut best = f64::INFINITY;
         let mut last = None;
         for _ in 0..reps {
             let t0 = Instant::now();
-            let sol = QpSolver::new(&qp, kind).map(|mut s| {
+            let solver = match forced {
+                Some(kind) => QpSolver::new(&qp, kind),
+                None => QpSolver::for_one_shot(&qp),
+            };
+            let sol = solver.map(|mut s| {
                 let sol = s.solve();
                 (sol.status, sol.iterations + sol.phase1_iterations)
             });

@@ -148,9 +148,9 @@
 //!
 //! The problem is `min 1/2 x'Hx + g'x s.t. lb <= A x <= ub, x_lb <= x <=
 //! x_ub`; `lb_i == ub_i` is an equality, and a bound of magnitude 1e20 or more
-//! counts as infinite. The default backend is `gram` when the rows, bounds
-//! included, number at most `2 n`, else `cholesky`
-//! ([`BackendKind::for_one_shot`]). On success it
+//! counts as infinite. The default backend is [`QpSolver::for_one_shot`]'s
+//! (`cholesky`, forming the Gram matrix once the solve turns out long). On
+//! success it
 //! prints one JSON object on stdout: `status` (`optimal`, `iteration_limit`,
 //! `infeasible`, `unbounded`), `x` and `objective` (null when infeasible or
 //! unbounded), `iterations`, `phase1_iterations` (the iterations spent

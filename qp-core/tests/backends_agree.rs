@@ -218,3 +218,26 @@ fn iteration_limit_status_is_reported() {
         }
     }
 }
+
+#[test]
+fn one_shot_solver_gives_the_backends_answer() {
+    // `QpSolver::for_one_shot` (cholesky whose rows form G part way through
+    // a long solve) and `solve_qp` against the cholesky backend.
+    let mut failures = Vec::new();
+    for (p, _, name) in problems() {
+        let reference = common::solve(&p, BACKENDS[0]);
+        let one_shot = QpSolver::for_one_shot(&p).unwrap().solve().clone();
+        let via_fn = qp_core::solve_qp(&p, &Settings::default()).unwrap();
+        for (sol, what) in [(&one_shot, "for_one_shot"), (&via_fn, "solve_qp")] {
+            assert_eq!(sol.status, Status::Optimal, "{name} / {what}");
+            assert_kkt(&p, sol, 1e-7, &format!("{name} / {what}"));
+            if !same_x(&reference, sol, 1e-8) || !same_objective(&reference, sol, 1e-8) {
+                failures.push(format!(
+                    "{name} / {what}: x {:?} vs {:?}",
+                    sol.x, reference.x
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -161,50 +161,51 @@ fn check_cholesky<S: qp_core::backend::GramSource>(
     }
 }
 
-#[test]
-fn cholesky_dense_rows_append_remove_matches_rebuild() {
-    for (seed, (mm, n)) in [(12usize, 8usize), (30, 30), (5, 9), (40, 17)]
-        .into_iter()
-        .enumerate()
-    {
-        let mut r = rng(100 + seed as u64);
+/// Random appends and removals on `make(M)` for random `M` of the given
+/// shapes (seeded from `seed`), checked after each step against a rebuild
+/// by `make` and direct algebra.
+fn walk_cholesky<S: qp_core::backend::GramSource>(
+    seed: u64,
+    shapes: &[(usize, usize)],
+    make: impl Fn(&RowMatrix, usize) -> GramCholesky<S>,
+) {
+    for (case, &(mm, n)) in shapes.iter().enumerate() {
+        let mut r = rng(seed + case as u64);
         let m = random_matrix(&mut r, mm, n);
-        let mut b = GramCholesky::new(DenseRows::new(m.clone()));
+        let mut b = make(&m, case);
         assert_eq!(b.capacity(), mm.min(n));
-        let mc = m.clone();
         random_walk(&mut b, mm, 120, &mut r, |b, rng, what| {
-            check_cholesky(
-                b,
-                &mc,
-                || GramCholesky::new(DenseRows::new(mc.clone())),
-                rng,
-                what,
-            )
+            check_cholesky(b, &m, || make(&m, case), rng, what)
         });
     }
 }
 
+const SHAPES: [(usize, usize); 4] = [(12, 8), (30, 30), (5, 9), (40, 17)];
+
+#[test]
+fn cholesky_dense_rows_append_remove_matches_rebuild() {
+    walk_cholesky(100, &SHAPES, |m, _| {
+        GramCholesky::new(DenseRows::new(m.clone()))
+    });
+}
+
 #[test]
 fn cholesky_precomputed_gram_append_remove_matches_rebuild() {
-    for (seed, (mm, n)) in [(12usize, 8usize), (30, 30), (5, 9), (40, 17)]
-        .into_iter()
-        .enumerate()
-    {
-        let mut r = rng(200 + seed as u64);
-        let m = random_matrix(&mut r, mm, n);
-        let mut b = GramCholesky::new(PrecomputedGram::new(&m));
-        assert_eq!(b.capacity(), mm.min(n));
-        let mc = m.clone();
-        random_walk(&mut b, mm, 120, &mut r, |b, rng, what| {
-            check_cholesky(
-                b,
-                &mc,
-                || GramCholesky::new(PrecomputedGram::new(&mc)),
-                rng,
-                what,
-            )
-        });
-    }
+    walk_cholesky(200, &SHAPES, |m, _| {
+        GramCholesky::new(PrecomputedGram::new(m))
+    });
+}
+
+#[test]
+fn cholesky_lazy_gram_append_remove_matches_rebuild() {
+    // G formed at the first product, part way through the walk, after
+    // 10 products, never: the factor and products agree with a rebuild and
+    // with direct algebra on either side of the switch. (The rebuild is
+    // made afresh and forms G at its own count.)
+    walk_cholesky(300, &SHAPES, |m, case| {
+        let after = [0, 5, 10, 10_000][case];
+        GramCholesky::new(DenseRows::with_lazy_gram(m.clone(), after))
+    });
 }
 
 /// Q (n x k, column-major) and R (k x k, column-major, upper).

@@ -34,8 +34,9 @@ Settings (keywords of every function and of :class:`Solver`):
   or ``"add_only"`` (the paper's: rows are only ever added; feasible,
   possibly slightly sub-optimal);
 - ``backend``: ``"cholesky"``, ``"gram_schmidt"`` or ``"gram"`` (default:
-  for :func:`solve_qp` and :func:`solve_problem` ``"gram"`` when the rows,
-  box included, number at most ``2 n``, else ``"cholesky"``; for a
+  for :func:`solve_qp` and :func:`solve_problem` ``"cholesky"``, forming
+  the Gram matrix once a solve has made as many products with it as a
+  quarter of the rows (a long solve then iterates as ``"gram"``); for a
   :class:`Solver`, which amortises the Gram matrix over its solves,
   ``"gram"`` up to ``4 n`` rows and 3000);
 - ``max_iter``: positive int, iteration limit (default: an internal guard);
@@ -146,8 +147,9 @@ def _settings(kwargs) -> tuple:
 
 def _one_shot(settings: tuple) -> tuple:
     """The settings of a single solve: without a backend given, qp-core's
-    one-shot choice (``BackendKind::for_one_shot``: the Gram matrix only
-    while it is small) rather than the persistent solver's."""
+    one-shot choice (``QpSolver::for_one_shot``: cholesky, forming the Gram
+    matrix once the solve turns out long) rather than the persistent
+    solver's."""
     if settings[1] is not None:
         return settings
     return (settings[0], "_one_shot") + tuple(settings[2:])

@@ -307,7 +307,6 @@ fn parse_backend(backend: Option<&str>, lay: &Layout) -> PyResult<BackendKind> {
     Ok(match backend {
         None => BackendKind::for_size(lay.n, lay.rows()),
         // The one-shot functions' default (not a user setting).
-        Some("_one_shot") => BackendKind::for_one_shot(lay.n, lay.rows()),
         Some("cholesky") => BackendKind::Cholesky,
         Some("gram_schmidt") => BackendKind::GramSchmidt,
         Some("gram") => BackendKind::Gram,
@@ -499,9 +498,21 @@ impl NativeSolver {
             ubv.as_ref(),
             &lay,
         )?;
-        let kind = parse_backend(backend, &lay)?;
+        // The one-shot functions' default (not a user setting).
+        let one_shot = backend == Some("_one_shot");
+        let kind = if one_shot {
+            BackendKind::Cholesky
+        } else {
+            parse_backend(backend, &lay)?
+        };
         let mut solver = py
-            .detach(|| QpSolver::new(&qp, kind))
+            .detach(|| {
+                if one_shot {
+                    QpSolver::for_one_shot(&qp)
+                } else {
+                    QpSolver::new(&qp, kind)
+                }
+            })
             .map_err(|e| qp_err(message(&e, &lay)))?;
         settings_into(&mut solver, mode, max_iter, time_budget, feas_tol, dual_tol)?;
         let setup_time = t0.elapsed().as_secs_f64();

@@ -175,7 +175,20 @@ pub(crate) fn norm2(x: &[f64]) -> f64 {
 /// skipped by `f64::max`).
 #[inline]
 pub(crate) fn max_abs(x: &[f64]) -> f64 {
-    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+    // Four lanes: one chain of `max` is latency-bound (`f64::max` skips
+    // NaN and is exact, so the lanes give the same answer in any order).
+    let mut acc = [0.0f64; 4];
+    let chunks = x.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            acc[k] = acc[k].max(c[k].abs());
+        }
+    }
+    for (k, v) in rest.iter().enumerate() {
+        acc[k] = acc[k].max(v.abs());
+    }
+    (acc[0].max(acc[1])).max(acc[2].max(acc[3]))
 }
 
 /// `x <- L^-1 x`.
@@ -189,32 +202,90 @@ pub(crate) fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
 }
 
 /// From this many variables on, [`forward_subst_rows`] uses faer's blocked
-/// triangular solve; below, the row-by-row substitution.
+/// triangular solve; below, the explicit inverse.
 const BLOCK_SUBST_N: usize = 64;
 
-/// `x <- L^-1 x` for each of the rows of `x` (row-major, a multiple of
-/// `n` long): the rows of `C L^-T` from those of `C`. Below
-/// [`BLOCK_SUBST_N`] variables row by row ([`forward_subst`]); from it on
-/// by faer's blocked triangular solve on all rows at once (the rows of `C`
-/// are the columns of `C'`), the same backward-stable substitution
-/// reordered into matrix products: row by row it is latency-bound, about
-/// 1 Gflop/s, ten times slower at n = 384. faer allocates its scratch once
-/// per thread, on first use.
-pub(crate) fn forward_subst_rows(l: &RowMatrix, x: &mut [f64]) {
+/// The length of the scratch [`forward_subst_rows`] uses for `n`
+/// variables (`n^2` below [`BLOCK_SUBST_N`], else none).
+pub(crate) fn subst_rows_scratch(n: usize) -> usize {
+    if n < BLOCK_SUBST_N {
+        n * n
+    } else {
+        0
+    }
+}
+
+/// `dst <- src L^-T`, row by row: for each row `c` of `src` (row-major, a
+/// multiple of `n` long), `L^-1 c` into the same row of `dst` (as long):
+/// the rows of `C L^-T` from those of `C`.
+///
+/// Below [`BLOCK_SUBST_N`] variables by the explicit inverse: `U = L^-T`
+/// (`n^3 / 6` flops, each row of `L^-1` a sum of the rows above it), then
+/// each row is `c' U = sum_k c_k U_k`, where row `U_k` is zero before
+/// column `k`: `y += a x` on contiguous rows, no chain of dependent
+/// operations (a substitution row by row is latency-bound, about 1
+/// Gflop/s), and a zero `c_k` costs nothing, so a row with one entry (a
+/// bound written as a row) costs `n - k`. The inverse's rounding bounds
+/// each entry of the result by `|L^-1| |c|` times a few `eps`, as the
+/// substitution's does. `scratch` holds [`subst_rows_scratch`]`(n)`
+/// entries.
+///
+/// From [`BLOCK_SUBST_N`] on, faer's blocked triangular solve on all rows
+/// at once (the rows of `C` are the columns of `C'`), ten times faster
+/// than row by row at n = 384. faer allocates its scratch once per thread,
+/// on first use.
+pub(crate) fn forward_subst_rows(l: &RowMatrix, src: &[f64], dst: &mut [f64], scratch: &mut [f64]) {
     let n = l.rows();
-    if n == 0 || x.is_empty() {
+    if n == 0 || src.is_empty() {
         return;
     }
     if n < BLOCK_SUBST_N {
-        for row in x.chunks_exact_mut(n) {
-            forward_subst(l, row);
-        }
+        subst_rows_small(l.as_slice(), n, src, dst, &mut scratch[..n * n]);
         return;
     }
-    let k = x.len() / n;
+    let k = src.len() / n;
+    dst[..k * n].copy_from_slice(&src[..k * n]);
     let lm = faer::MatRef::from_row_major_slice(l.as_slice(), n, n);
-    let rhs = faer::MatMut::from_column_major_slice_mut(&mut x[..k * n], n, k);
+    let rhs = faer::MatMut::from_column_major_slice_mut(&mut dst[..k * n], n, k);
     faer::linalg::triangular_solve::solve_lower_triangular_in_place(lm, rhs, faer::Par::Seq);
+}
+
+crate::avx2_dispatch! {
+    /// The small case of [`forward_subst_rows`]: `u = L^-T` (row-major `n x
+    /// n`, upper triangular; row `i` of `L^-1` is `(e_i - sum_{k<i} L_ik
+    /// (L^-1)_k) / L_ii`, built by `y += a x` on the rows above, then
+    /// transposed in place), then each row of `dst` is `sum_k c_k u_k`
+    /// over the nonzero `c_k` of its row `c` of `src`. `l` is `L`'s
+    /// row-major data.
+    fn subst_rows_small(l: &[f64], n: usize, src: &[f64], dst: &mut [f64], u: &mut [f64]) {
+        u.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..n {
+            let li = &l[i * n..(i + 1) * n];
+            let (above, rest) = u.split_at_mut(i * n);
+            let row = &mut rest[..i + 1];
+            for (k, &lik) in li[..i].iter().enumerate() {
+                if lik != 0.0 {
+                    axpy(lik, &above[k * n..k * n + k + 1], &mut row[..k + 1]);
+                }
+            }
+            let d = 1.0 / li[i];
+            row[..i].iter_mut().for_each(|x| *x *= -d);
+            row[i] = d;
+        }
+        for i in 0..n {
+            for j in 0..i {
+                u.swap(i * n + j, j * n + i);
+            }
+        }
+        for (c, row) in src.chunks_exact(n).zip(dst.chunks_exact_mut(n)) {
+            row.iter_mut().for_each(|r| *r = 0.0);
+            for (k, &ck) in c.iter().enumerate() {
+                if ck != 0.0 {
+                    axpy(ck, &u[k * n + k..(k + 1) * n], &mut row[k..]);
+                }
+            }
+        }
+    }
 }
 
 /// `x <- L^-T x`.
@@ -233,18 +304,56 @@ pub(crate) fn back_subst_t(l: &RowMatrix, x: &mut [f64]) {
 /// Gram entries from an explicit `M`: each entry is a dot product of two rows
 /// (`n` flops), `G[:, W] lam = M (M_W' lam)` costs `n m_a + n m`. This is the
 /// paper's dense Cholesky backend once wrapped in [`super::GramCholesky`].
+///
+/// Built by [`DenseRows::with_lazy_gram`], it forms `G = M M'` once after a
+/// given number of products and serves entries and products from `G` from
+/// then on (what a single solve of unknown length wants: see that
+/// constructor).
 #[derive(Debug, Clone)]
 pub struct DenseRows {
     m: RowMatrix,
     /// Scratch of length `n` for `M_W' lam`.
     y: Vec<f64>,
+    /// The lazily formed Gram matrix, if asked for.
+    lazy: Option<LazyGram>,
+}
+
+/// The state of [`DenseRows::with_lazy_gram`].
+#[derive(Debug, Clone)]
+struct LazyGram {
+    /// Products `G[:, W] lam` still to make from `M` before `G` is formed.
+    left: usize,
+    /// `G`, once formed.
+    gram: Option<PrecomputedGram>,
 }
 
 impl DenseRows {
     /// Rows of `M` (m x n).
     pub fn new(m: RowMatrix) -> Self {
         let n = m.cols();
-        DenseRows { m, y: vec![0.0; n] }
+        DenseRows {
+            m,
+            y: vec![0.0; n],
+            lazy: None,
+        }
+    }
+
+    /// Rows of `M` (m x n) whose Gram matrix `G = M M'` is formed once, at
+    /// the product `G[:, W] lam` (or column of `G`) number `after + 1`;
+    /// until then, and for every entry asked for before, the rows' dot
+    /// products. A product from `M` costs `n (m + |W|)` flops, one from `G`
+    /// `m |W|`, and forming `G` costs `m^2 n / 2` (fewer in time: faer's
+    /// blocked product beyond small sizes): with `after = m / 4`, a solve
+    /// of few iterations never pays for `G`, and a long one pays at most
+    /// about what it would have paid with `G` from the start, plus the
+    /// products made before. Forming `G` allocates its `m^2` entries, once.
+    pub fn with_lazy_gram(m: RowMatrix, after: usize) -> Self {
+        let mut rows = DenseRows::new(m);
+        rows.lazy = Some(LazyGram {
+            left: after,
+            gram: None,
+        });
+        rows
     }
 
     /// The matrix `M`.
@@ -254,9 +363,32 @@ impl DenseRows {
 
     /// The matrix `M`, to be rewritten in place between solves (its shape is
     /// fixed). The owner of a [`super::GramCholesky`] over it must not do this
-    /// while a working set is held; every solve starts by clearing it.
+    /// while a working set is held; every solve starts by clearing it. A
+    /// lazily formed `G` is dropped (and formed again after as many
+    /// products as at first).
     pub fn matrix_mut(&mut self) -> &mut RowMatrix {
+        if let Some(lazy) = &mut self.lazy {
+            lazy.gram = None;
+        }
         &mut self.m
+    }
+
+    /// The formed `G`, if [`DenseRows::with_lazy_gram`] formed it.
+    fn gram(&self) -> Option<&PrecomputedGram> {
+        self.lazy.as_ref().and_then(|l| l.gram.as_ref())
+    }
+
+    /// Count one product; form `G` when its turn has come.
+    fn count_product(&mut self) {
+        if let Some(lazy) = &mut self.lazy {
+            if lazy.gram.is_none() {
+                if lazy.left == 0 {
+                    lazy.gram = Some(PrecomputedGram::new(&self.m));
+                } else {
+                    lazy.left -= 1;
+                }
+            }
+        }
     }
 }
 
@@ -268,16 +400,26 @@ impl GramSource for DenseRows {
         self.m.cols()
     }
     fn diag(&self, i: usize) -> f64 {
+        if let Some(g) = self.gram() {
+            return g.diag(i);
+        }
         let r = self.m.row(i);
         dot(r, r)
     }
     fn cross(&mut self, rows: &[usize], j: usize, out: &mut [f64]) {
+        if let Some(g) = self.lazy.as_mut().and_then(|l| l.gram.as_mut()) {
+            return g.cross(rows, j, out);
+        }
         let e = self.m.row(j);
         for (o, &r) in out.iter_mut().zip(rows) {
             *o = dot(self.m.row(r), e);
         }
     }
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
+        self.count_product();
+        if let Some(g) = self.lazy.as_mut().and_then(|l| l.gram.as_mut()) {
+            return g.gram_times(rows, lam, out);
+        }
         self.m.mul_t_rows(rows, lam, &mut self.y);
         self.m.mul_vec(&self.y, out);
     }

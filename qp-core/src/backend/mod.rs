@@ -68,7 +68,7 @@ pub mod kernels;
 pub use cholesky::GramCholesky;
 pub(crate) use dense::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
-    norm2,
+    norm2, subst_rows_scratch,
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;

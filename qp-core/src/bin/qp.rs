@@ -159,16 +159,14 @@ struct SolveArgs {
     #[arg(long, value_name = "MODE", allow_hyphen_values = true)]
     mode: Option<String>,
 
-    /// Range-space backend: cholesky, gram-schmidt or gram [default: gram
-    /// when the rows (A and bounds) number at most 2n, else cholesky].
-    /// gram forms G = M M' at setup (m^2 n / 2 flops, within the order of
-    /// the factorisation of H up to 2n rows) and then iterates in O(m m_a)
-    /// without n; cholesky, O(m n) per iteration with nothing formed up
-    /// front, is the faster single solve beyond unless it takes hundreds
-    /// of iterations (100 variables, 200 rows, a hard cold start: gram 9
-    /// ms, cholesky 37 ms). gram-schmidt (an orthogonal factor, most robust
-    /// on nearly dependent rows) gives the same answers at a cost close to
-    /// cholesky's.
+    /// Range-space backend: cholesky, gram-schmidt or gram [default:
+    /// cholesky, forming G = M M' once the solve has made m / 4 products
+    /// with G]. gram forms G at setup (m^2 n / 2 flops) and then iterates
+    /// in O(m m_a) without n; cholesky, O(m n) per iteration with nothing
+    /// formed up front, is the faster solve of few iterations; the default
+    /// starts as cholesky and forms G when the solve turns out long.
+    /// gram-schmidt (an orthogonal factor, most robust on nearly dependent
+    /// rows) gives the same answers at a cost close to cholesky's.
     #[arg(long, value_name = "BACKEND", allow_hyphen_values = true)]
     backend: Option<String>,
 
@@ -452,9 +450,11 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
         .map_err(|e| e.to_string())?;
 
     let t0 = Instant::now();
-    let rows = m + if qp.has_bounds() { n } else { 0 };
-    let kind = opts.backend.unwrap_or(BackendKind::for_one_shot(n, rows));
-    let mut solver = QpSolver::new(&qp, kind).map_err(|e| e.to_string())?;
+    let mut solver = match opts.backend {
+        Some(kind) => QpSolver::new(&qp, kind),
+        None => QpSolver::for_one_shot(&qp),
+    }
+    .map_err(|e| e.to_string())?;
     solver.settings.mode = opts.mode;
     if let Some(k) = opts.max_iter {
         solver.settings.max_iter = Some(k);

@@ -30,6 +30,18 @@ impl Backend {
         }
     }
 
+    /// The backend of a single solve ([`super::QpSolver::for_one_shot`]):
+    /// cholesky, whose rows form `G = M M'` once a quarter as many products
+    /// with `G` as there are rows have been made from `M`
+    /// ([`DenseRows::with_lazy_gram`]).
+    pub(super) fn one_shot(m: &RowMatrix) -> Self {
+        let after = m.rows() / 4;
+        Backend::Cholesky(GramCholesky::new(DenseRows::with_lazy_gram(
+            m.clone(),
+            after,
+        )))
+    }
+
     /// New rows `M` of the same shape (a same-shape update), working set
     /// emptied; no allocation.
     pub(super) fn reload(&mut self, m: &RowMatrix) {

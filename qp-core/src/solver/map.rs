@@ -13,7 +13,7 @@ use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
-    RowMatrix,
+    subst_rows_scratch, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 
@@ -71,6 +71,8 @@ pub(super) struct LdpMap {
     lrow: Vec<f64>,
     /// The scale of each LDP row's row of `C` (the in-place rebuild).
     pre: Vec<f64>,
+    /// The scratch of `forward_subst_rows`.
+    subst: Vec<f64>,
 }
 
 impl LdpMap {
@@ -101,18 +103,20 @@ impl LdpMap {
         };
         let mut xdata = Vec::with_capacity(m_out * n);
         let mut pre = Vec::with_capacity(m_out);
-        let mut srow = vec![0.0; n];
         for r in 0..m_out {
-            match scaled_row(&problem.a, r, &mut srow) {
-                Some(p) => {
-                    xdata.extend_from_slice(&srow);
-                    pre.push((r, p));
+            let k = xdata.len();
+            xdata.resize(k + n, 0.0);
+            match scaled_row(&problem.a, r, &mut xdata[k..]) {
+                Some(p) => pre.push((r, p)),
+                None => {
+                    xdata.truncate(k);
+                    push_zero(r, &mut zero_rows);
                 }
-                None => push_zero(r, &mut zero_rows),
             }
         }
-        let mut data = xdata.clone();
-        forward_subst_rows(&l, &mut data);
+        let mut data = vec![0.0; xdata.len()];
+        let mut subst = vec![0.0; subst_rows_scratch(n)];
+        forward_subst_rows(&l, &xdata, &mut data, &mut subst);
         let mut ldp_to_out = Vec::with_capacity(pre.len());
         let mut out_to_ldp = vec![NONE; m_out];
         let mut inv_norm = Vec::with_capacity(pre.len());
@@ -121,29 +125,29 @@ impl LdpMap {
         let mut w = 0;
         for (q, &(r, p)) in pre.iter().enumerate() {
             let (row, lrow) = (&xdata[q * n..(q + 1) * n], &data[q * n..(q + 1) * n]);
-            let Some(RowScale { xnorm, norm_scaled }) = row_scale(row, lrow, p) else {
+            let Some(scale) = row_scale(row, lrow, p) else {
                 push_zero(r, &mut zero_rows);
                 continue;
             };
-            xdata.copy_within(q * n..(q + 1) * n, w * n);
-            xdata[w * n..(w + 1) * n]
-                .iter_mut()
-                .for_each(|x| *x /= xnorm);
-            data.copy_within(q * n..(q + 1) * n, w * n);
-            data[w * n..(w + 1) * n]
-                .iter_mut()
-                .for_each(|x| *x /= norm_scaled);
+            if w != q {
+                xdata.copy_within(q * n..(q + 1) * n, w * n);
+                data.copy_within(q * n..(q + 1) * n, w * n);
+            }
+            scale.normalise(
+                &mut xdata[w * n..(w + 1) * n],
+                &mut data[w * n..(w + 1) * n],
+            );
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
-            x_to_v.push(xnorm / norm_scaled);
+            x_to_v.push(scale.xnorm / scale.norm_scaled);
             // 1 / ||row of C L^-T||, maps bounds and multipliers.
             out_to_ldp[r] = ldp_to_out.len();
             ldp_to_out.push(r);
-            inv_norm.push(p / norm_scaled);
+            inv_norm.push(p / scale.norm_scaled);
             w += 1;
         }
         xdata.truncate(w * n);
         data.truncate(w * n);
-        let lrow = vec![0.0; n];
+        let (srow, lrow) = (vec![0.0; n], vec![0.0; n]);
         let pre = vec![0.0; w];
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
@@ -175,6 +179,7 @@ impl LdpMap {
             srow,
             lrow,
             pre,
+            subst,
         };
         map.refresh_row_data();
         Ok(map)
@@ -234,21 +239,19 @@ impl LdpMap {
                 }
             }
         }
-        self.mrows.copy_from(&self.xrows);
-        forward_subst_rows(&self.l, self.mrows.as_mut_slice());
+        forward_subst_rows(
+            &self.l,
+            self.xrows.as_slice(),
+            self.mrows.as_mut_slice(),
+            &mut self.subst,
+        );
         for i in 0..self.mrows.rows() {
-            let Some(RowScale { xnorm, norm_scaled }) =
-                row_scale(self.xrows.row(i), self.mrows.row(i), self.pre[i])
-            else {
+            let Some(scale) = row_scale(self.xrows.row(i), self.mrows.row(i), self.pre[i]) else {
                 return false;
             };
-            self.xrows.row_mut(i).iter_mut().for_each(|x| *x /= xnorm);
-            self.mrows
-                .row_mut(i)
-                .iter_mut()
-                .for_each(|x| *x /= norm_scaled);
-            self.x_to_v[i] = xnorm / norm_scaled;
-            self.inv_norm[i] = self.pre[i] / norm_scaled;
+            scale.normalise(self.xrows.row_mut(i), self.mrows.row_mut(i));
+            self.x_to_v[i] = scale.xnorm / scale.norm_scaled;
+            self.inv_norm[i] = self.pre[i] / scale.norm_scaled;
         }
         let n = self.l.rows();
         for (k, &r) in self.zero_rows.iter().enumerate() {
@@ -501,6 +504,22 @@ struct RowScale {
     xnorm: f64,
     /// `||L^-1 c||`.
     norm_scaled: f64,
+}
+
+impl RowScale {
+    /// Scale the row `c` and its LDP row `L^-1 c` to unit length, by the
+    /// reciprocals (one division per row, not per entry) unless a
+    /// reciprocal is subnormal (a norm near `f64::MAX`).
+    fn normalise(&self, row: &mut [f64], lrow: &mut [f64]) {
+        for (v, norm) in [(row, self.xnorm), (lrow, self.norm_scaled)] {
+            let inv = 1.0 / norm;
+            if inv >= f64::MIN_POSITIVE {
+                v.iter_mut().for_each(|x| *x *= inv);
+            } else {
+                v.iter_mut().for_each(|x| *x /= norm);
+            }
+        }
+    }
 }
 
 /// The LDP row `L^-1 c` of a scaled row `c` (its scale `pre`) into `lrow`,

@@ -88,23 +88,6 @@ impl BackendKind {
         }
     }
 
-    /// The backend for a single solve of such a QP (what [`solve_qp`] and
-    /// the `qp solve` command use): [`BackendKind::Gram`] when `rows <= 2
-    /// n`, else [`BackendKind::Cholesky`]. Up to `2 n` rows, `G = M M'`
-    /// (`rows^2 n / 2` flops) costs no more than the order of the
-    /// factorisation of `H` that every setup pays; beyond, it dominates the
-    /// setup of one solve (the semidefinite MPC problems with 832 rows in
-    /// 384 variables: 31 ms of setup on gram, 16 ms on cholesky) unless the
-    /// solve takes hundreds of iterations. A solver kept for a sequence of
-    /// QPs amortises `G` and is better served by [`BackendKind::for_size`].
-    pub fn for_one_shot(n: usize, rows: usize) -> Self {
-        if rows <= 2 * n {
-            BackendKind::Gram
-        } else {
-            BackendKind::Cholesky
-        }
-    }
-
     /// The name `parse` accepts.
     pub fn name(self) -> &'static str {
         match self {
@@ -159,8 +142,8 @@ pub struct Solution {
     pub certificate: Vec<(usize, f64)>,
 }
 
-/// Solve one QP: a [`QpSolver`] on the backend [`BackendKind::for_one_shot`]
-/// picks, with `settings`, solved cold. For a sequence of QPs that share
+/// Solve one QP: a [`QpSolver::for_one_shot`] with `settings`, solved
+/// cold. For a sequence of QPs that share
 /// `H` and `A`, keep a [`QpSolver`] instead (its setup is most of the cost
 /// of a one-shot solve).
 ///
@@ -178,8 +161,7 @@ pub struct Solution {
 /// # Ok::<(), qp_core::QpError>(())
 /// ```
 pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, QpError> {
-    let rows = problem.m() + if problem.has_bounds() { problem.n() } else { 0 };
-    let mut solver = QpSolver::new(problem, BackendKind::for_one_shot(problem.n(), rows))?;
+    let mut solver = QpSolver::for_one_shot(problem)?;
     solver.settings = *settings;
     solver.solve();
     Ok(solver.sol)
@@ -352,13 +334,35 @@ impl QpSolver {
     /// Prepare `problem` for the given backend: factor `H`, form the LDP,
     /// size every buffer. Fails if `H` is not positive definite.
     pub fn new(problem: &QpProblem, kind: BackendKind) -> Result<Self, QpError> {
+        Self::build(problem, kind, false)
+    }
+
+    /// The solver for a single solve of `problem`, the one [`solve_qp`]
+    /// uses: the [`BackendKind::Cholesky`] backend (no Gram matrix at
+    /// setup), whose rows form `G = M M'` once the solve has made a quarter
+    /// as many products with `G` as there are rows (then each iteration
+    /// costs `O(m |W|)` instead of `O(n m)`; see
+    /// [`crate::backend::DenseRows::with_lazy_gram`]). A solve of few
+    /// iterations never forms `G`; a long one pays at most about what a
+    /// solver on [`BackendKind::Gram`] would have. Forming `G` allocates,
+    /// once: a solver kept for a sequence of QPs is better built by
+    /// [`QpSolver::new`] with [`BackendKind::for_size`].
+    pub fn for_one_shot(problem: &QpProblem) -> Result<Self, QpError> {
+        Self::build(problem, BackendKind::Cholesky, true)
+    }
+
+    fn build(problem: &QpProblem, kind: BackendKind, one_shot: bool) -> Result<Self, QpError> {
         let n = problem.n();
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
         let map = LdpMap::new(problem)?;
         let mt = map.rows();
-        let backend = Backend::new(kind, &map.mrows);
+        let backend = if one_shot {
+            Backend::one_shot(&map.mrows)
+        } else {
+            Backend::new(kind, &map.mrows)
+        };
         let cap = mt.min(n);
         let mut lb_out = problem.lb.clone();
         let mut ub_out = problem.ub.clone();
