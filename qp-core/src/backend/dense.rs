@@ -220,10 +220,10 @@ pub(crate) fn subst_rows_scratch(n: usize) -> usize {
 /// the rows of `C L^-T` from those of `C`.
 ///
 /// Below [`BLOCK_SUBST_N`] variables by the explicit inverse: `U = L^-T`
-/// (`n^3 / 6` flops, each row of `L^-1` a sum of the rows above it), then
-/// each row is `c' U = sum_k c_k U_k`, where row `U_k` is zero before
-/// column `k`: `y += a x` on contiguous rows, no chain of dependent
-/// operations (a substitution row by row is latency-bound, about 1
+/// (`n^3 / 6` flops), then each row's `c' U = sum_k c_k U_k`, where row
+/// `U_k` is zero before column `k`: `y += a x` on contiguous rows, four
+/// rows of `C` at a time so that their chains overlap (a substitution row
+/// by row is a chain of dependent operations, latency-bound at about 1
 /// Gflop/s), and a zero `c_k` costs nothing, so a row with one entry (a
 /// bound written as a row) costs `n - k`. The inverse's rounding bounds
 /// each entry of the result by `|L^-1| |c|` times a few `eps`, as the
@@ -252,36 +252,47 @@ pub(crate) fn forward_subst_rows(l: &RowMatrix, src: &[f64], dst: &mut [f64], sc
 
 crate::avx2_dispatch! {
     /// The small case of [`forward_subst_rows`]: `u = L^-T` (row-major `n x
-    /// n`, upper triangular; row `i` of `L^-1` is `(e_i - sum_{k<i} L_ik
-    /// (L^-1)_k) / L_ii`, built by `y += a x` on the rows above, then
-    /// transposed in place), then each row of `dst` is `sum_k c_k u_k`
-    /// over the nonzero `c_k` of its row `c` of `src`. `l` is `L`'s
-    /// row-major data.
+    /// n`, upper triangular), then each row of `dst` is `sum_k c_k u_k` over
+    /// the nonzero entries `c_k` of its row `c` of `src`, four rows at a
+    /// time. `L^-1` is formed by right-looking substitution on the rows of
+    /// the identity (once row `k` is final, `L_ik` times it leaves each row
+    /// `i > k`: `y += a x` on different rows, which pipeline) and
+    /// transposed in place; the four rows of a block are summed into
+    /// together, so that their `y += a x` on contiguous rows of `u`
+    /// overlap. `l` is `L`'s row-major data.
     fn subst_rows_small(l: &[f64], n: usize, src: &[f64], dst: &mut [f64], u: &mut [f64]) {
-        u.iter_mut().for_each(|x| *x = 0.0);
-        for i in 0..n {
-            let li = &l[i * n..(i + 1) * n];
-            let (above, rest) = u.split_at_mut(i * n);
-            let row = &mut rest[..i + 1];
-            for (k, &lik) in li[..i].iter().enumerate() {
+        u.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            u[k * n + k] = 1.0;
+        }
+        for k in 0..n {
+            let d = 1.0 / l[k * n + k];
+            let (done, rest) = u.split_at_mut((k + 1) * n);
+            let xk = &mut done[k * n..k * n + k + 1];
+            xk.iter_mut().for_each(|v| *v *= d);
+            for i in k + 1..n {
+                let lik = l[i * n + k];
                 if lik != 0.0 {
-                    axpy(lik, &above[k * n..k * n + k + 1], &mut row[..k + 1]);
+                    let xi = &mut rest[(i - k - 1) * n..(i - k - 1) * n + k + 1];
+                    axpy(-lik, xk, xi);
                 }
             }
-            let d = 1.0 / li[i];
-            row[..i].iter_mut().for_each(|x| *x *= -d);
-            row[i] = d;
         }
         for i in 0..n {
             for j in 0..i {
                 u.swap(i * n + j, j * n + i);
             }
         }
-        for (c, row) in src.chunks_exact(n).zip(dst.chunks_exact_mut(n)) {
-            row.iter_mut().for_each(|r| *r = 0.0);
-            for (k, &ck) in c.iter().enumerate() {
-                if ck != 0.0 {
-                    axpy(ck, &u[k * n + k..(k + 1) * n], &mut row[k..]);
+        dst.iter_mut().for_each(|v| *v = 0.0);
+        for (cs, outs) in src.chunks(4 * n).zip(dst.chunks_mut(4 * n)) {
+            let rows = cs.len() / n;
+            for k in 0..n {
+                let uk = &u[k * n + k..(k + 1) * n];
+                for r in 0..rows {
+                    let ck = cs[r * n + k];
+                    if ck != 0.0 {
+                        axpy(ck, uk, &mut outs[r * n + k..(r + 1) * n]);
+                    }
                 }
             }
         }

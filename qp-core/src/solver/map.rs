@@ -119,6 +119,7 @@ impl LdpMap {
         forward_subst_rows(&l, &xdata, &mut data, &mut subst);
         let mut ldp_to_out = Vec::with_capacity(pre.len());
         let mut out_to_ldp = vec![NONE; m_out];
+        let mut wide_cols = vec![false; n];
         let mut inv_norm = Vec::with_capacity(pre.len());
         let mut x_to_v = Vec::with_capacity(pre.len());
         // Kept rows are moved up in place over the ones left out.
@@ -133,9 +134,11 @@ impl LdpMap {
                 xdata.copy_within(q * n..(q + 1) * n, w * n);
                 data.copy_within(q * n..(q + 1) * n, w * n);
             }
+            let wide = (r < m_a).then_some(&mut wide_cols[..]);
             scale.normalise(
                 &mut xdata[w * n..(w + 1) * n],
                 &mut data[w * n..(w + 1) * n],
+                wide,
             );
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
             x_to_v.push(scale.xnorm / scale.norm_scaled);
@@ -167,7 +170,7 @@ impl LdpMap {
             xhi: vec![0.0; mt],
             xhn: vec![0.0; mt],
             xunit: vec![0.0; mt],
-            wide_cols: vec![false; n],
+            wide_cols,
             ldp_to_out,
             out_to_ldp,
             inv_norm,
@@ -190,22 +193,15 @@ impl LdpMap {
         self.mrows.rows()
     }
 
-    /// What follows from the LDP rows alone: where the bounds' rows start,
-    /// the x-space scales of `worst_row`, the wide columns.
+    /// What follows from the LDP rows' scales: where the bounds' rows
+    /// start, the x-space scales of `worst_row` (the wide columns are
+    /// marked as the rows are normalised).
     fn refresh_row_data(&mut self) {
         let m_a = self.m_a;
         self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
         for (i, &t) in self.x_to_v.iter().enumerate() {
             self.xhn[i] = 1.0 / t;
             self.xunit[i] = 1.0 / self.xinv(i);
-        }
-        self.wide_cols.iter_mut().for_each(|w| *w = false);
-        for i in 0..self.xrows.rows() {
-            let row = self.xrows.row(i);
-            let top = max_abs(row);
-            for (w, &a) in self.wide_cols.iter_mut().zip(row) {
-                *w |= a != 0.0 && a.abs() < WIDE_ROW_RATIO * top;
-            }
         }
     }
 
@@ -245,11 +241,13 @@ impl LdpMap {
             self.mrows.as_mut_slice(),
             &mut self.subst,
         );
+        self.wide_cols.iter_mut().for_each(|w| *w = false);
         for i in 0..self.mrows.rows() {
             let Some(scale) = row_scale(self.xrows.row(i), self.mrows.row(i), self.pre[i]) else {
                 return false;
             };
-            scale.normalise(self.xrows.row_mut(i), self.mrows.row_mut(i));
+            let wide = (self.ldp_to_out[i] < self.m_a).then_some(&mut self.wide_cols[..]);
+            scale.normalise(self.xrows.row_mut(i), self.mrows.row_mut(i), wide);
             self.x_to_v[i] = scale.xnorm / scale.norm_scaled;
             self.inv_norm[i] = self.pre[i] / scale.norm_scaled;
         }
@@ -507,17 +505,28 @@ struct RowScale {
 }
 
 impl RowScale {
-    /// Scale the row `c` and its LDP row `L^-1 c` to unit length, by the
-    /// reciprocals (one division per row, not per entry) unless a
-    /// reciprocal is subnormal (a norm near `f64::MAX`).
-    fn normalise(&self, row: &mut [f64], lrow: &mut [f64]) {
-        for (v, norm) in [(row, self.xnorm), (lrow, self.norm_scaled)] {
-            let inv = 1.0 / norm;
-            if inv >= f64::MIN_POSITIVE {
-                v.iter_mut().for_each(|x| *x *= inv);
-            } else {
-                v.iter_mut().for_each(|x| *x /= norm);
+    /// Scale the row `c` (largest magnitude 1) and its LDP row `L^-1 c`
+    /// to unit length, by the reciprocals (one division per row, not per
+    /// entry; `xnorm` is at least 1, and the LDP row's is divided by when
+    /// its reciprocal is subnormal, a norm near `f64::MAX`). With `wide`,
+    /// the same pass marks the columns of `c`'s wide entries (nonzero
+    /// below [`WIDE_ROW_RATIO`] times its largest, 1).
+    fn normalise(&self, row: &mut [f64], lrow: &mut [f64], wide: Option<&mut [bool]>) {
+        let inv = 1.0 / self.xnorm;
+        match wide {
+            Some(wide) => {
+                for (x, w) in row.iter_mut().zip(wide) {
+                    *w |= (*x != 0.0) & (x.abs() < WIDE_ROW_RATIO);
+                    *x *= inv;
+                }
             }
+            None => row.iter_mut().for_each(|x| *x *= inv),
+        }
+        let (norm, inv) = (self.norm_scaled, 1.0 / self.norm_scaled);
+        if inv >= f64::MIN_POSITIVE {
+            lrow.iter_mut().for_each(|x| *x *= inv);
+        } else {
+            lrow.iter_mut().for_each(|x| *x /= norm);
         }
     }
 }
