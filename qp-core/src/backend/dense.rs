@@ -88,8 +88,30 @@ impl RowMatrix {
     /// `out = self' * y` over the rows listed in `rows` (with weights `y`).
     pub fn mul_t_rows(&self, rows: &[usize], y: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|o| *o = 0.0);
-        for (&r, &w) in rows.iter().zip(y) {
-            axpy(w, self.row(r), out);
+        add_rows(&self.data, self.cols, rows, y, out);
+    }
+}
+
+crate::avx2_dispatch! {
+    /// `out += sum_k w_k row_{rows[k]}` of the row-major `data` (`cols`
+    /// columns), added in the order of `rows` as one `y += a x` per row
+    /// would (the same bits), four rows per pass over `out` (a quarter of
+    /// its loads and stores).
+    fn add_rows(data: &[f64], cols: usize, rows: &[usize], w: &[f64], out: &mut [f64]) {
+        let out = &mut out[..cols];
+        let row = |r: usize| &data[r * cols..(r + 1) * cols];
+        let k = rows.len().min(w.len());
+        let mut p = 0;
+        while p + 4 <= k {
+            let (a, b, c, d) = (row(rows[p]), row(rows[p + 1]), row(rows[p + 2]), row(rows[p + 3]));
+            let (wa, wb, wc, wd) = (w[p], w[p + 1], w[p + 2], w[p + 3]);
+            for j in 0..cols {
+                out[j] = (((out[j] + wa * a[j]) + wb * b[j]) + wc * c[j]) + wd * d[j];
+            }
+            p += 4;
+        }
+        for q in p..k {
+            axpy(w[q], row(rows[q]), out);
         }
     }
 }
@@ -526,10 +548,7 @@ impl GramSource for PrecomputedGram {
         }
     }
     fn gram_times(&mut self, rows: &[usize], lam: &[f64], out: &mut [f64]) {
-        out.iter_mut().for_each(|o| *o = 0.0);
         // G symmetric: column W_k is row W_k, contiguous.
-        for (&r, &l) in rows.iter().zip(lam) {
-            axpy(l, self.g.row(r), out);
-        }
+        self.g.mul_t_rows(rows, lam, out);
     }
 }
