@@ -23,20 +23,57 @@
 //! precomputed Gram matrix, plus any structured [`backend::GramSource`] a
 //! problem brings (the walking LMPC does).
 //!
+//! # One QP
+//!
+//! [`solve_qp`] builds the change of variable, solves cold and returns the
+//! [`Solution`] (status, `x`, objective, the working set with its
+//! multipliers, an infeasibility certificate when there is one):
+//!
 //! ```
-//! use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix, Status};
+//! use qp_core::{solve_qp, QpProblem, RowMatrix, Settings, Status};
 //!
 //! // min 1/2 x'[[4,1],[1,2]]x + [1,1]'x  s.t.  x1 + x2 = 1,  0 <= x <= 0.7
-//! let h = RowMatrix::from_row_major(2, 2, vec![4.0, 1.0, 1.0, 2.0]).unwrap();
-//! let a = RowMatrix::from_row_major(1, 2, vec![1.0, 1.0]).unwrap();
+//! let h = RowMatrix::from_row_major(2, 2, vec![4.0, 1.0, 1.0, 2.0])?;
+//! let a = RowMatrix::from_row_major(1, 2, vec![1.0, 1.0])?;
 //! let qp = QpProblem::new(h, vec![1.0, 1.0])?
 //!     .with_constraints(a, vec![1.0], vec![1.0])?
 //!     .with_bounds(Some(vec![0.0, 0.0]), Some(vec![0.7, 0.7]))?;
-//! let mut solver = QpSolver::new(&qp, BackendKind::Cholesky)?;
-//! let sol = solver.solve();
+//! let sol = solve_qp(&qp, &Settings::default())?;
 //! assert_eq!(sol.status, Status::Optimal);
 //! assert!((sol.x[0] - 0.3).abs() < 1e-12 && (sol.x[1] - 0.7).abs() < 1e-12);
 //! assert!((sol.objective - 1.88).abs() < 1e-12);
+//! # Ok::<(), qp_core::QpError>(())
+//! ```
+//!
+//! Its solver ([`QpSolver::for_one_shot`]) forms no Gram matrix at setup:
+//! a short solve never pays for one, a long one forms it part way.
+//!
+//! # A sequence of QPs (MPC)
+//!
+//! When `H` and `A` stay and only `g` and the bounds change, keep one
+//! [`QpSolver`]: the factorisation and the change of variable are paid
+//! once, each solve after allocates nothing, and a solve can start warm
+//! from the previous answer and working set (shifted for a receding
+//! horizon). A time-varying model changes `H` or `A` in place with
+//! [`QpSolver::update_matrices`].
+//!
+//! ```
+//! use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix, Status};
+//!
+//! let h = RowMatrix::from_row_major(2, 2, vec![4.0, 1.0, 1.0, 2.0])?;
+//! let a = RowMatrix::from_row_major(1, 2, vec![1.0, 1.0])?;
+//! let qp = QpProblem::new(h, vec![1.0, 1.0])?
+//!     .with_constraints(a, vec![1.0], vec![1.0])?
+//!     .with_bounds(Some(vec![0.0, 0.0]), Some(vec![0.7, 0.7]))?;
+//! let kind = BackendKind::for_size(qp.n(), qp.m() + qp.n());
+//! let mut solver = QpSolver::new(&qp, kind)?;
+//! let first = solver.solve().clone();
+//! // Next tick: a new cost, the same rows; warm from the last answer.
+//! solver.set_linear_cost(&[1.0, 2.0])?;
+//! let warm = first.warm_start_set(1e-9);
+//! let sol = solver.solve_warm(&first.x, &warm)?;
+//! assert_eq!(sol.status, Status::Optimal);
+//! assert!((sol.x[0] + sol.x[1] - 1.0).abs() < 1e-12);
 //! # Ok::<(), qp_core::QpError>(())
 //! ```
 //!
@@ -45,6 +82,17 @@
 //! written from the measured state without allocating) and shifts a horizon
 //! solution and its working set into the next tick's warm start; the `qp
 //! mpc` command runs it in closed loop.
+//!
+//! # Structure: the plug-in traits
+//!
+//! A problem whose rows have structure supplies the Gram entries `M_i
+//! M_j'` and products `G[:, W] lam` itself ([`backend::GramSource`], wrapped
+//! by [`backend::GramCholesky`] into a [`backend::RangeSpace`]) and runs the
+//! same loop on its own LDP ([`active_set::Workspace::solve`] with an
+//! [`active_set::Ldp`]); [`backend::kernels`] holds the direction and
+//! step kernels a source that fuses its passes reuses. The walking LMPC
+//! (the `lmpc-walking` crate) is such a user: `O(1)` Gram entries from a
+//! small offline matrix, no `M` or `G` ever formed.
 //!
 //! # Modes, limits, warm starts
 //!
