@@ -548,12 +548,16 @@ fn row_scale(row: &[f64], lrow: &[f64], pre: f64) -> Option<RowScale> {
     let xnorm = dot(row, row).sqrt();
     let big = max_abs(lrow);
     let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
+    // `xnorm` is in [1, sqrt(n)] (the row's largest entry is 1): with the
+    // other two factors within 1e+-150, every ratio is representable.
+    let moderate = |v: f64| v > 1e-150 && v < 1e150;
     let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
-    let fits = norm_scaled > 0.0
-        && norm_scaled.is_finite()
-        && representable(xnorm / norm_scaled)
-        && representable(pre / norm_scaled)
-        && representable(pre / xnorm);
+    let fits = (moderate(norm_scaled) && moderate(pre))
+        || (norm_scaled > 0.0
+            && norm_scaled.is_finite()
+            && representable(xnorm / norm_scaled)
+            && representable(pre / norm_scaled)
+            && representable(pre / xnorm));
     fits.then_some(RowScale { xnorm, norm_scaled })
 }
 
