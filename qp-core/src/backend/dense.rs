@@ -552,3 +552,72 @@ impl GramSource for PrecomputedGram {
         self.g.mul_t_rows(rows, lam, out);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A lower-triangular `L` (row-major) with pivots spread over
+    /// `10^-spread..1` and off-diagonal entries up to 1.
+    fn random_l(rng: &mut rand_chacha::ChaCha8Rng, n: usize, spread: f64) -> RowMatrix {
+        let mut l = RowMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in 0..i {
+                l.row_mut(i)[j] = rng.gen_range(-1.0..1.0);
+            }
+            l.row_mut(i)[i] = 10f64.powf(-spread * rng.gen::<f64>());
+        }
+        l
+    }
+
+    #[test]
+    fn subst_rows_match_the_row_by_row_substitution() {
+        // Every size on both sides of the blocked path, dense and sparse
+        // rows (a single entry, as a bound written as a row), several
+        // conditionings: `L^-1 c` by the kernel against the substitution,
+        // entry by entry relative to `|L^-1| |c|` (the bound both obey).
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for n in [1usize, 2, 3, 5, 8, 16, 31, 50, 63, 64, 70] {
+            for spread in [0.0, 3.0, 6.0] {
+                let l = random_l(&mut rng, n, spread);
+                let rows = 9;
+                let mut src = vec![0.0; rows * n];
+                for (r, row) in src.chunks_exact_mut(n).enumerate() {
+                    if r % 3 == 0 {
+                        row[rng.gen_range(0..n)] = rng.gen_range(-2.0..2.0);
+                    } else {
+                        row.iter_mut().for_each(|x| *x = rng.gen_range(-1.0..1.0));
+                    }
+                }
+                let mut dst = vec![f64::NAN; rows * n];
+                let mut scratch = vec![0.0; subst_rows_scratch(n)];
+                forward_subst_rows(&l, &src, &mut dst, &mut scratch);
+                // |L^-1| by substituting the unit vectors, in absolute value.
+                let mut abs_inv = vec![0.0; n * n];
+                for j in 0..n {
+                    let mut e = vec![0.0; n];
+                    e[j] = 1.0;
+                    forward_subst(&l, &mut e);
+                    for i in 0..n {
+                        abs_inv[i * n + j] = e[i].abs();
+                    }
+                }
+                for (c, got) in src.chunks_exact(n).zip(dst.chunks_exact(n)) {
+                    let mut want = c.to_vec();
+                    forward_subst(&l, &mut want);
+                    for i in 0..n {
+                        let scale: f64 = (0..n).map(|j| abs_inv[i * n + j] * c[j].abs()).sum();
+                        let err = (got[i] - want[i]).abs();
+                        assert!(
+                            err <= 1e-13 * n as f64 * scale.max(f64::MIN_POSITIVE),
+                            "n {n} spread {spread} entry {i}: {} vs {} (scale {scale})",
+                            got[i],
+                            want[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
