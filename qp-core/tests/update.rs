@@ -110,6 +110,33 @@ fn updated_solver_answers_as_a_fresh_one() {
 }
 
 #[test]
+fn one_shot_solver_updates_as_a_fresh_one() {
+    // `QpSolver::for_one_shot` keeps no update scratch: its first update
+    // makes it, and H alone, A alone, both then answer as fresh solvers.
+    let (n, m) = (12, 18);
+    let mut r = rng(6);
+    let g: Vec<f64> = (0..n).map(|_| r.gen_range(-3.0..3.0)).collect();
+    let base = problem(1, n, m, &g);
+    let next = problem(2, n, m, &g);
+    let mut solver = QpSolver::for_one_shot(&base).unwrap();
+    assert_eq!(solver.solve().status, Status::Optimal);
+    let steps = [
+        (Some(next.h()), None, (next.h(), base.a())),
+        (None, Some(next.a()), (next.h(), next.a())),
+        (Some(base.h()), Some(base.a()), (base.h(), base.a())),
+    ];
+    for (k, (h, a, (want_h, want_a))) in steps.into_iter().enumerate() {
+        solver.update_matrices(h, a).unwrap();
+        let want_qp = with_matrices(&base, want_h, want_a);
+        let want = QpSolver::new(&want_qp, BACKENDS[0])
+            .unwrap()
+            .solve()
+            .clone();
+        assert_same(solver.solve(), &want, &format!("one-shot update {k}"));
+    }
+}
+
+#[test]
 fn bad_updates_are_refused_and_leave_the_solver_as_it_was() {
     let (n, m) = (4, 3);
     let g = vec![1.0, -1.0, 0.5, 0.0];

@@ -63,16 +63,16 @@ pub(super) struct LdpMap {
     /// moderate `x`), and the scale (0 for a row that is exactly zero).
     zero_data: RowMatrix,
     zero_scale: Vec<f64>,
-    /// Scratch of the in-place rebuild: the factorisation's stack, the next
-    /// `L` (swapped in once accepted), a row and its LDP row.
+    /// Scratch of the in-place rebuild: the factorisation's work matrix and
+    /// stack (the change of variable's scratch too), the next `L` (swapped
+    /// in once accepted; allocated by [`LdpMap::keep_update_scratch`]), a
+    /// row and its LDP row.
     factoring: Factoring,
     l_next: RowMatrix,
     srow: Vec<f64>,
     lrow: Vec<f64>,
     /// The scale of each LDP row's row of `C` (the in-place rebuild).
     pre: Vec<f64>,
-    /// The scratch of `forward_subst_rows`.
-    subst: Vec<f64>,
 }
 
 impl LdpMap {
@@ -115,8 +115,8 @@ impl LdpMap {
             }
         }
         let mut data = vec![0.0; xdata.len()];
-        let mut subst = vec![0.0; subst_rows_scratch(n)];
-        forward_subst_rows(&l, &xdata, &mut data, &mut subst);
+        debug_assert!(subst_rows_scratch(n) <= n * n);
+        forward_subst_rows(&l, &xdata, &mut data, factoring.scratch());
         let mut ldp_to_out = Vec::with_capacity(pre.len());
         let mut out_to_ldp = vec![NONE; m_out];
         let mut wide_cols = vec![false; n];
@@ -178,14 +178,22 @@ impl LdpMap {
             zero_data,
             zero_scale,
             factoring,
-            l_next: RowMatrix::zeros(n, n),
+            l_next: RowMatrix::zeros(0, 0),
             srow,
             lrow,
             pre,
-            subst,
         };
         map.refresh_row_data();
         Ok(map)
+    }
+
+    /// Allocate the spare `L` of [`LdpMap::refactor`] if it is not there
+    /// yet (a solver built for one solve has none until an update).
+    pub(super) fn keep_update_scratch(&mut self) {
+        let n = self.l.rows();
+        if self.l_next.rows() != n {
+            self.l_next = RowMatrix::zeros(n, n);
+        }
     }
 
     /// Number of LDP rows.
@@ -209,6 +217,7 @@ impl LdpMap {
     /// spare `L` and swap it in, no allocation; on an error the map is left
     /// as it was. The rows are stale until [`LdpMap::remap_rows`].
     pub(super) fn refactor(&mut self, h: &RowMatrix) -> Result<(), QpError> {
+        self.keep_update_scratch();
         let reg = factor_hessian_into(h, &mut self.l_next, &mut self.factoring)?;
         std::mem::swap(&mut self.l, &mut self.l_next);
         self.reg = reg;
@@ -239,7 +248,7 @@ impl LdpMap {
             &self.l,
             self.xrows.as_slice(),
             self.mrows.as_mut_slice(),
-            &mut self.subst,
+            self.factoring.scratch(),
         );
         self.wide_cols.iter_mut().for_each(|w| *w = false);
         for i in 0..self.mrows.rows() {

@@ -346,7 +346,9 @@ impl QpSolver {
     /// iterations never forms `G`; a long one pays at most about what a
     /// solver on [`BackendKind::Gram`] would have. Forming `G` allocates,
     /// once: a solver kept for a sequence of QPs is better built by
-    /// [`QpSolver::new`] with [`BackendKind::for_size`].
+    /// [`QpSolver::new`] with [`BackendKind::for_size`]. Nor does it keep
+    /// the scratch of [`QpSolver::update_matrices`] (two `n x n` matrices):
+    /// its first update allocates them.
     pub fn for_one_shot(problem: &QpProblem) -> Result<Self, QpError> {
         Self::build(problem, BackendKind::Cholesky, true)
     }
@@ -377,7 +379,9 @@ impl QpSolver {
             has_bounds,
             h: problem.h.clone(),
             a: problem.a.clone(),
-            h_next: RowMatrix::zeros(n, n),
+            // The update's scratch: kept by a solver for a sequence, made
+            // by the first update of one built for a single solve.
+            h_next: RowMatrix::zeros(if one_shot { 0 } else { n }, n),
             anchor: vec![0.0; n],
             prox_d: vec![0.0; n],
             ws: Workspace::new(mt, cap),
@@ -421,6 +425,9 @@ impl QpSolver {
             },
             last_time: 0.0,
         };
+        if !one_shot {
+            s.map.keep_update_scratch();
+        }
         s.refresh_cost()?;
         s.refresh_bounds();
         Ok(s)
@@ -469,6 +476,10 @@ impl QpSolver {
         a: Option<&RowMatrix>,
     ) -> Result<(), QpError> {
         let n = self.n;
+        if self.h_next.rows() != n {
+            self.h_next = RowMatrix::zeros(n, n);
+            self.map.keep_update_scratch();
+        }
         if let Some(h) = h {
             for (got, field) in [(h.rows(), "H rows"), (h.cols(), "H columns")] {
                 if got != n {
