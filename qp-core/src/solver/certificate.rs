@@ -77,7 +77,7 @@ impl QpSolver {
                 .map
                 .multiplier_ldp(a.row, self.sol.active[p].multiplier);
             scale += lam.abs();
-            axpy(-lam, self.map.mrows.row(a.row), r);
+            axpy(-lam, self.backend.rows().row(a.row), r);
             let side = self.sol.active[p].side;
             if !side.sign_ok(lam, 0.0) {
                 wrong = wrong.max(lam.abs());

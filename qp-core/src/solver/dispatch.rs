@@ -11,22 +11,50 @@ use crate::dual::{DualStatus, DualWorkspace};
 use super::BackendKind;
 
 /// The runtime choice of backend: an enum (not a trait object), so that the
-/// loop is monomorphised for each.
+/// loop is monomorphised for each. It owns the LDP's rows `M`, the one copy
+/// of them ([`Backend::rows`]): inside the Cholesky and Gram-Schmidt
+/// backends, beside `G` for the Gram one.
 #[derive(Debug, Clone)]
 pub(super) enum Backend {
     Cholesky(GramCholesky<DenseRows>),
     GramSchmidt(GramSchmidt),
-    Gram(GramCholesky<PrecomputedGram>),
+    Gram(GramCholesky<PrecomputedGram>, RowMatrix),
 }
 
 impl Backend {
-    pub(super) fn new(kind: BackendKind, m: &RowMatrix) -> Self {
+    pub(super) fn new(kind: BackendKind, m: RowMatrix) -> Self {
         match kind {
-            BackendKind::Cholesky => {
-                Backend::Cholesky(GramCholesky::new(DenseRows::new(m.clone())))
+            BackendKind::Cholesky => Backend::Cholesky(GramCholesky::new(DenseRows::new(m))),
+            BackendKind::GramSchmidt => Backend::GramSchmidt(GramSchmidt::new(m)),
+            BackendKind::Gram => Backend::Gram(GramCholesky::new(PrecomputedGram::new(&m)), m),
+        }
+    }
+
+    /// The LDP's rows `M`.
+    pub(super) fn rows(&self) -> &RowMatrix {
+        match self {
+            Backend::Cholesky(b) => b.source().matrix(),
+            Backend::GramSchmidt(b) => b.matrix(),
+            Backend::Gram(_, m) => m,
+        }
+    }
+
+    /// The rows, to be rewritten in place (same shape): the working set is
+    /// emptied, and [`Backend::reload`] must follow before the next solve.
+    pub(super) fn rows_mut(&mut self) -> &mut RowMatrix {
+        match self {
+            Backend::Cholesky(b) => {
+                b.clear();
+                b.source_mut().matrix_mut()
             }
-            BackendKind::GramSchmidt => Backend::GramSchmidt(GramSchmidt::new(m.clone())),
-            BackendKind::Gram => Backend::Gram(GramCholesky::new(PrecomputedGram::new(m))),
+            Backend::GramSchmidt(b) => {
+                b.clear();
+                b.matrix_mut()
+            }
+            Backend::Gram(b, m) => {
+                b.clear();
+                m
+            }
         }
     }
 
@@ -34,31 +62,25 @@ impl Backend {
     /// cholesky, whose rows form `G = M M'` once a quarter as many products
     /// with `G` as there are rows have been made from `M`
     /// ([`DenseRows::with_lazy_gram`]).
-    pub(super) fn one_shot(m: &RowMatrix) -> Self {
+    pub(super) fn one_shot(m: RowMatrix) -> Self {
         let after = m.rows() / 4;
-        Backend::Cholesky(GramCholesky::new(DenseRows::with_lazy_gram(
-            m.clone(),
-            after,
-        )))
+        Backend::Cholesky(GramCholesky::new(DenseRows::with_lazy_gram(m, after)))
     }
 
-    /// New rows `M` of the same shape (a same-shape update), working set
-    /// emptied; no allocation.
-    pub(super) fn reload(&mut self, m: &RowMatrix) {
-        match self {
-            Backend::Cholesky(b) => {
-                b.clear();
-                b.source_mut().matrix_mut().copy_from(m);
-            }
-            Backend::GramSchmidt(b) => {
-                b.clear();
-                b.matrix_mut().copy_from(m);
-            }
-            Backend::Gram(b) => {
-                b.clear();
-                b.source_mut().recompute(m);
-            }
+    /// What follows from rows rewritten through [`Backend::rows_mut`]: the
+    /// Gram matrix of the Gram backend; no allocation.
+    pub(super) fn reload(&mut self) {
+        if let Backend::Gram(b, m) = self {
+            b.clear();
+            b.source_mut().recompute(m);
         }
+    }
+
+    /// New rows `m` of the same shape copied in (the fallback's, after an
+    /// update of the primary's), working set emptied; no allocation.
+    pub(super) fn reload_from(&mut self, m: &RowMatrix) {
+        self.rows_mut().copy_from(m);
+        self.reload();
     }
 
     /// The dual phase 1 on this backend.
@@ -73,7 +95,7 @@ impl Backend {
         match self {
             Backend::Cholesky(b) => ws.solve(b, ldp, warm, tol, max_iter),
             Backend::GramSchmidt(b) => ws.solve(b, ldp, warm, tol, max_iter),
-            Backend::Gram(b) => ws.solve(b, ldp, warm, tol, max_iter),
+            Backend::Gram(b, _) => ws.solve(b, ldp, warm, tol, max_iter),
         }
     }
 
@@ -82,7 +104,7 @@ impl Backend {
         match self {
             Backend::Cholesky(b) => b.clear(),
             Backend::GramSchmidt(b) => b.clear(),
-            Backend::Gram(b) => b.clear(),
+            Backend::Gram(b, _) => b.clear(),
         }
     }
 
@@ -91,7 +113,7 @@ impl Backend {
         match self {
             Backend::Cholesky(b) => b.add(row).is_ok(),
             Backend::GramSchmidt(b) => b.add(row).is_ok(),
-            Backend::Gram(b) => b.add(row).is_ok(),
+            Backend::Gram(b, _) => b.add(row).is_ok(),
         }
     }
 
@@ -100,7 +122,7 @@ impl Backend {
         match self {
             Backend::Cholesky(b) => b.working_rows(),
             Backend::GramSchmidt(b) => b.working_rows(),
-            Backend::Gram(b) => b.working_rows(),
+            Backend::Gram(b, _) => b.working_rows(),
         }
     }
 
@@ -109,7 +131,7 @@ impl Backend {
         match self {
             Backend::Cholesky(b) => b.solve(rhs, out),
             Backend::GramSchmidt(b) => b.solve(rhs, out),
-            Backend::Gram(b) => b.solve(rhs, out),
+            Backend::Gram(b, _) => b.solve(rhs, out),
         }
     }
 
@@ -124,7 +146,7 @@ impl Backend {
         match self {
             Backend::Cholesky(b) => ws.solve(b, ldp, s0, warm, settings),
             Backend::GramSchmidt(b) => ws.solve(b, ldp, s0, warm, settings),
-            Backend::Gram(b) => ws.solve(b, ldp, s0, warm, settings),
+            Backend::Gram(b, _) => ws.solve(b, ldp, s0, warm, settings),
         }
     }
 }

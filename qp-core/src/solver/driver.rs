@@ -50,7 +50,7 @@ impl QpSolver {
         }
         let gs = match self.fallback.take() {
             Some(b) => b,
-            None => Backend::new(BackendKind::GramSchmidt, &self.map.mrows),
+            None => Backend::new(BackendKind::GramSchmidt, self.backend.rows().clone()),
         };
         let primary = std::mem::replace(&mut self.backend, gs);
         f(self);
@@ -194,8 +194,14 @@ impl QpSolver {
     pub(super) fn form_answer(&mut self, out: Outcome) -> bool {
         // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
         let pt = self.ws.point();
-        self.map
-            .point(pt.theta0, &self.v0, &self.p, pt.mu, &mut self.v);
+        super::map::point(
+            self.backend.rows(),
+            pt.theta0,
+            &self.v0,
+            &self.p,
+            pt.mu,
+            &mut self.v,
+        );
         let k = self.ws.active().len();
         let optimal = out.status == Status::Optimal;
         self.refine_d[..k].iter_mut().for_each(|d| *d = 0.0);
@@ -263,12 +269,16 @@ impl QpSolver {
                 Side::Lower | Side::Equal => self.lb[a.row],
                 Side::Upper => self.ub[a.row],
             };
-            self.refine_r[p] = b - dot(self.map.mrows.row(a.row), &self.v);
+            self.refine_r[p] = b - dot(self.backend.rows().row(a.row), &self.v);
         }
         self.backend
             .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
         for (p, a) in self.ws.active().iter().enumerate() {
-            axpy(self.refine_t[p], self.map.mrows.row(a.row), &mut self.v);
+            axpy(
+                self.refine_t[p],
+                self.backend.rows().row(a.row),
+                &mut self.v,
+            );
             self.refine_d[p] += self.refine_t[p];
         }
     }

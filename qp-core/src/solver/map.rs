@@ -1,13 +1,15 @@
 //! The change of variable between the QP and its Least Distance Problem,
 //! owned by one type, [`LdpMap`]: the factor `H + reg I = L L'`, the LDP
-//! rows `M = C L^-T` of `C = [A; I]` (normalised), the same rows normalised
-//! in x-space (where the answer is checked, in the user's units), the index
+//! rows `M = C L^-T` of `C = [A; I]` (normalised; built here and kept, as
+//! the one copy, by the backend that iterates on them, see
+//! [`super::dispatch::Backend::rows`]), the same rows normalised in x-space
+//! (where the answer is checked, in the user's units), the index
 //! maps between the QP's rows and the LDP's, and the rows left out of the
 //! LDP (zero, or not representable after scaling). Every conversion
 //! between `x`, `v = L'x`, the row values `s = M v`, bounds and multipliers
-//! is one method here, so that each is written once, and so is the x-space
-//! row scan ([`LdpMap::worst_row`]) that the start check and the
-//! certificate share.
+//! is one method here, so that each is written once, and so are the
+//! x-space row scan ([`LdpMap::worst_row`]) that the start check and the
+//! certificate share and the loop's point ([`point`]).
 
 use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
@@ -33,8 +35,6 @@ pub(super) struct LdpMap {
     /// definite `H`): see [`super::QpSolver`]'s section on semidefinite
     /// Hessians.
     pub(super) reg: f64,
-    /// LDP rows: normalised rows of `C L^-T`, `C = [A; I]`.
-    pub(super) mrows: RowMatrix,
     /// The same rows of `C`, normalised in x-space (phase 1, start values).
     pub(super) xrows: RowMatrix,
     /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
@@ -52,6 +52,8 @@ pub(super) struct LdpMap {
     /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
     /// whether they are free depends on the current bounds.
     wide_cols: Vec<bool>,
+    /// Number of LDP rows (the rows `M` themselves are the backend's).
+    ldp_rows: usize,
     /// Output row of each LDP row, and 1 / ||row of C L^-T||.
     pub(super) ldp_to_out: Vec<usize>,
     pub(super) out_to_ldp: Vec<usize>,
@@ -79,8 +81,9 @@ impl LdpMap {
     /// Factor `H` and map every row of `C = [A; I]`: zero rows, and rows
     /// whose scale factors are not representable, never enter the LDP
     /// (their bounds are checked directly). The x-space bounds are zero
-    /// until [`LdpMap::refresh_bounds`].
-    pub(super) fn new(problem: &QpProblem) -> Result<Self, QpError> {
+    /// until [`LdpMap::refresh_bounds`]. Returns the map and the LDP rows
+    /// `M` (the backend keeps them).
+    pub(super) fn new(problem: &QpProblem) -> Result<(Self, RowMatrix), QpError> {
         let n = problem.n();
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
@@ -154,6 +157,7 @@ impl LdpMap {
         let pre = vec![0.0; w];
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
+        let ldp_rows = mt;
         let xrows = RowMatrix::from_row_major(mt, n, xdata).expect("sized above");
         let zero_data =
             RowMatrix::from_row_major(zero_rows.len(), n, zero_data).expect("sized above");
@@ -162,7 +166,6 @@ impl LdpMap {
             has_bounds,
             l,
             reg,
-            mrows,
             xrows,
             x_to_v,
             n_general: 0,
@@ -171,6 +174,7 @@ impl LdpMap {
             xhn: vec![0.0; mt],
             xunit: vec![0.0; mt],
             wide_cols,
+            ldp_rows,
             ldp_to_out,
             out_to_ldp,
             inv_norm,
@@ -184,7 +188,7 @@ impl LdpMap {
             pre,
         };
         map.refresh_row_data();
-        Ok(map)
+        Ok((map, mrows))
     }
 
     /// Allocate the spare `L` of [`LdpMap::refactor`] if it is not there
@@ -198,7 +202,7 @@ impl LdpMap {
 
     /// Number of LDP rows.
     pub(super) fn rows(&self) -> usize {
-        self.mrows.rows()
+        self.ldp_rows
     }
 
     /// What follows from the LDP rows' scales: where the bounds' rows
@@ -224,12 +228,12 @@ impl LdpMap {
         Ok(())
     }
 
-    /// The LDP rows of the current `L` and of `a` (the QP's `A`), in place,
-    /// and what follows from them; false (part written) when a row would
-    /// enter or leave the LDP: then the map must be built anew.
-    pub(super) fn remap_rows(&mut self, a: &RowMatrix) -> bool {
+    /// The LDP rows `m` of the current `L` and of `a` (the QP's `A`), in
+    /// place, and what follows from them; false (part written) when a row
+    /// would enter or leave the LDP: then the map must be built anew.
+    pub(super) fn remap_rows(&mut self, a: &RowMatrix, m: &mut RowMatrix) -> bool {
         // The LDP rows are written in place: scaled into `xrows`, then
-        // substituted together into `mrows` (`forward_subst_rows`, as in
+        // substituted together into `m` (`forward_subst_rows`, as in
         // `new`); a row kept out of the LDP is checked on its own.
         for r in 0..self.out_to_ldp.len() {
             let i = self.out_to_ldp[r];
@@ -247,16 +251,16 @@ impl LdpMap {
         forward_subst_rows(
             &self.l,
             self.xrows.as_slice(),
-            self.mrows.as_mut_slice(),
+            m.as_mut_slice(),
             self.factoring.scratch(),
         );
         self.wide_cols.iter_mut().for_each(|w| *w = false);
-        for i in 0..self.mrows.rows() {
-            let Some(scale) = row_scale(self.xrows.row(i), self.mrows.row(i), self.pre[i]) else {
+        for i in 0..m.rows() {
+            let Some(scale) = row_scale(self.xrows.row(i), m.row(i), self.pre[i]) else {
                 return false;
             };
             let wide = (self.ldp_to_out[i] < self.m_a).then_some(&mut self.wide_cols[..]);
-            scale.normalise(self.xrows.row_mut(i), self.mrows.row_mut(i), wide);
+            scale.normalise(self.xrows.row_mut(i), m.row_mut(i), wide);
             self.x_to_v[i] = scale.xnorm / scale.norm_scaled;
             self.inv_norm[i] = self.pre[i] / scale.norm_scaled;
         }
@@ -358,16 +362,6 @@ impl LdpMap {
     /// row (`O(n)`).
     pub(super) fn row_s_of_x(&self, i: usize, x: &[f64]) -> f64 {
         dot(self.xrows.row(i), x) * self.x_to_v[i]
-    }
-
-    /// The loop's point `v = theta v0 - (1 - theta) p + M' mu` (the
-    /// combination the primal loop carries, see
-    /// [`crate::active_set::PrimalCombination`]) into `v`.
-    pub(super) fn point(&self, theta: f64, v0: &[f64], p: &[f64], mu: &[f64], v: &mut [f64]) {
-        for i in 0..v.len() {
-            v[i] = theta * v0[i] - (1.0 - theta) * p[i];
-        }
-        add_rows_t(&self.mrows, mu, v);
     }
 
     /// Whether a row of `A` has a wide entry (see [`WIDE_ROW_RATIO`]) on a
@@ -483,6 +477,16 @@ pub(super) fn add_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
             axpy(w, m.row(i), out);
         }
     }
+}
+
+/// The loop's point `v = theta v0 - (1 - theta) p + M' mu` (the combination
+/// the primal loop carries, see [`crate::active_set::PrimalCombination`])
+/// into `v`, for the LDP rows `m` ([`super::dispatch::Backend::rows`]).
+pub(super) fn point(m: &RowMatrix, theta: f64, v0: &[f64], p: &[f64], mu: &[f64], v: &mut [f64]) {
+    for i in 0..v.len() {
+        v[i] = theta * v0[i] - (1.0 - theta) * p[i];
+    }
+    add_rows_t(m, mu, v);
 }
 
 /// Row `r` of `C = [A; I]` scaled by its largest entry into `out`, and

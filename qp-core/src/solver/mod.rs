@@ -358,12 +358,12 @@ impl QpSolver {
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
-        let map = LdpMap::new(problem)?;
+        let (map, mrows) = LdpMap::new(problem)?;
         let mt = map.rows();
         let backend = if one_shot {
-            Backend::one_shot(&map.mrows)
+            Backend::one_shot(mrows)
         } else {
-            Backend::new(kind, &map.mrows)
+            Backend::new(kind, mrows)
         };
         let cap = mt.min(n);
         let mut lb_out = problem.lb.clone();
@@ -522,12 +522,12 @@ impl QpSolver {
         if h.is_none() && a.is_none() {
             return Ok(());
         }
-        if !self.map.remap_rows(&self.a) {
+        if !self.map.remap_rows(&self.a, self.backend.rows_mut()) {
             return self.rebuild();
         }
-        self.backend.reload(&self.map.mrows);
+        self.backend.reload();
         if let Some(f) = self.fallback.as_mut() {
-            f.reload(&self.map.mrows);
+            f.reload_from(self.backend.rows());
         }
         self.phase1 = None;
         self.anchor.iter_mut().for_each(|x| *x = 0.0);
@@ -647,7 +647,7 @@ impl QpSolver {
         }
         self.map.p_of_g(&mut self.p);
         for (i, ci) in self.c.iter_mut().enumerate() {
-            *ci = -dot(self.map.mrows.row(i), &self.p);
+            *ci = -dot(self.backend.rows().row(i), &self.p);
         }
         if self.p.iter().chain(&self.c).all(|x| x.is_finite()) {
             Ok(())

@@ -42,7 +42,7 @@ impl QpSolver {
             // v0 = -p + M_W' lam over the dual's working set.
             self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
             for (&(r, _), &l) in self.dual.warm.iter().zip(&self.dual.lam) {
-                axpy(l, self.map.mrows.row(r), &mut self.v0);
+                axpy(l, self.backend.rows().row(r), &mut self.v0);
             }
             for i in 0..self.s0.len() {
                 self.s0[i] = self.dual.s[i].clamp(self.lb[i], self.ub[i]);
@@ -107,7 +107,7 @@ impl QpSolver {
             if rows.len() >= cap {
                 break;
             }
-            let t = dot(self.map.mrows.row(i), &self.v0);
+            let t = dot(self.backend.rows().row(i), &self.v0);
             let (lo, hi) = (self.lb[i], self.ub[i]);
             let near = |b: f64| (t - b).abs() <= 1e-6 * (1.0 + b.abs());
             let side = if lo == hi && (near(lo) || t < lo || t > hi) {
@@ -132,14 +132,15 @@ impl QpSolver {
             // Keep the unrefined start in cert_v until the refined one passes.
             self.cert_v.copy_from_slice(&self.v0);
             for (p, &(r, _)) in rows.iter().enumerate() {
-                axpy(self.refine_t[p], self.map.mrows.row(r), &mut self.v0);
+                axpy(self.refine_t[p], self.backend.rows().row(r), &mut self.v0);
             }
             self.v.copy_from_slice(&self.v0);
             self.map.x_of_v(&mut self.v);
             if self.worst_row(&self.v).1 <= self.cert_tol() {
                 self.start_uncertified = false;
                 for i in 0..self.s0.len() {
-                    self.s0[i] = dot(self.map.mrows.row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
+                    self.s0[i] =
+                        dot(self.backend.rows().row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
                 }
                 self.warm.clear();
                 self.warm.extend_from_slice(&rows);
@@ -296,8 +297,8 @@ impl Phase1 {
         e.row_mut(2 * mt)[n] = 1.0;
         let cap = rows.min(n + 1);
         Phase1 {
-            backend: Backend::new(BackendKind::Cholesky, &e),
-            confirm: Backend::new(BackendKind::GramSchmidt, &e),
+            backend: Backend::new(BackendKind::Cholesky, e.clone()),
+            confirm: Backend::new(BackendKind::GramSchmidt, e),
             ws: Workspace::new(rows, cap),
             c: vec![0.0; rows],
             lb: vec![0.0; rows],
