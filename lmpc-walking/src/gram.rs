@@ -562,7 +562,7 @@ pub(crate) fn ldp_rows_kernel(
 /// `out = D z`: `out_r = dx_r z_x[k] + dy_r z_y[k]` for the rows `2k, 2k +
 /// 1` of each of the `N` samples; with AVX2 two samples (four rows) per
 /// step, the same operations (so the same bits).
-fn d_times_z(n: usize, dx: &[f64], dy: &[f64], z: [&[f64]; 2], out: &mut [f64]) {
+pub(crate) fn d_times_z(n: usize, dx: &[f64], dy: &[f64], z: [&[f64]; 2], out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if qp_core::simd::avx2_enabled() {
         // SAFETY: the CPU supports AVX2 (checked at run time).

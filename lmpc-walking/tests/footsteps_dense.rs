@@ -8,9 +8,10 @@ use lmpc_walking::closed_loop::Push;
 use lmpc_walking::footsteps::dense::{
     solve_clarabel, solve_qp_core, DenseFootMpc, DenseFootQp, Reference,
 };
+use lmpc_walking::footsteps::model::TickLayout;
 use lmpc_walking::footsteps::structured::FootstepMpc;
 use lmpc_walking::footsteps::walk::{cold_exact, AutoLoop, AutoScenario};
-use lmpc_walking::footsteps::{FootDiagnostics, FootTickSolver};
+use lmpc_walking::footsteps::FootDiagnostics;
 
 fn pushed() -> AutoScenario {
     let mut scn = AutoScenario::default_walk();
@@ -38,9 +39,8 @@ fn references_agree_in_objective_with_the_structured_solver() {
             continue;
         }
         lp.solver().diagnose(&centers, tick, &step.from, &mut d);
-        let mut reference = FootstepMpc::new(cache.clone(), cold_exact());
-        reference.solve(&centers, tick, &step.from).unwrap();
-        let mut layout = reference.layout().clone();
+        let mut layout = TickLayout::new(&cache.schedule);
+        layout.fill(&cache.schedule, &centers, tick).unwrap();
         layout.fill_free(&cache.pred, &step.from);
         let qp = DenseFootQp::build(&cache, &layout, &step.from);
         for (name, ans) in [

@@ -5,7 +5,7 @@
 
 use faer::linalg::solvers::Solve;
 use lmpc_walking::footsteps::dense::{cost_of, DenseFootQp};
-use lmpc_walking::footsteps::model::{dense, FootWeights, TickLayout, FIXED};
+use lmpc_walking::footsteps::model::{dense, FootWeights, TickLayout, TickRows, FIXED};
 use lmpc_walking::footsteps::phase::FootCache;
 use lmpc_walking::footsteps::schedule::{AutoWalkParams, Schedule};
 use lmpc_walking::footsteps::structured::FootstepMpc;
@@ -170,8 +170,8 @@ fn bases_and_cost_against_stepping_the_model() {
                 let prev = if j == 0 { lay.prev_center } else { feet[j - 1] };
                 [feet[j][0] - prev[0], feet[j][1] - prev[1]]
             };
-            let want = lay.dx[r] * q[0] + lay.dy[r] * q[1];
-            let free = lay.dx[r] * lay.free[0][b] + lay.dy[r] * lay.free[1][b];
+            let want = lay.dx()[r] * q[0] + lay.dy()[r] * q[1];
+            let free = lay.dx()[r] * lay.free[0][b] + lay.dy()[r] * lay.free[1][b];
             let got = ax_rows[r] + free;
             assert!(
                 (got - want).abs() < 1e-9 * (1.0 + want.abs()),
@@ -251,19 +251,23 @@ fn hand_check_of_the_hessian_and_a_rotated_row() {
     let corner = [cs * hx - sn * hy, sn * hx + cs * hy]; // relative to the centre
     for a in 0..2 {
         let r = 2 * i + a;
-        let v = lay.dx[r] * corner[0] + lay.dy[r] * corner[1];
-        assert!((v - lay.hi[r]).abs() < 1e-15, "row {a}: {v} {}", lay.hi[r]);
+        let v = lay.dx()[r] * corner[0] + lay.dy()[r] * corner[1];
+        assert!(
+            (v - lay.hi()[r]).abs() < 1e-15,
+            "row {a}: {v} {}",
+            lay.hi()[r]
+        );
     }
     // The reach rows of foot 3 (left, after right foot 2 of yaw 0.1):
     // forward -0.2..0.3, lateral 0.15..0.4, in foot 2's frame.
     let r = 2 * (lay.n + (3 - lay.first_var));
     assert_eq!(
-        (lay.lo[r], lay.hi[r], lay.lo[r + 1], lay.hi[r + 1]),
+        (lay.lo()[r], lay.hi()[r], lay.lo()[r + 1], lay.hi()[r + 1]),
         (-0.2, 0.3, 0.15, 0.4)
     );
     let (s1, c1) = 0.1f64.sin_cos();
     assert_eq!(
-        (lay.dx[r], lay.dy[r], lay.dx[r + 1], lay.dy[r + 1]),
+        (lay.dx()[r], lay.dy()[r], lay.dx()[r + 1], lay.dy()[r + 1]),
         (c1, s1, -s1, c1)
     );
 }
@@ -298,7 +302,7 @@ fn phase_precomputation_against_a_dense_rebuild() {
         assert_eq!(phase.k_var, lay.k_var);
         let nb = lay.nb();
         let mut src = lmpc_walking::gram::WalkingGram::shared(nb, phase.gamma.clone());
-        src.set_coefficients(&lay.dx, &lay.dy);
+        src.set_coefficients(lay.dx(), lay.dy());
         let m = qp.a.rows();
         let rows: Vec<usize> = (0..m).collect();
         let mut col = vec![0.0; m];
@@ -336,17 +340,67 @@ fn phase_precomputation_against_a_dense_rebuild() {
                 q[ax] = -e;
             }
             let want = au[r];
-            let got = lay.dx[r] * q[0] + lay.dy[r] * q[1];
+            let got = lay.dx()[r] * q[0] + lay.dy()[r] * q[1];
             assert!(
                 (got - want).abs() < 1e-9 * (1.0 + want.abs()),
                 "tick {tick} row {r}"
             );
-            let free = lay.dx[r] * lay.free[0][b] + lay.dy[r] * lay.free[1][b];
-            let got = lay.dx[r] * qs[0][b] + lay.dy[r] * qs[1][b];
+            let free = lay.dx()[r] * lay.free[0][b] + lay.dy()[r] * lay.free[1][b];
+            let got = lay.dx()[r] * qs[0][b] + lay.dy()[r] * qs[1][b];
             assert!(
                 (got - (want + free)).abs() < 1e-9 * (1.0 + want.abs()),
                 "tick {tick} row {r}: structured {got} dense {}",
                 want + free
+            );
+        }
+    }
+}
+
+/// The rows filled tick after tick (the window sliding, copied back once
+/// past its slack) against the rows of each tick filled from scratch, bit
+/// for bit, and against the full layout's per-sample data.
+#[test]
+fn sliding_rows_equal_rows_filled_from_scratch() {
+    let cache = default_cache();
+    let s = &cache.schedule;
+    let mut sliding = TickRows::new(s);
+    let centers = centers_until(s, 1400);
+    for tick in (0..1400).chain([5, 6, 900, 901]) {
+        sliding.fill(s, &centers, tick).unwrap();
+        let mut fresh = TickLayout::new(s);
+        fresh.fill(s, &centers, tick).unwrap();
+        assert_eq!(sliding.dx(), fresh.dx(), "tick {tick}");
+        assert_eq!(sliding.dy(), fresh.dy(), "tick {tick}");
+        assert_eq!(sliding.lo(), fresh.lo(), "tick {tick}");
+        assert_eq!(sliding.hi(), fresh.hi(), "tick {tick}");
+        assert_eq!(sliding.inv(), fresh.inv(), "tick {tick}");
+        assert_eq!(
+            (
+                sliding.key,
+                sliding.k_var,
+                sliding.first_var,
+                sliding.first_turning
+            ),
+            (fresh.key, fresh.k_var, fresh.first_var, fresh.first_turning)
+        );
+        assert_eq!(sliding.fixed_segments, fresh.fixed_segments);
+        assert_eq!(sliding.turn_heading, fresh.turn_heading);
+        // The fixed segments and the first sample's centre as the
+        // per-sample data say.
+        let feet = [[7.0, 8.0]; 8];
+        assert_eq!(
+            sliding.center_of_first(&feet, &centers),
+            fresh.center_of_sample(0, &feet)
+        );
+        for i in 0..fresh.n {
+            let on_fixed = sliding
+                .fixed_segments
+                .iter()
+                .any(|&(a, e, sup)| (a..e).contains(&i) && fresh.support[i] == sup);
+            assert_eq!(
+                on_fixed,
+                fresh.foot_of_sample[i] == FIXED,
+                "tick {tick} sample {i}"
             );
         }
     }

@@ -75,15 +75,15 @@ impl DenseFootQp {
         let (mut lb, mut ub) = (vec![0.0; m], vec![0.0; m]);
         for r in 0..m {
             let b = r / 2;
-            let (dx, dy) = (layout.dx[r], layout.dy[r]);
+            let (dx, dy) = (layout.dx()[r], layout.dy()[r]);
             for j in 0..nbr {
                 let v = bases.row(b)[j];
                 a.row_mut(r)[j] = dx * v;
                 a.row_mut(r)[nbr + j] = dy * v;
             }
             let free = dx * layout.free[0][b] + dy * layout.free[1][b];
-            lb[r] = layout.lo[r] - free;
-            ub[r] = layout.hi[r] - free;
+            lb[r] = layout.lo()[r] - free;
+            ub[r] = layout.hi()[r] - free;
         }
         DenseFootQp {
             n,

@@ -142,10 +142,22 @@ pub fn pattern(
     k_var
 }
 
-/// The layout of one tick's QP: the phase, the rows, the bounds, the
-/// references and (per state) the free offsets of the bases.
+/// Bases of slack in [`TickRows`]' buffers per base of the window: the
+/// window slides this many times its width before it is copied back.
+const WINDOW_SLACK: usize = 8;
+
+/// The rows of one tick's QP and the few numbers the solver reads: the
+/// phase, the feet, the fixed supports, the reference's heading.
+///
+/// The rows of a sample depend only on its support (yaw, half sizes), and a
+/// sample keeps its support from tick to tick, so the rows of tick `k + 1`
+/// are those of tick `k` one sample on: [`TickRows::fill`] slides a window
+/// over longer buffers by one base and writes only the new last sample's
+/// two rows and the feet's rows (the same values a fill from scratch
+/// writes). Every `WINDOW_SLACK` widths the window is copied back to the
+/// buffers' start.
 #[derive(Debug, Clone)]
-pub struct TickLayout {
+pub struct TickRows {
     /// Horizon `N`.
     pub n: usize,
     /// Largest number of variable feet, `K_max`.
@@ -158,65 +170,55 @@ pub struct TickLayout {
     pub first_var: usize,
     /// The phase: horizon sample of variable foot 0's start (`N` if none).
     pub key: usize,
-    /// Horizon sample where each variable foot starts (`K_max`; `N` unused).
-    pub var_start: Vec<usize>,
-    /// Variable foot of each sample, or [`FIXED`] (`N`).
-    pub foot_of_sample: Vec<usize>,
-    /// Support index of each sample (`N`).
-    pub support: Vec<usize>,
-    /// Centre of each sample's fixed support, 0 on variable samples, per axis (`N`).
-    pub fixed_center: [Vec<f64>; 2],
     /// Centre of the fixed foot before variable foot 0.
     pub prev_center: [f64; 2],
-    /// Row coefficients on `q_x` (`2 nb`).
-    pub dx: Vec<f64>,
-    /// Row coefficients on `q_y` (`2 nb`).
-    pub dy: Vec<f64>,
-    /// Lower bounds of the rows (`2 nb`; `-inf` on padding).
-    pub lo: Vec<f64>,
-    /// Upper bounds of the rows (`2 nb`; `+inf` on padding).
-    pub hi: Vec<f64>,
-    /// Per base `[i00, i01, i10, i11]`: `[q_x; q_y] = I [s_2b; s_2b+1]`.
-    pub inv: Vec<[f64; 4]>,
-    /// Reference velocity per sample, per axis (`N`).
-    pub vref: [Vec<f64>; 2],
+    /// Horizon samples before the reference starts turning (the end of the
+    /// double support; 0 once it is past, at most `N`).
+    pub first_turning: usize,
     /// The heading of the reference at sample 0 when the whole horizon is
     /// past the double support (the reference then turns at a constant
     /// rate from it), else `None`.
     pub turn_heading: Option<f64>,
     /// The runs of samples on fixed supports, `(first, end, support)`.
     pub fixed_segments: Vec<(usize, usize, usize)>,
-    /// Free offsets `f` of the bases per axis (`nb`), from [`TickLayout::fill_free`].
-    pub free: [Vec<f64>; 2],
+    /// Whether the window holds the rows of `tick`.
+    filled: bool,
+    /// First base of the window in the buffers.
+    off: usize,
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    inv: Vec<[f64; 4]>,
+    /// `(support, sin, cos)` of the yaw of the last sample's support.
+    last_yaw: (usize, f64, f64),
 }
 
-impl TickLayout {
+impl TickRows {
     /// Buffers for `schedule`.
     pub fn new(schedule: &Schedule) -> Self {
         let n = schedule.horizon;
         let kmax = schedule.max_variable_feet();
-        let nb = n + kmax;
-        TickLayout {
+        let cap = WINDOW_SLACK * (n + kmax);
+        TickRows {
             n,
             kmax,
             tick: 0,
             k_var: 0,
             first_var: 2,
             key: n,
-            var_start: vec![n; kmax],
-            foot_of_sample: vec![FIXED; n],
-            support: vec![0; n],
-            fixed_center: [vec![0.0; n], vec![0.0; n]],
             prev_center: [0.0; 2],
-            dx: vec![0.0; 2 * nb],
-            dy: vec![0.0; 2 * nb],
-            lo: vec![0.0; 2 * nb],
-            hi: vec![0.0; 2 * nb],
-            inv: vec![[1.0, 0.0, 0.0, 1.0]; nb],
-            vref: [vec![0.0; n], vec![0.0; n]],
+            first_turning: n,
             turn_heading: None,
             fixed_segments: Vec::with_capacity(n),
-            free: [vec![0.0; nb], vec![0.0; nb]],
+            filled: false,
+            off: 0,
+            dx: vec![0.0; 2 * cap],
+            dy: vec![0.0; 2 * cap],
+            lo: vec![0.0; 2 * cap],
+            hi: vec![0.0; 2 * cap],
+            inv: vec![[1.0, 0.0, 0.0, 1.0]; cap],
+            last_yaw: (usize::MAX, 0.0, 1.0),
         }
     }
 
@@ -232,9 +234,41 @@ impl TickLayout {
         2 * self.nb()
     }
 
-    /// Fill the layout of tick `tick`; `centers[i]` is the centre of every
+    /// Row coefficients on `q_x` (`2 nb`).
+    #[inline]
+    pub fn dx(&self) -> &[f64] {
+        &self.dx[2 * self.off..2 * (self.off + self.nb())]
+    }
+
+    /// Row coefficients on `q_y` (`2 nb`).
+    #[inline]
+    pub fn dy(&self) -> &[f64] {
+        &self.dy[2 * self.off..2 * (self.off + self.nb())]
+    }
+
+    /// Lower bounds of the rows (`2 nb`; `-inf` on padding).
+    #[inline]
+    pub fn lo(&self) -> &[f64] {
+        &self.lo[2 * self.off..2 * (self.off + self.nb())]
+    }
+
+    /// Upper bounds of the rows (`2 nb`; `+inf` on padding).
+    #[inline]
+    pub fn hi(&self) -> &[f64] {
+        &self.hi[2 * self.off..2 * (self.off + self.nb())]
+    }
+
+    /// Per base `[i00, i01, i10, i11]`: `[q_x; q_y] = I [s_2b; s_2b+1]`.
+    #[inline]
+    pub fn inv(&self) -> &[[f64; 4]] {
+        &self.inv[self.off..self.off + self.nb()]
+    }
+
+    /// Fill the rows of tick `tick`; `centers[i]` is the centre of every
     /// support `i` that has landed (at least up to the one before the first
-    /// variable foot). `O(N)`, no allocation.
+    /// variable foot). After tick `tick - 1` the window slides (`O(K_max)`
+    /// writes), else every row is written (`O(N)`, one `sin_cos` per
+    /// support). No allocation.
     ///
     /// # Errors
     ///
@@ -252,81 +286,107 @@ impl TickLayout {
                 support: centers.len(),
             });
         }
+        let next = self.filled && tick == self.tick + 1;
+        let (old_first, old_k) = (self.first_var, self.k_var);
         self.tick = tick;
         self.first_var = first_var;
         let start = schedule.start_sample(first_var);
         self.key = (start - (tick + 1)).min(n);
-        self.k_var = pattern(
-            n,
-            schedule.step_samples,
-            self.key,
-            &mut self.foot_of_sample,
-            &mut self.var_start,
-        );
+        self.k_var = if self.key < n {
+            ((n - 1 - self.key) / schedule.step_samples + 1).min(self.kmax)
+        } else {
+            0
+        };
+        let feet_kept = next && first_var == old_first && self.k_var == old_k;
         self.prev_center = centers[first_var - 1];
-        // Support by support: one sin_cos each.
         self.fixed_segments.clear();
         let mut i = 0;
-        while i < n {
-            let sup = schedule.support_of_sample(tick + 1 + i);
+        let mut sup = schedule.support_of_sample(tick + 1);
+        while i < n && sup < first_var {
             let end = (schedule.start_sample(sup + 1) - (tick + 1)).min(n);
-            let fixed = sup < first_var;
-            let (s, c) = schedule.yaw(sup).sin_cos();
-            let h = schedule.half_size(sup);
-            self.support[i..end].fill(sup);
-            for ax in 0..2 {
-                let v = if fixed { centers[sup][ax] } else { 0.0 };
-                self.fixed_center[ax][i..end].fill(v);
-            }
-            self.set_bases(i..end, s, c, [-h[0], -h[1]], h);
-            if fixed {
-                self.fixed_segments.push((i, end, sup));
-            }
+            self.fixed_segments.push((i, end, sup));
             i = end;
+            sup += 1;
         }
-        // The reference: `speed` along the heading, which turns at
-        // `yaw_rate` once the double support is over (a rotation per sample).
         let ds = schedule.ds_samples;
-        let speed = schedule.params.speed;
-        let (ws, wc) = (schedule.params.yaw_rate * schedule.period).sin_cos();
-        let first_turning = ds.saturating_sub(tick + 1).min(n);
-        for i in 0..first_turning {
-            self.vref[0][i] = speed;
-            self.vref[1][i] = 0.0;
-        }
-        if first_turning < n {
-            let h0 = schedule.params.yaw_rate
-                * ((tick + 1 + first_turning - ds) as f64 * schedule.period);
-            let (s, c) = h0.sin_cos();
-            let mut v = [speed * c, speed * s];
-            for i in first_turning..n {
-                self.vref[0][i] = v[0];
-                self.vref[1][i] = v[1];
-                v = [wc * v[0] - ws * v[1], ws * v[0] + wc * v[1]];
-            }
-        }
-        self.turn_heading = (first_turning == 0)
+        self.first_turning = ds.saturating_sub(tick + 1).min(n);
+        self.turn_heading = (self.first_turning == 0)
             .then(|| schedule.params.yaw_rate * ((tick + 1 - ds) as f64 * schedule.period));
-        for j in 0..self.kmax {
-            let b = n + j;
-            if j < self.k_var {
-                let foot = first_var + j;
-                let (s, c) = schedule.yaw(foot - 1).sin_cos();
-                let (lo, hi) = schedule.reach(foot);
-                self.set_base(b, s, c, lo, hi);
-            } else {
-                self.set_base(b, 0.0, 1.0, [f64::NEG_INFINITY; 2], [f64::INFINITY; 2]);
+
+        let nb = self.nb();
+        if next {
+            if (self.off + 1 + nb) * 2 > self.dx.len() {
+                self.rewind();
+            }
+            self.off += 1;
+            // The feet's rows move one base on with the window when the
+            // feet are the same; the new last sample's rows go before them.
+            if feet_kept {
+                let (from, to) = (2 * (self.off + n - 1), 2 * (self.off + n));
+                for v in [&mut self.dx, &mut self.dy, &mut self.lo, &mut self.hi] {
+                    v.copy_within(from..from + 2 * self.kmax, to);
+                }
+                let (from, to) = (self.off + n - 1, self.off + n);
+                self.inv.copy_within(from..from + self.kmax, to);
+            }
+            let sup = schedule.support_of_sample(tick + n);
+            self.support_rows(schedule, sup, n - 1..n);
+        } else {
+            self.off = 0;
+            let mut i = 0;
+            while i < n {
+                let sup = schedule.support_of_sample(tick + 1 + i);
+                let end = (schedule.start_sample(sup + 1) - (tick + 1)).min(n);
+                self.support_rows(schedule, sup, i..end);
+                i = end;
             }
         }
+        if !feet_kept {
+            for j in 0..self.kmax {
+                let b = n + j;
+                if j < self.k_var {
+                    let foot = first_var + j;
+                    let (s, c) = schedule.yaw(foot - 1).sin_cos();
+                    let (lo, hi) = schedule.reach(foot);
+                    self.set_bases(b..b + 1, s, c, lo, hi);
+                } else {
+                    self.set_bases(
+                        b..b + 1,
+                        0.0,
+                        1.0,
+                        [f64::NEG_INFINITY; 2],
+                        [f64::INFINITY; 2],
+                    );
+                }
+            }
+        }
+        self.filled = true;
         Ok(())
     }
 
-    /// Base `b`'s two rows: the rotation by `(sin, cos)`, bounds `lo, hi`.
-    fn set_base(&mut self, b: usize, s: f64, c: f64, lo: [f64; 2], hi: [f64; 2]) {
-        self.set_bases(b..b + 1, s, c, lo, hi);
+    /// Copy the window back to the start of the buffers.
+    fn rewind(&mut self) {
+        let (off, nb) = (self.off, self.nb());
+        for v in [&mut self.dx, &mut self.dy, &mut self.lo, &mut self.hi] {
+            v.copy_within(2 * off..2 * (off + nb), 0);
+        }
+        self.inv.copy_within(off..off + nb, 0);
+        self.off = 0;
     }
 
-    /// [`TickLayout::set_base`] for the bases `bases`, all alike.
+    /// The rows of the samples `samples` on support `sup`: its rectangle.
+    fn support_rows(&mut self, schedule: &Schedule, sup: usize, samples: std::ops::Range<usize>) {
+        if self.last_yaw.0 != sup {
+            let (s, c) = schedule.yaw(sup).sin_cos();
+            self.last_yaw = (sup, s, c);
+        }
+        let (_, s, c) = self.last_yaw;
+        let h = schedule.half_size(sup);
+        self.set_bases(samples, s, c, [-h[0], -h[1]], h);
+    }
+
+    /// The window's bases `bases`, all alike: the rotation by `(sin, cos)`,
+    /// bounds `lo, hi`.
     fn set_bases(
         &mut self,
         bases: std::ops::Range<usize>,
@@ -335,6 +395,7 @@ impl TickLayout {
         lo: [f64; 2],
         hi: [f64; 2],
     ) {
+        let bases = bases.start + self.off..bases.end + self.off;
         let rows = 2 * bases.start..2 * bases.end;
         let pairs = |v: &mut [f64], p: [f64; 2]| {
             for x in v.chunks_exact_mut(2) {
@@ -349,31 +410,19 @@ impl TickLayout {
         self.inv[bases].fill([c, -s, s, c]);
     }
 
-    /// The free offsets `f` of the bases at `state`: `P_zs x_hat - C` on the
-    /// samples, `-F_{-1}` on foot 0's reach base, 0 elsewhere. `O(N)`.
-    pub fn fill_free(&mut self, pred: &Prediction, state: &State) {
-        let n = self.n;
-        for ax in 0..2 {
-            let x = &state[ax];
-            let f = &mut self.free[ax];
-            for i in 0..n {
-                let zs = pred.zs.row(i);
-                f[i] = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2] - self.fixed_center[ax][i];
-            }
-            f[n..].iter_mut().for_each(|v| *v = 0.0);
-            if self.k_var > 0 {
-                f[n] = -self.prev_center[ax];
-            }
-        }
+    /// Base `b` from the row values `s` (`2 nb`): `[q_x, q_y]`.
+    #[inline]
+    pub fn base_from_rows(&self, s: &[f64], b: usize) -> [f64; 2] {
+        let i = &self.inv()[b];
+        let (s0, s1) = (s[2 * b], s[2 * b + 1]);
+        [i[0] * s0 + i[1] * s1, i[2] * s0 + i[3] * s1]
     }
 
     /// The bases from the row values `s` (`2 nb`): `q[ax][b]`.
     pub fn bases_from_rows(&self, s: &[f64], q: [&mut [f64]; 2]) {
         let [qx, qy] = q;
-        for (b, i) in self.inv.iter().enumerate() {
-            let (s0, s1) = (s[2 * b], s[2 * b + 1]);
-            qx[b] = i[0] * s0 + i[1] * s1;
-            qy[b] = i[2] * s0 + i[3] * s1;
+        for b in 0..self.nb() {
+            [qx[b], qy[b]] = self.base_from_rows(s, b);
         }
     }
 
@@ -389,12 +438,38 @@ impl TickLayout {
         }
     }
 
-    /// The centre of sample `i`'s support, given the variable feet.
+    /// The variable feet straight from the row values `s` (the reach
+    /// bases' rows alone), into `feet` (`K` entries written).
+    pub fn feet_from_rows(&self, s: &[f64], feet: &mut [[f64; 2]]) {
+        let mut prev = self.prev_center;
+        for j in 0..self.k_var {
+            let q = self.base_from_rows(s, self.n + j);
+            for ax in 0..2 {
+                prev[ax] += q[ax];
+            }
+            feet[j] = prev;
+        }
+    }
+
+    /// The centre of sample 0's support, given the variable feet and the
+    /// centres of the landed supports.
     #[inline]
-    pub fn center_of_sample(&self, i: usize, feet: &[[f64; 2]]) -> [f64; 2] {
-        match self.foot_of_sample[i] {
-            FIXED => [self.fixed_center[0][i], self.fixed_center[1][i]],
-            j => feet[j],
+    pub fn center_of_first(&self, feet: &[[f64; 2]], centers: &[[f64; 2]]) -> [f64; 2] {
+        match self.fixed_segments.first() {
+            Some(&(0, _, sup)) => centers[sup],
+            _ => feet[0],
+        }
+    }
+
+    /// The start row value of row `r` cold: the midpoint of its bounds, 0
+    /// on padding.
+    #[inline]
+    pub fn cold_row(&self, r: usize) -> f64 {
+        let (lo, hi) = (self.lo()[r], self.hi()[r]);
+        if lo.is_finite() && hi.is_finite() {
+            0.5 * (lo + hi)
+        } else {
+            0.0
         }
     }
 
@@ -402,23 +477,155 @@ impl TickLayout {
     /// and every new foot at the centre of its reachable region (eq. 15 with
     /// feet): the midpoint of every bounded row, 0 on padding.
     pub fn cold_rows(&self, s0: &mut [f64]) {
-        for r in 0..self.m() {
-            let (lo, hi) = (self.lo[r], self.hi[r]);
-            s0[r] = if lo.is_finite() && hi.is_finite() {
-                0.5 * (lo + hi)
-            } else {
-                0.0
-            };
+        for (r, v) in s0[..self.m()].iter_mut().enumerate() {
+            *v = self.cold_row(r);
         }
     }
 
     /// Largest violation of the rows by the row values `s` (padding skipped).
     pub fn violation(&self, s: &[f64]) -> f64 {
+        let (lo, hi) = (self.lo(), self.hi());
         let mut v = 0.0f64;
         for r in 0..self.m() {
-            v = v.max(self.lo[r] - s[r]).max(s[r] - self.hi[r]);
+            v = v.max(lo[r] - s[r]).max(s[r] - hi[r]);
         }
         v
+    }
+}
+
+/// The layout of one tick's QP: its rows ([`TickRows`], through `Deref`)
+/// and, per sample, the supports, variable feet, fixed centres and
+/// reference velocities that the dense reference and the diagnostics read
+/// (the structured solver reads the rows alone).
+#[derive(Debug, Clone)]
+pub struct TickLayout {
+    /// The rows and the tick's numbers.
+    pub rows: TickRows,
+    /// Horizon sample where each variable foot starts (`K_max`; `N` unused).
+    pub var_start: Vec<usize>,
+    /// Variable foot of each sample, or [`FIXED`] (`N`).
+    pub foot_of_sample: Vec<usize>,
+    /// Support index of each sample (`N`).
+    pub support: Vec<usize>,
+    /// Centre of each sample's fixed support, 0 on variable samples, per axis (`N`).
+    pub fixed_center: [Vec<f64>; 2],
+    /// Reference velocity per sample, per axis (`N`).
+    pub vref: [Vec<f64>; 2],
+    /// Free offsets `f` of the bases per axis (`nb`), from [`TickLayout::fill_free`].
+    pub free: [Vec<f64>; 2],
+}
+
+impl std::ops::Deref for TickLayout {
+    type Target = TickRows;
+    fn deref(&self) -> &TickRows {
+        &self.rows
+    }
+}
+
+impl TickLayout {
+    /// Buffers for `schedule`.
+    pub fn new(schedule: &Schedule) -> Self {
+        let rows = TickRows::new(schedule);
+        let (n, kmax) = (rows.n, rows.kmax);
+        let nb = n + kmax;
+        TickLayout {
+            rows,
+            var_start: vec![n; kmax],
+            foot_of_sample: vec![FIXED; n],
+            support: vec![0; n],
+            fixed_center: [vec![0.0; n], vec![0.0; n]],
+            vref: [vec![0.0; n], vec![0.0; n]],
+            free: [vec![0.0; nb], vec![0.0; nb]],
+        }
+    }
+
+    /// Fill the layout of tick `tick` ([`TickRows::fill`], then the
+    /// per-sample data). `O(N)`, no allocation.
+    ///
+    /// # Errors
+    ///
+    /// [`FootstepError::MissingFoot`] if `centers` is too short.
+    pub fn fill(
+        &mut self,
+        schedule: &Schedule,
+        centers: &[[f64; 2]],
+        tick: usize,
+    ) -> Result<(), FootstepError> {
+        self.rows.fill(schedule, centers, tick)?;
+        let n = self.rows.n;
+        let k_var = pattern(
+            n,
+            schedule.step_samples,
+            self.rows.key,
+            &mut self.foot_of_sample,
+            &mut self.var_start,
+        );
+        debug_assert_eq!(k_var, self.rows.k_var);
+        let first_var = self.rows.first_var;
+        let mut i = 0;
+        while i < n {
+            let sup = schedule.support_of_sample(tick + 1 + i);
+            let end = (schedule.start_sample(sup + 1) - (tick + 1)).min(n);
+            self.support[i..end].fill(sup);
+            for ax in 0..2 {
+                let v = if sup < first_var {
+                    centers[sup][ax]
+                } else {
+                    0.0
+                };
+                self.fixed_center[ax][i..end].fill(v);
+            }
+            i = end;
+        }
+        // The reference: `speed` along the heading, which turns at
+        // `yaw_rate` once the double support is over (a rotation per sample).
+        let ds = schedule.ds_samples;
+        let speed = schedule.params.speed;
+        let (ws, wc) = (schedule.params.yaw_rate * schedule.period).sin_cos();
+        let first_turning = self.rows.first_turning;
+        for i in 0..first_turning {
+            self.vref[0][i] = speed;
+            self.vref[1][i] = 0.0;
+        }
+        if first_turning < n {
+            let h0 = schedule.params.yaw_rate
+                * ((tick + 1 + first_turning - ds) as f64 * schedule.period);
+            let (s, c) = h0.sin_cos();
+            let mut v = [speed * c, speed * s];
+            for i in first_turning..n {
+                self.vref[0][i] = v[0];
+                self.vref[1][i] = v[1];
+                v = [wc * v[0] - ws * v[1], ws * v[0] + wc * v[1]];
+            }
+        }
+        Ok(())
+    }
+
+    /// The free offsets `f` of the bases at `state`: `P_zs x_hat - C` on the
+    /// samples, `-F_{-1}` on foot 0's reach base, 0 elsewhere. `O(N)`.
+    pub fn fill_free(&mut self, pred: &Prediction, state: &State) {
+        let n = self.rows.n;
+        for ax in 0..2 {
+            let x = &state[ax];
+            let f = &mut self.free[ax];
+            for i in 0..n {
+                let zs = pred.zs.row(i);
+                f[i] = zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2] - self.fixed_center[ax][i];
+            }
+            f[n..].iter_mut().for_each(|v| *v = 0.0);
+            if self.rows.k_var > 0 {
+                f[n] = -self.rows.prev_center[ax];
+            }
+        }
+    }
+
+    /// The centre of sample `i`'s support, given the variable feet.
+    #[inline]
+    pub fn center_of_sample(&self, i: usize, feet: &[[f64; 2]]) -> [f64; 2] {
+        match self.foot_of_sample[i] {
+            FIXED => [self.fixed_center[0][i], self.fixed_center[1][i]],
+            j => feet[j],
+        }
     }
 }
 

@@ -30,9 +30,11 @@
 //! the columns of `A_c` (`2 nb` flops per fixed support in the horizon).
 //! Once the double support is over the reference turns at a constant rate,
 //! `V_i = speed R(h_0) (cos(w T i), sin(w T i))`, so `A_v V` takes the two
-//! columns `A_v cos`, `A_v sin` (`4 nb` flops per axis); only the ticks
-//! whose horizon starts in the double support take the whole product
-//! (`nb N`).
+//! columns `A_v cos`, `A_v sin` (`4 nb` flops per axis). A tick whose
+//! horizon starts in the double support has a reference fixed by the
+//! number of samples left before it turns (at most `N` distinct ones) and
+//! its phase fixed by the same number, so its `A_v V` is precomputed per
+//! such tick ([`FootCache::ds_velocity`], `nb` flops per axis online).
 
 use std::sync::Arc;
 
@@ -41,7 +43,7 @@ use qp_core::RowMatrix;
 
 use crate::model::Prediction;
 
-use super::model::{dense, pattern, FootWeights, FIXED};
+use super::model::{dense, pattern, FootWeights, TickLayout, FIXED};
 use super::schedule::Schedule;
 use super::FootstepError;
 
@@ -256,6 +258,35 @@ fn matrix(nb: usize, f: impl Fn(usize, usize) -> f64) -> RowMatrix {
     m
 }
 
+/// [`FootCache::ds_velocity`]: per tick of the double support (by the
+/// samples left before the reference turns), `A_v V` of its phase and its
+/// reference (the layout's, [`TickLayout::fill`]).
+fn ds_velocity(schedule: &Schedule, phases: &PhaseTable) -> RowMatrix {
+    let (n, nb) = (schedule.horizon, phases.nb);
+    let ds = schedule.ds_samples;
+    let rows = n.min(ds.saturating_sub(1));
+    let mut out = RowMatrix::zeros(rows, 2 * nb);
+    let mut layout = TickLayout::new(schedule);
+    let centers = schedule.initial_centers();
+    for t in 1..=rows {
+        if layout.fill(schedule, &centers, ds - 1 - t).is_err() {
+            continue;
+        }
+        debug_assert_eq!(layout.first_turning, t);
+        let phase = phases.get(layout.key);
+        for ax in 0..2 {
+            let row = &mut out.row_mut(t - 1)[ax * nb..(ax + 1) * nb];
+            for i in 0..n {
+                let v = layout.vref[ax][i];
+                for (o, a) in row.iter_mut().zip(phase.av.row(i)) {
+                    *o += v * a;
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Largest horizon of a footstep walk. The offline work is one phase per
 /// horizon sample, each `O(nb^3)`, so `O(N^4)` in all: well under a second
 /// at the default N = 75, some 3 s at N = 200 and 15 s at N = 300 on one
@@ -277,6 +308,10 @@ pub struct FootCache {
     pub weights: FootWeights,
     /// The phases.
     pub phases: PhaseTable,
+    /// `A_v V` of the ticks whose horizon starts in the double support: row
+    /// `t - 1` for `t` samples before the reference turns (`t = 1 ..=
+    /// min(N, ds - 1)`), `[x (nb); y (nb)]`.
+    pub ds_velocity: RowMatrix,
 }
 
 impl FootCache {
@@ -323,12 +358,14 @@ impl FootCache {
         }
         let pred = Prediction::new(&lipm, schedule.horizon);
         let phases = PhaseTable::new(&schedule, &pred, &weights)?;
+        let ds_velocity = ds_velocity(&schedule, &phases);
         Ok(FootCache {
             schedule,
             lipm,
             pred,
             weights,
             phases,
+            ds_velocity,
         })
     }
 

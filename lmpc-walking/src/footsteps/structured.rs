@@ -22,23 +22,23 @@
 //!   start is feasible whatever the state did (push included). The working
 //!   set is shifted the same way, wrongly signed rows dropped.
 //!
-//! The answer's bases come back from its row values by each base's 2 x 2
-//! rotation, the feet by summing the reach bases, the first jerk from the
-//! first sample's ZMP (one division).
+//! The answer's first sample and its feet come back from their row values
+//! by each base's 2 x 2 rotation (the other bases are not needed online),
+//! the feet by summing the reach bases, the first jerk from the first
+//! sample's ZMP (one division).
 //!
 //! # Flops per tick (default `N = 75`, `K_max = 2`, `nb = 77`, `m = 154`)
 //!
 //! | step                                                       | flops                |
 //! |------------------------------------------------------------|----------------------|
-//! | layout: rows, bounds, references (one `sin_cos` per support) | `~25 N` |
-//! | `q_unc` per axis: state `6 nb`, fixed centres `2 nb` per fixed support, turning reference `4 nb` | `~2 * 16 nb` |
-//! | `c = D q_unc`, start row values                             | `~4 m`               |
+//! | rows and bounds: the window slides one sample ([`TickRows::fill`]), the new last sample's 2 rows and, when the feet change, the `2 K_max` reach rows written | `~10 K_max` writes |
+//! | `q_unc` per axis: state `5 nb`, fixed centres `3 nb` per fixed support, reference `4 nb` (`nb` in the double support, [`FootCache::ds_velocity`]) | `~2 * 12 nb` |
+//! | `c = D q_unc`, start row values (shifted, `O(K_max)` cold)  | `~3 m`               |
 //! | per iteration of the loop (as the fixed-step one)           | `2 nb m_a + 1.5 m_a^2 + 8 m` |
 //!
-//! so about 5 kflop per tick besides the iterations (about 2 kflop each at
-//! `m_a = 6`). Only the ticks whose horizon starts inside the initial
-//! double support take the reference's whole product, `2 nb N` = 11.6
-//! kflop. Nothing of size `nb x nb` is factored, formed or multiplied
+//! so about 2.3 kflop per tick besides the iterations (about 2 kflop each
+//! at `m_a = 6`), plus the copy of the `2 m` row coefficients into the Gram
+//! source. Nothing of size `nb x nb` is factored, formed or multiplied
 //! online (`H'`, `L`, `E`, `Gamma` and the affine maps are the phase's).
 //! No allocation after construction.
 
@@ -48,10 +48,10 @@ use qp_core::active_set::{ActiveRow, Ldp, Settings, Side, Workspace};
 use qp_core::backend::{GramCholesky, RangeSpace};
 
 use crate::cache::{check_state, State};
-use crate::gram::WalkingGram;
+use crate::gram::{d_times_z, WalkingGram};
 use crate::tick::{SolveOptions, Start};
 
-use super::model::TickLayout;
+use super::model::{TickLayout, TickRows};
 use super::phase::FootCache;
 use super::{FootDiagnostics, FootTickOutput, FootTickSolver, FootstepError, MAX_FEET};
 
@@ -74,10 +74,11 @@ pub struct FootstepMpc {
     settings: Settings,
     backend: GramCholesky<WalkingGram>,
     ws: Workspace,
-    layout: TickLayout,
+    rows: TickRows,
+    /// The phase whose `Gamma` the Gram source holds.
+    gamma_key: usize,
     prev: Option<Previous>,
     qunc: [Vec<f64>; 2],
-    q: [Vec<f64>; 2],
     c: Vec<f64>,
     s0: Vec<f64>,
     warm: Vec<(usize, Side)>,
@@ -87,10 +88,11 @@ pub struct FootstepMpc {
 impl FootstepMpc {
     /// Size every buffer once.
     pub fn new(cache: Arc<FootCache>, options: SolveOptions) -> Self {
-        let layout = TickLayout::new(&cache.schedule);
-        let nb = layout.nb();
-        let m = layout.m();
-        let gamma = cache.phases.get(layout.key).gamma.clone();
+        let rows = TickRows::new(&cache.schedule);
+        let nb = rows.nb();
+        let m = rows.m();
+        let gamma_key = rows.key;
+        let gamma = cache.phases.get(gamma_key).gamma.clone();
         let backend = GramCholesky::new(WalkingGram::shared(nb, gamma));
         let ws = Workspace::new(m, backend.capacity());
         FootstepMpc {
@@ -98,10 +100,10 @@ impl FootstepMpc {
             settings: options.settings(),
             backend,
             ws,
-            layout,
+            rows,
+            gamma_key,
             prev: None,
             qunc: [vec![0.0; nb], vec![0.0; nb]],
-            q: [vec![0.0; nb], vec![0.0; nb]],
             c: vec![0.0; m],
             s0: vec![0.0; m],
             warm: Vec::with_capacity(m),
@@ -115,15 +117,15 @@ impl FootstepMpc {
         &self.options
     }
 
-    /// The layout of the last solve (rows and references; its free offsets
-    /// are not filled online, see [`TickLayout::fill_free`]).
-    pub fn layout(&self) -> &TickLayout {
-        &self.layout
+    /// The rows of the last solve (the full layout of a tick, per-sample
+    /// data included, comes from [`TickLayout::fill`]).
+    pub fn rows(&self) -> &TickRows {
+        &self.rows
     }
 
     /// The LDP of the last solve in absolute row values: `(c, lb, ub, s0)`.
     pub fn ldp(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
-        (&self.c, &self.layout.lo, &self.layout.hi, &self.s0)
+        (&self.c, self.rows.lo(), self.rows.hi(), &self.s0)
     }
 
     /// The loop's row values at the answer.
@@ -152,23 +154,114 @@ impl FootstepMpc {
     }
 
     /// The shifted start of a warm tick: row values and working set from
-    /// the previous answer (module docs). `land`: foot 0 of the previous
-    /// tick has landed.
+    /// the previous answer (module docs); the rows not carried over start
+    /// cold.
     fn shift(&mut self, prev: Previous) {
-        let lay = &self.layout;
-        let n = lay.n;
-        let land = usize::from(lay.first_var == prev.first_var + 1);
+        let rows = &self.rows;
+        let n = rows.n;
+        let land = usize::from(rows.first_var == prev.first_var + 1);
         let sp = self.ws.row_values();
-        lay.cold_rows(&mut self.s0);
         self.s0[..2 * (n - 1)].copy_from_slice(&sp[2..2 * n]);
-        for j in 0..lay.k_var {
+        for r in 2 * (n - 1)..2 * n {
+            self.s0[r] = rows.cold_row(r);
+        }
+        for j in 0..rows.kmax {
             let src = j + land;
-            if src < prev.k_var {
-                let (to, from) = (2 * (n + j), 2 * (n + src));
+            let to = 2 * (n + j);
+            if j < rows.k_var && src < prev.k_var {
+                let from = 2 * (n + src);
                 self.s0[to..to + 2].copy_from_slice(&sp[from..from + 2]);
+            } else {
+                for r in to..to + 2 {
+                    self.s0[r] = rows.cold_row(r);
+                }
             }
         }
-        shift_working_set(self.ws.active(), n, lay.k_var, land == 1, &mut self.warm);
+        shift_working_set(self.ws.active(), n, rows.k_var, land == 1, &mut self.warm);
+    }
+
+    /// The unconstrained bases `q_unc = A_x x + A_v V + A_c C - F_-1 e_N`
+    /// per axis from the phase's maps (`super::phase`): `O(nb)` per term.
+    fn unconstrained(&mut self, centers: &[[f64; 2]], state: &State) {
+        let cache = &*self.cache;
+        let rows = &self.rows;
+        let (n, nb) = (rows.n, rows.nb());
+        let phase = cache.phases.get(rows.key);
+        let speed = cache.schedule.params.speed;
+        let turn = rows.turn_heading.map(|h| h.sin_cos());
+        for ax in 0..2 {
+            let q = &mut self.qunc[ax][..nb];
+            affine3(
+                q,
+                [phase.ax.row(0), phase.ax.row(1), phase.ax.row(2)],
+                &state[ax],
+            );
+            for &(first, end, sup) in &rows.fixed_segments {
+                let c = centers[sup][ax];
+                add_difference(q, c, phase.ac_prefix.row(end), phase.ac_prefix.row(first));
+            }
+            match turn {
+                Some((s, c)) => {
+                    // V_x = speed (c cos - s sin), V_y = speed (s cos + c sin).
+                    let (kc, ks) = if ax == 0 {
+                        (speed * c, -speed * s)
+                    } else {
+                        (speed * s, speed * c)
+                    };
+                    let [vc, vs] = &phase.av_turn;
+                    add_two(q, kc, vc, ks, vs);
+                }
+                None => {
+                    let t = rows.first_turning;
+                    let v = &cache.ds_velocity.row(t - 1)[ax * nb..(ax + 1) * nb];
+                    add_one(q, v);
+                }
+            }
+            if rows.k_var > 0 {
+                q[n] -= rows.prev_center[ax];
+            }
+        }
+    }
+}
+
+qp_core::avx2_dispatch! {
+    /// `q = a[0] x[0] + a[1] x[1] + a[2] x[2]` (baseline and AVX2 builds,
+    /// the same operations).
+    fn affine3(q: &mut [f64], a: [&[f64]; 3], x: &[f64; 3]) {
+        let n = q.len();
+        let (a0, a1, a2) = (&a[0][..n], &a[1][..n], &a[2][..n]);
+        for (((q, a0), a1), a2) in q.iter_mut().zip(a0).zip(a1).zip(a2) {
+            *q = a0 * x[0] + a1 * x[1] + a2 * x[2];
+        }
+    }
+}
+
+qp_core::avx2_dispatch! {
+    /// `q += c (e - a)`.
+    fn add_difference(q: &mut [f64], c: f64, e: &[f64], a: &[f64]) {
+        let n = q.len();
+        for ((q, e), a) in q.iter_mut().zip(&e[..n]).zip(&a[..n]) {
+            *q += c * (e - a);
+        }
+    }
+}
+
+qp_core::avx2_dispatch! {
+    /// `q += kc vc + ks vs`.
+    fn add_two(q: &mut [f64], kc: f64, vc: &[f64], ks: f64, vs: &[f64]) {
+        let n = q.len();
+        for ((q, vc), vs) in q.iter_mut().zip(&vc[..n]).zip(&vs[..n]) {
+            *q += kc * vc + ks * vs;
+        }
+    }
+}
+
+qp_core::avx2_dispatch! {
+    /// `q += v`.
+    fn add_one(q: &mut [f64], v: &[f64]) {
+        for (q, v) in q.iter_mut().zip(v) {
+            *q += v;
+        }
     }
 }
 
@@ -183,64 +276,19 @@ impl FootTickSolver for FootstepMpc {
             self.reset();
             return Err(e.into());
         }
-        let cache_arc = self.cache.clone();
-        let cache = &*cache_arc;
-        if let Err(e) = self.layout.fill(&cache.schedule, centers, tick) {
+        if let Err(e) = self.rows.fill(&self.cache.schedule, centers, tick) {
             self.prev = None;
             return Err(e);
         }
-        let lay = &self.layout;
-        let (n, m) = (lay.n, lay.m());
-        let phase = cache.phases.get(lay.key);
-
-        // Unconstrained bases q_unc = A_x x + A_v V + A_c C - F_-1 e_N per
-        // axis, from the phase's maps (`super::phase`): O(nb) per term.
-        let speed = cache.schedule.params.speed;
-        let turn = lay.turn_heading.map(|h| h.sin_cos());
-        for ax in 0..2 {
-            let q = &mut self.qunc[ax];
-            let x = &state[ax];
-            let (a0, a1, a2) = (phase.ax.row(0), phase.ax.row(1), phase.ax.row(2));
-            for b in 0..q.len() {
-                q[b] = a0[b] * x[0] + a1[b] * x[1] + a2[b] * x[2];
-            }
-            for &(first, end, _) in &lay.fixed_segments {
-                let c = lay.fixed_center[ax][first];
-                let (pa, pe) = (phase.ac_prefix.row(first), phase.ac_prefix.row(end));
-                for b in 0..q.len() {
-                    q[b] += c * (pe[b] - pa[b]);
-                }
-            }
-            match turn {
-                Some((s, c)) => {
-                    // V_x = speed (c cos - s sin), V_y = speed (s cos + c sin).
-                    let (kc, ks) = if ax == 0 {
-                        (speed * c, -speed * s)
-                    } else {
-                        (speed * s, speed * c)
-                    };
-                    let [vc, vs] = &phase.av_turn;
-                    for b in 0..q.len() {
-                        q[b] += kc * vc[b] + ks * vs[b];
-                    }
-                }
-                None => {
-                    for i in 0..n {
-                        let v = lay.vref[ax][i];
-                        for (qb, a) in q.iter_mut().zip(phase.av.row(i)) {
-                            *qb += v * a;
-                        }
-                    }
-                }
-            }
-            if lay.k_var > 0 {
-                q[n] -= lay.prev_center[ax];
-            }
-        }
-        for r in 0..m {
-            let b = r / 2;
-            self.c[r] = lay.dx[r] * self.qunc[0][b] + lay.dy[r] * self.qunc[1][b];
-        }
+        self.unconstrained(centers, state);
+        let nb = self.rows.nb();
+        d_times_z(
+            nb,
+            self.rows.dx(),
+            self.rows.dy(),
+            [&self.qunc[0], &self.qunc[1]],
+            &mut self.c,
+        );
 
         let warm = match self.prev {
             Some(p) if self.options.start == Start::Warm && p.tick + 1 == tick => Some(p),
@@ -249,18 +297,21 @@ impl FootTickSolver for FootstepMpc {
         match warm {
             Some(p) => self.shift(p),
             None => {
-                self.layout.cold_rows(&mut self.s0);
+                self.rows.cold_rows(&mut self.s0);
                 self.warm.clear();
             }
         }
-        let lay = &self.layout;
+        let rows = &self.rows;
         let src = self.backend.source_mut();
-        src.set_gamma(phase.gamma.clone());
-        src.set_coefficients(&lay.dx, &lay.dy);
+        if self.gamma_key != rows.key {
+            src.set_gamma(self.cache.phases.get(rows.key).gamma.clone());
+            self.gamma_key = rows.key;
+        }
+        src.set_coefficients(rows.dx(), rows.dy());
         let ldp = Ldp {
             c: &self.c,
-            lb: &lay.lo,
-            ub: &lay.hi,
+            lb: rows.lo(),
+            ub: rows.hi(),
         };
         let outcome = match self.ws.solve(
             &mut self.backend,
@@ -276,22 +327,23 @@ impl FootTickSolver for FootstepMpc {
             }
         };
 
-        // Bases from the row values, feet by summing the reach bases, the
-        // first sample's ZMP, the first jerk.
-        let [qx, qy] = &mut self.q;
-        lay.bases_from_rows(self.ws.row_values(), [qx, qy]);
-        lay.feet_from_bases([qx, qy], &mut self.feet);
-        let centre = lay.center_of_sample(0, &self.feet);
+        // The feet from the reach bases' rows, the first sample's ZMP from
+        // its rows and its support's centre, the first jerk.
+        let s = self.ws.row_values();
+        rows.feet_from_rows(s, &mut self.feet);
+        let q0 = rows.base_from_rows(s, 0);
+        let centre = rows.center_of_first(&self.feet, centers);
+        let cache = &*self.cache;
         let zs = cache.pred.zs.row(0);
         let zu00 = cache.pred.zu.row(0)[0];
         let mut jerk = [0.0; 2];
         for ax in 0..2 {
             let x = &state[ax];
-            let z0 = self.q[ax][0] + centre[ax];
+            let z0 = q0[ax] + centre[ax];
             jerk[ax] = (z0 - (zs[0] * x[0] + zs[1] * x[1] + zs[2] * x[2])) / zu00;
         }
         let finite = jerk.iter().all(|j| j.is_finite())
-            && self.feet[..lay.k_var]
+            && self.feet[..rows.k_var]
                 .iter()
                 .flatten()
                 .all(|v| v.is_finite());
@@ -301,15 +353,15 @@ impl FootTickSolver for FootstepMpc {
         }
         self.prev = Some(Previous {
             tick,
-            first_var: lay.first_var,
-            k_var: lay.k_var,
+            first_var: rows.first_var,
+            k_var: rows.k_var,
         });
         Ok(FootTickOutput {
             jerk,
             feet: self.feet,
-            k_var: lay.k_var,
-            first_var: lay.first_var,
-            lands: lay.k_var > 0 && lay.key == 0,
+            k_var: rows.k_var,
+            first_var: rows.first_var,
+            lands: rows.k_var > 0 && rows.key == 0,
             iterations: outcome.iterations,
             active: self.ws.active().len(),
             status: outcome.status,
@@ -323,14 +375,18 @@ impl FootTickSolver for FootstepMpc {
 
     fn diagnose(
         &self,
-        _centers: &[[f64; 2]],
-        _tick: usize,
+        centers: &[[f64; 2]],
+        tick: usize,
         state: &State,
         out: &mut FootDiagnostics,
     ) {
-        let lay = &self.layout;
-        point_from_rows(&self.cache, lay, state, self.ws.row_values(), out);
-        out.violation = lay.violation(self.ws.row_values());
+        let schedule = &self.cache.schedule;
+        let mut layout = TickLayout::new(schedule);
+        if layout.fill(schedule, centers, tick).is_err() {
+            return;
+        }
+        point_from_rows(&self.cache, &layout, state, self.ws.row_values(), out);
+        out.violation = layout.violation(self.ws.row_values());
         out.working_set.clear();
         out.working_set.extend_from_slice(self.ws.active());
     }

@@ -442,7 +442,11 @@ pub fn run_auto_with(
         }
         if let Some(every) = dump_every {
             if tick % every.max(1) == 0 {
-                let mut layout = reference.layout().clone();
+                let mut layout = TickLayout::new(schedule);
+                if let Err(e) = layout.fill(schedule, &centers, tick) {
+                    error = Some(format!("tick {tick}: dump: {e}"));
+                    break;
+                }
                 layout.fill_free(&cache.pred, &state);
                 let layout = &layout;
                 let qp = DenseFootQp::build(cache, layout, &state);
@@ -460,7 +464,7 @@ pub fn run_auto_with(
             }
             prev_exact.clear();
             prev_exact.extend_from_slice(reference.active());
-            prev_first_var = Some(reference.layout().first_var);
+            prev_first_var = Some(reference.rows().first_var);
         }
         if speed_from.is_none() && t + 1e-9 >= t_first {
             speed_from = Some((t, [state[0][0], state[1][0]]));
