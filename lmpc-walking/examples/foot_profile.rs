@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use lmpc_walking::footsteps::walk::{solver_for, AutoLoop, AutoScenario};
+use lmpc_walking::footsteps::walk::{auto_loop, solver_for, AutoScenario, Landed};
 use lmpc_walking::variants::Variant;
 
 fn main() {
@@ -25,14 +25,16 @@ fn main() {
     if let Some(at) = args.get(3).and_then(|s| s.parse::<usize>().ok()) {
         // One tick alone, from the same solver state each time.
         let solver = solver_for(variant, &cache).expect("footstep variant");
-        let mut lp = AutoLoop::new(solver, &scn, &cache.schedule, 1);
+        let mut lp = auto_loop(solver, &scn, 1);
+        let mut ground = Landed::new(&cache.schedule);
         for _ in 0..at {
-            lp.step().expect("tick");
+            let s = lp.step(&ground).expect("tick");
+            ground.land(&s.out);
         }
         let (mut best, mut iters) = (f64::INFINITY, 0);
         for _ in 0..repeats * 100 {
             let mut trial = lp.clone();
-            let s = trial.step().expect("tick");
+            let s = trial.step(&ground).expect("tick");
             best = best.min(s.seconds);
             iters = s.out.iterations;
         }
@@ -43,9 +45,11 @@ fn main() {
     let t0 = Instant::now();
     for _ in 0..repeats {
         let solver = solver_for(variant, &cache).expect("footstep variant");
-        let mut lp = AutoLoop::new(solver, &scn, &cache.schedule, 1);
+        let mut lp = auto_loop(solver, &scn, 1);
+        let mut ground = Landed::new(&cache.schedule);
         for b in best.iter_mut() {
-            let s = lp.step().expect("tick");
+            let s = lp.step(&ground).expect("tick");
+            ground.land(&s.out);
             *b = b.min(s.seconds);
         }
     }

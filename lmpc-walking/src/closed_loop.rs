@@ -158,13 +158,92 @@ pub struct DumpedQp {
     pub active: Vec<ActiveRow>,
 }
 
+/// The tick interface a [`ClosedLoop`] drives: a solver that turns the
+/// state of a tick into its first jerk, on the ground it walks on (the
+/// sampled plan of fixed footsteps, [`PlanTable`]; the landed feet of
+/// automatic ones, `crate::footsteps::walk::Landed`).
+pub trait TickInterface: Sized {
+    /// What the solver reads besides the tick and the state.
+    type Ground: ?Sized;
+    /// What a tick reports (the first jerk among it).
+    type Output: Copy;
+    /// Why a tick gave no answer.
+    type Error;
+
+    /// Solve the QP of tick `tick` from `state` on `ground`: the timed work.
+    fn solve_tick(
+        &mut self,
+        ground: &Self::Ground,
+        tick: usize,
+        state: &State,
+    ) -> Result<Self::Output, Self::Error>;
+
+    /// A copy in the current state (the loop times repeated solves on copies).
+    fn copy(&self) -> Self;
+
+    /// The first jerk `[x, y]` of a report: the control applied.
+    fn jerk(out: &Self::Output) -> [f64; 2];
+
+    /// The support the robot stands on at sample `sample` of `ground`
+    /// once the tick that reported `out` is applied (a foot it lands
+    /// included): the distance of `capture_point` outside it and the
+    /// violation of its rows by `zmp`, m (infinite when there is no such
+    /// support).
+    fn margins(
+        ground: &Self::Ground,
+        out: &Self::Output,
+        sample: usize,
+        capture_point: [f64; 2],
+        zmp: [f64; 2],
+    ) -> (f64, f64);
+}
+
+impl TickInterface for Box<dyn TickSolver> {
+    type Ground = PlanTable;
+    type Output = TickOutput;
+    type Error = SolveError;
+
+    fn solve_tick(
+        &mut self,
+        table: &PlanTable,
+        tick: usize,
+        state: &State,
+    ) -> Result<TickOutput, SolveError> {
+        self.solve(table, tick, state)
+    }
+
+    fn copy(&self) -> Self {
+        self.boxed_clone()
+    }
+
+    fn jerk(out: &TickOutput) -> [f64; 2] {
+        out.jerk
+    }
+
+    fn margins(
+        table: &PlanTable,
+        _out: &TickOutput,
+        sample: usize,
+        capture_point: [f64; 2],
+        zmp: [f64; 2],
+    ) -> (f64, f64) {
+        (
+            table
+                .support_at_sample(sample)
+                .distance_outside(capture_point),
+            table.rows_at(sample).violation(zmp),
+        )
+    }
+}
+
 /// One closed loop of one solver over a scenario, a tick per
 /// [`ClosedLoop::step`]: the scenario's pushes, the timed solve (state in,
 /// first jerk out), the LIPM stepped exactly with the first jerk. What
-/// `simulate` and the benchmarks run.
+/// `simulate` (both footstep modes) and the benchmarks run; generic over
+/// the tick interface ([`TickInterface`]), fixed footsteps by default.
 #[derive(Clone)]
-pub struct ClosedLoop {
-    solver: Box<dyn TickSolver>,
+pub struct ClosedLoop<S = Box<dyn TickSolver>> {
+    solver: S,
     lipm: Lipm,
     pushes: Vec<Push>,
     pushes_done: Vec<bool>,
@@ -175,7 +254,7 @@ pub struct ClosedLoop {
 
 /// What one tick of a [`ClosedLoop`] did.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Step {
+pub struct Step<O = TickOutput> {
     /// The tick.
     pub tick: usize,
     /// Its time, s.
@@ -185,7 +264,7 @@ pub struct Step {
     /// The state the QP was solved from (pushes applied).
     pub from: State,
     /// The solver's report.
-    pub out: TickOutput,
+    pub out: O,
     /// The state after the first jerk (time `t + T`).
     pub state: State,
     /// ZMP after the first jerk.
@@ -198,7 +277,7 @@ pub struct Step {
     pub zmp_violation: f64,
 }
 
-impl Step {
+impl<O> Step<O> {
     /// Whether the robot fell at this tick: a non-finite state, or the
     /// capture point farther than `margin` outside the support.
     pub fn fell(&self, margin: f64) -> bool {
@@ -209,22 +288,22 @@ impl Step {
 
 /// A tick whose solve failed.
 #[derive(Debug, Clone, PartialEq)]
-pub struct StepError {
+pub struct StepError<E = SolveError> {
     /// The tick.
     pub tick: usize,
     /// Its time, s.
     pub t: f64,
     /// The solver's error.
-    pub error: SolveError,
+    pub error: E,
 }
 
-impl std::fmt::Display for StepError {
+impl<E: std::fmt::Display> std::fmt::Display for StepError<E> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "tick {}: {}", self.tick, self.error)
     }
 }
 
-impl std::error::Error for StepError {
+impl<E: std::error::Error + 'static> std::error::Error for StepError<E> {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         Some(&self.error)
     }
@@ -232,16 +311,24 @@ impl std::error::Error for StepError {
 
 impl ClosedLoop {
     /// `solver`'s loop over `scn` from rest at the origin, each QP timed as
-    /// the best of `repeats` solves: `repeats - 1` of them on copies of the
-    /// solver (made outside the timed region), the last on the loop's own,
-    /// so that repeats do not change the loop. Filters preemption on a
-    /// shared machine; 1 = single shot.
+    /// the best of `repeats` solves ([`ClosedLoop::with_pushes`]).
     pub fn new(solver: Box<dyn TickSolver>, scn: &Scenario, repeats: usize) -> Self {
+        ClosedLoop::with_pushes(solver, scn.lipm, &scn.pushes, repeats)
+    }
+}
+
+impl<S: TickInterface> ClosedLoop<S> {
+    /// `solver`'s loop on pendulum `lipm` with `pushes`, from rest at the
+    /// origin, each QP timed as the best of `repeats` solves: `repeats - 1`
+    /// of them on copies of the solver (made outside the timed region), the
+    /// last on the loop's own, so that repeats do not change the loop.
+    /// Filters preemption on a shared machine; 1 = single shot.
+    pub fn with_pushes(solver: S, lipm: Lipm, pushes: &[Push], repeats: usize) -> Self {
         ClosedLoop {
             solver,
-            lipm: scn.lipm,
-            pushes: scn.pushes.clone(),
-            pushes_done: vec![false; scn.pushes.len()],
+            lipm,
+            pushes: pushes.to_vec(),
+            pushes_done: vec![false; pushes.len()],
             state: [[0.0; 3]; 2],
             tick: 0,
             repeats: repeats.max(1),
@@ -259,29 +346,29 @@ impl ClosedLoop {
     }
 
     /// The solver (for its untimed diagnostics after a step).
-    pub fn solver(&self) -> &dyn TickSolver {
-        &*self.solver
+    pub fn solver(&self) -> &S {
+        &self.solver
     }
 
     /// The solver, mutable (to solve a QP outside the loop).
-    pub fn solver_mut(&mut self) -> &mut dyn TickSolver {
-        &mut *self.solver
+    pub fn solver_mut(&mut self) -> &mut S {
+        &mut self.solver
     }
 
     /// Back to tick 0 and rest at the origin with `solver`.
-    pub fn restart(&mut self, solver: Box<dyn TickSolver>) {
+    pub fn restart(&mut self, solver: S) {
         self.solver = solver;
         self.state = [[0.0; 3]; 2];
         self.tick = 0;
         self.pushes_done.iter_mut().for_each(|d| *d = false);
     }
 
-    /// Run the next tick of `table`: pushes, the timed solve, the LIPM step.
+    /// Run the next tick on `ground`: pushes, the timed solve, the LIPM step.
     ///
     /// # Errors
     ///
     /// The solver's error, with the tick; the loop does not advance.
-    pub fn step(&mut self, table: &PlanTable) -> Result<Step, StepError> {
+    pub fn step(&mut self, ground: &S::Ground) -> Result<Step<S::Output>, StepError<S::Error>> {
         let tick = self.tick;
         let lipm = self.lipm;
         let t = tick as f64 * lipm.period;
@@ -295,27 +382,26 @@ impl ClosedLoop {
         let state = self.state;
         let mut best = f64::INFINITY;
         for _ in 1..self.repeats {
-            let mut trial = self.solver.boxed_clone();
+            let mut trial = self.solver.copy();
             let started = Instant::now();
-            let out = trial.solve(table, tick, &state);
+            let out = trial.solve_tick(ground, tick, &state);
             let dt = started.elapsed().as_secs_f64();
             std::hint::black_box(&out);
             best = best.min(dt);
         }
         let started = Instant::now();
-        let out = self.solver.solve(table, tick, &state);
+        let out = self.solver.solve_tick(ground, tick, &state);
         let seconds = best.min(started.elapsed().as_secs_f64());
         let out = out.map_err(|error| StepError { tick, t, error })?;
+        let jerk = S::jerk(&out);
         for ax in 0..2 {
-            self.state[ax] = lipm.step(&self.state[ax], out.jerk[ax]);
+            self.state[ax] = lipm.step(&self.state[ax], jerk[ax]);
         }
         let s = &self.state;
         let zmp = [lipm.zmp(&s[0]), lipm.zmp(&s[1])];
         let capture_point = [lipm.capture_point(&s[0]), lipm.capture_point(&s[1])];
-        let capture_margin = table
-            .support_at_sample(tick + 1)
-            .distance_outside(capture_point);
-        let zmp_violation = table.rows_at(tick + 1).violation(zmp);
+        let (capture_margin, zmp_violation) =
+            S::margins(ground, &out, tick + 1, capture_point, zmp);
         self.tick += 1;
         Ok(Step {
             tick,

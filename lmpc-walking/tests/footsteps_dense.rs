@@ -10,7 +10,7 @@ use lmpc_walking::footsteps::dense::{
 };
 use lmpc_walking::footsteps::model::TickLayout;
 use lmpc_walking::footsteps::structured::FootstepMpc;
-use lmpc_walking::footsteps::walk::{cold_exact, AutoLoop, AutoScenario};
+use lmpc_walking::footsteps::walk::{auto_loop, cold_exact, AutoScenario, Landed};
 use lmpc_walking::footsteps::FootDiagnostics;
 
 fn pushed() -> AutoScenario {
@@ -27,12 +27,14 @@ fn references_agree_in_objective_with_the_structured_solver() {
     let scn = pushed();
     let cache = scn.cache().unwrap();
     let solver = Box::new(FootstepMpc::new(cache.clone(), cold_exact()));
-    let mut lp = AutoLoop::new(solver, &scn, &cache.schedule, 1);
+    let mut lp = auto_loop(solver, &scn, 1);
+    let mut ground = Landed::new(&cache.schedule);
     let mut d = FootDiagnostics::default();
     let mut checked = 0;
     for tick in 0..scn.ticks() {
-        let centers = lp.centers().to_vec();
-        let step = lp.step().unwrap();
+        let centers = ground.centers().to_vec();
+        let step = lp.step(&ground).unwrap();
+        ground.land(&step.out);
         assert!(!step.fell(scn.fall_margin));
         // Every 7th tick, and the ticks around the push and a landing.
         if !(tick % 7 == 0 || (148..156).contains(&tick) || (168..172).contains(&tick)) {
@@ -66,21 +68,24 @@ fn references_agree_in_objective_with_the_structured_solver() {
 fn qp_core_dense_closed_loop_survives_the_push() {
     let scn = pushed();
     let cache = scn.cache().unwrap();
-    let mut dense = AutoLoop::new(
+    let mut dense = auto_loop(
         Box::new(DenseFootMpc::new(cache.clone(), Reference::QpCore)),
         &scn,
-        &cache.schedule,
         1,
     );
-    let mut structured = AutoLoop::new(
+    let mut structured = auto_loop(
         Box::new(FootstepMpc::new(cache.clone(), cold_exact())),
         &scn,
-        &cache.schedule,
         1,
     );
+    let (mut ga, mut gb) = (Landed::new(&cache.schedule), Landed::new(&cache.schedule));
     for tick in 0..scn.ticks() {
-        let a = dense.step().unwrap_or_else(|e| panic!("tick {tick}: {e}"));
-        let b = structured.step().unwrap();
+        let a = dense
+            .step(&ga)
+            .unwrap_or_else(|e| panic!("tick {tick}: {e}"));
+        let b = structured.step(&gb).unwrap();
+        ga.land(&a.out);
+        gb.land(&b.out);
         assert!(!a.fell(scn.fall_margin), "tick {tick}");
         assert!(
             a.zmp_violation <= 1e-9,
@@ -90,5 +95,5 @@ fn qp_core_dense_closed_loop_survives_the_push() {
         let dcom = (a.state[0][0] - b.state[0][0]).hypot(a.state[1][0] - b.state[1][0]);
         assert!(dcom < 1e-6, "tick {tick}: CoM paths {dcom:e} apart");
     }
-    assert_eq!(dense.centers().len(), structured.centers().len());
+    assert_eq!(ga.centers().len(), gb.centers().len());
 }

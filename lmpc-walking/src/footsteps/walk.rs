@@ -4,13 +4,13 @@
 //! of both modes by bisection.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use qp_core::active_set::{Mode, Side};
 
 use crate::cache::State;
 use crate::closed_loop::{
-    self as fixed, DumpedQp, Push, Scenario, TickRecord, Timing, VariantRun, DEFAULT_FALL_MARGIN,
+    self as fixed, ClosedLoop, DumpedQp, Push, Scenario, TickInterface, TickRecord, Timing,
+    VariantRun, DEFAULT_FALL_MARGIN,
 };
 use crate::model::Lipm;
 use crate::plan::{FootstepPlan, Support};
@@ -136,72 +136,22 @@ pub fn cold_exact() -> SolveOptions {
     }
 }
 
-/// One tick of an [`AutoLoop`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AutoStep {
-    /// The tick.
-    pub tick: usize,
-    /// Its time, s.
-    pub t: f64,
-    /// Wall time of the solve (best of the repeats), s.
-    pub seconds: f64,
-    /// The state the QP was solved from (pushes applied).
-    pub from: State,
-    /// The solver's report.
-    pub out: FootTickOutput,
-    /// The state after the first jerk.
-    pub state: State,
-    /// ZMP after the first jerk.
-    pub zmp: [f64; 2],
-    /// Capture point after the first jerk.
-    pub capture_point: [f64; 2],
-    /// Capture point distance outside the support at `t + T`, m.
-    pub capture_margin: f64,
-    /// Closed-loop ZMP distance outside the support at `t + T` (along its rows), m.
-    pub zmp_violation: f64,
-}
-
-impl AutoStep {
-    /// A non-finite state or the capture point beyond `margin` outside.
-    pub fn fell(&self, margin: f64) -> bool {
-        !self.state.iter().flatten().all(|x| x.is_finite()) || self.capture_margin > margin
-    }
-}
-
-/// One solver's closed loop: pushes, the timed solve, the LIPM step, and
-/// the landing of each foot at the position its last QP chose.
-#[derive(Clone)]
-pub struct AutoLoop {
-    solver: Box<dyn FootTickSolver>,
+/// The ground of a walk with automatic footsteps: the step cycle and the
+/// centres of the supports landed so far. A [`ClosedLoop`] of footstep
+/// solvers steps on it; after each step the driver lands the foot the
+/// answer placed ([`Landed::land`]).
+#[derive(Debug, Clone)]
+pub struct Landed {
     schedule: Schedule,
-    lipm: Lipm,
-    pushes: Vec<Push>,
-    done: Vec<bool>,
-    state: State,
-    tick: usize,
     centers: Vec<[f64; 2]>,
-    repeats: usize,
 }
 
-impl AutoLoop {
-    /// `solver`'s loop over `scn` from rest, each QP timed as the best of
-    /// `repeats` solves (on copies made outside the timed region).
-    pub fn new(
-        solver: Box<dyn FootTickSolver>,
-        scn: &AutoScenario,
-        schedule: &Schedule,
-        repeats: usize,
-    ) -> Self {
-        AutoLoop {
-            solver,
-            schedule: schedule.clone(),
-            lipm: scn.lipm,
-            pushes: scn.pushes.clone(),
-            done: vec![false; scn.pushes.len()],
-            state: [[0.0; 3]; 2],
-            tick: 0,
+impl Landed {
+    /// The supports fixed from the start of `schedule`.
+    pub fn new(schedule: &Schedule) -> Self {
+        Landed {
             centers: schedule.initial_centers(),
-            repeats: repeats.max(1),
+            schedule: schedule.clone(),
         }
     }
 
@@ -210,79 +160,74 @@ impl AutoLoop {
         &self.centers
     }
 
-    /// The solver.
-    pub fn solver(&self) -> &dyn FootTickSolver {
-        &*self.solver
-    }
-
-    /// The current state.
-    pub fn state(&self) -> &State {
-        &self.state
-    }
-
     /// The support `i` as a rectangle, if landed.
     pub fn support(&self, i: usize) -> Option<Support> {
         let c = *self.centers.get(i)?;
         Some(support_of(&self.schedule, i, c))
     }
 
-    /// Run the next tick.
-    ///
-    /// # Errors
-    ///
-    /// The solver's error; the loop does not advance.
-    pub fn step(&mut self) -> Result<AutoStep, FootstepError> {
-        let tick = self.tick;
-        let lipm = self.lipm;
-        let t = tick as f64 * lipm.period;
-        for (p, done) in self.pushes.iter().zip(self.done.iter_mut()) {
-            if !*done && t + 1e-9 >= p.time {
-                self.state[0][1] += p.dv[0];
-                self.state[1][1] += p.dv[1];
-                *done = true;
-            }
+    /// Land variable foot 0 of a tick's answer where it was placed, if it
+    /// starts at the next sample (and has not landed yet).
+    pub fn land(&mut self, out: &FootTickOutput) {
+        if let Some((_, c)) = self.landing(out) {
+            self.centers.push(c);
         }
-        let state = self.state;
-        let mut best = f64::INFINITY;
-        for _ in 1..self.repeats {
-            let mut trial = self.solver.boxed_clone();
-            let started = Instant::now();
-            let out = trial.solve(&self.centers, tick, &state);
-            best = best.min(started.elapsed().as_secs_f64());
-            std::hint::black_box(&out);
-        }
-        let started = Instant::now();
-        let out = self.solver.solve(&self.centers, tick, &state);
-        let seconds = best.min(started.elapsed().as_secs_f64());
-        let out = out?;
-        for ax in 0..2 {
-            self.state[ax] = lipm.step(&self.state[ax], out.jerk[ax]);
-        }
-        if out.lands && self.centers.len() == out.first_var {
-            self.centers.push(out.feet[0]);
-        }
-        let s = &self.state;
-        let zmp = [lipm.zmp(&s[0]), lipm.zmp(&s[1])];
-        let capture_point = [lipm.capture_point(&s[0]), lipm.capture_point(&s[1])];
-        let sup = self.schedule.support_of_sample(tick + 1);
-        let (capture_margin, zmp_violation) = match self.support(sup) {
+    }
+
+    /// The support `out` lands at the next sample, if not landed yet:
+    /// `(index, centre)`.
+    fn landing(&self, out: &FootTickOutput) -> Option<(usize, [f64; 2])> {
+        (out.lands && self.centers.len() == out.first_var).then_some((out.first_var, out.feet[0]))
+    }
+}
+
+impl TickInterface for Box<dyn FootTickSolver> {
+    type Ground = Landed;
+    type Output = FootTickOutput;
+    type Error = FootstepError;
+
+    fn solve_tick(
+        &mut self,
+        ground: &Landed,
+        tick: usize,
+        state: &State,
+    ) -> Result<FootTickOutput, FootstepError> {
+        self.solve(&ground.centers, tick, state)
+    }
+
+    fn copy(&self) -> Self {
+        self.boxed_clone()
+    }
+
+    fn jerk(out: &FootTickOutput) -> [f64; 2] {
+        out.jerk
+    }
+
+    fn margins(
+        ground: &Landed,
+        out: &FootTickOutput,
+        sample: usize,
+        capture_point: [f64; 2],
+        zmp: [f64; 2],
+    ) -> (f64, f64) {
+        let sup = ground.schedule.support_of_sample(sample);
+        let landing = ground
+            .landing(out)
+            .filter(|&(i, _)| i == sup)
+            .map(|(i, c)| support_of(&ground.schedule, i, c));
+        match ground.support(sup).or(landing) {
             Some(r) => (r.distance_outside(capture_point), r.rows().violation(zmp)),
             None => (f64::INFINITY, f64::INFINITY),
-        };
-        self.tick += 1;
-        Ok(AutoStep {
-            tick,
-            t,
-            seconds,
-            from: state,
-            out,
-            state: self.state,
-            zmp,
-            capture_point,
-            capture_margin,
-            zmp_violation,
-        })
+        }
     }
+}
+
+/// The closed loop of a footstep solver.
+pub type AutoLoop = ClosedLoop<Box<dyn FootTickSolver>>;
+
+/// `solver`'s closed loop over `scn` from rest ([`ClosedLoop::with_pushes`]).
+pub fn auto_loop(solver: Box<dyn FootTickSolver>, scn: &AutoScenario, repeats: usize) -> AutoLoop {
+    ClosedLoop::with_pushes(solver, scn.lipm, &scn.pushes, repeats)
 }
 
 /// Support `i` of `schedule` centred at `c`, as a plan rectangle.
@@ -375,7 +320,8 @@ pub fn run_auto_with(
     } else {
         timing.repeats
     };
-    let mut lp = AutoLoop::new(solver, scn, schedule, repeats);
+    let mut lp = auto_loop(solver, scn, repeats);
+    let mut ground = Landed::new(schedule);
     let mut reference = FootstepMpc::new(cache.clone(), cold_exact());
     let n = cache.n();
     let ticks = scn.ticks();
@@ -395,15 +341,16 @@ pub fn run_auto_with(
     let t_first = schedule.start_sample(2) as f64 * schedule.period;
     let kmax = schedule.max_variable_feet();
     for tick in 0..ticks {
-        let centers = lp.centers().to_vec();
-        let step = match lp.step() {
+        let centers = ground.centers().to_vec();
+        let step = match lp.step(&ground) {
             Ok(s) => s,
             Err(e) => {
-                fell_at = Some(tick as f64 * scn.lipm.period);
-                error = Some(format!("tick {tick}: {e}"));
+                fell_at = Some(e.t);
+                error = Some(e.to_string());
                 break;
             }
         };
+        ground.land(&step.out);
         let (t, state) = (step.t, step.from);
         lp.solver().diagnose(&centers, tick, &state, &mut diag);
         working_sets.push(
@@ -497,7 +444,7 @@ pub fn run_auto_with(
         }
         _ => 0.0,
     };
-    let centers = lp.centers().to_vec();
+    let centers = ground.centers().to_vec();
     AutoRun {
         reach_violation: reach_violation(schedule, &centers),
         run: VariantRun {
@@ -567,10 +514,11 @@ pub fn survives_auto(scn: &AutoScenario, cache: &Arc<FootCache>) -> bool {
             .options()
             .unwrap_or_else(cold_exact),
     ));
-    let mut lp = AutoLoop::new(solver, scn, schedule, 1);
+    let mut lp = auto_loop(solver, scn, 1);
+    let mut ground = Landed::new(schedule);
     for _ in 0..scn.ticks() {
-        match lp.step() {
-            Ok(s) if !s.fell(scn.fall_margin) => {}
+        match lp.step(&ground) {
+            Ok(s) if !s.fell(scn.fall_margin) => ground.land(&s.out),
             _ => return false,
         }
     }
