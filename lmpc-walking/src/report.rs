@@ -10,15 +10,16 @@ use serde::Serialize;
 
 use crate::closed_loop::{DumpedQp, VariantRun};
 
-/// Everything a simulation produced.
+/// Everything a simulation produced: the runs in the fixed mode's shape
+/// by default, or a footstep mode's own runs (`R`).
 #[derive(Debug, Clone)]
-pub struct SimulationResult {
+pub struct SimulationResult<R = VariantRun> {
     /// The summary (also written as `summary.json`).
     pub summary: Summary,
     /// Each variant's run, in order.
-    pub runs: Vec<VariantRun>,
+    pub runs: Vec<R>,
     /// The reference (exact) run.
-    pub reference: VariantRun,
+    pub reference: R,
 }
 
 /// Mean, median, 99th percentile and maximum.

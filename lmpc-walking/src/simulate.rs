@@ -4,10 +4,12 @@
 //! ([`horizon_and_period`]).
 
 use std::io::{IsTerminal, Write as _};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use crate::cache::PERIOD_RANGE;
-use crate::closed_loop::{self as sim, DumpRequest, Scenario};
+use crate::cache::{MpcCache, PERIOD_RANGE};
+use crate::closed_loop::{self as sim, DumpRequest, DumpedQp, Scenario, VariantRun};
+use crate::plan::PlanTable;
 use crate::report::{self, SimulationResult, Summary};
 use crate::variants::Variant;
 
@@ -105,34 +107,66 @@ pub struct SimulateConfig {
     pub timing: sim::Timing,
 }
 
-/// Run the variants' closed loops and summarise them (no files written).
-pub fn run_all(
-    scn: &Scenario,
+/// One footstep mode of `simulate` as [`run_variants`] drives it: a
+/// variant's whole run, and what the summary needs of the mode.
+pub trait ModeRuns {
+    /// A variant's run in this mode.
+    type Run: Clone;
+
+    /// Run `variant`'s closed loop, dumping every `every`-th QP when
+    /// given; `progress` is called after every tick with its index.
+    /// Returns the run and its dumped QPs.
+    fn run(
+        &self,
+        variant: Variant,
+        every: Option<usize>,
+        timing: sim::Timing,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<(Self::Run, Vec<DumpedQp>), String>;
+
+    /// The run in the fixed mode's shape (records, fall, working sets).
+    fn variant_run(run: &Self::Run) -> &VariantRun;
+
+    /// The summary's numbers of QP variables and rows, over `runs`.
+    fn size(&self, runs: &[&Self::Run]) -> (usize, usize);
+
+    /// The summary's header: QPs per variant, horizon, period, duration.
+    fn header(&self) -> (usize, usize, f64, f64);
+}
+
+/// The per-variant orchestration of `simulate`, for either footstep mode:
+/// each variant's run in order (progress on stderr for the interior-point
+/// reference), the QPs of the first exact structured variant (else of
+/// `structured-cold-exact`, run for it) dumped to `dump = (dir, every)`,
+/// the `structured-cold-exact` run as the reference of every summary line
+/// (run once more if not among `variants`), and the summary.
+pub fn run_variants<M: ModeRuns>(
+    mode: &M,
     variants: &[Variant],
-    dump: Option<(PathBuf, usize)>,
+    dump: Option<(&Path, usize)>,
     timing: sim::Timing,
-) -> Result<SimulationResult, String> {
-    let cache = sim::cache_for(scn).map_err(|e| e.to_string())?;
-    let table = scn.table();
-    let ticks = scn.ticks();
+) -> Result<SimulationResult<M::Run>, String> {
+    let (ticks, horizon, period, duration) = mode.header();
     let dump_variant = variants
         .iter()
         .copied()
-        .find(|v| v.is_exact() && !v.is_interior_point());
-    let dump_variant = dump_variant.or(Some(Variant::STRUCTURED_COLD_EXACT));
+        .find(|v| v.is_exact() && !v.is_interior_point())
+        .unwrap_or(Variant::STRUCTURED_COLD_EXACT);
+    let write = |v: Variant, dumps: &[DumpedQp]| match dump {
+        Some((dir, _)) if v == dump_variant => {
+            report::write_dumps(dir, v.name(), dumps).map_err(|e| format!("{}: {e}", dir.display()))
+        }
+        _ => Ok(()),
+    };
+    let every = |v: Variant| dump.filter(|_| v == dump_variant).map(|(_, e)| e);
     let mut runs = Vec::new();
     let mut reference = None;
     for &v in variants {
-        let want_dump = dump.is_some() && Some(v) == dump_variant;
-        let request = dump
-            .as_ref()
-            .filter(|_| want_dump)
-            .map(|(_, every)| DumpRequest { every: *every });
         // An interior-point variant takes tens of milliseconds per QP: show
         // progress.
         let show = v.is_interior_point();
         let tty = std::io::stderr().is_terminal();
-        let (run, dumps) = sim::run_variant(scn, &cache, &table, v, request, timing, |t| {
+        let mut progress = |t: usize| {
             if show && tty && (t % 5 == 0 || t + 1 == ticks) {
                 let done = (t + 1) * 30 / ticks.max(1);
                 eprint!(
@@ -146,14 +180,12 @@ pub fn run_all(
             } else if show && !tty && ((t + 1) % 100 == 0 || t + 1 == ticks) {
                 eprintln!("{}: QP {}/{}", v.name(), t + 1, ticks);
             }
-        });
+        };
+        let (run, dumps) = mode.run(v, every(v), timing, &mut progress)?;
         if show && tty {
             eprintln!();
         }
-        if let Some((dir, _)) = dump.as_ref().filter(|_| want_dump) {
-            report::write_dumps(dir, v.name(), &dumps)
-                .map_err(|e| format!("{}: {e}", dir.display()))?;
-        }
+        write(v, &dumps)?;
         if v == Variant::STRUCTURED_COLD_EXACT {
             reference = Some(run.clone());
         }
@@ -163,41 +195,26 @@ pub fn run_all(
         Some(r) => r,
         None => {
             // The exact path is the yardstick of every CoM deviation.
-            let request = dump
-                .as_ref()
-                .filter(|_| {
-                    !variants.contains(&Variant::STRUCTURED_COLD_EXACT)
-                        && dump_variant == Some(Variant::STRUCTURED_COLD_EXACT)
-                })
-                .map(|(_, every)| DumpRequest { every: *every });
-            let (run, dumps) = sim::run_variant(
-                scn,
-                &cache,
-                &table,
-                Variant::STRUCTURED_COLD_EXACT,
-                request,
-                timing,
-                |_| {},
-            );
-            if let (Some((dir, _)), Some(_)) = (dump.as_ref(), request) {
-                report::write_dumps(dir, Variant::STRUCTURED_COLD_EXACT.name(), &dumps)
-                    .map_err(|e| format!("{}: {e}", dir.display()))?;
-            }
+            let v = Variant::STRUCTURED_COLD_EXACT;
+            let (run, dumps) = mode.run(v, every(v), timing, &mut |_| {})?;
+            write(v, &dumps)?;
             run
         }
     };
+    let all: Vec<&M::Run> = runs.iter().chain(std::iter::once(&reference)).collect();
+    let (n, m) = mode.size(&all);
     let summary = Summary {
         qp_count: ticks,
-        n: cache.num_vars(),
-        m: cache.num_rows(),
-        horizon: scn.horizon,
-        period_s: scn.lipm.period,
-        preview_s: scn.horizon as f64 * scn.lipm.period,
-        duration_s: scn.duration,
+        n,
+        m,
+        horizon,
+        period_s: period,
+        preview_s: horizon as f64 * period,
+        duration_s: duration,
         reference: Variant::STRUCTURED_COLD_EXACT.name().to_string(),
         variants: runs
             .iter()
-            .map(|r| report::summarise(r, &reference))
+            .map(|r| report::summarise(M::variant_run(r), M::variant_run(&reference)))
             .collect(),
     };
     Ok(SimulationResult {
@@ -207,6 +224,79 @@ pub fn run_all(
     })
 }
 
+/// The fixed-footstep mode of `simulate`: the scenario, its cache and its
+/// sampled plan.
+struct FixedMode<'a> {
+    scn: &'a Scenario,
+    cache: Arc<MpcCache>,
+    table: PlanTable,
+}
+
+impl ModeRuns for FixedMode<'_> {
+    type Run = VariantRun;
+
+    fn run(
+        &self,
+        variant: Variant,
+        every: Option<usize>,
+        timing: sim::Timing,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<(VariantRun, Vec<DumpedQp>), String> {
+        let request = every.map(|every| DumpRequest { every });
+        Ok(sim::run_variant(
+            self.scn,
+            &self.cache,
+            &self.table,
+            variant,
+            request,
+            timing,
+            progress,
+        ))
+    }
+
+    fn variant_run(run: &VariantRun) -> &VariantRun {
+        run
+    }
+
+    fn size(&self, _runs: &[&VariantRun]) -> (usize, usize) {
+        (self.cache.num_vars(), self.cache.num_rows())
+    }
+
+    fn header(&self) -> (usize, usize, f64, f64) {
+        let scn = self.scn;
+        (scn.ticks(), scn.horizon, scn.lipm.period, scn.duration)
+    }
+}
+
+/// Run the variants' closed loops and summarise them (no files written).
+pub fn run_all(
+    scn: &Scenario,
+    variants: &[Variant],
+    dump: Option<(PathBuf, usize)>,
+    timing: sim::Timing,
+) -> Result<SimulationResult, String> {
+    let mode = FixedMode {
+        scn,
+        cache: sim::cache_for(scn).map_err(|e| e.to_string())?,
+        table: scn.table(),
+    };
+    let dump = dump.as_ref().map(|(d, e)| (d.as_path(), *e));
+    run_variants(&mode, variants, dump, timing)
+}
+
+/// Write the outputs both footstep modes share into `out`: `summary.json`,
+/// `timings.csv`, `trace.csv`, `trajectory.csv` (sample period `period`).
+pub fn write_outputs(out: &Path, result: &SimulationResult, period: f64) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("summary.json"), json + "\n").map_err(io)?;
+    report::write_timings(&out.join("timings.csv"), &result.runs).map_err(io)?;
+    report::write_trace(&out.join("trace.csv"), &result.runs).map_err(io)?;
+    report::write_trajectory(&out.join("trajectory.csv"), &result.runs, period).map_err(io)?;
+    Ok(())
+}
+
 /// Run, write `summary.json`, `timings.csv`, `trace.csv`, `trajectory.csv`
 /// and the plots into `config.out`; return the table for stdout, ending
 /// with a line that names the files written and where.
@@ -214,14 +304,7 @@ pub fn simulate(scn: &Scenario, config: &SimulateConfig) -> Result<String, Strin
     let dump = config.dump_qps.clone().map(|d| (d, config.dump_every));
     let result = run_all(scn, &config.variants, dump, config.timing)?;
     let out = &config.out;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let io = |e: std::io::Error| format!("{}: {e}", out.display());
-    let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("summary.json"), json + "\n").map_err(io)?;
-    report::write_timings(&out.join("timings.csv"), &result.runs).map_err(io)?;
-    report::write_trace(&out.join("trace.csv"), &result.runs).map_err(io)?;
-    report::write_trajectory(&out.join("trajectory.csv"), &result.runs, scn.lipm.period)
-        .map_err(io)?;
+    write_outputs(out, &result, scn.lipm.period)?;
     if config.plots {
         #[cfg(feature = "cli")]
         crate::plots::write_all(out, scn, &result).map_err(|e| format!("plots: {e}"))?;

@@ -29,7 +29,7 @@ fn lateral_push() -> Vec<Push> {
 
 fn run(scn: &AutoScenario, v: Variant) -> AutoRun {
     let cache = scn.cache().unwrap();
-    run_auto(scn, &cache, v, timing(), None, |_| {}).unwrap()
+    run_auto(scn, &cache, v, timing(), None, |_| {}).unwrap().0
 }
 
 fn check_feasible(r: &AutoRun) {
@@ -157,7 +157,8 @@ fn add_only_variant_stays_feasible() {
         timing(),
         None,
         |_| {},
-    );
+    )
+    .0;
     check_feasible(&r);
     let sub = r
         .run

@@ -237,25 +237,31 @@ impl TickRows {
     /// Row coefficients on `q_x` (`2 nb`).
     #[inline]
     pub fn dx(&self) -> &[f64] {
-        &self.dx[2 * self.off..2 * (self.off + self.nb())]
+        self.window(&self.dx)
     }
 
     /// Row coefficients on `q_y` (`2 nb`).
     #[inline]
     pub fn dy(&self) -> &[f64] {
-        &self.dy[2 * self.off..2 * (self.off + self.nb())]
+        self.window(&self.dy)
     }
 
     /// Lower bounds of the rows (`2 nb`; `-inf` on padding).
     #[inline]
     pub fn lo(&self) -> &[f64] {
-        &self.lo[2 * self.off..2 * (self.off + self.nb())]
+        self.window(&self.lo)
     }
 
     /// Upper bounds of the rows (`2 nb`; `+inf` on padding).
     #[inline]
     pub fn hi(&self) -> &[f64] {
-        &self.hi[2 * self.off..2 * (self.off + self.nb())]
+        self.window(&self.hi)
+    }
+
+    /// The window's rows of a row buffer.
+    #[inline]
+    fn window<'a>(&self, v: &'a [f64]) -> &'a [f64] {
+        &v[2 * self.off..2 * (self.off + self.nb())]
     }
 
     /// Per base `[i00, i01, i10, i11]`: `[q_x; q_y] = I [s_2b; s_2b+1]`.

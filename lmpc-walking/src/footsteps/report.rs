@@ -6,13 +6,16 @@
 //! footstep checks) and `footsteps_top_view.svg`.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::closed_loop::{Scenario, Timing};
-use crate::report::{self, SimulationResult, Summary};
-use crate::simulate::SimulateConfig;
+use crate::closed_loop::{DumpedQp, Scenario, Timing, VariantRun};
+use crate::report::{self, SimulationResult};
+use crate::simulate::{run_variants, write_outputs, ModeRuns, SimulateConfig};
 use crate::variants::Variant;
+
+use super::phase::FootCache;
 
 use super::walk::{
     bisect_push, push_along, run_auto, survives_auto, survives_fixed, AutoRun, AutoScenario,
@@ -66,9 +69,43 @@ fn footstep_summary(r: &AutoRun) -> FootstepSummary {
     }
 }
 
-/// Run the variants (each of [`AUTO_VARIANTS`]) with automatic footsteps;
-/// with `dump = (dir, every)` the QPs of the first exact structured
-/// variant's loop are written to `dir`.
+/// The automatic-footstep mode of `simulate`: the scenario and its cache.
+struct AutoMode<'a> {
+    scn: &'a AutoScenario,
+    cache: Arc<FootCache>,
+}
+
+impl ModeRuns for AutoMode<'_> {
+    type Run = AutoRun;
+
+    fn run(
+        &self,
+        variant: Variant,
+        every: Option<usize>,
+        timing: Timing,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<(AutoRun, Vec<DumpedQp>), String> {
+        run_auto(self.scn, &self.cache, variant, timing, every, progress).map_err(|e| e.to_string())
+    }
+
+    fn variant_run(run: &AutoRun) -> &VariantRun {
+        &run.run
+    }
+
+    fn size(&self, runs: &[&AutoRun]) -> (usize, usize) {
+        runs.iter()
+            .fold((0, 0), |(n, m), r| (n.max(r.max_n_m.0), m.max(r.max_n_m.1)))
+    }
+
+    fn header(&self) -> (usize, usize, f64, f64) {
+        let scn = self.scn;
+        (scn.ticks(), scn.horizon, scn.lipm.period, scn.duration)
+    }
+}
+
+/// Run the variants (each of [`AUTO_VARIANTS`]) with automatic footsteps
+/// ([`run_variants`]); with `dump = (dir, every)` the QPs of the first
+/// exact structured variant's loop are written to `dir`.
 pub fn run_all_auto(
     scn: &AutoScenario,
     variants: &[Variant],
@@ -83,66 +120,15 @@ pub fn run_all_auto(
             names.join(", ")
         ));
     }
-    let cache = scn.cache().map_err(|e| e.to_string())?;
-    let dump_variant = variants
-        .iter()
-        .copied()
-        .find(|v| v.is_exact() && !v.is_interior_point())
-        .unwrap_or(Variant::STRUCTURED_COLD_EXACT);
-    let mut runs = Vec::new();
-    let mut reference = None;
-    for &v in variants {
-        let every = dump.filter(|_| v == dump_variant).map(|(_, e)| e);
-        let r = run_auto(scn, &cache, v, timing, every, |_| {}).map_err(|e| e.to_string())?;
-        if let (Some((dir, _)), Some(_)) = (dump, every) {
-            report::write_dumps(dir, v.name(), &r.dumps)
-                .map_err(|e| format!("{}: {e}", dir.display()))?;
-        }
-        if v == Variant::STRUCTURED_COLD_EXACT {
-            reference = Some(r.clone());
-        }
-        runs.push(r);
-    }
-    let reference = match reference {
-        Some(r) => r,
-        None => {
-            let every = dump
-                .filter(|_| dump_variant == Variant::STRUCTURED_COLD_EXACT)
-                .map(|(_, e)| e);
-            let r = run_auto(
-                scn,
-                &cache,
-                Variant::STRUCTURED_COLD_EXACT,
-                timing,
-                every,
-                |_| {},
-            )
-            .map_err(|e| e.to_string())?;
-            if let (Some((dir, _)), Some(_)) = (dump, every) {
-                report::write_dumps(dir, Variant::STRUCTURED_COLD_EXACT.name(), &r.dumps)
-                    .map_err(|e| format!("{}: {e}", dir.display()))?;
-            }
-            r
-        }
+    let mode = AutoMode {
+        scn,
+        cache: scn.cache().map_err(|e| e.to_string())?,
     };
-    let (n, m) = runs
-        .iter()
-        .chain(std::iter::once(&reference))
-        .fold((0, 0), |(n, m), r| (n.max(r.max_n_m.0), m.max(r.max_n_m.1)));
-    let summary = Summary {
-        qp_count: scn.ticks(),
-        n,
-        m,
-        horizon: scn.horizon,
-        period_s: scn.lipm.period,
-        preview_s: scn.horizon as f64 * scn.lipm.period,
-        duration_s: scn.duration,
-        reference: Variant::STRUCTURED_COLD_EXACT.name().to_string(),
-        variants: runs
-            .iter()
-            .map(|r| report::summarise(&r.run, &reference.run))
-            .collect(),
-    };
+    let SimulationResult {
+        summary,
+        runs,
+        reference,
+    } = run_variants(&mode, variants, dump, timing)?;
     Ok(AutoResult {
         footsteps: runs.iter().map(footstep_summary).collect(),
         result: SimulationResult {
@@ -159,17 +145,11 @@ pub fn simulate_auto(scn: &AutoScenario, config: &SimulateConfig) -> Result<Stri
     let dump = config.dump_qps.as_deref().map(|d| (d, config.dump_every));
     let auto = run_all_auto(scn, &config.variants, dump, config.timing)?;
     let out = &config.out;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let io = |e: std::io::Error| format!("{}: {e}", out.display());
     let result = &auto.result;
-    let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("summary.json"), json + "\n").map_err(io)?;
+    write_outputs(out, result, scn.lipm.period)?;
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
     let json = serde_json::to_string_pretty(&auto.footsteps).map_err(|e| e.to_string())?;
     std::fs::write(out.join("footsteps.json"), json + "\n").map_err(io)?;
-    report::write_timings(&out.join("timings.csv"), &result.runs).map_err(io)?;
-    report::write_trace(&out.join("trace.csv"), &result.runs).map_err(io)?;
-    report::write_trajectory(&out.join("trajectory.csv"), &result.runs, scn.lipm.period)
-        .map_err(io)?;
     #[cfg_attr(not(feature = "cli"), allow(unused_mut))]
     let mut files = vec![
         "summary.json",

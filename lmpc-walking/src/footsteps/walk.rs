@@ -280,13 +280,12 @@ pub struct AutoRun {
     /// Largest number of QP variables and rows over the ticks, `2 (N +
     /// K_max)` each (jerks and feet on both axes; ZMP and reach rows).
     pub max_n_m: (usize, usize),
-    /// The dumped QPs (of this variant's exact reference), if asked for.
-    pub dumps: Vec<DumpedQp>,
 }
 
 /// Run one variant with automatic footsteps, each tick checked against a
 /// cold exact structured solve of the same QP (untimed). `dump_every`
-/// dumps every k-th QP densely.
+/// dumps every k-th QP densely (those of the exact reference, returned
+/// with the run).
 pub fn run_auto(
     scn: &AutoScenario,
     cache: &Arc<FootCache>,
@@ -294,7 +293,7 @@ pub fn run_auto(
     timing: Timing,
     dump_every: Option<usize>,
     progress: impl FnMut(usize),
-) -> Result<AutoRun, FootstepError> {
+) -> Result<(AutoRun, Vec<DumpedQp>), FootstepError> {
     let solver = solver_for(variant, cache).ok_or(FootstepError::NoFootstepSolver {
         variant: variant.name(),
     })?;
@@ -313,7 +312,7 @@ pub fn run_auto_with(
     timing: Timing,
     dump_every: Option<usize>,
     mut progress: impl FnMut(usize),
-) -> AutoRun {
+) -> (AutoRun, Vec<DumpedQp>) {
     let schedule = &cache.schedule;
     let repeats = if variant.is_interior_point() {
         timing.reference_repeats
@@ -445,7 +444,7 @@ pub fn run_auto_with(
         _ => 0.0,
     };
     let centers = ground.centers().to_vec();
-    AutoRun {
+    let run = AutoRun {
         reach_violation: reach_violation(schedule, &centers),
         run: VariantRun {
             variant,
@@ -460,8 +459,8 @@ pub fn run_auto_with(
         objective_gap_max: gap_max,
         mean_speed,
         max_n_m: (2 * (n + kmax), 2 * (n + kmax)),
-        dumps,
-    }
+    };
+    (run, dumps)
 }
 
 /// Length of the CoM path from `(t0, p0)` on, by straight segments between
