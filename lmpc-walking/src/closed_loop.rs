@@ -1,5 +1,6 @@
 //! Closed-loop simulation: the scenario, the one closed-loop stepper
-//! ([`ClosedLoop`]: pushes, the timed solve, the LIPM step) and a
+//! ([`ClosedLoop`]: pushes, the timed solve, the LIPM step; generic over
+//! the tick interface, [`TickInterface`], for both footstep modes) and a
 //! variant's whole run with its untimed diagnostics ([`run_variant`]), each
 //! tick compared with an exact solve of the very same QP. The variants
 //! themselves are registered in [`crate::variants`].

@@ -1,5 +1,7 @@
 //! The `simulate` command as a library function: run every variant's
-//! closed loop, summarise, write the outputs; and how its `--horizon` and
+//! closed loop, summarise, write the outputs (the per-variant
+//! orchestration, [`run_variants`], serves both footstep modes through
+//! [`ModeRuns`]); and how its `--horizon` and
 //! `--period` options become a horizon and a period
 //! ([`horizon_and_period`]).
 

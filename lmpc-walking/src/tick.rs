@@ -264,15 +264,27 @@ impl WarmChain {
 /// Shift a working set one sample (two rows) towards the present, dropping
 /// the rows of the sample that left the horizon and wrongly signed rows.
 pub(crate) fn shift_working_set(active: &[ActiveRow], out: &mut Vec<(usize, Side)>) {
+    shift_rows(active, |r| r.checked_sub(2), out);
+}
+
+/// Pass a working set on to the next tick: row `r` becomes row `map(r)`
+/// (`None`: it leaves), wrongly signed rows are dropped (relative to the
+/// largest multiplier, [`WARM_SIGN_TOL`]), and an equality goes on as the
+/// side its multiplier's sign supports.
+pub(crate) fn shift_rows(
+    active: &[ActiveRow],
+    map: impl Fn(usize) -> Option<usize>,
+    out: &mut Vec<(usize, Side)>,
+) {
     out.clear();
     let scale = active
         .iter()
         .fold(0.0f64, |a, r| a.max(r.multiplier.abs()))
         .max(f64::MIN_POSITIVE);
     for a in active {
-        if a.row < 2 {
+        let Some(to) = map(a.row) else {
             continue;
-        }
+        };
         // An equality (`lb == ub` at this tick) need not be one at the
         // next: pass it on as the side its multiplier's sign supports, which
         // qp-core turns back into an equality if the bounds still coincide.
@@ -283,7 +295,7 @@ pub(crate) fn shift_working_set(active: &[ActiveRow], out: &mut Vec<(usize, Side
             s => s,
         };
         if side.sign_ok(a.multiplier, WARM_SIGN_TOL * scale) {
-            out.push((a.row - 2, side));
+            out.push((to, side));
         }
     }
 }

@@ -20,8 +20,9 @@
 //! * [`dense`]: the same QP dense, solved by qp-core's generic
 //!   [`qp_core::solve_qp`] and (feature `clarabel`) by clarabel: the
 //!   references.
-//! * [`walk`]: scenarios, the closed loop that lands the feet, the
-//!   variants, the push limit.
+//! * [`walk`]: scenarios, the ground of landed feet that the crate's
+//!   closed loop ([`crate::closed_loop::ClosedLoop`]) steps on, the
+//!   variants, a variant's run, the push limit.
 //! * `report` (feature `json`), `plots` (feature `cli`): `simulate
 //!   --footsteps auto` and `push-limit`.
 
@@ -138,7 +139,7 @@ pub struct FootTickOutput {
     /// Support index of variable foot 0.
     pub first_var: usize,
     /// Whether variable foot 0 starts at the next sample (it lands: the
-    /// closed loop fixes it at `feet[0]`).
+    /// ground fixes it at `feet[0]`, `walk::Landed::land`).
     pub lands: bool,
     /// Iterations (interior-point iterations for clarabel).
     pub iterations: usize,

@@ -49,14 +49,11 @@ use qp_core::backend::{GramCholesky, RangeSpace};
 
 use crate::cache::{check_state, State};
 use crate::gram::{d_times_z, WalkingGram};
-use crate::tick::{SolveOptions, Start};
+use crate::tick::{shift_rows, SolveOptions, Start};
 
 use super::model::{TickLayout, TickRows};
 use super::phase::FootCache;
 use super::{FootDiagnostics, FootTickOutput, FootTickSolver, FootstepError, MAX_FEET};
-
-/// Relative tolerance on the multiplier sign when passing a working set on.
-const WARM_SIGN_TOL: f64 = 1e-9;
 
 /// What the warm start carries from the previous tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -408,36 +405,20 @@ pub fn shift_working_set(
     land: bool,
     out: &mut Vec<(usize, Side)>,
 ) {
-    out.clear();
     let land = usize::from(land);
-    let scale = active
-        .iter()
-        .fold(0.0f64, |a, r| a.max(r.multiplier.abs()))
-        .max(f64::MIN_POSITIVE);
-    for a in active {
-        let (b, half) = (a.row / 2, a.row % 2);
-        let to = if b < n {
-            if b == 0 {
-                continue;
+    shift_rows(
+        active,
+        |r| {
+            let (b, half) = (r / 2, r % 2);
+            if b < n {
+                b.checked_sub(1).map(|b| 2 * b + half)
+            } else {
+                let j = (b - n).checked_sub(land)?;
+                (j < k_var).then_some(2 * (n + j) + half)
             }
-            2 * (b - 1) + half
-        } else {
-            let j = b - n;
-            if j < land || j - land >= k_var {
-                continue;
-            }
-            2 * (n + j - land) + half
-        };
-        let side = match a.side {
-            Side::Equal if a.multiplier >= 0.0 => Side::Lower,
-            Side::Equal if a.multiplier < 0.0 => Side::Upper,
-            Side::Equal => continue,
-            s => s,
-        };
-        if side.sign_ok(a.multiplier, WARM_SIGN_TOL * scale) {
-            out.push((to, side));
-        }
-    }
+        },
+        out,
+    );
 }
 
 /// The point of the row values `s` of `layout`'s LDP at `state`: bases,

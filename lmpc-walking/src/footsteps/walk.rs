@@ -1,7 +1,8 @@
 //! The closed loop with automatic footstep placement: the scenario, the
-//! variants by name, the stepper that lands each foot where the last QP
-//! placed it, a variant's run with its untimed checks, and the push limit
-//! of both modes by bisection.
+//! variants by name, the ground the crate's one stepper
+//! ([`ClosedLoop`]) walks on, where each foot lands where the last QP
+//! placed it ([`Landed`]), a variant's run with its untimed checks, and the
+//! push limit of both modes by bisection.
 
 use std::sync::Arc;
 
