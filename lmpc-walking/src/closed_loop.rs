@@ -129,6 +129,36 @@ pub struct TickRecord {
     pub jerk: [f64; 2],
 }
 
+impl TickRecord {
+    /// The record of `step`, whose solver reported `out` (in the fixed
+    /// mode's shape), with the untimed checks of its QP: the exact active
+    /// count, the largest ZMP violation of the answer's trajectory (the
+    /// closed-loop ZMP's counts too) and the sub-optimality.
+    pub fn of<O>(
+        step: &Step<O>,
+        out: &TickOutput,
+        active_exact: usize,
+        zmp_violation: f64,
+        suboptimality: f64,
+    ) -> Self {
+        TickRecord {
+            tick: step.tick,
+            t: step.t,
+            time_us: step.seconds * 1e6,
+            iterations: out.iterations,
+            active: out.active,
+            active_exact,
+            zmp_violation: zmp_violation.max(step.zmp_violation).max(0.0),
+            suboptimality,
+            com: [step.state[0][0], step.state[1][0]],
+            zmp: step.zmp,
+            capture_point: step.capture_point,
+            capture_margin: step.capture_margin,
+            jerk: out.jerk,
+        }
+    }
+}
+
 /// A variant's whole closed loop.
 #[derive(Debug, Clone)]
 pub struct VariantRun {
@@ -182,8 +212,9 @@ pub trait TickInterface: Sized {
     /// A copy in the current state (the loop times repeated solves on copies).
     fn copy(&self) -> Self;
 
-    /// The first jerk `[x, y]` of a report: the control applied.
-    fn jerk(out: &Self::Output) -> [f64; 2];
+    /// A report in the fixed mode's shape: the first jerk `[x, y]` (the
+    /// control applied), iterations, active rows, status.
+    fn report(out: &Self::Output) -> TickOutput;
 
     /// The support the robot stands on at sample `sample` of `ground`
     /// once the tick that reported `out` is applied (a foot it lands
@@ -217,8 +248,8 @@ impl TickInterface for Box<dyn TickSolver> {
         self.boxed_clone()
     }
 
-    fn jerk(out: &TickOutput) -> [f64; 2] {
-        out.jerk
+    fn report(out: &TickOutput) -> TickOutput {
+        *out
     }
 
     fn margins(
@@ -394,7 +425,7 @@ impl<S: TickInterface> ClosedLoop<S> {
         let out = self.solver.solve_tick(ground, tick, &state);
         let seconds = best.min(started.elapsed().as_secs_f64());
         let out = out.map_err(|error| StepError { tick, t, error })?;
-        let jerk = S::jerk(&out);
+        let jerk = S::report(&out).jerk;
         for ax in 0..2 {
             self.state[ax] = lipm.step(&self.state[ax], jerk[ax]);
         }
@@ -540,21 +571,13 @@ pub fn run_variant(
             prev_exact.extend_from_slice(reference.active());
         }
 
-        records.push(TickRecord {
-            tick,
-            t,
-            time_us: step.seconds * 1e6,
-            iterations: step.out.iterations,
-            active: step.out.active,
+        records.push(TickRecord::of(
+            &step,
+            &step.out,
             active_exact,
-            zmp_violation: zmp_violation.max(step.zmp_violation).max(0.0),
+            zmp_violation,
             suboptimality,
-            com: [step.state[0][0], step.state[1][0]],
-            zmp: step.zmp,
-            capture_point: step.capture_point,
-            capture_margin: step.capture_margin,
-            jerk: step.out.jerk,
-        });
+        ));
         progress(tick);
         if step.fell(scn.fall_margin) {
             fell_at = Some(t + scn.lipm.period);

@@ -149,6 +149,19 @@ pub struct FootTickOutput {
     pub status: Status,
 }
 
+impl FootTickOutput {
+    /// The report in the fixed mode's shape (jerk, iterations, active
+    /// rows, status).
+    pub fn report(&self) -> crate::tick::TickOutput {
+        crate::tick::TickOutput {
+            jerk: self.jerk,
+            iterations: self.iterations,
+            active: self.active,
+            status: self.status,
+        }
+    }
+}
+
 /// What a footstep solve reports besides the jerk, untimed.
 #[derive(Debug, Clone, Default)]
 pub struct FootDiagnostics {

@@ -15,7 +15,7 @@ use crate::closed_loop::{
 };
 use crate::model::Lipm;
 use crate::plan::{FootstepPlan, Support};
-use crate::tick::{SolveOptions, Start};
+use crate::tick::{SolveOptions, Start, TickOutput};
 use crate::variants::Variant;
 
 use super::dense::DenseFootQp;
@@ -200,8 +200,8 @@ impl TickInterface for Box<dyn FootTickSolver> {
         self.boxed_clone()
     }
 
-    fn jerk(out: &FootTickOutput) -> [f64; 2] {
-        out.jerk
+    fn report(out: &FootTickOutput) -> TickOutput {
+        out.report()
     }
 
     fn margins(
@@ -416,21 +416,13 @@ pub fn run_auto_with(
         if speed_from.is_none() && t + 1e-9 >= t_first {
             speed_from = Some((t, [state[0][0], state[1][0]]));
         }
-        records.push(TickRecord {
-            tick,
-            t,
-            time_us: step.seconds * 1e6,
-            iterations: step.out.iterations,
-            active: step.out.active,
-            active_exact: r.active,
-            zmp_violation: diag.violation.max(step.zmp_violation).max(0.0),
-            suboptimality: sub,
-            com: [step.state[0][0], step.state[1][0]],
-            zmp: step.zmp,
-            capture_point: step.capture_point,
-            capture_margin: step.capture_margin,
-            jerk: step.out.jerk,
-        });
+        records.push(TickRecord::of(
+            &step,
+            &step.out.report(),
+            r.active,
+            diag.violation,
+            sub,
+        ));
         progress(tick);
         if step.fell(scn.fall_margin) {
             fell_at = Some(t + scn.lipm.period);
