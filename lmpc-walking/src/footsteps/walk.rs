@@ -391,6 +391,7 @@ pub fn run_auto_with(
             if tick % every.max(1) == 0 {
                 let mut layout = TickLayout::new(schedule);
                 if let Err(e) = layout.fill(schedule, &centers, tick) {
+                    fell_at = Some(t);
                     error = Some(format!("tick {tick}: dump: {e}"));
                     break;
                 }
