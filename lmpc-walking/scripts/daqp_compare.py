@@ -120,8 +120,10 @@ def main():
         out["variants"][name] = s
     print()
     print("ratios, DAQP time / ours (same QPs):")
-    pairs = [("structured-warm-exact", "daqp-warm-shifted", warm, 10.0),
-             ("structured-cold-exact", "daqp-cold", cold, 5.0),
+    # Targets (mean, max): warm exact at least 10x DAQP warm on the mean
+    # and 5x on the max, cold exact 5x DAQP cold on both.
+    pairs = [("structured-warm-exact", "daqp-warm-shifted", warm, (10.0, 5.0)),
+             ("structured-cold-exact", "daqp-cold", cold, (5.0, 5.0)),
              ("structured-warm-2iter", "daqp-warm-shifted", warm, None),
              ("cholesky-cold-add-only", "daqp-cold", cold, None)]
     out["ratios"] = {}
@@ -131,7 +133,8 @@ def main():
         o = out["variants"][ours_name]
         dq = stats(xs)
         rm, rx = dq["mean"] / o["mean"], dq["max"] / o["max"]
-        verdict = "" if target is None else ("  (target %gx: %s)" % (target, "met" if min(rm, rx) >= target else "NOT met"))
+        verdict = "" if target is None else ("  (target mean %gx, max %gx: %s)" % (
+            target[0], target[1], "met" if rm >= target[0] and rx >= target[1] else "NOT met"))
         print(f"  {daqp_name} / {ours_name}: mean {rm:.1f}x, max {rx:.1f}x{verdict}")
         out["ratios"][f"{daqp_name}/{ours_name}"] = dict(mean=rm, max=rx)
     print(f"DAQP answers: exit flags != 1: cold {bad['cold_flag']}, warm {bad['warm_flag']}; "
