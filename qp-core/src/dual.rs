@@ -99,7 +99,10 @@ impl DualWorkspace {
             self.start_from(backend, ldp, warm);
         }
         loop {
-            // The most violated row not in W, scaled by its bound.
+            // The most violated row not in W, by its distance in the LDP
+            // (rows normalised): the row a dual active-set solver adds.
+            // Scaled by its bound instead, a far row with a small bound
+            // can win over the nearest, and the path takes more steps.
             let mut best = None;
             let mut best_viol = 0.0;
             for j in 0..m {
@@ -118,9 +121,8 @@ impl DualWorkspace {
                 if viol <= tol * (1.0 + b.abs()) {
                     continue;
                 }
-                let scaled = viol / (1.0 + b.abs());
-                if scaled > best_viol {
-                    best_viol = scaled;
+                if viol > best_viol {
+                    best_viol = viol;
                     best = Some((j, if lo == hi { Side::Equal } else { side }));
                 }
             }
