@@ -282,6 +282,11 @@ pub struct Workspace {
     noise: f64,
     /// Scratch of the bulk join: `(step length, row)` of its candidates.
     order: Vec<(f64, usize)>,
+    /// See [`Workspace::set_keep_factor`].
+    keep_factor: bool,
+    /// Scratch of the warm start with `keep_factor`: each warm row's
+    /// first position in the warm set, else `NOT_IN_W`.
+    warm_at: Vec<usize>,
 }
 
 /// A row of the final working set.
@@ -337,7 +342,24 @@ impl Workspace {
             active: Vec::with_capacity(capacity),
             noise: 0.0,
             order: Vec::with_capacity(m),
+            keep_factor: false,
+            warm_at: vec![NOT_IN_W; m],
         }
+    }
+
+    /// With `on`, [`Workspace::solve`] keeps what the backend's factor
+    /// already holds of the warm set: the longest leading run of its
+    /// working rows that are all warm rows (all of them after a dual phase
+    /// 1 on the same backend; in MPC, the rows a shifted working set
+    /// shares with the last one). Those rows stay factored and join first,
+    /// the backend's other rows leave, and the remaining warm rows are
+    /// factored in after them, in their order. The same working set as
+    /// without it (up to which of two dependent rows is set aside), by
+    /// other updates of the factor (so not bit-identical). The backend
+    /// must hold the rows of the same matrix as the last solve. Off by
+    /// default.
+    pub fn set_keep_factor(&mut self, on: bool) {
+        self.keep_factor = on;
     }
 
     /// Number of rows this workspace was sized for.
@@ -469,7 +491,27 @@ impl Workspace {
             self.blocked[a.row] = 0.0;
             self.pending[a.row] = false;
         }
-        backend.clear();
+        // With `keep_factor`, the longest leading run of the backend's rows
+        // that are all warm rows stays factored (the factor of a leading
+        // run of rows is the leading block of the factor), the rest leave.
+        let mut kept = 0;
+        if self.keep_factor {
+            for (q, &(row, _)) in warm.iter().enumerate() {
+                if self.warm_at[row] == NOT_IN_W {
+                    self.warm_at[row] = q;
+                }
+            }
+            let rows = backend.working_rows();
+            while kept < rows.len() && self.warm_at[rows[kept]] != NOT_IN_W {
+                kept += 1;
+            }
+            while backend.working_rows().len() > kept {
+                backend.remove(backend.working_rows().len() - 1);
+            }
+        }
+        if kept == 0 {
+            backend.clear();
+        }
         self.sides.clear();
         self.clear_ignored();
         for &r in &self.touched {
@@ -480,22 +522,25 @@ impl Workspace {
         self.theta0 = 1.0;
         self.active.clear();
 
-        // Warm start: factor the initial working set (at most m_a^3/3 flops).
+        // Warm start: the rows kept factored (at the sides the warm set
+        // names), then the other warm rows factored in (at most m_a^3/3
+        // flops).
+        for p in 0..kept {
+            let row = backend.working_rows()[p];
+            let side = warm[self.warm_at[row]].1;
+            self.join_warm(ldp, row, side, tol);
+        }
+        if self.keep_factor {
+            for &(row, _) in warm {
+                self.warm_at[row] = NOT_IN_W;
+            }
+        }
         for &(row, side) in warm {
             if self.pos[row] != NOT_IN_W {
                 continue;
             }
-            let side = normalise_side(side, ldp.lb[row], ldp.ub[row]);
             if backend.add(row).is_ok() {
-                self.pos[row] = self.sides.len();
-                self.blocked[row] = f64::INFINITY;
-                self.sides.push(side);
-                let b = bound(ldp, row, side);
-                if (self.s[row] - b).abs() <= tol * (1.0 + b.abs()) {
-                    self.s[row] = b;
-                } else {
-                    self.pending[row] = true;
-                }
+                self.join_warm(ldp, row, side, tol);
             }
         }
 
@@ -600,6 +645,22 @@ impl Workspace {
             });
         }
         Ok(Outcome { status, iterations })
+    }
+
+    /// Warm row `row`, just appended to the backend's working set, at
+    /// `side`: held at its bound if the start is on it, else pending.
+    #[inline(always)]
+    fn join_warm(&mut self, ldp: &Ldp<'_>, row: usize, side: Side, tol: f64) {
+        let side = normalise_side(side, ldp.lb[row], ldp.ub[row]);
+        self.pos[row] = self.sides.len();
+        self.blocked[row] = f64::INFINITY;
+        self.sides.push(side);
+        let b = bound(ldp, row, side);
+        if (self.s[row] - b).abs() <= tol * (1.0 + b.abs()) {
+            self.s[row] = b;
+        } else {
+            self.pending[row] = true;
+        }
     }
 
     /// Solve (21) for `lam` and fill `md = c + G[:, W] lam - s` (eq. 20, 25).

@@ -70,11 +70,19 @@ impl QpSolver {
     /// phase reports no iterations of its own and `iterations <= max_iter`
     /// holds. A start that phase 1 certified, the usual case, keeps the
     /// limit exactly.
+    ///
+    /// From an uncertified start every run factors its warm set afresh
+    /// (the backend is cleared first): on rows independent only near
+    /// double precision, which rows a factor sets aside as dependent
+    /// depends on how it was reached.
     pub(super) fn run_main(&mut self) {
         let retry = self.start_uncertified && self.settings.max_iter.is_some();
         if retry {
             self.start_warm.clear();
             self.start_warm.extend_from_slice(&self.warm);
+        }
+        if self.start_uncertified {
+            self.backend.clear();
         }
         self.run_main_once();
         if retry && self.sol.status == Status::NumericalFailure {
@@ -82,6 +90,7 @@ impl QpSolver {
             let spent = self.sol.iterations;
             self.warm.clear();
             self.warm.extend_from_slice(&self.start_warm);
+            self.backend.clear();
             self.run_main_once();
             self.settings.max_iter = limited;
             if self.sol.status == Status::NumericalFailure {
@@ -180,6 +189,9 @@ impl QpSolver {
                     self.warm.push((a.row, a.side));
                 }
             }
+            // Factored afresh in this order (the backend's factor holds
+            // the others first).
+            self.backend.clear();
         }
         self.sol.status = Status::NumericalFailure;
         self.sol.x.clear();

@@ -376,7 +376,13 @@ impl QpSolver {
             h_next: RowMatrix::zeros(n, n),
             anchor: vec![0.0; n],
             prox_d: vec![0.0; n],
-            ws: Workspace::new(mt, cap),
+            // The main loop after the dual phase 1 starts from the dual's
+            // working set, which the backend holds factored.
+            ws: {
+                let mut ws = Workspace::new(mt, cap);
+                ws.set_keep_factor(true);
+                ws
+            },
             dual: DualWorkspace::new(mt, cap),
             phase1: None,
             backend,
