@@ -62,6 +62,7 @@
 mod cholesky;
 mod dense;
 mod gram_schmidt;
+mod passes;
 
 pub mod kernels;
 
@@ -72,6 +73,9 @@ pub(crate) use dense::{
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use passes::dot4_avx2;
+pub(crate) use passes::{dot4, rows_dot};
 
 /// A row could not join the working set: it is linearly dependent on the rows
 /// already there (its pivot fell below the relative tolerance).

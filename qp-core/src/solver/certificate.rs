@@ -19,11 +19,14 @@ impl QpSolver {
         10.0 * self.settings.feas_tol
     }
 
-    /// [`super::map::LdpMap::worst_row`] on the current bounds: the most
-    /// violated row at `x`, in x-space, `(output row, relative violation,
-    /// violation in the row's units)`.
+    /// [`super::map::LdpMap::worst_row`] on the current bounds with the
+    /// floor [`QpSolver::cert_tol`]: the most violated row at `x`, in
+    /// x-space, `(output row, relative violation, violation in the row's
+    /// units)`, exact when beyond the certificate's tolerance (below it,
+    /// at most the tolerance).
     pub(super) fn worst_row(&self, x: &[f64]) -> (usize, f64, f64) {
-        self.map.worst_row(x, &self.lb_out, &self.ub_out)
+        self.map
+            .worst_row(x, &self.lb_out, &self.ub_out, self.cert_tol())
     }
 
     /// Whether the solution holds what its status promises, checked once at

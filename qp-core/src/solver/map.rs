@@ -11,9 +11,11 @@
 
 use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
+#[cfg(target_arch = "x86_64")]
+use crate::backend::dot4_avx2;
 use crate::backend::{
-    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
-    RowMatrix,
+    axpy, back_subst_t, dot, dot4, dot_and_abs, forward_subst, forward_subst_rows, lt_times,
+    max_abs, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 
@@ -384,14 +386,24 @@ impl LdpMap {
     }
 
     /// The most violated row at `x`, in x-space: `(output row, violation
-    /// relative to its scale, violation in the units of the row)`, the
-    /// relative one `0` when `x` is feasible. A row `a` with bound `b` is
-    /// violated by `viol` relative to `||a||_{H^-1} + |b| + sum_j |a_j x_j|`
-    /// (the rounding scale of `a x` and of the LDP row `L^-1 a`); NaN counts
-    /// as infinitely violated. `lb_out`, `ub_out` are the QP's bounds (the
-    /// zero rows' are read there). `O(n m)`, no allocation.
-    pub(super) fn worst_row(&self, x: &[f64], lb_out: &[f64], ub_out: &[f64]) -> (usize, f64, f64) {
-        self.worst_row_with(x, lb_out, ub_out, None)
+    /// relative to its scale, violation in the units of the row)`. A row
+    /// `a` with bound `b` is violated by `viol` relative to
+    /// `||a||_{H^-1} + |b| + sum_j |a_j x_j|` (the rounding scale of `a x`
+    /// and of the LDP row `L^-1 a`); NaN counts as infinitely violated.
+    /// Rows violated by no more than `floor` times `||a||_{H^-1} + |b|`
+    /// (so by no more than `floor` relative) are not judged: the answer is
+    /// exact when its relative violation exceeds `floor`, and it exceeds
+    /// `floor` exactly when some row's does (else it is at most `floor`,
+    /// `0` when no row is judged). `lb_out`, `ub_out` are the QP's bounds
+    /// (the zero rows' are read there). `O(n m)`, no allocation.
+    pub(super) fn worst_row(
+        &self,
+        x: &[f64],
+        lb_out: &[f64],
+        ub_out: &[f64],
+        floor: f64,
+    ) -> (usize, f64, f64) {
+        self.worst_row_with(x, lb_out, ub_out, floor, None)
     }
 
     /// [`LdpMap::worst_row`], also writing each LDP row's `M_i v` for
@@ -402,50 +414,24 @@ impl LdpMap {
         x: &[f64],
         lb_out: &[f64],
         ub_out: &[f64],
-        mut s: Option<&mut [f64]>,
+        floor: f64,
+        s: Option<&mut [f64]>,
     ) -> (usize, f64, f64) {
         let mut worst = (NONE, 0.0f64, 0.0f64);
-        // Only a violation (or a NaN) can be the worst: the scale and the
-        // division are paid for those rows alone.
-        let mut judge = |r: usize, t: f64, sabs: f64, hn: f64, lo: f64, hi: f64, unit: f64| {
-            for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
-                if viol <= 0.0 || !b.is_finite() {
-                    continue;
-                }
-                let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
-                let rel = if viol.is_nan() || t.is_nan() {
-                    f64::INFINITY
-                } else {
-                    viol / scale
-                };
-                if rel > worst.1 {
-                    worst = (r, rel, viol * unit);
-                }
-            }
+        let rows = ScanRows {
+            xrows: self.xrows.as_slice(),
+            x,
+            n_general: self.n_general,
+            m_a: self.m_a,
+            ldp_to_out: &self.ldp_to_out,
+            x_to_v: &self.x_to_v,
+            xhn: &self.xhn,
+            xlo: &self.xlo,
+            xhi: &self.xhi,
+            xunit: &self.xunit,
+            floor,
         };
-        for (i, &r) in self.ldp_to_out.iter().enumerate() {
-            // The row normalised in x-space, a / ||a||: its bounds are
-            // b / ||a|| and its H^-1 length is 1 / x_to_v. A bound's row is
-            // the unit row of its variable.
-            let (t, sabs) = if i < self.n_general {
-                dot_and_abs(self.xrows.row(i), x)
-            } else {
-                let xj = x[r - self.m_a];
-                (xj, xj.abs())
-            };
-            if let Some(s) = s.as_deref_mut() {
-                s[i] = t * self.x_to_v[i];
-            }
-            judge(
-                r,
-                t,
-                sabs,
-                self.xhn[i],
-                self.xlo[i],
-                self.xhi[i],
-                self.xunit[i],
-            );
-        }
+        scan_ldp_rows(rows, s, &mut worst);
         for (k, &r) in self.zero_rows.iter().enumerate() {
             let row = self.zero_data.row(k);
             let rs = self.zero_scale[k];
@@ -459,9 +445,148 @@ impl LdpMap {
                 (lb_out[r], ub_out[r], 1.0, 1.0)
             };
             let (t, sabs) = dot_and_abs(row, x);
-            judge(r, t, sabs, floor, lo, hi, unit);
+            judge(&mut worst, r, t, sabs, floor, lo, hi, unit);
         }
         worst
+    }
+}
+
+/// The LDP rows' data of one x-space scan ([`LdpMap::worst_row_with`]).
+#[derive(Clone, Copy)]
+struct ScanRows<'a> {
+    xrows: &'a [f64],
+    x: &'a [f64],
+    n_general: usize,
+    m_a: usize,
+    ldp_to_out: &'a [usize],
+    x_to_v: &'a [f64],
+    xhn: &'a [f64],
+    xlo: &'a [f64],
+    xhi: &'a [f64],
+    xunit: &'a [f64],
+    /// See [`LdpMap::worst_row`].
+    floor: f64,
+}
+
+/// Row `r` (output numbering) at `t` with rounding scale `sabs`, its
+/// `H^-1` length `hn`, bounds `lo`, `hi` (the row's x-space units) and the
+/// factor `unit` back to its own units, into `worst` if it is the most
+/// violated so far. Only a violation (or a NaN) can be the worst: the
+/// scale and the division are paid for those rows alone.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn judge(
+    worst: &mut (usize, f64, f64),
+    r: usize,
+    t: f64,
+    sabs: f64,
+    hn: f64,
+    lo: f64,
+    hi: f64,
+    unit: f64,
+) {
+    for (viol, b) in [(lo - t, lo), (t - hi, hi)] {
+        if viol <= 0.0 || !b.is_finite() {
+            continue;
+        }
+        let scale = (hn + b.abs() + sabs).max(f64::MIN_POSITIVE);
+        let rel = if viol.is_nan() || t.is_nan() {
+            f64::INFINITY
+        } else {
+            viol / scale
+        };
+        if rel > worst.1 {
+            *worst = (r, rel, viol * unit);
+        }
+    }
+}
+
+/// The body of [`scan_ldp_rows`] with the four-row kernel `$dot4`.
+macro_rules! scan_ldp_rows_with {
+    ($dot4:ident, $rows:expr, $s:expr, $worst:expr) => {{
+        let (rows, mut s, worst): (ScanRows<'_>, Option<&mut [f64]>, &mut (usize, f64, f64)) =
+            ($rows, $s, $worst);
+        let (xrows, x, n_general) = (rows.xrows, rows.x, rows.n_general);
+        let n = x.len();
+        let full = n_general - n_general % 4;
+        let mut i = 0;
+        while i < full {
+            let row = |r: usize| &xrows[(i + r) * n..(i + r + 1) * n];
+            let t = $dot4([row(0), row(1), row(2), row(3)], x);
+            for r in 0..4 {
+                scan_one(&rows, i + r, t[r], true, &mut s, worst);
+            }
+            i += 4;
+        }
+        for i in full..n_general {
+            let t = dot(&xrows[i * n..(i + 1) * n], x);
+            scan_one(&rows, i, t, true, &mut s, worst);
+        }
+        for i in n_general..rows.ldp_to_out.len() {
+            let xj = x[rows.ldp_to_out[i] - rows.m_a];
+            scan_one(&rows, i, xj, false, &mut s, worst);
+        }
+    }};
+}
+
+/// The LDP rows' part of [`LdpMap::worst_row_with`]: each row normalised
+/// in x-space, `a / ||a||` (its bounds `b / ||a||`, its `H^-1` length
+/// `1 / x_to_v`), the rows of `A` four at a time, a bound's row the unit
+/// row of its variable; `s_i = M_i v` into `s`. The value `a x` of a row
+/// of `A` is summed as `dot` sums it; a row that is judged is judged on
+/// `dot_and_abs` (its value and the rounding scale).
+fn scan_ldp_rows(rows: ScanRows<'_>, s: Option<&mut [f64]>, worst: &mut (usize, f64, f64)) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        unsafe { scan_ldp_rows_avx2(rows, s, worst) };
+        return;
+    }
+    scan_ldp_rows_with!(dot4, rows, s, worst);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scan_ldp_rows_avx2(rows: ScanRows<'_>, s: Option<&mut [f64]>, worst: &mut (usize, f64, f64)) {
+    scan_ldp_rows_with!(dot4_avx2, rows, s, worst);
+}
+
+/// Row `i` of a scan at `t = a x` (x-space): its start value into `s`, and
+/// judged on `dot_and_abs` if it lies outside its bounds by more than the
+/// floor allows (or is NaN).
+#[inline(always)]
+fn scan_one(
+    rows: &ScanRows<'_>,
+    i: usize,
+    t: f64,
+    general: bool,
+    s: &mut Option<&mut [f64]>,
+    worst: &mut (usize, f64, f64),
+) {
+    if let Some(s) = s.as_deref_mut() {
+        s[i] = t * rows.x_to_v[i];
+    }
+    let (lo, hi, hn) = (rows.xlo[i], rows.xhi[i], rows.xhn[i]);
+    // Within `floor` of the scale's lower bound `hn + |b|` on both sides
+    // (an infinite bound never counts): not judged.
+    let (f, flo, fhi) = (rows.floor, lo - t, t - hi);
+    if !(flo <= f * (hn + lo.abs()) && fhi <= f * (hn + hi.abs())) {
+        let n = rows.x.len();
+        let (t, sabs) = if general {
+            dot_and_abs(&rows.xrows[i * n..(i + 1) * n], rows.x)
+        } else {
+            (t, t.abs())
+        };
+        judge(
+            worst,
+            rows.ldp_to_out[i],
+            t,
+            sabs,
+            hn,
+            lo,
+            hi,
+            rows.xunit[i],
+        );
     }
 }
 

@@ -19,7 +19,7 @@
 //!   unbounded-direction test.
 
 use crate::active_set::{warm_side, Settings, Side, Status, Workspace};
-use crate::backend::{dot, RowMatrix};
+use crate::backend::{rows_dot, RowMatrix};
 use crate::dual::DualWorkspace;
 use crate::problem::{
     check_finite, check_finite_matrix, check_len, check_symmetrise, clean_bounds_into, QpError,
@@ -637,9 +637,7 @@ impl QpSolver {
             }
         }
         self.map.p_of_g(&mut self.p);
-        for (i, ci) in self.c.iter_mut().enumerate() {
-            *ci = -dot(self.map.mrows.row(i), &self.p);
-        }
+        rows_dot(self.map.mrows.as_slice(), &self.p, -1.0, &mut self.c);
         if self.p.iter().chain(&self.c).all(|x| x.is_finite()) {
             Ok(())
         } else {
@@ -787,9 +785,13 @@ impl QpSolver {
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
         // rows included.
-        let worst = self
-            .map
-            .worst_row_with(x0, &self.lb_out, &self.ub_out, Some(&mut self.s0));
+        let worst = self.map.worst_row_with(
+            x0,
+            &self.lb_out,
+            &self.ub_out,
+            self.cert_tol(),
+            Some(&mut self.s0),
+        );
         let usable = !(worst.1 > self.cert_tol());
         let mut repaired = !usable;
         if self.map.reg > 0.0 {

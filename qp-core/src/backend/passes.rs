@@ -1,0 +1,147 @@
+//! Passes over many rows of a row-major matrix at once, for the front
+//! end's per-solve work (the cost update `c = -M p`, the start values and
+//! the x-space checks): four rows per sweep of `x`, so that the four rows'
+//! sums are independent chains (a single row's dot product is
+//! latency-bound at these lengths), with an AVX2 copy that runs where the
+//! CPU has it. Each row's sum is formed in the order
+//! [`super::dense::dot`] forms it (four lanes, `(l0 + l1) + (l2 + l3)`,
+//! then the tail), in both copies: the results are bit-identical to
+//! `dot`, row by row, on every CPU.
+
+use super::dense::dot;
+
+/// The body of [`rows_dot`] with the four-row kernel `$dot4`.
+macro_rules! rows_dot_with {
+    ($dot4:ident, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
+        let (rows, x, scale, out): (&[f64], &[f64], f64, &mut [f64]) = ($rows, $x, $scale, $out);
+        let n = x.len();
+        let m = out.len();
+        let full = m - m % 4;
+        let mut i = 0;
+        while i < full {
+            let row = |r: usize| &rows[(i + r) * n..(i + r + 1) * n];
+            let t = $dot4([row(0), row(1), row(2), row(3)], x);
+            for r in 0..4 {
+                out[i + r] = scale * t[r];
+            }
+            i += 4;
+        }
+        for i in full..m {
+            out[i] = scale * dot(&rows[i * n..(i + 1) * n], x);
+        }
+    }};
+}
+
+/// `dot(a_r, x)` for four rows at once, bit-identical to
+/// [`super::dense::dot`] on each.
+#[inline(always)]
+pub(crate) fn dot4(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+    let n = x.len();
+    let a = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];
+    let mut acc = [[0.0f64; 4]; 4];
+    let full = n - n % 4;
+    let mut j = 0;
+    while j < full {
+        let xc = &x[j..j + 4];
+        for r in 0..4 {
+            let ac = &a[r][j..j + 4];
+            for k in 0..4 {
+                acc[r][k] += ac[k] * xc[k];
+            }
+        }
+        j += 4;
+    }
+    finish4(&acc, a, x, full)
+}
+
+/// The lanes of four rows' sums combined as `dot` combines them, and the
+/// tail from column `full` on.
+#[inline(always)]
+fn finish4(acc: &[[f64; 4]; 4], a: [&[f64]; 4], x: &[f64], full: usize) -> [f64; 4] {
+    let mut out = [0.0f64; 4];
+    for r in 0..4 {
+        let mut s = (acc[r][0] + acc[r][1]) + (acc[r][2] + acc[r][3]);
+        for i in full..x.len() {
+            s += a[r][i] * x[i];
+        }
+        out[r] = s;
+    }
+    out
+}
+
+/// [`dot4`] with AVX2: one 4-lane register per row, the same multiplies
+/// and adds lane by lane (no fused multiply-add).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let n = x.len();
+    let a = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];
+    let full = n - n % 4;
+    let mut v = [_mm256_setzero_pd(); 4];
+    let mut j = 0;
+    while j < full {
+        // SAFETY: j + 4 <= n for x and every row (all cut to n above).
+        unsafe {
+            let xv = _mm256_loadu_pd(x.as_ptr().add(j));
+            for r in 0..4 {
+                let av = _mm256_loadu_pd(a[r].as_ptr().add(j));
+                v[r] = _mm256_add_pd(v[r], _mm256_mul_pd(av, xv));
+            }
+        }
+        j += 4;
+    }
+    let mut acc = [[0.0f64; 4]; 4];
+    for r in 0..4 {
+        // SAFETY: four lanes into a four-element array.
+        unsafe { _mm256_storeu_pd(acc[r].as_mut_ptr(), v[r]) };
+    }
+    finish4(&acc, a, x, full)
+}
+
+/// `out_i = scale * dot(row_i, x)` for the first `out.len()` rows of the
+/// row-major `rows` (`x.len()` columns), each row's sum as
+/// [`super::dense::dot`] forms it.
+pub(crate) fn rows_dot(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        unsafe { rows_dot_avx2(rows, x, scale, out) };
+        return;
+    }
+    rows_dot_with!(dot4, rows, x, scale, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
+    rows_dot_with!(dot4_avx2, rows, x, scale, out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn four_rows_match_one_by_one() {
+        for baseline in [true, false] {
+            crate::simd::force_baseline(baseline);
+            for n in [0usize, 1, 3, 4, 5, 8, 30, 31] {
+                for m in [0usize, 1, 4, 7, 9] {
+                    let rows: Vec<f64> = (0..m * n)
+                        .map(|k| ((k * 7919 % 113) as f64 - 56.0) / 7.0 + 1e-3 * k as f64)
+                        .collect();
+                    let x: Vec<f64> = (0..n).map(|j| (j as f64 * 0.37).sin() * 3.0).collect();
+                    let mut out = vec![0.0; m];
+                    rows_dot(&rows, &x, -1.0, &mut out);
+                    for i in 0..m {
+                        let row = &rows[i * n..(i + 1) * n];
+                        assert_eq!(out[i].to_bits(), (-dot(row, &x)).to_bits());
+                    }
+                }
+            }
+        }
+        crate::simd::force_baseline(false);
+    }
+}
