@@ -148,16 +148,20 @@ pub(crate) fn dot_and_abs(a: &[f64], x: &[f64]) -> (f64, f64) {
     )
 }
 
-/// `out = L' x`.
-#[inline]
-pub(crate) fn lt_times(l: &RowMatrix, x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    for i in 0..n {
-        let mut acc = 0.0;
-        for j in i..n {
-            acc += l.row(j)[i] * x[j];
+crate::avx2_dispatch! {
+    /// `out = L' x`, by rows of `L` (`out[..=j] += x_j L_j`, contiguous):
+    /// each `out_i` is summed over `j = i..n` in increasing order, as the
+    /// column-by-column product sums it.
+    pub(crate) fn lt_times(l: &RowMatrix, x: &[f64], out: &mut [f64]) {
+        let n = x.len();
+        let out = &mut out[..n];
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for j in 0..n {
+            let xj = x[j];
+            for (o, &lji) in out[..=j].iter_mut().zip(&l.row(j)[..=j]) {
+                *o += lji * xj;
+            }
         }
-        out[i] = acc;
     }
 }
 

@@ -61,8 +61,8 @@ impl QpSolver {
             return true;
         }
         let x = &self.sol.x;
+        // r = L'x, formed with x (`QpSolver::finish`).
         let r = &mut self.cert_v;
-        self.map.v_of_x(x, r);
         let mut scale = norm2(r) + norm2(&self.p);
         for (ri, pi) in r.iter_mut().zip(&self.p) {
             *ri += pi;

@@ -204,7 +204,11 @@ impl QpSolver {
     /// certificate (an optimum that fails gets one more refinement step from
     /// its own `x`). Whether it passed.
     pub(super) fn form_answer(&mut self, out: Outcome) -> bool {
-        // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
+        // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v (v0 only
+        // when it has a weight: never after a full step).
+        if self.ws.point().theta0 != 0.0 {
+            self.ensure_v0();
+        }
         let pt = self.ws.point();
         self.map
             .point(pt.theta0, &self.v0, &self.p, pt.mu, &mut self.v);
@@ -229,14 +233,25 @@ impl QpSolver {
     }
 
     /// `x = L^-T v` and the solution from the loop's outcome (multipliers
-    /// corrected by the refinement when optimal). Overwrites `v` with `x`.
+    /// corrected by the refinement when optimal). Overwrites `v` with `x`,
+    /// and `cert_v` with `r = L'x`, which the certificate's stationarity
+    /// test reads and which gives the objective: with `H = L L'` (no
+    /// regularisation) `1/2 x'Hx + g'x = 1/2 ||r||^2 + p'r`, `O(n)` instead
+    /// of the product with `H`.
     pub(super) fn finish(&mut self, out: Outcome) {
         self.map.x_of_v(&mut self.v);
         self.sol.x.clear();
         self.sol.x.extend_from_slice(&self.v);
         self.sol.status = out.status;
         self.sol.iterations = out.iterations;
-        self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
+        self.map.v_of_x(&self.sol.x, &mut self.cert_v);
+        let r = &self.cert_v;
+        let by_l = 0.5 * dot(r, r) + dot(&self.p, r);
+        self.sol.objective = if self.map.reg == 0.0 && by_l.is_finite() {
+            by_l
+        } else {
+            objective(&self.h, &self.g, &self.sol.x)
+        };
         self.sol.active.clear();
         for (p, a) in self.ws.active().iter().enumerate() {
             let lam = if out.status == Status::Optimal {

@@ -355,9 +355,14 @@ impl LdpMap {
     /// The loop's point `v = theta v0 - (1 - theta) p + M' mu` (the
     /// combination the primal loop carries, see
     /// [`crate::active_set::PrimalCombination`]) into `v`.
+    /// With `theta == 0` (after any full step) `v0` is not read.
     pub(super) fn point(&self, theta: f64, v0: &[f64], p: &[f64], mu: &[f64], v: &mut [f64]) {
-        for i in 0..v.len() {
-            v[i] = theta * v0[i] - (1.0 - theta) * p[i];
+        if theta == 0.0 {
+            v.iter_mut().zip(p).for_each(|(v, p)| *v = -p);
+        } else {
+            for i in 0..v.len() {
+                v[i] = theta * v0[i] - (1.0 - theta) * p[i];
+            }
         }
         add_rows_t(&self.mrows, mu, v);
     }

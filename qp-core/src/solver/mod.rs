@@ -325,6 +325,12 @@ pub struct QpSolver {
     // Scratch.
     s0: Vec<f64>,
     v0: Vec<f64>,
+    /// A start given as a point `x` (a warm start, phase 1's elastic
+    /// point): `x`, and whether `v0 = L'x` is still to be formed from it.
+    /// The loop's point weighs `v0` by `theta0`, which a full step makes
+    /// 0: an optimum never needs it (see `QpSolver::ensure_v0`).
+    x_start: Vec<f64>,
+    v0_of_x: bool,
     v: Vec<f64>,
     warm: Vec<(usize, Side)>,
     /// Rows of the start polish (`QpSolver::polish_start`).
@@ -400,6 +406,8 @@ impl QpSolver {
             ub: vec![0.0; mt],
             s0: vec![0.0; mt],
             v0: vec![0.0; n],
+            x_start: vec![0.0; n],
+            v0_of_x: false,
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(cap),
@@ -700,6 +708,7 @@ impl QpSolver {
             let feasible =
                 (0..self.c.len()).all(|i| self.c[i] >= self.lb[i] && self.c[i] <= self.ub[i]);
             self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+            self.v0_of_x = false;
             if feasible {
                 self.s0.copy_from_slice(&self.c);
                 self.warm.clear();
@@ -726,12 +735,22 @@ impl QpSolver {
         self.start_from_measured(x);
     }
 
-    /// [`QpSolver::start_from_x`] with `s0` already holding `M v0`.
+    /// [`QpSolver::start_from_x`] with `s0` already holding `M v0`; `v0`
+    /// itself is formed when needed ([`QpSolver::ensure_v0`]).
     fn start_from_measured(&mut self, x: &[f64]) {
         self.start_uncertified = false;
-        self.map.v_of_x(x, &mut self.v0);
+        self.x_start.copy_from_slice(x);
+        self.v0_of_x = true;
         for i in 0..self.s0.len() {
             self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
+        }
+    }
+
+    /// `v0 = L'x` of a start given as a point, if not formed yet.
+    pub(super) fn ensure_v0(&mut self) {
+        if self.v0_of_x {
+            self.map.v_of_x(&self.x_start, &mut self.v0);
+            self.v0_of_x = false;
         }
     }
 

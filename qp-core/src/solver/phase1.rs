@@ -41,6 +41,7 @@ impl QpSolver {
         if status == DualStatus::Optimal {
             // v0 = -p + M_W' lam over the dual's working set.
             self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+            self.v0_of_x = false;
             for (&(r, _), &l) in self.dual.warm.iter().zip(&self.dual.lam) {
                 axpy(l, self.map.mrows.row(r), &mut self.v0);
             }
@@ -93,6 +94,7 @@ impl QpSolver {
     /// optimum does not need it (its own refinement recovers the digits).
     /// `O(m n + k^3)`, no allocation.
     pub(super) fn polish_start(&mut self) {
+        self.ensure_v0();
         self.v.copy_from_slice(&self.v0);
         self.map.x_of_v(&mut self.v);
         if !(self.worst_row(&self.v).1 > self.cert_tol()) {
