@@ -270,7 +270,31 @@ impl LdpMap {
         lb: &mut [f64],
         ub: &mut [f64],
     ) {
-        for (i, &r) in self.ldp_to_out.iter().enumerate() {
+        self.refresh_bounds_of(0..self.ldp_to_out.len(), lb_out, ub_out, lb, ub);
+    }
+
+    /// [`LdpMap::refresh_bounds`] for the rows of `A` alone (the LDP's
+    /// first rows; the variable bounds' rows are left as they are).
+    pub(super) fn refresh_row_bounds(
+        &mut self,
+        lb_out: &[f64],
+        ub_out: &[f64],
+        lb: &mut [f64],
+        ub: &mut [f64],
+    ) {
+        self.refresh_bounds_of(0..self.n_general, lb_out, ub_out, lb, ub);
+    }
+
+    fn refresh_bounds_of(
+        &mut self,
+        rows: std::ops::Range<usize>,
+        lb_out: &[f64],
+        ub_out: &[f64],
+        lb: &mut [f64],
+        ub: &mut [f64],
+    ) {
+        for i in rows {
+            let r = self.ldp_to_out[i];
             // A finite bound stays finite even if scaling would overflow.
             lb[i] = self.ldp_bound(i, lb_out[r]);
             ub[i] = self.ldp_bound(i, ub_out[r]);

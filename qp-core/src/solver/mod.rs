@@ -609,7 +609,8 @@ impl QpSolver {
             &mut self.lb_out[..m],
             &mut self.ub_out[..m],
         )?;
-        self.refresh_bounds();
+        self.map
+            .refresh_row_bounds(&self.lb_out, &self.ub_out, &mut self.lb, &mut self.ub);
         Ok(())
     }
 
