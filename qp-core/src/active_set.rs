@@ -505,9 +505,7 @@ impl Workspace {
             while kept < rows.len() && self.warm_at[rows[kept]] != NOT_IN_W {
                 kept += 1;
             }
-            while backend.working_rows().len() > kept {
-                backend.remove(backend.working_rows().len() - 1);
-            }
+            backend.truncate(kept);
         }
         if kept == 0 {
             backend.clear();

@@ -295,6 +295,21 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         });
     }
 
+    fn truncate(&mut self, k: usize) {
+        if k >= self.rows.len() {
+            return;
+        }
+        // The leading block, its reciprocals and the forward solution's
+        // leading rows stay as they are; the pivot range is that of the
+        // rows kept (what removing the last rows one by one gives).
+        self.rows.truncate(k);
+        self.fwd_valid = self.fwd_valid.min(k);
+        (self.piv_lo, self.piv_hi) = (0..k).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
+            let d = self.l[i * self.cap + i];
+            (lo.min(d), hi.max(d))
+        });
+    }
+
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]) {
         let (k, cap) = (self.rows.len(), self.cap);
         let rhs = &rhs[..k];

@@ -110,6 +110,15 @@ pub trait RangeSpace {
     /// Remove the row at position `pos` of the working set, keeping the order
     /// of the others.
     fn remove(&mut self, pos: usize);
+    /// Keep the first `k` rows of the working set and remove the others
+    /// (the factor of a leading run of rows is the leading block of the
+    /// factor). Defaults to removing the last row until `k` are left.
+    fn truncate(&mut self, k: usize) {
+        while self.working_rows().len() > k {
+            let last = self.working_rows().len() - 1;
+            self.remove(last);
+        }
+    }
     /// Solve `(M_W M_W') lam = rhs` (eq. 21, 23b-c); both slices have the
     /// length of the working set.
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]);
