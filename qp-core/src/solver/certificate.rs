@@ -86,10 +86,10 @@ impl QpSolver {
                 wrong = wrong.max(lam.abs());
             }
             // At its bound, on the scale of the feasibility check.
-            let r_out = self.map.ldp_to_out[a.row];
+            let (lo, hi) = self.map.x_bounds(a.row);
             let b = match side {
-                Side::Lower | Side::Equal => self.map.x_bound(a.row, self.lb_out[r_out]),
-                Side::Upper => self.map.x_bound(a.row, self.ub_out[r_out]),
+                Side::Lower | Side::Equal => lo,
+                Side::Upper => hi,
             };
             let (t, sabs) = dot_and_abs(self.map.xrows.row(a.row), x);
             let scale_row = self.map.xrow_hnorm(a.row) + b.abs() + sabs;

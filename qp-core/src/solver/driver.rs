@@ -285,12 +285,22 @@ impl QpSolver {
     /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`
     /// (accumulated in `refine_d`).
     pub(super) fn refine(&mut self, k: usize) {
+        // Residuals within a few roundings of `b` and `M_i v` (unit rows):
+        // `v` is on the rows to working precision, and a step would move it
+        // by rounding only. Then no step (`refine_t` zero).
+        let mut on_rows = true;
         for (p, a) in self.ws.active().iter().enumerate() {
             let b = match a.side {
                 Side::Lower | Side::Equal => self.lb[a.row],
                 Side::Upper => self.ub[a.row],
             };
-            self.refine_r[p] = b - dot(self.map.mrows.row(a.row), &self.v);
+            let t = dot(self.map.mrows.row(a.row), &self.v);
+            self.refine_r[p] = b - t;
+            on_rows &= self.refine_r[p].abs() <= 8.0 * f64::EPSILON * (b.abs() + t.abs());
+        }
+        if on_rows {
+            self.refine_t[..k].iter_mut().for_each(|t| *t = 0.0);
+            return;
         }
         self.backend
             .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);

@@ -295,23 +295,27 @@ impl LdpMap {
     ) {
         for i in rows {
             let r = self.ldp_to_out[i];
-            // A finite bound stays finite even if scaling would overflow.
-            lb[i] = self.ldp_bound(i, lb_out[r]);
-            ub[i] = self.ldp_bound(i, ub_out[r]);
-            self.xlo[i] = self.x_bound(i, lb_out[r]);
-            self.xhi[i] = self.x_bound(i, ub_out[r]);
+            let (lo, hi) = (lb_out[r], ub_out[r]);
+            // A finite bound stays finite even if scaling would overflow
+            // (the LDP's factor and `x_bound`'s, each formed once).
+            let (inv, xinv) = (self.inv_norm[i], self.xinv(i));
+            lb[i] = scale_bound(lo, inv);
+            ub[i] = scale_bound(hi, inv);
+            self.xlo[i] = scale_bound(lo, xinv);
+            self.xhi[i] = scale_bound(hi, xinv);
         }
-    }
-
-    /// A bound `b` of LDP row `i`'s output row, in the LDP's units.
-    pub(super) fn ldp_bound(&self, i: usize, b: f64) -> f64 {
-        scale_bound(b, self.inv_norm[i])
     }
 
     /// A bound `b` of LDP row `i`'s output row, for its x-space row
     /// `xrows_i` (normalised in x-space).
     pub(super) fn x_bound(&self, i: usize, b: f64) -> f64 {
         scale_bound(b, self.xinv(i))
+    }
+
+    /// The bounds of LDP row `i`'s x-space row as [`LdpMap::x_bound`] gives
+    /// them for the current bounds (kept by [`LdpMap::refresh_bounds`]).
+    pub(super) fn x_bounds(&self, i: usize) -> (f64, f64) {
+        (self.xlo[i], self.xhi[i])
     }
 
     /// The factor from the units of LDP row `i`'s output row to those of
