@@ -117,8 +117,9 @@ Warm ticks start from the previous answer shifted by one sample
 (u_1..u_{N-1}, u_{N-1} repeated; its working set shifted the same way).
 
 Timing: per tick, set_linear_cost + set_bounds + the solve (the condensing
-of g and bounds excluded), the fastest of R repeats, each from a copy of the
-solver as it was before the tick (the same QP from the same start).
+of g and bounds excluded), the fastest of R runs of the whole closed loop,
+each on a solver built afresh (the solver is deterministic: every run meets
+the same QP from the same solver state at each tick).
 
 Output:
   stdout               one line: ticks, start, n, m, time_us, iterations,
@@ -202,8 +203,8 @@ struct MpcArgs {
     #[arg(long, value_name = "START", allow_hyphen_values = true)]
     start: Option<String>,
 
-    /// Time each tick R times from identical state and keep the fastest, a
-    /// positive integer. [default: 5]
+    /// Run the closed loop R times, each on a solver built afresh, and keep
+    /// each tick's fastest time, a positive integer. [default: 5]
     #[arg(long, value_name = "R", allow_hyphen_values = true)]
     repeat: Option<String>,
 

@@ -152,19 +152,118 @@ pub(crate) fn run(args: &MpcArgs) -> Result<(String, u8), String> {
         .map_err(|e| format!("the condensed QP (from A, B, Q, R, P, N): {e}"))?;
     let rows = m + if qp0.has_bounds() { n } else { 0 };
     let kind = opts.backend.unwrap_or(BackendKind::for_size(n, rows));
-    let mut solver = QpSolver::new(&qp0, kind).map_err(|e| format!("the condensed QP: {e}"))?;
-
-    let mut x = data.x0.clone();
     let mut x_next = vec![0.0; nx];
     let mut g = vec![0.0; n];
     let (mut lb, mut ub) = (vec![0.0; m], vec![0.0; m]);
     let mut u_warm = vec![0.0; n];
     let mut warm: Vec<(usize, Side)> = Vec::with_capacity(m + n);
-    let mut have_prev = false;
-    let mut times = Vec::with_capacity(steps);
+    let mut times: Vec<f64> = Vec::with_capacity(steps);
     let mut iters = Vec::with_capacity(steps);
     let mut optimal = 0;
     let mut stopped = None;
+    let mut csv_rows: Vec<String> = Vec::with_capacity(steps);
+    let mut x = data.x0.clone();
+    // The whole closed loop R times, each on a solver built afresh: every
+    // run meets the same QPs from the same solver state (the solver is
+    // deterministic), and each tick keeps its fastest time. The first run
+    // gives the answers; the later ones must give the same.
+    for rep in 0..opts.repeat {
+        let mut solver = QpSolver::new(&qp0, kind).map_err(|e| format!("the condensed QP: {e}"))?;
+        x.copy_from_slice(&data.x0);
+        let mut have_prev = false;
+        for tick in 0..steps {
+            if rep > 0 && tick >= times.len() {
+                break;
+            }
+            mpc.linear_cost_into(&x, &mut g);
+            mpc.row_bounds_into(&x, &mut lb, &mut ub);
+            if let (0, Some(dir)) = (rep, &args.dump_qps) {
+                let qp = mpc
+                    .problem(&x)
+                    .map_err(|e| format!("tick {tick}: the condensed QP: {e}"))?;
+                let name = format!("qp mpc {} tick {tick}", args.file.display());
+                let path = dir.join(format!("qp_{tick:04}.json"));
+                write_file(&path, "--dump-qps", &problem_json(&qp, Some(&name), None))?;
+            }
+            let use_warm = opts.warm && have_prev;
+            let t0 = Instant::now();
+            solver
+                .set_linear_cost(&g)
+                .map_err(|e| format!("tick {tick}: {e}"))?;
+            if m > 0 {
+                solver
+                    .set_bounds(&lb, &ub)
+                    .map_err(|e| format!("tick {tick}: {e}"))?;
+            }
+            if use_warm {
+                solver
+                    .solve_warm(&u_warm, &warm)
+                    .map_err(|e| format!("tick {tick}: {e}"))?;
+            } else {
+                solver.solve();
+            }
+            let dt = t0.elapsed().as_secs_f64() * 1e6;
+            let sol = solver.solution();
+            let it = sol.iterations + sol.phase1_iterations;
+            let solved = matches!(
+                sol.status,
+                Status::Optimal | Status::IterationLimit | Status::TimeLimit
+            ) && sol.x.len() == n;
+            if rep == 0 {
+                times.push(dt);
+                iters.push(it);
+                // The row after `tick,time_us,` (the time is the fastest
+                // over the runs).
+                let mut row = format!(
+                    "{it},{},{},{}",
+                    sol.status.as_str(),
+                    start_name(sol.start),
+                    if solved { sol.objective } else { f64::NAN }
+                );
+                for v in &x {
+                    let _ = write!(row, ",{v}");
+                }
+                if solved {
+                    for v in &sol.x[..nu] {
+                        let _ = write!(row, ",{v}");
+                    }
+                } else {
+                    for _ in 0..nu {
+                        row.push_str(",nan");
+                    }
+                }
+                csv_rows.push(row);
+                if !solved {
+                    stopped = Some(sol.status.as_str());
+                    break;
+                }
+                if sol.status == Status::Optimal {
+                    optimal += 1;
+                }
+            } else {
+                if it != iters[tick] {
+                    return Err(format!(
+                        "internal error (please report): tick {tick} took {it} iterations in \
+                         repeat {rep}, {} in the first",
+                        iters[tick]
+                    ));
+                }
+                times[tick] = times[tick].min(dt);
+                if !solved {
+                    break;
+                }
+            }
+            mpc.step(&x, &sol.x[..nu], &mut x_next);
+            std::mem::swap(&mut x, &mut x_next);
+            mpc.shift_into(
+                &sol.x,
+                sol.active.iter().map(|a| (a.row, a.side)),
+                &mut u_warm,
+                &mut warm,
+            );
+            have_prev = true;
+        }
+    }
     let mut csv = String::from("tick,time_us,iterations,status,start,objective");
     for i in 0..nx {
         let _ = write!(csv, ",x_{i}");
@@ -173,84 +272,8 @@ pub(crate) fn run(args: &MpcArgs) -> Result<(String, u8), String> {
         let _ = write!(csv, ",u_{j}");
     }
     csv.push('\n');
-
-    for tick in 0..steps {
-        mpc.linear_cost_into(&x, &mut g);
-        mpc.row_bounds_into(&x, &mut lb, &mut ub);
-        if let Some(dir) = &args.dump_qps {
-            let qp = mpc
-                .problem(&x)
-                .map_err(|e| format!("tick {tick}: the condensed QP: {e}"))?;
-            let name = format!("qp mpc {} tick {tick}", args.file.display());
-            let path = dir.join(format!("qp_{tick:04}.json"));
-            write_file(&path, "--dump-qps", &problem_json(&qp, Some(&name), None))?;
-        }
-        let use_warm = opts.warm && have_prev;
-        let mut best = f64::INFINITY;
-        let mut last = None;
-        for _ in 0..opts.repeat {
-            // Every repeat: the same solver state, the same QP, the same start.
-            let mut s = solver.clone();
-            let t0 = Instant::now();
-            s.set_linear_cost(&g)
-                .map_err(|e| format!("tick {tick}: {e}"))?;
-            if m > 0 {
-                s.set_bounds(&lb, &ub)
-                    .map_err(|e| format!("tick {tick}: {e}"))?;
-            }
-            if use_warm {
-                s.solve_warm(&u_warm, &warm)
-                    .map_err(|e| format!("tick {tick}: {e}"))?;
-            } else {
-                s.solve();
-            }
-            let dt = t0.elapsed().as_secs_f64() * 1e6;
-            best = best.min(dt);
-            last = Some(s);
-        }
-        solver = last.expect("repeat >= 1");
-        let sol = solver.solution();
-        let it = sol.iterations + sol.phase1_iterations;
-        times.push(best);
-        iters.push(it);
-        let solved = matches!(
-            sol.status,
-            Status::Optimal | Status::IterationLimit | Status::TimeLimit
-        ) && sol.x.len() == n;
-        let _ = write!(
-            csv,
-            "{tick},{best:.3},{it},{},{},{}",
-            sol.status.as_str(),
-            start_name(sol.start),
-            if solved { sol.objective } else { f64::NAN }
-        );
-        for v in &x {
-            let _ = write!(csv, ",{v}");
-        }
-        if !solved {
-            for _ in 0..nu {
-                csv.push_str(",nan");
-            }
-            csv.push('\n');
-            stopped = Some(sol.status.as_str());
-            break;
-        }
-        for v in &sol.x[..nu] {
-            let _ = write!(csv, ",{v}");
-        }
-        csv.push('\n');
-        if sol.status == Status::Optimal {
-            optimal += 1;
-        }
-        mpc.step(&x, &sol.x[..nu], &mut x_next);
-        std::mem::swap(&mut x, &mut x_next);
-        mpc.shift_into(
-            &sol.x,
-            sol.active.iter().map(|a| (a.row, a.side)),
-            &mut u_warm,
-            &mut warm,
-        );
-        have_prev = true;
+    for (tick, (row, t)) in csv_rows.iter().zip(&times).enumerate() {
+        let _ = writeln!(csv, "{tick},{t:.3},{row}");
     }
 
     let ticks = times.len();
