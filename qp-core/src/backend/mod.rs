@@ -62,6 +62,7 @@
 mod cholesky;
 mod dense;
 mod gram_schmidt;
+mod passes;
 
 pub mod kernels;
 
@@ -72,6 +73,9 @@ pub(crate) use dense::{
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use passes::dot4_avx2;
+pub(crate) use passes::{dot4, rows_dot};
 
 /// A row could not join the working set: it is linearly dependent on the rows
 /// already there (its pivot fell below the relative tolerance).
@@ -106,6 +110,15 @@ pub trait RangeSpace {
     /// Remove the row at position `pos` of the working set, keeping the order
     /// of the others.
     fn remove(&mut self, pos: usize);
+    /// Keep the first `k` rows of the working set and remove the others
+    /// (the factor of a leading run of rows is the leading block of the
+    /// factor). Defaults to removing the last row until `k` are left.
+    fn truncate(&mut self, k: usize) {
+        while self.working_rows().len() > k {
+            let last = self.working_rows().len() - 1;
+            self.remove(last);
+        }
+    }
     /// Solve `(M_W M_W') lam = rhs` (eq. 21, 23b-c); both slices have the
     /// length of the working set.
     fn solve(&mut self, rhs: &[f64], lam: &mut [f64]);

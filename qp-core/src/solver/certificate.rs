@@ -19,11 +19,14 @@ impl QpSolver {
         10.0 * self.settings.feas_tol
     }
 
-    /// [`super::map::LdpMap::worst_row`] on the current bounds: the most
-    /// violated row at `x`, in x-space, `(output row, relative violation,
-    /// violation in the row's units)`.
+    /// [`super::map::LdpMap::worst_row`] on the current bounds with the
+    /// floor [`QpSolver::cert_tol`]: the most violated row at `x`, in
+    /// x-space, `(output row, relative violation, violation in the row's
+    /// units)`, exact when beyond the certificate's tolerance (below it,
+    /// at most the tolerance).
     pub(super) fn worst_row(&self, x: &[f64]) -> (usize, f64, f64) {
-        self.map.worst_row(x, &self.lb_out, &self.ub_out)
+        self.map
+            .worst_row(x, &self.lb_out, &self.ub_out, self.cert_tol())
     }
 
     /// Whether the solution holds what its status promises, checked once at
@@ -58,8 +61,8 @@ impl QpSolver {
             return true;
         }
         let x = &self.sol.x;
+        // r = L'x, formed with x (`QpSolver::finish`).
         let r = &mut self.cert_v;
-        self.map.v_of_x(x, r);
         let mut scale = norm2(r) + norm2(&self.p);
         for (ri, pi) in r.iter_mut().zip(&self.p) {
             *ri += pi;
@@ -83,10 +86,10 @@ impl QpSolver {
                 wrong = wrong.max(lam.abs());
             }
             // At its bound, on the scale of the feasibility check.
-            let r_out = self.map.ldp_to_out[a.row];
+            let (lo, hi) = self.map.x_bounds(a.row);
             let b = match side {
-                Side::Lower | Side::Equal => self.map.x_bound(a.row, self.lb_out[r_out]),
-                Side::Upper => self.map.x_bound(a.row, self.ub_out[r_out]),
+                Side::Lower | Side::Equal => lo,
+                Side::Upper => hi,
             };
             let (t, sabs) = dot_and_abs(self.map.xrows.row(a.row), x);
             let scale_row = self.map.xrow_hnorm(a.row) + b.abs() + sabs;

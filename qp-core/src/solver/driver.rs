@@ -70,11 +70,19 @@ impl QpSolver {
     /// phase reports no iterations of its own and `iterations <= max_iter`
     /// holds. A start that phase 1 certified, the usual case, keeps the
     /// limit exactly.
+    ///
+    /// From an uncertified start every run factors its warm set afresh
+    /// (the backend is cleared first): on rows independent only near
+    /// double precision, which rows a factor sets aside as dependent
+    /// depends on how it was reached.
     pub(super) fn run_main(&mut self) {
         let retry = self.start_uncertified && self.settings.max_iter.is_some();
         if retry {
             self.start_warm.clear();
             self.start_warm.extend_from_slice(&self.warm);
+        }
+        if self.start_uncertified {
+            self.backend.clear();
         }
         self.run_main_once();
         if retry && self.sol.status == Status::NumericalFailure {
@@ -82,6 +90,7 @@ impl QpSolver {
             let spent = self.sol.iterations;
             self.warm.clear();
             self.warm.extend_from_slice(&self.start_warm);
+            self.backend.clear();
             self.run_main_once();
             self.settings.max_iter = limited;
             if self.sol.status == Status::NumericalFailure {
@@ -180,6 +189,9 @@ impl QpSolver {
                     self.warm.push((a.row, a.side));
                 }
             }
+            // Factored afresh in this order (the backend's factor holds
+            // the others first).
+            self.backend.clear();
         }
         self.sol.status = Status::NumericalFailure;
         self.sol.x.clear();
@@ -192,7 +204,11 @@ impl QpSolver {
     /// certificate (an optimum that fails gets one more refinement step from
     /// its own `x`). Whether it passed.
     pub(super) fn form_answer(&mut self, out: Outcome) -> bool {
-        // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v.
+        // v = theta0 v0 - (1 - theta0) p + M' mu ; x = L^-T v (v0 only
+        // when it has a weight: never after a full step).
+        if self.ws.point().theta0 != 0.0 {
+            self.ensure_v0();
+        }
         let pt = self.ws.point();
         super::map::point(
             self.backend.rows(),
@@ -223,14 +239,25 @@ impl QpSolver {
     }
 
     /// `x = L^-T v` and the solution from the loop's outcome (multipliers
-    /// corrected by the refinement when optimal). Overwrites `v` with `x`.
+    /// corrected by the refinement when optimal). Overwrites `v` with `x`,
+    /// and `cert_v` with `r = L'x`, which the certificate's stationarity
+    /// test reads and which gives the objective: with `H = L L'` (no
+    /// regularisation) `1/2 x'Hx + g'x = 1/2 ||r||^2 + p'r`, `O(n)` instead
+    /// of the product with `H`.
     pub(super) fn finish(&mut self, out: Outcome) {
         self.map.x_of_v(&mut self.v);
         self.sol.x.clear();
         self.sol.x.extend_from_slice(&self.v);
         self.sol.status = out.status;
         self.sol.iterations = out.iterations;
-        self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
+        self.map.v_of_x(&self.sol.x, &mut self.cert_v);
+        let r = &self.cert_v;
+        let by_l = 0.5 * dot(r, r) + dot(&self.p, r);
+        self.sol.objective = if self.map.reg == 0.0 && by_l.is_finite() {
+            by_l
+        } else {
+            objective(&self.h, &self.g, &self.sol.x)
+        };
         self.sol.active.clear();
         for (p, a) in self.ws.active().iter().enumerate() {
             let lam = if out.status == Status::Optimal {
@@ -264,12 +291,22 @@ impl QpSolver {
     /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`
     /// (accumulated in `refine_d`).
     pub(super) fn refine(&mut self, k: usize) {
+        // Residuals within a few roundings of `b` and `M_i v` (unit rows):
+        // `v` is on the rows to working precision, and a step would move it
+        // by rounding only. Then no step (`refine_t` zero).
+        let mut on_rows = true;
         for (p, a) in self.ws.active().iter().enumerate() {
             let b = match a.side {
                 Side::Lower | Side::Equal => self.lb[a.row],
                 Side::Upper => self.ub[a.row],
             };
-            self.refine_r[p] = b - dot(self.backend.rows().row(a.row), &self.v);
+            let t = dot(self.backend.rows().row(a.row), &self.v);
+            self.refine_r[p] = b - t;
+            on_rows &= self.refine_r[p].abs() <= 8.0 * f64::EPSILON * (b.abs() + t.abs());
+        }
+        if on_rows {
+            self.refine_t[..k].iter_mut().for_each(|t| *t = 0.0);
+            return;
         }
         self.backend
             .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);

@@ -19,7 +19,7 @@
 //!   unbounded-direction test.
 
 use crate::active_set::{warm_side, Settings, Side, Status, Workspace};
-use crate::backend::{dot, RowMatrix};
+use crate::backend::{rows_dot, RowMatrix};
 use crate::dual::DualWorkspace;
 use crate::problem::{
     check_finite, check_finite_matrix, check_len, check_symmetrise, clean_bounds_into, QpError,
@@ -307,6 +307,12 @@ pub struct QpSolver {
     // Scratch.
     s0: Vec<f64>,
     v0: Vec<f64>,
+    /// A start given as a point `x` (a warm start, phase 1's elastic
+    /// point): `x`, and whether `v0 = L'x` is still to be formed from it.
+    /// The loop's point weighs `v0` by `theta0`, which a full step makes
+    /// 0: an optimum never needs it (see `QpSolver::ensure_v0`).
+    x_start: Vec<f64>,
+    v0_of_x: bool,
     v: Vec<f64>,
     warm: Vec<(usize, Side)>,
     /// Rows of the start polish (`QpSolver::polish_start`).
@@ -384,7 +390,13 @@ impl QpSolver {
             h_next: RowMatrix::zeros(if one_shot { 0 } else { n }, n),
             anchor: vec![0.0; n],
             prox_d: vec![0.0; n],
-            ws: Workspace::new(mt, cap),
+            // The main loop after the dual phase 1 starts from the dual's
+            // working set, which the backend holds factored.
+            ws: {
+                let mut ws = Workspace::new(mt, cap);
+                ws.set_keep_factor(true);
+                ws
+            },
             dual: DualWorkspace::new(mt, cap),
             phase1: None,
             backend,
@@ -402,6 +414,8 @@ impl QpSolver {
             ub: vec![0.0; mt],
             s0: vec![0.0; mt],
             v0: vec![0.0; n],
+            x_start: vec![0.0; n],
+            v0_of_x: false,
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(cap),
@@ -610,7 +624,8 @@ impl QpSolver {
             &mut self.lb_out[..m],
             &mut self.ub_out[..m],
         )?;
-        self.refresh_bounds();
+        self.map
+            .refresh_row_bounds(&self.lb_out, &self.ub_out, &mut self.lb, &mut self.ub);
         Ok(())
     }
 
@@ -646,9 +661,7 @@ impl QpSolver {
             }
         }
         self.map.p_of_g(&mut self.p);
-        for (i, ci) in self.c.iter_mut().enumerate() {
-            *ci = -dot(self.backend.rows().row(i), &self.p);
-        }
+        rows_dot(self.backend.rows().as_slice(), &self.p, -1.0, &mut self.c);
         if self.p.iter().chain(&self.c).all(|x| x.is_finite()) {
             Ok(())
         } else {
@@ -711,6 +724,7 @@ impl QpSolver {
             let feasible =
                 (0..self.c.len()).all(|i| self.c[i] >= self.lb[i] && self.c[i] <= self.ub[i]);
             self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+            self.v0_of_x = false;
             if feasible {
                 self.s0.copy_from_slice(&self.c);
                 self.warm.clear();
@@ -737,12 +751,22 @@ impl QpSolver {
         self.start_from_measured(x);
     }
 
-    /// [`QpSolver::start_from_x`] with `s0` already holding `M v0`.
+    /// [`QpSolver::start_from_x`] with `s0` already holding `M v0`; `v0`
+    /// itself is formed when needed ([`QpSolver::ensure_v0`]).
     fn start_from_measured(&mut self, x: &[f64]) {
         self.start_uncertified = false;
-        self.map.v_of_x(x, &mut self.v0);
+        self.x_start.copy_from_slice(x);
+        self.v0_of_x = true;
         for i in 0..self.s0.len() {
             self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
+        }
+    }
+
+    /// `v0 = L'x` of a start given as a point, if not formed yet.
+    pub(super) fn ensure_v0(&mut self) {
+        if self.v0_of_x {
+            self.map.v_of_x(&self.x_start, &mut self.v0);
+            self.v0_of_x = false;
         }
     }
 
@@ -796,9 +820,13 @@ impl QpSolver {
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
         // rows included.
-        let worst = self
-            .map
-            .worst_row_with(x0, &self.lb_out, &self.ub_out, Some(&mut self.s0));
+        let worst = self.map.worst_row_with(
+            x0,
+            &self.lb_out,
+            &self.ub_out,
+            self.cert_tol(),
+            Some(&mut self.s0),
+        );
         let usable = !(worst.1 > self.cert_tol());
         let mut repaired = !usable;
         if self.map.reg > 0.0 {
