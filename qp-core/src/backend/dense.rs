@@ -245,14 +245,15 @@ pub(crate) fn subst_rows_scratch(n: usize) -> usize {
 /// multiple of `n` long), `L^-1 c` into the same row of `dst` (as long):
 /// the rows of `C L^-T` from those of `C`.
 ///
-/// Below [`BLOCK_SUBST_N`] variables by the explicit inverse: `U = L^-T`
-/// (`n^3 / 6` flops), then each row's `c' U = sum_k c_k U_k`, where row
-/// `U_k` is zero before column `k`: `y += a x` on contiguous rows, four
-/// rows of `C` at a time so that their chains overlap (a substitution row
-/// by row is a chain of dependent operations, latency-bound at about 1
-/// Gflop/s), and a zero `c_k` costs nothing, so a row with one entry (a
-/// bound written as a row) costs `n - k`. The inverse's rounding bounds
-/// each entry of the result by `|L^-1| |c|` times a few `eps`, as the
+/// Below [`BLOCK_SUBST_N`] variables, when at least half the rows are
+/// sparse (nonzero entries at most `n / 8`: bounds written as rows, say),
+/// by the explicit inverse: `U = L^-T` (`n^3 / 6` flops), then each row's
+/// `c' U = sum_k c_k U_k`, where row `U_k` is zero before column `k`, so
+/// that a zero `c_k` costs nothing and a row with one entry costs `n - k`.
+/// Otherwise by substitution, eight rows side by side so that their chains
+/// of dependent operations overlap (one row alone is latency-bound, about
+/// 1 Gflop/s). The inverse's rounding bounds each entry of the result by
+/// `|L^-1| |c|` times a few `eps`, as the
 /// substitution's does. `scratch` holds [`subst_rows_scratch`]`(n)`
 /// entries.
 ///
@@ -266,7 +267,17 @@ pub(crate) fn forward_subst_rows(l: &RowMatrix, src: &[f64], dst: &mut [f64], sc
         return;
     }
     if n < BLOCK_SUBST_N {
-        subst_rows_small(l.as_slice(), n, src, dst, &mut scratch[..n * n]);
+        // Mostly sparse rows (bounds written as rows, say) by the inverse,
+        // which skips their zeros; else by substitution, eight rows at once.
+        let sparse = src
+            .chunks_exact(n)
+            .filter(|c| 8 * c.iter().filter(|&&x| x != 0.0).count() <= n)
+            .count();
+        if 2 * sparse >= src.len() / n {
+            subst_rows_small(l.as_slice(), n, src, dst, &mut scratch[..n * n]);
+        } else {
+            subst_rows_block(l.as_slice(), n, src, dst);
+        }
         return;
     }
     let k = src.len() / n;
@@ -319,6 +330,55 @@ crate::avx2_dispatch! {
                     if ck != 0.0 {
                         axpy(ck, uk, &mut outs[r * n + k..(r + 1) * n]);
                     }
+                }
+            }
+        }
+    }
+}
+
+/// Rows substituted together by [`subst_rows_block`].
+const SUBST_BLOCK: usize = 8;
+
+crate::avx2_dispatch! {
+    /// The dense small case of [`forward_subst_rows`]: `L y = c` for up to
+    /// [`SUBST_BLOCK`] rows `c` at once, by substitution, the rows side by
+    /// side (`y[k][r]`) so that each step `y_j -= L_jk y_k` is one vector
+    /// operation over the rows and the chains of the rows overlap (two
+    /// partial sums per row, over even and odd `k`). `n <` [`BLOCK_SUBST_N`].
+    fn subst_rows_block(l: &[f64], n: usize, src: &[f64], dst: &mut [f64]) {
+        const B: usize = SUBST_BLOCK;
+        let mut y = [[0.0f64; B]; BLOCK_SUBST_N];
+        for (cs, outs) in src.chunks(B * n).zip(dst.chunks_mut(B * n)) {
+            let rows = cs.len() / n;
+            for j in 0..n {
+                let lj = &l[j * n..j * n + j];
+                let (mut a, mut b) = ([0.0f64; B], [0.0f64; B]);
+                let mut k = 0;
+                while k + 2 <= j {
+                    let (l0, l1) = (lj[k], lj[k + 1]);
+                    let (y0, y1) = (y[k], y[k + 1]);
+                    for r in 0..B {
+                        a[r] += l0 * y0[r];
+                        b[r] += l1 * y1[r];
+                    }
+                    k += 2;
+                }
+                if k < j {
+                    let (l0, y0) = (lj[k], y[k]);
+                    for r in 0..B {
+                        a[r] += l0 * y0[r];
+                    }
+                }
+                let d = l[j * n + j];
+                let mut yj = [0.0f64; B];
+                for r in 0..rows {
+                    yj[r] = (cs[r * n + j] - (a[r] + b[r])) / d;
+                }
+                y[j] = yj;
+            }
+            for r in 0..rows {
+                for j in 0..n {
+                    outs[r * n + j] = y[j][r];
                 }
             }
         }
@@ -581,45 +641,49 @@ mod tests {
         // rows (a single entry, as a bound written as a row), several
         // conditionings: `L^-1 c` by the kernel against the substitution,
         // entry by entry relative to `|L^-1| |c|` (the bound both obey).
+        // Mostly dense rows go by substitution, mostly sparse ones by the
+        // inverse: a third of the rows sparse, then two thirds.
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for n in [1usize, 2, 3, 5, 8, 16, 31, 50, 63, 64, 70] {
-            for spread in [0.0, 3.0, 6.0] {
-                let l = random_l(&mut rng, n, spread);
-                let rows = 9;
-                let mut src = vec![0.0; rows * n];
-                for (r, row) in src.chunks_exact_mut(n).enumerate() {
-                    if r % 3 == 0 {
-                        row[rng.gen_range(0..n)] = rng.gen_range(-2.0..2.0);
-                    } else {
-                        row.iter_mut().for_each(|x| *x = rng.gen_range(-1.0..1.0));
-                    }
+        for (n, spread, mostly_sparse) in [1usize, 2, 3, 5, 8, 16, 31, 50, 63, 64, 70]
+            .into_iter()
+            .flat_map(|n| [0.0, 3.0, 6.0].map(move |s| (n, s)))
+            .flat_map(|(n, s)| [false, true].map(move |m| (n, s, m)))
+        {
+            let l = random_l(&mut rng, n, spread);
+            let rows = 9;
+            let mut src = vec![0.0; rows * n];
+            for (r, row) in src.chunks_exact_mut(n).enumerate() {
+                if (r % 3 == 0) != mostly_sparse {
+                    row[rng.gen_range(0..n)] = rng.gen_range(-2.0..2.0);
+                } else {
+                    row.iter_mut().for_each(|x| *x = rng.gen_range(-1.0..1.0));
                 }
-                let mut dst = vec![f64::NAN; rows * n];
-                let mut scratch = vec![0.0; subst_rows_scratch(n)];
-                forward_subst_rows(&l, &src, &mut dst, &mut scratch);
-                // |L^-1| by substituting the unit vectors, in absolute value.
-                let mut abs_inv = vec![0.0; n * n];
-                for j in 0..n {
-                    let mut e = vec![0.0; n];
-                    e[j] = 1.0;
-                    forward_subst(&l, &mut e);
-                    for i in 0..n {
-                        abs_inv[i * n + j] = e[i].abs();
-                    }
+            }
+            let mut dst = vec![f64::NAN; rows * n];
+            let mut scratch = vec![0.0; subst_rows_scratch(n)];
+            forward_subst_rows(&l, &src, &mut dst, &mut scratch);
+            // |L^-1| by substituting the unit vectors, in absolute value.
+            let mut abs_inv = vec![0.0; n * n];
+            for j in 0..n {
+                let mut e = vec![0.0; n];
+                e[j] = 1.0;
+                forward_subst(&l, &mut e);
+                for i in 0..n {
+                    abs_inv[i * n + j] = e[i].abs();
                 }
-                for (c, got) in src.chunks_exact(n).zip(dst.chunks_exact(n)) {
-                    let mut want = c.to_vec();
-                    forward_subst(&l, &mut want);
-                    for i in 0..n {
-                        let scale: f64 = (0..n).map(|j| abs_inv[i * n + j] * c[j].abs()).sum();
-                        let err = (got[i] - want[i]).abs();
-                        assert!(
-                            err <= 1e-13 * n as f64 * scale.max(f64::MIN_POSITIVE),
-                            "n {n} spread {spread} entry {i}: {} vs {} (scale {scale})",
-                            got[i],
-                            want[i]
-                        );
-                    }
+            }
+            for (c, got) in src.chunks_exact(n).zip(dst.chunks_exact(n)) {
+                let mut want = c.to_vec();
+                forward_subst(&l, &mut want);
+                for i in 0..n {
+                    let scale: f64 = (0..n).map(|j| abs_inv[i * n + j] * c[j].abs()).sum();
+                    let err = (got[i] - want[i]).abs();
+                    assert!(
+                        err <= 1e-13 * n as f64 * scale.max(f64::MIN_POSITIVE),
+                        "n {n} spread {spread} entry {i}: {} vs {} (scale {scale})",
+                        got[i],
+                        want[i]
+                    );
                 }
             }
         }
