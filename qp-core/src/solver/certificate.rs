@@ -7,7 +7,7 @@
 //! solve shares.
 
 use crate::active_set::Side;
-use crate::backend::{axpy, dot_and_abs, norm2};
+use crate::backend::{axpy, dot, dot_and_abs, norm2};
 
 use super::QpSolver;
 
@@ -63,14 +63,14 @@ impl QpSolver {
         let x = &self.sol.x;
         // r = L'x, formed with x (`QpSolver::finish`).
         let r = &mut self.cert_v;
-        let mut scale = norm2(r) + norm2(&self.p);
+        let mut scale = scale_norm(r) + scale_norm(&self.p);
         for (ri, pi) in r.iter_mut().zip(&self.p) {
             *ri += pi;
         }
         // The gradient `v + p`: a wrongly signed multiplier is judged
         // against it (as the loop's sign test does), not against the sum of
         // the multipliers, whose large terms may cancel.
-        let grad = norm2(r);
+        let grad = scale_norm(r);
         let base = scale;
         let mut wrong = 0.0f64;
         for (p, a) in self.ws.active().iter().enumerate() {
@@ -97,7 +97,7 @@ impl QpSolver {
                 return false;
             }
         }
-        let stat = norm2(r);
+        let stat = scale_norm(r);
         let limit = tol * scale + f64::MIN_POSITIVE;
         // `scale - base` is the sum of the multipliers' terms.
         let sign_limit = tol * grad.max(1e-3 * (scale - base)) + f64::MIN_POSITIVE;
@@ -175,5 +175,17 @@ impl QpSolver {
             }
         }
         proven
+    }
+}
+
+/// `||x||` for the certificate's scales: the plain sum of squares when it
+/// is finite and far from underflow (one pass, no division), else
+/// [`norm2`], scaled. The two agree up to rounding.
+fn scale_norm(x: &[f64]) -> f64 {
+    let ss = dot(x, x);
+    if ss.is_finite() && ss >= f64::MIN_POSITIVE / f64::EPSILON {
+        ss.sqrt()
+    } else {
+        norm2(x)
     }
 }
