@@ -369,7 +369,14 @@ pub(crate) fn clean_bounds_into(
             v
         }
     };
+    // One pass without branches decides the usual case (valid bounds);
+    // only a failure (a NaN compares false) looks for the first bad row.
+    let mut valid = true;
     for i in 0..n {
+        let (a, b) = (clean(lo[i]), clean(hi[i]));
+        valid &= (a <= b) & (a != f64::INFINITY) & (b != f64::NEG_INFINITY);
+    }
+    for i in 0..if valid { 0 } else { n } {
         for (v, name) in [(lo[i], lo_name), (hi[i], hi_name)] {
             if v.is_nan() {
                 return Err(QpError::NonFinite {
