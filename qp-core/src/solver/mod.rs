@@ -647,7 +647,9 @@ impl QpSolver {
         }
         self.map.p_of_g(&mut self.p);
         rows_dot(self.map.mrows.as_slice(), &self.p, -1.0, &mut self.c);
-        if self.p.iter().chain(&self.c).all(|x| x.is_finite()) {
+        // Without an early exit, so that the test vectorises.
+        let finite = |v: &[f64]| v.iter().fold(true, |a, x| a & x.is_finite());
+        if finite(&self.p) & finite(&self.c) {
             Ok(())
         } else {
             Err(QpError::Overflow { field: "g" })
