@@ -73,9 +73,7 @@ pub(crate) use dense::{
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;
-#[cfg(target_arch = "x86_64")]
-pub(crate) use passes::dot4_avx2;
-pub(crate) use passes::{dot4, rows_dot};
+pub(crate) use passes::rows_dot;
 
 /// A row could not join the working set: it is linearly dependent on the rows
 /// already there (its pivot fell below the relative tolerance).

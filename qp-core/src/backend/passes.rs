@@ -35,7 +35,7 @@ macro_rules! rows_dot_with {
 /// `dot(a_r, x)` for four rows at once, bit-identical to
 /// [`super::dense::dot`] on each.
 #[inline(always)]
-pub(crate) fn dot4(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+fn dot4(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
     let n = x.len();
     let a = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];
     let mut acc = [[0.0f64; 4]; 4];
@@ -74,7 +74,7 @@ fn finish4(acc: &[[f64; 4]; 4], a: [&[f64]; 4], x: &[f64], full: usize) -> [f64;
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-pub(crate) fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
     use std::arch::x86_64::*;
     let n = x.len();
     let a = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];

@@ -54,7 +54,10 @@ impl QpSolver {
         if !self.sol.active.iter().all(|a| a.multiplier.is_finite()) {
             return false;
         }
-        if self.worst_row(x).1 > tol {
+        let worst =
+            self.map
+                .worst_row_into(x, &self.lb_out, &self.ub_out, tol, &mut self.cert_t, false);
+        if worst.1 > tol {
             return false;
         }
         if !kkt {

@@ -6,16 +6,14 @@
 //! LDP (zero, or not representable after scaling). Every conversion
 //! between `x`, `v = L'x`, the row values `s = M v`, bounds and multipliers
 //! is one method here, so that each is written once, and so is the x-space
-//! row scan ([`LdpMap::worst_row`]) that the start check and the
-//! certificate share.
+//! row scan ([`LdpMap::worst_row`]; [`LdpMap::worst_row_into`], its form
+//! over a buffer, for the start check and the certificate).
 
 use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
-#[cfg(target_arch = "x86_64")]
-use crate::backend::dot4_avx2;
 use crate::backend::{
-    axpy, back_subst_t, dot, dot4, dot_and_abs, forward_subst, forward_subst_rows, lt_times,
-    max_abs, RowMatrix,
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
+    rows_dot, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 
@@ -436,35 +434,90 @@ impl LdpMap {
         ub_out: &[f64],
         floor: f64,
     ) -> (usize, f64, f64) {
-        self.worst_row_with(x, lb_out, ub_out, floor, None)
+        let mut worst = (NONE, 0.0f64, 0.0f64);
+        let rows = self.scan_rows(x, floor);
+        let (n, ng) = (x.len(), self.n_general);
+        for i in 0..self.rows() {
+            let t = if i < ng {
+                dot(&rows.xrows[i * n..(i + 1) * n], x)
+            } else {
+                x[self.ldp_to_out[i] - self.m_a]
+            };
+            scan_one(&rows, i, t, i < ng, &mut worst);
+        }
+        self.judge_zero_rows(x, lb_out, ub_out, &mut worst);
+        worst
     }
 
-    /// [`LdpMap::worst_row`], also writing each LDP row's `M_i v` for
-    /// `v = L'x` into `s` (the start values: one pass over the rows serves
-    /// the start check and the start).
-    pub(super) fn worst_row_with(
+    /// [`LdpMap::worst_row`] in two passes over a buffer `t` (one entry
+    /// per LDP row): the rows' x-space values `a x` (the rows of `A` four
+    /// at a time, summed as `dot` sums them), then one pass without
+    /// branches over all rows for any beyond the floor, which only then are
+    /// looked for and judged, on `dot_and_abs`; the same answer as
+    /// [`LdpMap::worst_row`]. With `to_s`, `t` then holds the start values
+    /// `s_i = M_i v` (`v = L'x`).
+    pub(super) fn worst_row_into(
         &self,
         x: &[f64],
         lb_out: &[f64],
         ub_out: &[f64],
         floor: f64,
-        s: Option<&mut [f64]>,
+        t: &mut [f64],
+        to_s: bool,
     ) -> (usize, f64, f64) {
+        let (n, mt, ng) = (x.len(), self.rows(), self.n_general);
+        let t = &mut t[..mt];
+        rows_dot(&self.xrows.as_slice()[..ng * n], x, 1.0, &mut t[..ng]);
+        for i in ng..mt {
+            t[i] = x[self.ldp_to_out[i] - self.m_a];
+        }
+        let (lo, hi, hn) = (&self.xlo[..mt], &self.xhi[..mt], &self.xhn[..mt]);
+        let mut within = true;
+        for i in 0..mt {
+            // As `scan_one` tests it (NaN fails).
+            let (flo, fhi) = (lo[i] - t[i], t[i] - hi[i]);
+            within &=
+                (flo <= floor * (hn[i] + lo[i].abs())) & (fhi <= floor * (hn[i] + hi[i].abs()));
+        }
         let mut worst = (NONE, 0.0f64, 0.0f64);
-        let rows = ScanRows {
+        if !within {
+            let rows = self.scan_rows(x, floor);
+            for i in 0..mt {
+                scan_one(&rows, i, t[i], i < ng, &mut worst);
+            }
+        }
+        self.judge_zero_rows(x, lb_out, ub_out, &mut worst);
+        if to_s {
+            for (t, &f) in t.iter_mut().zip(&self.x_to_v) {
+                *t *= f;
+            }
+        }
+        worst
+    }
+
+    /// The LDP rows' data of a scan at `x` with floor `floor`.
+    fn scan_rows<'a>(&'a self, x: &'a [f64], floor: f64) -> ScanRows<'a> {
+        ScanRows {
             xrows: self.xrows.as_slice(),
             x,
-            n_general: self.n_general,
-            m_a: self.m_a,
             ldp_to_out: &self.ldp_to_out,
-            x_to_v: &self.x_to_v,
             xhn: &self.xhn,
             xlo: &self.xlo,
             xhi: &self.xhi,
             xunit: &self.xunit,
             floor,
-        };
-        scan_ldp_rows(rows, s, &mut worst);
+        }
+    }
+
+    /// The rows kept out of the LDP, judged into `worst` (see
+    /// [`LdpMap::worst_row`]).
+    fn judge_zero_rows(
+        &self,
+        x: &[f64],
+        lb_out: &[f64],
+        ub_out: &[f64],
+        worst: &mut (usize, f64, f64),
+    ) {
         for (k, &r) in self.zero_rows.iter().enumerate() {
             let row = self.zero_data.row(k);
             let rs = self.zero_scale[k];
@@ -478,21 +531,17 @@ impl LdpMap {
                 (lb_out[r], ub_out[r], 1.0, 1.0)
             };
             let (t, sabs) = dot_and_abs(row, x);
-            judge(&mut worst, r, t, sabs, floor, lo, hi, unit);
+            judge(worst, r, t, sabs, floor, lo, hi, unit);
         }
-        worst
     }
 }
 
-/// The LDP rows' data of one x-space scan ([`LdpMap::worst_row_with`]).
+/// The LDP rows' data of one x-space scan ([`LdpMap::worst_row`]).
 #[derive(Clone, Copy)]
 struct ScanRows<'a> {
     xrows: &'a [f64],
     x: &'a [f64],
-    n_general: usize,
-    m_a: usize,
     ldp_to_out: &'a [usize],
-    x_to_v: &'a [f64],
     xhn: &'a [f64],
     xlo: &'a [f64],
     xhi: &'a [f64],
@@ -534,71 +583,10 @@ fn judge(
     }
 }
 
-/// The body of [`scan_ldp_rows`] with the four-row kernel `$dot4`.
-macro_rules! scan_ldp_rows_with {
-    ($dot4:ident, $rows:expr, $s:expr, $worst:expr) => {{
-        let (rows, mut s, worst): (ScanRows<'_>, Option<&mut [f64]>, &mut (usize, f64, f64)) =
-            ($rows, $s, $worst);
-        let (xrows, x, n_general) = (rows.xrows, rows.x, rows.n_general);
-        let n = x.len();
-        let full = n_general - n_general % 4;
-        let mut i = 0;
-        while i < full {
-            let row = |r: usize| &xrows[(i + r) * n..(i + r + 1) * n];
-            let t = $dot4([row(0), row(1), row(2), row(3)], x);
-            for r in 0..4 {
-                scan_one(&rows, i + r, t[r], true, &mut s, worst);
-            }
-            i += 4;
-        }
-        for i in full..n_general {
-            let t = dot(&xrows[i * n..(i + 1) * n], x);
-            scan_one(&rows, i, t, true, &mut s, worst);
-        }
-        for i in n_general..rows.ldp_to_out.len() {
-            let xj = x[rows.ldp_to_out[i] - rows.m_a];
-            scan_one(&rows, i, xj, false, &mut s, worst);
-        }
-    }};
-}
-
-/// The LDP rows' part of [`LdpMap::worst_row_with`]: each row normalised
-/// in x-space, `a / ||a||` (its bounds `b / ||a||`, its `H^-1` length
-/// `1 / x_to_v`), the rows of `A` four at a time, a bound's row the unit
-/// row of its variable; `s_i = M_i v` into `s`. The value `a x` of a row
-/// of `A` is summed as `dot` sums it; a row that is judged is judged on
-/// `dot_and_abs` (its value and the rounding scale).
-fn scan_ldp_rows(rows: ScanRows<'_>, s: Option<&mut [f64]>, worst: &mut (usize, f64, f64)) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::simd::avx2_enabled() {
-        // SAFETY: the CPU supports AVX2 (checked at run time).
-        unsafe { scan_ldp_rows_avx2(rows, s, worst) };
-        return;
-    }
-    scan_ldp_rows_with!(dot4, rows, s, worst);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn scan_ldp_rows_avx2(rows: ScanRows<'_>, s: Option<&mut [f64]>, worst: &mut (usize, f64, f64)) {
-    scan_ldp_rows_with!(dot4_avx2, rows, s, worst);
-}
-
-/// Row `i` of a scan at `t = a x` (x-space): its start value into `s`, and
-/// judged on `dot_and_abs` if it lies outside its bounds by more than the
-/// floor allows (or is NaN).
+/// Row `i` of a scan at `t = a x` (x-space), judged on `dot_and_abs` if it
+/// lies outside its bounds by more than the floor allows (or is NaN).
 #[inline(always)]
-fn scan_one(
-    rows: &ScanRows<'_>,
-    i: usize,
-    t: f64,
-    general: bool,
-    s: &mut Option<&mut [f64]>,
-    worst: &mut (usize, f64, f64),
-) {
-    if let Some(s) = s.as_deref_mut() {
-        s[i] = t * rows.x_to_v[i];
-    }
+fn scan_one(rows: &ScanRows<'_>, i: usize, t: f64, general: bool, worst: &mut (usize, f64, f64)) {
     let (lo, hi, hn) = (rows.xlo[i], rows.xhi[i], rows.xhn[i]);
     // Within `floor` of the scale's lower bound `hn + |b|` on both sides
     // (an infinite bound never counts): not judged.

@@ -347,6 +347,8 @@ pub struct QpSolver {
     refine_t: Vec<f64>,
     /// Scratch of length n (certificate).
     cert_v: Vec<f64>,
+    /// Scratch of the certificate's row scan, one entry per LDP row.
+    cert_t: Vec<f64>,
     /// Settings used by `solve`.
     pub settings: Settings,
     sol: Solution,
@@ -418,6 +420,7 @@ impl QpSolver {
             refine_d: vec![0.0; cap],
             refine_t: vec![0.0; cap],
             cert_v: vec![0.0; n],
+            cert_t: vec![0.0; mt],
             settings: Settings::default(),
             sol: Solution {
                 status: Status::Optimal,
@@ -807,13 +810,10 @@ impl QpSolver {
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
         // rows included.
-        let worst = self.map.worst_row_with(
-            x0,
-            &self.lb_out,
-            &self.ub_out,
-            self.cert_tol(),
-            Some(&mut self.s0),
-        );
+        let tol = self.cert_tol();
+        let worst =
+            self.map
+                .worst_row_into(x0, &self.lb_out, &self.ub_out, tol, &mut self.s0, true);
         let usable = !(worst.1 > self.cert_tol());
         let mut repaired = !usable;
         if self.map.reg > 0.0 {
