@@ -241,9 +241,9 @@ impl QpSolver {
     /// `x = L^-T v` and the solution from the loop's outcome (multipliers
     /// corrected by the refinement when optimal). Overwrites `v` with `x`,
     /// and `cert_v` with `r = L'x`, which the certificate's stationarity
-    /// test reads and which gives the objective: with `H = L L'` (no
-    /// regularisation) `1/2 x'Hx + g'x = 1/2 ||r||^2 + p'r`, `O(n)` instead
-    /// of the product with `H`.
+    /// test reads. The objective is `1/2 x'Hx + g'x` from `H` itself: the
+    /// shorter `1/2 ||r||^2 + p'r` cancels where `|p| |r|` dwarfs the
+    /// objective (a tiny or iteration-limited answer) and loses it.
     pub(super) fn finish(&mut self, out: Outcome) {
         self.map.x_of_v(&mut self.v);
         self.sol.x.clear();
@@ -251,13 +251,7 @@ impl QpSolver {
         self.sol.status = out.status;
         self.sol.iterations = out.iterations;
         self.map.v_of_x(&self.sol.x, &mut self.cert_v);
-        let r = &self.cert_v;
-        let by_l = 0.5 * dot(r, r) + dot(&self.p, r);
-        self.sol.objective = if self.map.reg == 0.0 && by_l.is_finite() {
-            by_l
-        } else {
-            objective(&self.h, &self.g, &self.sol.x)
-        };
+        self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
         self.sol.active.clear();
         for (p, a) in self.ws.active().iter().enumerate() {
             let lam = if out.status == Status::Optimal {
