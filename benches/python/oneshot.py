@@ -9,8 +9,9 @@ solve`'s JSON format and timed twice, each the fastest of R runs in a warm
 process:
 
 * ours: `BIN` (qp-core's `oneshot` example, `cargo build --release -p
-  qp-core --example oneshot`): `QpSolver::new` + `solve`, the backend `qp
-  solve` picks;
+  qp-core --example oneshot`): `QpSolver::for_one_shot` + `solve` (what
+  `qp solve` and `qp_core::solve_qp` run), or with --backend NAME
+  `QpSolver::new` on that backend;
 * DAQP: `daqp.solve` as qpsolvers calls it at qpbenchmark's high-accuracy
   settings, timed by DAQP's own `setup_time + solve_time` (qpsolvers'
   Python-side conversion excluded).
