@@ -12,6 +12,18 @@ use crate::cache::{check_state, MpcCache, State};
 use crate::horizon::Horizon;
 use crate::plan::PlanTable;
 pub use crate::tick::ClarabelError;
+
+/// The settings of every clarabel reference solve (the fixed-step and the
+/// footstep variants): quiet, gap and feasibility tolerances 1e-10.
+pub fn reference_settings() -> DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .build()
+        .expect("the builder's fields are all set")
+}
 use crate::tick::{Diagnostics, SolveError, TickOutput, TickSolver};
 
 /// Relative dual threshold above which clarabel's multiplier marks a row active.
@@ -56,13 +68,7 @@ impl ClarabelMpc {
             colptr.push(rowval.len());
         }
         let p = CscMatrix::new(nv, nv, colptr, rowval, nzval);
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .tol_gap_abs(1e-10)
-            .tol_gap_rel(1e-10)
-            .tol_feas(1e-10)
-            .build()
-            .expect("valid clarabel settings");
+        let settings = reference_settings();
         ClarabelMpc {
             settings,
             p,

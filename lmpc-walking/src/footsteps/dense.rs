@@ -15,9 +15,7 @@ use std::sync::Arc;
 #[cfg(feature = "clarabel")]
 use clarabel::algebra::CscMatrix;
 #[cfg(feature = "clarabel")]
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use qp_core::{QpProblem, RowMatrix};
 
 use crate::cache::{check_state, State};
@@ -206,13 +204,7 @@ pub fn solve_clarabel(qp: &DenseFootQp) -> Result<ReferenceAnswer, FootstepError
         b[r] = qp.ub[r];
         b[m + r] = -qp.lb[r];
     }
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .build()
-        .map_err(|e| FootstepError::Reference(format!("clarabel settings: {e:?}")))?;
+    let settings = crate::clarabel_mpc::reference_settings();
     let cones = [SupportedConeT::NonnegativeConeT(2 * m)];
     let mut solver = DefaultSolver::new(&p, &qp.g, &a, &b, &cones, settings)
         .map_err(|e| FootstepError::Reference(format!("clarabel setup: {e}")))?;
