@@ -4,7 +4,7 @@
 //! supports and reachable regions respected, the iteration-limited and
 //! add-only variants feasible.
 
-use lmpc_walking::closed_loop::{Push, Scenario, Timing};
+use lmpc_walking::closed_loop::{Push, Scenario, TickRecord, Timing};
 use lmpc_walking::footsteps::structured::FootstepMpc;
 use lmpc_walking::footsteps::walk::{
     run_auto, run_auto_with, survives_fixed, AutoRun, AutoScenario,
@@ -32,16 +32,16 @@ fn run(scn: &AutoScenario, v: Variant) -> AutoRun {
     run_auto(scn, &cache, v, timing(), None, |_| {}).unwrap().0
 }
 
+/// The largest `f` over the records (0 for none).
+fn worst(records: &[TickRecord], f: impl Fn(&TickRecord) -> f64) -> f64 {
+    records.iter().map(f).fold(0.0, f64::max)
+}
+
 fn check_feasible(r: &AutoRun) {
     let name = r.run.variant.name();
     assert_eq!(r.run.fell_at, None, "{name}: {:?}", r.run.error);
     assert_eq!(r.run.records.len(), 500, "{name}");
-    let zv = r
-        .run
-        .records
-        .iter()
-        .map(|x| x.zmp_violation)
-        .fold(0.0, f64::max);
+    let zv = worst(&r.run.records, |x| x.zmp_violation);
     assert!(zv <= 1e-9, "{name}: ZMP violation {zv:e}");
     assert!(
         r.reach_violation <= 1e-9,
@@ -122,18 +122,10 @@ fn iteration_limited_variant_survives_the_push() {
     let r = run(&scn, Variant::STRUCTURED_WARM_2ITER);
     check_feasible(&r);
     assert!(r.run.records.iter().all(|x| x.iterations <= 2));
-    let sub = r
-        .run
-        .records
-        .iter()
-        .map(|x| x.suboptimality)
-        .fold(0.0, f64::max);
+    let sub = worst(&r.run.records, |x| x.suboptimality);
     assert!(sub >= 0.0, "sub-optimality {sub}");
     // Away from the push the answers are (nearly) exact.
-    let calm = r.run.records[..140]
-        .iter()
-        .map(|x| x.suboptimality)
-        .fold(0.0, f64::max);
+    let calm = worst(&r.run.records[..140], |x| x.suboptimality);
     assert!(calm < 1e-2, "sub-optimality before the push {calm}");
 }
 
@@ -160,12 +152,7 @@ fn add_only_variant_stays_feasible() {
     )
     .0;
     check_feasible(&r);
-    let sub = r
-        .run
-        .records
-        .iter()
-        .map(|x| x.suboptimality)
-        .fold(0.0, f64::max);
+    let sub = worst(&r.run.records, |x| x.suboptimality);
     assert!((0.0..0.05).contains(&sub), "sub-optimality {sub}");
 }
 
