@@ -1,7 +1,8 @@
 //! Where the one-shot time goes: `QpSolver::new` and the first `solve` of a
 //! problem file, best of R runs each; beside them the same-shape update
 //! `QpSolver::update_matrices(H, A)` of an existing solver (what a
-//! time-varying MPC pays instead of a new solver).
+//! time-varying MPC pays instead of a new solver). The first line is
+//! `QpSolver::for_one_shot` and its solve (what `qp solve` runs).
 //!
 //! `cargo run --release -p qp-core --example setup_profile -- FILE [R]`
 use qp_core::format::{read_problem, Constraints};
@@ -21,6 +22,22 @@ fn main() {
         qp = qp.with_constraints(a, lb, ub).expect("rows");
     }
     qp = qp.with_bounds(data.x_lb, data.x_ub).expect("bounds");
+    let (mut setup, mut solve) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        let mut s = QpSolver::for_one_shot(&qp).expect("setup");
+        let t1 = Instant::now();
+        let _ = s.solve();
+        let t2 = Instant::now();
+        setup = setup.min((t1 - t0).as_secs_f64());
+        solve = solve.min((t2 - t1).as_secs_f64());
+    }
+    println!(
+        "one-shot: n {n} m {} setup {:.1} us, solve {:.1} us",
+        qp.m(),
+        setup * 1e6,
+        solve * 1e6
+    );
     for kind in [BackendKind::Cholesky, BackendKind::Gram] {
         let (mut setup, mut solve, mut update) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
         let mut kept = QpSolver::new(&qp, kind).expect("setup");

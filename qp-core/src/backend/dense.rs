@@ -227,159 +227,237 @@ pub(crate) fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
     }
 }
 
-/// From this many variables on, [`forward_subst_rows`] uses faer's blocked
-/// triangular solve; below, the explicit inverse.
+/// From this many variables on, [`forward_subst_rows_unit`] uses faer's
+/// blocked triangular solve; below, substitution eight rows at a time.
 const BLOCK_SUBST_N: usize = 64;
 
-/// The length of the scratch [`forward_subst_rows`] uses for `n`
-/// variables (`n^2` below [`BLOCK_SUBST_N`], else none).
-pub(crate) fn subst_rows_scratch(n: usize) -> usize {
-    if n < BLOCK_SUBST_N {
-        n * n
-    } else {
-        0
-    }
-}
-
-/// `dst <- src L^-T`, row by row: for each row `c` of `src` (row-major, a
-/// multiple of `n` long), `L^-1 c` into the same row of `dst` (as long):
-/// the rows of `C L^-T` from those of `C`.
+/// `dst <- src L^-T`, row by row, each result scaled to unit length: for
+/// each row `c` of `src` (row-major, a multiple of `n` long), `y = L^-1 c`
+/// (the rows of `C L^-T` from those of `C`), `||y||` into `norms` and
+/// `y / ||y||` into the same row of `dst`. A `y` of norm zero or not finite
+/// is written as it is (its norm says so). `order` is scratch of one entry
+/// per row.
 ///
-/// Below [`BLOCK_SUBST_N`] variables, when at least half the rows are
-/// sparse (nonzero entries at most `n / 8`: bounds written as rows, say),
-/// by the explicit inverse: `U = L^-T` (`n^3 / 6` flops), then each row's
-/// `c' U = sum_k c_k U_k`, where row `U_k` is zero before column `k`, so
-/// that a zero `c_k` costs nothing and a row with one entry costs `n - k`.
-/// Otherwise by substitution, eight rows side by side so that their chains
-/// of dependent operations overlap (one row alone is latency-bound, about
-/// 1 Gflop/s). The inverse's rounding bounds each entry of the result by
-/// `|L^-1| |c|` times a few `eps`, as the
-/// substitution's does. `scratch` holds [`subst_rows_scratch`]`(n)`
-/// entries.
+/// Below [`BLOCK_SUBST_N`] variables, by substitution, eight rows side by
+/// side so that their chains of dependent operations overlap (one row
+/// alone is latency-bound, about 1 Gflop/s). The rows are taken in the
+/// order of their first nonzero entry, and a block of eight starts its
+/// substitution there (the entries before it are zero in each row of the
+/// block): a row that starts at column `k` costs `(n - k)^2 / 2`, so that
+/// bounds written as rows cost, together, about what the inverse `L^-1`
+/// would; a row of a single entry in the same column as another's is that
+/// one's result with its sign. The norm is summed as the entries are formed, and rescaled from
+/// the largest entry when that sum is near the limits of the exponent
+/// range.
 ///
 /// From [`BLOCK_SUBST_N`] on, faer's blocked triangular solve on all rows
 /// at once (the rows of `C` are the columns of `C'`), ten times faster
 /// than row by row at n = 384. faer allocates its scratch once per thread,
 /// on first use.
-pub(crate) fn forward_subst_rows(l: &RowMatrix, src: &[f64], dst: &mut [f64], scratch: &mut [f64]) {
+pub(crate) fn forward_subst_rows_unit(
+    l: &RowMatrix,
+    src: &[f64],
+    dst: &mut [f64],
+    norms: &mut [f64],
+    order: &mut [usize],
+) {
     let n = l.rows();
     if n == 0 || src.is_empty() {
+        norms.iter_mut().for_each(|x| *x = 0.0);
         return;
     }
+    let rows = src.len() / n;
     if n < BLOCK_SUBST_N {
-        // Mostly sparse rows (bounds written as rows, say) by the inverse,
-        // which skips their zeros; else by substitution, eight rows at once.
-        let sparse = src
-            .chunks_exact(n)
-            .filter(|c| 8 * c.iter().filter(|&&x| x != 0.0).count() <= n)
-            .count();
-        if 2 * sparse >= src.len() / n {
-            subst_rows_small(l.as_slice(), n, src, dst, &mut scratch[..n * n]);
-        } else {
-            subst_rows_block(l.as_slice(), n, src, dst);
+        // Keys `(2 first + dense) rows + row`, sorted: by first nonzero,
+        // the rows of that one entry alone first, then by row.
+        for (r, (key, c)) in order[..rows]
+            .iter_mut()
+            .zip(src.chunks_exact(n))
+            .enumerate()
+        {
+            let first = c.iter().position(|&x| x != 0.0).unwrap_or(n);
+            let dense = first < n && c[first + 1..].iter().any(|&x| x != 0.0);
+            *key = (2 * first + dense as usize) * rows + r;
+        }
+        order[..rows].sort_unstable();
+        // A row of one entry after another in the same column (`x_k <= u`
+        // and `-x_k <= -l` written as rows, say) has the other's result
+        // times the ratio of their signs, and its norm times the ratio of
+        // their magnitudes: copied, not substituted (marked
+        // by a NaN norm until then). The rows substituted go to the front
+        // as keys `first * rows + row`.
+        let mut source = [usize::MAX; BLOCK_SUBST_N];
+        let mut w = 0;
+        for q in 0..rows {
+            let key = order[q];
+            let (class, r) = (key / rows, key % rows);
+            let first = class / 2;
+            if class % 2 == 0 && first < n {
+                if source[first] != usize::MAX {
+                    norms[r] = f64::NAN;
+                    continue;
+                }
+                source[first] = r;
+            }
+            order[w] = first * rows + r;
+            w += 1;
+        }
+        subst_rows_block(l.as_slice(), n, src, dst, norms, &order[..w], rows);
+        if w < rows {
+            for r in 0..rows {
+                if !norms[r].is_nan() {
+                    continue;
+                }
+                let k = src[r * n..(r + 1) * n]
+                    .iter()
+                    .position(|&x| x != 0.0)
+                    .unwrap_or(0);
+                let from = source[k];
+                let flip = (src[r * n + k] < 0.0) != (src[from * n + k] < 0.0);
+                let sign = if flip { -1.0 } else { 1.0 };
+                for j in 0..n {
+                    dst[r * n + j] = sign * dst[from * n + j];
+                }
+                norms[r] = norms[from] * (src[r * n + k].abs() / src[from * n + k].abs());
+            }
         }
         return;
     }
-    let k = src.len() / n;
-    dst[..k * n].copy_from_slice(&src[..k * n]);
+    dst[..rows * n].copy_from_slice(&src[..rows * n]);
     let lm = faer::MatRef::from_row_major_slice(l.as_slice(), n, n);
-    let rhs = faer::MatMut::from_column_major_slice_mut(&mut dst[..k * n], n, k);
+    let rhs = faer::MatMut::from_column_major_slice_mut(&mut dst[..rows * n], n, rows);
     faer::linalg::triangular_solve::solve_lower_triangular_in_place(lm, rhs, faer::Par::Seq);
+    for (y, norm) in dst.chunks_exact_mut(n).zip(norms.iter_mut()) {
+        *norm = unit_scale(y, dot(y, y));
+    }
 }
 
-crate::avx2_dispatch! {
-    /// The small case of [`forward_subst_rows`]: `u = L^-T` (row-major `n x
-    /// n`, upper triangular), then each row of `dst` is `sum_k c_k u_k` over
-    /// the nonzero entries `c_k` of its row `c` of `src`, four rows at a
-    /// time. `L^-1` is formed by right-looking substitution on the rows of
-    /// the identity (once row `k` is final, `L_ik` times it leaves each row
-    /// `i > k`: `y += a x` on different rows, which pipeline) and
-    /// transposed in place; the four rows of a block are summed into
-    /// together, so that their `y += a x` on contiguous rows of `u`
-    /// overlap. `l` is `L`'s row-major data.
-    fn subst_rows_small(l: &[f64], n: usize, src: &[f64], dst: &mut [f64], u: &mut [f64]) {
-        u.iter_mut().for_each(|v| *v = 0.0);
-        for k in 0..n {
-            u[k * n + k] = 1.0;
-        }
-        for k in 0..n {
-            let d = 1.0 / l[k * n + k];
-            let (done, rest) = u.split_at_mut((k + 1) * n);
-            let xk = &mut done[k * n..k * n + k + 1];
-            xk.iter_mut().for_each(|v| *v *= d);
-            for i in k + 1..n {
-                let lik = l[i * n + k];
-                if lik != 0.0 {
-                    let xi = &mut rest[(i - k - 1) * n..(i - k - 1) * n + k + 1];
-                    axpy(-lik, xk, xi);
-                }
-            }
-        }
-        for i in 0..n {
-            for j in 0..i {
-                u.swap(i * n + j, j * n + i);
-            }
-        }
-        dst.iter_mut().for_each(|v| *v = 0.0);
-        for (cs, outs) in src.chunks(4 * n).zip(dst.chunks_mut(4 * n)) {
-            let rows = cs.len() / n;
-            for k in 0..n {
-                let uk = &u[k * n + k..(k + 1) * n];
-                for r in 0..rows {
-                    let ck = cs[r * n + k];
-                    if ck != 0.0 {
-                        axpy(ck, uk, &mut outs[r * n + k..(r + 1) * n]);
-                    }
-                }
-            }
+/// `y / ||y||` in place, from `sumsq = y'y` when that is well inside the
+/// exponent range, else from `y` rescaled by its largest entry; returns
+/// `||y||`. A norm of zero or not finite leaves `y` as it is.
+#[inline]
+fn unit_scale(y: &mut [f64], sumsq: f64) -> f64 {
+    let norm = if sumsq > 1e-290 && sumsq < 1e290 {
+        sumsq.sqrt()
+    } else {
+        norm2(y)
+    };
+    if norm > 0.0 && norm.is_finite() {
+        let inv = 1.0 / norm;
+        if inv >= f64::MIN_POSITIVE {
+            y.iter_mut().for_each(|x| *x *= inv);
+        } else {
+            y.iter_mut().for_each(|x| *x /= norm);
         }
     }
+    norm
 }
 
 /// Rows substituted together by [`subst_rows_block`].
 const SUBST_BLOCK: usize = 8;
 
+/// `sum_{k0 <= k < len} lj[k] y[k]`, lane by lane over [`SUBST_BLOCK`]
+/// rows held side by side: the step of the eight-row substitutions
+/// (`lj` a row of `L`, `y[k][r]` entry `k` of row `r`). Four partial sums,
+/// over `k` modulo 4, so that the chains of additions overlap.
+#[inline(always)]
+fn lanes_dot(lj: &[f64], y: &[[f64; SUBST_BLOCK]], k0: usize) -> [f64; SUBST_BLOCK] {
+    const B: usize = SUBST_BLOCK;
+    let mut acc = [[0.0f64; B]; 4];
+    let (lj, y) = (&lj[k0..], &y[k0..lj.len()]);
+    let (lc, yc) = (lj.chunks_exact(4), y.chunks_exact(4));
+    let (lr, yr) = (lc.remainder(), yc.remainder());
+    for (l4, y4) in lc.zip(yc) {
+        for q in 0..4 {
+            for r in 0..B {
+                acc[q][r] += l4[q] * y4[q][r];
+            }
+        }
+    }
+    // The remainder with fixed indices: `acc` stays in registers.
+    if !lr.is_empty() {
+        for r in 0..B {
+            acc[0][r] += lr[0] * yr[0][r];
+        }
+    }
+    if lr.len() > 1 {
+        for r in 0..B {
+            acc[1][r] += lr[1] * yr[1][r];
+        }
+    }
+    if lr.len() > 2 {
+        for r in 0..B {
+            acc[2][r] += lr[2] * yr[2][r];
+        }
+    }
+    let mut out = [0.0f64; B];
+    for r in 0..B {
+        out[r] = (acc[0][r] + acc[1][r]) + (acc[2][r] + acc[3][r]);
+    }
+    out
+}
+
 crate::avx2_dispatch! {
-    /// The dense small case of [`forward_subst_rows`]: `L y = c` for up to
+    /// The small case of [`forward_subst_rows_unit`]: `L y = c` for
     /// [`SUBST_BLOCK`] rows `c` at once, by substitution, the rows side by
     /// side (`y[k][r]`) so that each step `y_j -= L_jk y_k` is one vector
     /// operation over the rows and the chains of the rows overlap (two
-    /// partial sums per row, over even and odd `k`). `n <` [`BLOCK_SUBST_N`].
-    fn subst_rows_block(l: &[f64], n: usize, src: &[f64], dst: &mut [f64]) {
+    /// partial sums per row, over even and odd `k`), from the block's first
+    /// nonzero column on; the division by `L_jj` is a product with its
+    /// reciprocal, off the chain of dependent operations. `order` holds
+    /// the sorted keys `first * total + row` of the rows to substitute
+    /// (`total` rows in `src`). `n <` [`BLOCK_SUBST_N`].
+    fn subst_rows_block(
+        l: &[f64],
+        n: usize,
+        src: &[f64],
+        dst: &mut [f64],
+        norms: &mut [f64],
+        order: &[usize],
+        total: usize,
+    ) {
         const B: usize = SUBST_BLOCK;
         let mut y = [[0.0f64; B]; BLOCK_SUBST_N];
-        for (cs, outs) in src.chunks(B * n).zip(dst.chunks_mut(B * n)) {
-            let rows = cs.len() / n;
-            for j in 0..n {
-                let lj = &l[j * n..j * n + j];
-                let (mut a, mut b) = ([0.0f64; B], [0.0f64; B]);
-                let mut k = 0;
-                while k + 2 <= j {
-                    let (l0, l1) = (lj[k], lj[k + 1]);
-                    let (y0, y1) = (y[k], y[k + 1]);
-                    for r in 0..B {
-                        a[r] += l0 * y0[r];
-                        b[r] += l1 * y1[r];
-                    }
-                    k += 2;
+        let mut ct = [[0.0f64; B]; BLOCK_SUBST_N];
+        let mut inv_diag = [0.0f64; BLOCK_SUBST_N];
+        for (j, d) in inv_diag[..n].iter_mut().enumerate() {
+            *d = 1.0 / l[j * n + j];
+        }
+        for block in order.chunks(B) {
+            let rows = block.len();
+            let mut idx = [0usize; B];
+            for (i, &key) in idx.iter_mut().zip(block) {
+                *i = key % total;
+            }
+            let j0 = block[0] / total;
+            // The block's rows side by side, read as vectors below.
+            for (r, &i) in idx[..rows].iter().enumerate() {
+                for (cj, &x) in ct[j0..n].iter_mut().zip(&src[i * n + j0..(i + 1) * n]) {
+                    cj[r] = x;
                 }
-                if k < j {
-                    let (l0, y0) = (lj[k], y[k]);
-                    for r in 0..B {
-                        a[r] += l0 * y0[r];
-                    }
-                }
-                let d = l[j * n + j];
+            }
+            for cj in &mut ct[j0..n] {
+                cj[rows..].iter_mut().for_each(|x| *x = 0.0);
+            }
+            let mut ss = [0.0f64; B];
+            for j in j0..n {
+                let sum = lanes_dot(&l[j * n..j * n + j], &y, j0);
+                let c = ct[j];
+                let dinv = inv_diag[j];
                 let mut yj = [0.0f64; B];
-                for r in 0..rows {
-                    yj[r] = (cs[r * n + j] - (a[r] + b[r])) / d;
+                for r in 0..B {
+                    yj[r] = (c[r] - sum[r]) * dinv;
+                    ss[r] += yj[r] * yj[r];
                 }
                 y[j] = yj;
             }
             for r in 0..rows {
-                for j in 0..n {
-                    outs[r * n + j] = y[j][r];
+                let out = &mut dst[idx[r] * n..(idx[r] + 1) * n];
+                out[..j0].iter_mut().for_each(|x| *x = 0.0);
+                for j in j0..n {
+                    out[j] = y[j][r];
                 }
+                norms[idx[r]] = unit_scale(&mut out[j0..], ss[r]);
             }
         }
     }
@@ -440,10 +518,10 @@ impl DenseRows {
     /// until then, and for every entry asked for before, the rows' dot
     /// products. A product from `M` costs `n (m + |W|)` flops, one from `G`
     /// `m |W|`, and forming `G` costs `m^2 n / 2` (fewer in time: faer's
-    /// blocked product beyond small sizes): with `after = m / 4`, a solve
+    /// blocked product beyond small sizes): with `after = m / 2`, a solve
     /// of few iterations never pays for `G`, and a long one pays at most
     /// about what it would have paid with `G` from the start, plus the
-    /// products made before. Forming `G` allocates its `m^2` entries, once.
+    /// products made before (about as much again). Forming `G` allocates its `m^2` entries, once.
     pub fn with_lazy_gram(m: RowMatrix, after: usize) -> Self {
         let mut rows = DenseRows::new(m);
         rows.lazy = Some(LazyGram {
@@ -553,15 +631,18 @@ impl PrecomputedGram {
         debug_assert!(rows == self.g.rows() && n == self.n);
         let g = &mut self.g;
         if rows * rows * n <= SMALL_GRAM {
-            // Small: one dot per entry of the lower triangle. faer's
+            // Small: one dot per entry of the lower triangle, four rows
+            // per sweep (each as `dot` sums it). faer's
             // product is faster beyond, but its first call in a process
             // sets up packing buffers (about 50 us), which a one-shot
             // solve of a small QP would pay in full.
             for i in 0..rows {
-                for j in 0..=i {
-                    let v = dot(m.row(i), m.row(j));
-                    g.row_mut(i)[j] = v;
-                }
+                super::rows_dot(
+                    &m.as_slice()[..(i + 1) * n],
+                    m.row(i),
+                    1.0,
+                    &mut g.row_mut(i)[..=i],
+                );
             }
         } else {
             let lhs = faer::MatRef::from_row_major_slice(m.as_slice(), rows, n);
@@ -638,11 +719,12 @@ mod tests {
     #[test]
     fn subst_rows_match_the_row_by_row_substitution() {
         // Every size on both sides of the blocked path, dense and sparse
-        // rows (a single entry, as a bound written as a row), several
-        // conditionings: `L^-1 c` by the kernel against the substitution,
-        // entry by entry relative to `|L^-1| |c|` (the bound both obey).
-        // Mostly dense rows go by substitution, mostly sparse ones by the
-        // inverse: a third of the rows sparse, then two thirds.
+        // rows (a single entry, as a bound written as a row, in any
+        // column), several conditionings: `L^-1 c / ||L^-1 c||` by the
+        // kernel against the substitution, entry by entry relative to
+        // `|L^-1| |c| / ||L^-1 c||` (the bound both obey), and the norms.
+        // A third of the rows sparse, then two thirds; 9 rows (a partial
+        // block of eight) and 20.
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for (n, spread, mostly_sparse) in [1usize, 2, 3, 5, 8, 16, 31, 50, 63, 64, 70]
             .into_iter()
@@ -650,7 +732,7 @@ mod tests {
             .flat_map(|(n, s)| [false, true].map(move |m| (n, s, m)))
         {
             let l = random_l(&mut rng, n, spread);
-            let rows = 9;
+            let rows = if n % 2 == 0 { 9 } else { 20 };
             let mut src = vec![0.0; rows * n];
             for (r, row) in src.chunks_exact_mut(n).enumerate() {
                 if (r % 3 == 0) != mostly_sparse {
@@ -660,8 +742,8 @@ mod tests {
                 }
             }
             let mut dst = vec![f64::NAN; rows * n];
-            let mut scratch = vec![0.0; subst_rows_scratch(n)];
-            forward_subst_rows(&l, &src, &mut dst, &mut scratch);
+            let (mut norms, mut order) = (vec![f64::NAN; rows], vec![0; rows]);
+            forward_subst_rows_unit(&l, &src, &mut dst, &mut norms, &mut order);
             // |L^-1| by substituting the unit vectors, in absolute value.
             let mut abs_inv = vec![0.0; n * n];
             for j in 0..n {
@@ -672,17 +754,22 @@ mod tests {
                     abs_inv[i * n + j] = e[i].abs();
                 }
             }
-            for (c, got) in src.chunks_exact(n).zip(dst.chunks_exact(n)) {
+            for ((c, got), &norm) in src.chunks_exact(n).zip(dst.chunks_exact(n)).zip(&norms) {
                 let mut want = c.to_vec();
                 forward_subst(&l, &mut want);
+                let want_norm = norm2(&want);
+                assert!(
+                    (norm - want_norm).abs() <= 1e-13 * n as f64 * want_norm,
+                    "n {n} spread {spread}: norm {norm} vs {want_norm}"
+                );
                 for i in 0..n {
                     let scale: f64 = (0..n).map(|j| abs_inv[i * n + j] * c[j].abs()).sum();
-                    let err = (got[i] - want[i]).abs();
+                    let err = (got[i] - want[i] / want_norm).abs();
                     assert!(
-                        err <= 1e-13 * n as f64 * scale.max(f64::MIN_POSITIVE),
+                        err <= 1e-13 * n as f64 * (scale / want_norm).max(f64::MIN_POSITIVE),
                         "n {n} spread {spread} entry {i}: {} vs {} (scale {scale})",
                         got[i],
-                        want[i]
+                        want[i] / want_norm
                     );
                 }
             }

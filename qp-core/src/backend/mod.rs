@@ -68,8 +68,8 @@ pub mod kernels;
 
 pub use cholesky::GramCholesky;
 pub(crate) use dense::{
-    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
-    norm2, subst_rows_scratch,
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows_unit, lt_times,
+    max_abs, norm2,
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;

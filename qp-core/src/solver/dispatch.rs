@@ -59,11 +59,13 @@ impl Backend {
     }
 
     /// The backend of a single solve ([`super::QpSolver::for_one_shot`]):
-    /// cholesky, whose rows form `G = M M'` once a quarter as many products
-    /// with `G` as there are rows have been made from `M`
-    /// ([`DenseRows::with_lazy_gram`]).
+    /// cholesky, whose rows form `G = M M'` once half as many products with
+    /// `G` as there are rows have been made from `M`
+    /// ([`DenseRows::with_lazy_gram`]): what forming `G` costs, `m^2 n /
+    /// 2`, spent first on products from `M` (`m n` each), the rule that
+    /// pays at most twice what the better choice in hindsight would.
     pub(super) fn one_shot(m: RowMatrix) -> Self {
-        let after = m.rows() / 4;
+        let after = m.rows() / 2;
         Backend::Cholesky(GramCholesky::new(DenseRows::with_lazy_gram(m, after)))
     }
 

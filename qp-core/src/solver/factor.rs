@@ -79,12 +79,6 @@ pub(super) struct Factoring {
 }
 
 impl Factoring {
-    /// The `n x n` work matrix, free between factorisations (the
-    /// change of variable's scratch).
-    pub(super) fn scratch(&mut self) -> &mut [f64] {
-        &mut self.work
-    }
-
     pub(super) fn new(n: usize) -> Self {
         let req = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
             n,

@@ -15,8 +15,8 @@
 use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
-    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows, lt_times, max_abs,
-    rows_dot, subst_rows_scratch, RowMatrix,
+    axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows_unit, lt_times,
+    max_abs, rows_dot, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 
@@ -72,6 +72,8 @@ pub(super) struct LdpMap {
     /// row and its LDP row.
     factoring: Factoring,
     l_next: RowMatrix,
+    /// Scratch of the substitution, one entry per LDP row.
+    order: Vec<usize>,
     srow: Vec<f64>,
     lrow: Vec<f64>,
     /// The scale of each LDP row's row of `C` (the in-place rebuild).
@@ -92,10 +94,11 @@ impl LdpMap {
         let mut factoring = Factoring::new(n);
         let (l, reg) = factor_hessian(&problem.h, &mut factoring)?;
 
-        // Rows of C = [A; I] (see `scaled_row` and `row_scale`): zero rows,
+        // Rows of C = [A; I] (see `scaled_row` and `scales_fit`): zero rows,
         // and rows whose scale factors are not representable, never enter
         // the LDP: their bounds are checked directly. The nonzero rows,
-        // scaled, go through one substitution `C L^-T` together.
+        // scaled to unit length, go through one substitution `C L^-T`
+        // together.
         let mut zero_rows = Vec::new();
         let mut zero_data = Vec::new();
         let mut zero_scale = Vec::new();
@@ -105,55 +108,68 @@ impl LdpMap {
             let k = zero_scale.len();
             zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
         };
+        let mut wide_cols = vec![false; n];
         let mut xdata = Vec::with_capacity(m_out * n);
+        // (row of C, its scale to largest entry 1, then the norm of that)
         let mut pre = Vec::with_capacity(m_out);
-        for r in 0..m_out {
+        let mut zero_a = Vec::new();
+        unit_rows_of_a(
+            &problem.a,
+            &mut xdata,
+            &mut pre,
+            &mut wide_cols,
+            &mut zero_a,
+        );
+        for &r in &zero_a {
+            push_zero(r, &mut zero_rows);
+        }
+        for r in m_a..m_out {
             let k = xdata.len();
             xdata.resize(k + n, 0.0);
-            match scaled_row(&problem.a, r, &mut xdata[k..]) {
-                Some(p) => pre.push((r, p)),
-                None => {
-                    xdata.truncate(k);
-                    push_zero(r, &mut zero_rows);
-                }
-            }
+            xdata[k + r - m_a] = 1.0;
+            pre.push((r, 1.0, 1.0));
         }
         let mut data = vec![0.0; xdata.len()];
-        debug_assert!(subst_rows_scratch(n) <= n * n);
-        forward_subst_rows(&l, &xdata, &mut data, factoring.scratch());
+        let mut norms = vec![0.0; pre.len()];
+        let mut order = vec![0; pre.len()];
+        forward_subst_rows_unit(&l, &xdata, &mut data, &mut norms, &mut order);
         let mut ldp_to_out = Vec::with_capacity(pre.len());
         let mut out_to_ldp = vec![NONE; m_out];
-        let mut wide_cols = vec![false; n];
         let mut inv_norm = Vec::with_capacity(pre.len());
         let mut x_to_v = Vec::with_capacity(pre.len());
         // Kept rows are moved up in place over the ones left out.
         let mut w = 0;
-        for (q, &(r, p)) in pre.iter().enumerate() {
-            let (row, lrow) = (&xdata[q * n..(q + 1) * n], &data[q * n..(q + 1) * n]);
-            let Some(scale) = row_scale(row, lrow, p) else {
+        for (q, &(r, p, xnorm)) in pre.iter().enumerate() {
+            // ||C_r L^-T|| of the row scaled to largest entry 1.
+            let norm_scaled = norms[q] * xnorm;
+            if !scales_fit(xnorm, norm_scaled, p) {
                 push_zero(r, &mut zero_rows);
                 continue;
-            };
+            }
             if w != q {
                 xdata.copy_within(q * n..(q + 1) * n, w * n);
                 data.copy_within(q * n..(q + 1) * n, w * n);
             }
-            let wide = (r < m_a).then_some(&mut wide_cols[..]);
-            scale.normalise(
-                &mut xdata[w * n..(w + 1) * n],
-                &mut data[w * n..(w + 1) * n],
-                wide,
-            );
             // (C x) / ||C_r L^-T|| = (C x / ||C_r||) * x_to_v
-            x_to_v.push(scale.xnorm / scale.norm_scaled);
+            x_to_v.push(xnorm / norm_scaled);
             // 1 / ||row of C L^-T||, maps bounds and multipliers.
             out_to_ldp[r] = ldp_to_out.len();
             ldp_to_out.push(r);
-            inv_norm.push(p / scale.norm_scaled);
+            inv_norm.push(p / norm_scaled);
             w += 1;
         }
         xdata.truncate(w * n);
         data.truncate(w * n);
+        if w < pre.len() {
+            // A row of A left out after all must not mark wide columns.
+            wide_cols.iter_mut().for_each(|c| *c = false);
+            for (q, &(r, _, xnorm)) in pre.iter().filter(|e| out_to_ldp[e.0] != NONE).enumerate() {
+                if r < m_a {
+                    mark_wide(&xdata[q * n..(q + 1) * n], xnorm, &mut wide_cols);
+                }
+            }
+        }
+        order.truncate(w);
         let (srow, lrow) = (vec![0.0; n], vec![0.0; n]);
         let pre = vec![0.0; w];
         let mt = ldp_to_out.len();
@@ -184,6 +200,7 @@ impl LdpMap {
             zero_scale,
             factoring,
             l_next: RowMatrix::zeros(0, 0),
+            order,
             srow,
             lrow,
             pre,
@@ -233,37 +250,43 @@ impl LdpMap {
     /// place, and what follows from them; false (part written) when a row
     /// would enter or leave the LDP: then the map must be built anew.
     pub(super) fn remap_rows(&mut self, a: &RowMatrix, m: &mut RowMatrix) -> bool {
-        // The LDP rows are written in place: scaled into `xrows`, then
-        // substituted together into `m` (`forward_subst_rows`, as in
-        // `new`); a row kept out of the LDP is checked on its own.
+        // The LDP rows are written in place: scaled into `xrows` (their
+        // norms held in `inv_norm` meanwhile), then substituted together
+        // into `m` (`forward_subst_rows_unit`, as in `new`, the norms into
+        // `x_to_v`); a row kept out of the LDP is checked on its own.
+        self.wide_cols.iter_mut().for_each(|w| *w = false);
         for r in 0..self.out_to_ldp.len() {
             let i = self.out_to_ldp[r];
             if i != NONE {
                 match scaled_row(a, r, self.xrows.row_mut(i)) {
-                    Some(p) => self.pre[i] = p,
+                    Some(p) => {
+                        self.pre[i] = p;
+                        let wide = (r < self.m_a).then_some(&mut self.wide_cols[..]);
+                        self.inv_norm[i] = unit_x_row(self.xrows.row_mut(i), wide);
+                    }
                     None => return false,
                 }
             } else if let Some(p) = scaled_row(a, r, &mut self.srow) {
-                if map_row(&self.l, &self.srow, p, &mut self.lrow).is_some() {
+                if map_row(&self.l, &self.srow, p, &mut self.lrow) {
                     return false;
                 }
             }
         }
-        forward_subst_rows(
+        forward_subst_rows_unit(
             &self.l,
             self.xrows.as_slice(),
             m.as_mut_slice(),
-            self.factoring.scratch(),
+            &mut self.x_to_v,
+            &mut self.order,
         );
-        self.wide_cols.iter_mut().for_each(|w| *w = false);
         for i in 0..m.rows() {
-            let Some(scale) = row_scale(self.xrows.row(i), m.row(i), self.pre[i]) else {
+            let xnorm = self.inv_norm[i];
+            let norm_scaled = self.x_to_v[i] * xnorm;
+            if !scales_fit(xnorm, norm_scaled, self.pre[i]) {
                 return false;
-            };
-            let wide = (self.ldp_to_out[i] < self.m_a).then_some(&mut self.wide_cols[..]);
-            scale.normalise(self.xrows.row_mut(i), m.row_mut(i), wide);
-            self.x_to_v[i] = scale.xnorm / scale.norm_scaled;
-            self.inv_norm[i] = self.pre[i] / scale.norm_scaled;
+            }
+            self.x_to_v[i] = xnorm / norm_scaled;
+            self.inv_norm[i] = self.pre[i] / norm_scaled;
         }
         let n = self.l.rows();
         for (k, &r) in self.zero_rows.iter().enumerate() {
@@ -656,69 +679,104 @@ fn scaled_row(a: &RowMatrix, r: usize, out: &mut [f64]) -> Option<f64> {
     }
 }
 
-/// Norms of a row of `C` (scaled to largest entry 1) and of its LDP row.
-struct RowScale {
-    /// `||c||`.
-    xnorm: f64,
-    /// `||L^-1 c||`.
-    norm_scaled: f64,
-}
-
-impl RowScale {
-    /// Scale the row `c` (largest magnitude 1) and its LDP row `L^-1 c`
-    /// to unit length, by the reciprocals (one division per row, not per
-    /// entry; `xnorm` is at least 1, and the LDP row's is divided by when
-    /// its reciprocal is subnormal, a norm near `f64::MAX`). With `wide`,
-    /// the same pass marks the columns of `c`'s wide entries (nonzero
-    /// below [`WIDE_ROW_RATIO`] times its largest, 1).
-    fn normalise(&self, row: &mut [f64], lrow: &mut [f64], wide: Option<&mut [bool]>) {
-        let inv = 1.0 / self.xnorm;
-        match wide {
-            Some(wide) => {
-                for (x, w) in row.iter_mut().zip(wide) {
-                    *w |= (*x != 0.0) & (x.abs() < WIDE_ROW_RATIO);
-                    *x *= inv;
-                }
+crate::avx2_dispatch! {
+    /// The rows of `A` scaled to largest magnitude 1, then to unit length
+    /// ([`unit_x_row`], wide columns marked), appended to `xdata`, with
+    /// `(row, scale to largest magnitude 1, norm at that scale)` appended
+    /// to `pre`; the zero (or subnormal) rows into `zero` instead.
+    fn unit_rows_of_a(
+        a: &RowMatrix,
+        xdata: &mut Vec<f64>,
+        pre: &mut Vec<(usize, f64, f64)>,
+        wide: &mut [bool],
+        zero: &mut Vec<usize>,
+    ) {
+        for r in 0..a.rows() {
+            let row = a.row(r);
+            let top = max_abs(row);
+            if top < f64::MIN_POSITIVE {
+                zero.push(r);
+                continue;
             }
-            None => row.iter_mut().for_each(|x| *x *= inv),
-        }
-        let (norm, inv) = (self.norm_scaled, 1.0 / self.norm_scaled);
-        if inv >= f64::MIN_POSITIVE {
-            lrow.iter_mut().for_each(|x| *x *= inv);
-        } else {
-            lrow.iter_mut().for_each(|x| *x /= norm);
+            let (k, p) = (xdata.len(), 1.0 / top);
+            xdata.extend(row.iter().map(|&x| x * p));
+            pre.push((r, p, unit_x_row(&mut xdata[k..], Some(&mut *wide))));
         }
     }
 }
 
-/// The LDP row `L^-1 c` of a scaled row `c` (its scale `pre`) into `lrow`,
-/// with its norms; `None` when the scale factors between x-space, the LDP
-/// and the QP's units are not representable (a row of entries near
-/// `f64::MIN_POSITIVE`, say): such a row is left, like a zero row, to the
-/// start check and the certificate. `n^2 / 2` flops.
-fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> Option<RowScale> {
-    lrow.copy_from_slice(row);
-    forward_subst(l, lrow);
-    row_scale(row, lrow, pre)
+/// A row `c` of `C` scaled to largest magnitude 1, to unit length in
+/// place (by the reciprocal of its norm, which is in `[1, sqrt(n)]`);
+/// returns that norm. With `wide`, the same pass marks the columns of
+/// `c`'s wide entries (nonzero below [`WIDE_ROW_RATIO`] times its largest,
+/// 1).
+#[inline]
+fn unit_x_row(row: &mut [f64], wide: Option<&mut [bool]>) -> f64 {
+    // Four lanes of the sum of squares; the wide entries counted first,
+    // marked only if there are any.
+    let (mut ss, mut count) = ([0.0f64; 4], 0usize);
+    let chunks = row.chunks_exact(4);
+    let rest = chunks.remainder();
+    let is_wide = |x: f64| ((x != 0.0) & (x.abs() < WIDE_ROW_RATIO)) as usize;
+    for c in chunks {
+        for k in 0..4 {
+            ss[k] += c[k] * c[k];
+            count += is_wide(c[k]);
+        }
+    }
+    for (k, &x) in rest.iter().enumerate() {
+        ss[k] += x * x;
+        count += is_wide(x);
+    }
+    if let (Some(wide), true) = (wide, count > 0) {
+        for (&x, w) in row.iter().zip(wide) {
+            *w |= is_wide(x) == 1;
+        }
+    }
+    let xnorm = ((ss[0] + ss[1]) + (ss[2] + ss[3])).sqrt();
+    if xnorm != 1.0 {
+        let inv = 1.0 / xnorm;
+        row.iter_mut().for_each(|x| *x *= inv);
+    }
+    xnorm
 }
 
-/// The norms of a scaled row `row` of `C` (scale `pre`) and of its LDP row
-/// `lrow = L^-1 row`, as [`map_row`] judges them.
-fn row_scale(row: &[f64], lrow: &[f64], pre: f64) -> Option<RowScale> {
+/// The wide columns of a unit-length row `row` of `A` whose norm scaled to
+/// largest entry 1 was `xnorm` (as [`unit_x_row`] marks them).
+fn mark_wide(row: &[f64], xnorm: f64, wide: &mut [bool]) {
+    for (x, w) in row.iter().zip(wide) {
+        *w |= (*x != 0.0) & ((x * xnorm).abs() < WIDE_ROW_RATIO);
+    }
+}
+
+/// Whether a scaled row `c` of `C` (its scale `pre`) would enter the LDP:
+/// its LDP row `L^-1 c` goes into `lrow`, and its norms must pass
+/// [`scales_fit`] (a row of entries near `f64::MIN_POSITIVE`, say, does
+/// not: such a row is left, like a zero row, to the start check and the
+/// certificate). `n^2 / 2` flops.
+fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> bool {
+    lrow.copy_from_slice(row);
+    forward_subst(l, lrow);
     let xnorm = dot(row, row).sqrt();
     let big = max_abs(lrow);
     let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
+    scales_fit(xnorm, norm_scaled, pre)
+}
+
+/// Whether the scale factors between x-space, the LDP and the QP's units
+/// of a row are representable: `xnorm = ||c||` of the row `c` of `C`
+/// scaled to largest entry 1 (scale `pre`), `norm_scaled = ||L^-1 c||`.
+fn scales_fit(xnorm: f64, norm_scaled: f64, pre: f64) -> bool {
     // `xnorm` is in [1, sqrt(n)] (the row's largest entry is 1): with the
     // other two factors within 1e+-150, every ratio is representable.
     let moderate = |v: f64| v > 1e-150 && v < 1e150;
     let representable = |v: f64| v > 0.0 && v.is_finite() && (1.0 / v).is_finite();
-    let fits = (moderate(norm_scaled) && moderate(pre))
+    (moderate(norm_scaled) && moderate(pre))
         || (norm_scaled > 0.0
             && norm_scaled.is_finite()
             && representable(xnorm / norm_scaled)
             && representable(pre / norm_scaled)
-            && representable(pre / xnorm));
-    fits.then_some(RowScale { xnorm, norm_scaled })
+            && representable(pre / xnorm))
 }
 
 /// Row `r` of `C = [A; I]` kept out of the LDP, scaled to largest entry 1,

@@ -347,16 +347,17 @@ impl QpSolver {
 
     /// The solver for a single solve of `problem`, the one [`solve_qp`]
     /// uses: the [`BackendKind::Cholesky`] backend (no Gram matrix at
-    /// setup), whose rows form `G = M M'` once the solve has made a quarter
-    /// as many products with `G` as there are rows (then each iteration
+    /// setup), whose rows form `G = M M'` once the solve has made half as
+    /// many products with `G` as there are rows (then each iteration
     /// costs `O(m |W|)` instead of `O(n m)`; see
     /// [`crate::backend::DenseRows::with_lazy_gram`]). A solve of few
     /// iterations never forms `G`; a long one pays at most about what a
     /// solver on [`BackendKind::Gram`] would have. Forming `G` allocates,
     /// once: a solver kept for a sequence of QPs is better built by
     /// [`QpSolver::new`] with [`BackendKind::for_size`]. Nor does it keep
-    /// the scratch of [`QpSolver::update_matrices`] (two `n x n` matrices):
-    /// its first update allocates them.
+    /// the scratch of [`QpSolver::update_matrices`] (two `n x n` matrices)
+    /// nor what a solve may never need (the elastic phase 1's data, the
+    /// proximal anchor of a definite `H`): their first use allocates them.
     pub fn for_one_shot(problem: &QpProblem) -> Result<Self, QpError> {
         Self::build(problem, BackendKind::Cholesky, true)
     }
@@ -374,6 +375,11 @@ impl QpSolver {
             Backend::new(kind, mrows)
         };
         let cap = mt.min(n);
+        // What a solve may never need is not built for a single solve: the
+        // elastic phase 1's data, the proximal anchor of a definite `H`,
+        // the capacity of the restart lists (made by their first use).
+        let lazy = |len: usize| if one_shot { 0 } else { len };
+        let prox = if map.reg > 0.0 { n } else { lazy(n) };
         let mut lb_out = problem.lb.clone();
         let mut ub_out = problem.ub.clone();
         if has_bounds {
@@ -390,8 +396,8 @@ impl QpSolver {
             // The update's scratch: kept by a solver for a sequence, made
             // by the first update of one built for a single solve.
             h_next: RowMatrix::zeros(if one_shot { 0 } else { n }, n),
-            anchor: vec![0.0; n],
-            prox_d: vec![0.0; n],
+            anchor: vec![0.0; prox],
+            prox_d: vec![0.0; prox],
             // The main loop after the dual phase 1 starts from the dual's
             // working set, which the backend holds factored.
             ws: {
@@ -405,7 +411,7 @@ impl QpSolver {
             fallback: None,
             kind,
             map,
-            p1: Phase1Data::new(n, mt),
+            p1: Phase1Data::new(lazy(n), lazy(mt)),
             g: problem.g.clone(),
             g_prev: problem.g.clone(),
             lb_out,
@@ -420,10 +426,10 @@ impl QpSolver {
             v0_of_x: false,
             v: vec![0.0; n],
             warm: Vec::with_capacity(mt),
-            polish: Vec::with_capacity(cap),
+            polish: Vec::with_capacity(lazy(cap)),
             start_uncertified: false,
-            start_warm: Vec::with_capacity(mt),
-            hint: Vec::with_capacity(mt),
+            start_warm: Vec::with_capacity(lazy(mt)),
+            hint: Vec::with_capacity(lazy(mt)),
             refine_r: vec![0.0; cap],
             refine_d: vec![0.0; cap],
             refine_t: vec![0.0; cap],
@@ -494,8 +500,11 @@ impl QpSolver {
     ) -> Result<(), QpError> {
         let n = self.n;
         if self.h_next.rows() != n {
+            // A solver built for one solve: what a sequence keeps, now.
             self.h_next = RowMatrix::zeros(n, n);
             self.map.keep_update_scratch();
+            self.anchor.resize(n, 0.0);
+            self.prox_d.resize(n, 0.0);
         }
         if let Some(h) = h {
             for (got, field) in [(h.rows(), "H rows"), (h.cols(), "H columns")] {

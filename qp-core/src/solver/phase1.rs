@@ -161,6 +161,10 @@ impl QpSolver {
     /// the origin when that is far out). On success `v0`, `s0` and an empty
     /// warm set are ready for the main phase; else the phase-1 iterations.
     pub(super) fn phase1_start(&mut self, tol: f64) -> Option<(usize, bool)> {
+        if self.p1.c.len() != self.c.len() || self.p1.xc.len() != self.n {
+            // A solver built for one solve makes it on first use.
+            self.p1 = Phase1Data::new(self.n, self.c.len());
+        }
         let d = &mut self.p1;
         // x_u = L^-T (-p)
         d.xc.iter_mut().zip(&self.p).for_each(|(x, p)| *x = -p);
