@@ -268,29 +268,21 @@ pub(crate) fn forward_subst_rows_unit(
     }
     let rows = src.len() / n;
     if n < BLOCK_SUBST_N {
-        // Keys `(2 first + dense) rows + row`, sorted: by first nonzero,
-        // the rows of that one entry alone first, then by row.
-        for (r, (key, c)) in order[..rows]
-            .iter_mut()
-            .zip(src.chunks_exact(n))
-            .enumerate()
-        {
-            let first = c.iter().position(|&x| x != 0.0).unwrap_or(n);
-            let dense = first < n && c[first + 1..].iter().any(|&x| x != 0.0);
-            *key = (2 * first + dense as usize) * rows + r;
-        }
+        // Keys `(2 first + dense) << KEY_SHIFT | row`, sorted: by first
+        // nonzero, the rows of that one entry alone first, then by row.
+        row_keys(src, n, &mut order[..rows]);
         order[..rows].sort_unstable();
         // A row of one entry after another in the same column (`x_k <= u`
         // and `-x_k <= -l` written as rows, say) has the other's result
         // times the ratio of their signs, and its norm times the ratio of
         // their magnitudes: copied, not substituted (marked
         // by a NaN norm until then). The rows substituted go to the front
-        // as keys `first * rows + row`.
+        // as keys `first << KEY_SHIFT | row`.
         let mut source = [usize::MAX; BLOCK_SUBST_N];
         let mut w = 0;
         for q in 0..rows {
             let key = order[q];
-            let (class, r) = (key / rows, key % rows);
+            let (class, r) = (key >> KEY_SHIFT, key & KEY_ROW);
             let first = class / 2;
             if class % 2 == 0 && first < n {
                 if source[first] != usize::MAX {
@@ -299,10 +291,10 @@ pub(crate) fn forward_subst_rows_unit(
                 }
                 source[first] = r;
             }
-            order[w] = first * rows + r;
+            order[w] = first << KEY_SHIFT | r;
             w += 1;
         }
-        subst_rows_block(l.as_slice(), n, src, dst, norms, &order[..w], rows);
+        subst_rows_block(l.as_slice(), n, src, dst, norms, &order[..w]);
         if w < rows {
             for r in 0..rows {
                 if !norms[r].is_nan() {
@@ -332,6 +324,27 @@ pub(crate) fn forward_subst_rows_unit(
     }
 }
 
+crate::avx2_dispatch! {
+    /// The keys of [`forward_subst_rows_unit`]: for each row `c` of `src`
+    /// (`n` columns), `(2 first + dense) << KEY_SHIFT | row`, `first` its
+    /// first nonzero column (`n` for none), `dense` whether it has more
+    /// than one nonzero entry. The nonzero entries are counted four at a
+    /// time; only the first chunk with one is searched.
+    fn row_keys(src: &[f64], n: usize, keys: &mut [usize]) {
+        for (r, (key, c)) in keys.iter_mut().zip(src.chunks_exact(n)).enumerate() {
+            let (mut first, mut count) = (n, 0usize);
+            for (q, chunk) in c.chunks(4).enumerate() {
+                let nz = chunk.iter().map(|&x| (x != 0.0) as usize).sum::<usize>();
+                if nz > 0 && first == n {
+                    first = 4 * q + chunk.iter().position(|&x| x != 0.0).unwrap_or(0);
+                }
+                count += nz;
+            }
+            *key = (2 * first + (count > 1) as usize) << KEY_SHIFT | r;
+        }
+    }
+}
+
 /// `y / ||y||` in place, from `sumsq = y'y` when that is well inside the
 /// exponent range, else from `y` rescaled by its largest entry; returns
 /// `||y||`. A norm of zero or not finite leaves `y` as it is.
@@ -352,6 +365,12 @@ fn unit_scale(y: &mut [f64], sumsq: f64) -> f64 {
     }
     norm
 }
+
+/// The sort keys of [`forward_subst_rows_unit`]: a row's index in the low
+/// bits (shifts, not divisions, take a key apart), its class (below
+/// `2 BLOCK_SUBST_N + 2`) in the top eight.
+const KEY_SHIFT: u32 = usize::BITS - 8;
+const KEY_ROW: usize = (1 << KEY_SHIFT) - 1;
 
 /// Rows substituted together by [`subst_rows_block`].
 const SUBST_BLOCK: usize = 8;
@@ -401,12 +420,12 @@ crate::avx2_dispatch! {
     /// The small case of [`forward_subst_rows_unit`]: `L y = c` for
     /// [`SUBST_BLOCK`] rows `c` at once, by substitution, the rows side by
     /// side (`y[k][r]`) so that each step `y_j -= L_jk y_k` is one vector
-    /// operation over the rows and the chains of the rows overlap (two
-    /// partial sums per row, over even and odd `k`), from the block's first
-    /// nonzero column on; the division by `L_jj` is a product with its
-    /// reciprocal, off the chain of dependent operations. `order` holds
-    /// the sorted keys `first * total + row` of the rows to substitute
-    /// (`total` rows in `src`). `n <` [`BLOCK_SUBST_N`].
+    /// operation over the rows and the chains of the rows overlap
+    /// ([`lanes_dot`]), from the block's first nonzero column on; the
+    /// division by `L_jj` is a product with its reciprocal, off the chain
+    /// of dependent operations. `order` holds the sorted keys `first <<
+    /// KEY_SHIFT | row` of the rows to substitute. `n <`
+    /// [`BLOCK_SUBST_N`].
     fn subst_rows_block(
         l: &[f64],
         n: usize,
@@ -414,7 +433,6 @@ crate::avx2_dispatch! {
         dst: &mut [f64],
         norms: &mut [f64],
         order: &[usize],
-        total: usize,
     ) {
         const B: usize = SUBST_BLOCK;
         let mut y = [[0.0f64; B]; BLOCK_SUBST_N];
@@ -427,9 +445,9 @@ crate::avx2_dispatch! {
             let rows = block.len();
             let mut idx = [0usize; B];
             for (i, &key) in idx.iter_mut().zip(block) {
-                *i = key % total;
+                *i = key & KEY_ROW;
             }
-            let j0 = block[0] / total;
+            let j0 = block[0] >> KEY_SHIFT;
             // The block's rows side by side, read as vectors below.
             for (r, &i) in idx[..rows].iter().enumerate() {
                 for (cj, &x) in ct[j0..n].iter_mut().zip(&src[i * n + j0..(i + 1) * n]) {

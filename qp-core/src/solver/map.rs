@@ -710,7 +710,7 @@ crate::avx2_dispatch! {
 /// returns that norm. With `wide`, the same pass marks the columns of
 /// `c`'s wide entries (nonzero below [`WIDE_ROW_RATIO`] times its largest,
 /// 1).
-#[inline]
+#[inline(always)]
 fn unit_x_row(row: &mut [f64], wide: Option<&mut [bool]>) -> f64 {
     // Four lanes of the sum of squares; the wide entries counted first,
     // marked only if there are any.
