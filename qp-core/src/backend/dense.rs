@@ -90,6 +90,13 @@ impl RowMatrix {
         out.iter_mut().for_each(|o| *o = 0.0);
         add_rows(&self.data, self.cols, rows, y, out);
     }
+
+    /// `out += self' * y` over the rows listed in `rows` (with weights
+    /// `y`), added in the order of `rows`: the same bits as one
+    /// [`axpy`] per row.
+    pub(crate) fn add_t_rows(&self, rows: &[usize], y: &[f64], out: &mut [f64]) {
+        add_rows(&self.data, self.cols, rows, y, out);
+    }
 }
 
 crate::avx2_dispatch! {
@@ -217,13 +224,14 @@ pub(crate) fn max_abs(x: &[f64]) -> f64 {
     (acc[0].max(acc[1])).max(acc[2].max(acc[3]))
 }
 
-/// `x <- L^-1 x`.
-#[inline]
-pub(crate) fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
-    for i in 0..x.len() {
-        let li = l.row(i);
-        let s = dot(&li[..i], &x[..i]);
-        x[i] = (x[i] - s) / li[i];
+crate::avx2_dispatch! {
+    /// `x <- L^-1 x`.
+    pub(crate) fn forward_subst(l: &RowMatrix, x: &mut [f64]) {
+        for i in 0..x.len() {
+            let li = l.row(i);
+            let s = dot(&li[..i], &x[..i]);
+            x[i] = (x[i] - s) / li[i];
+        }
     }
 }
 
@@ -385,15 +393,17 @@ crate::avx2_dispatch! {
     }
 }
 
-/// `x <- L^-T x`.
-#[inline]
-pub(crate) fn back_subst_t(l: &RowMatrix, x: &mut [f64]) {
-    let n = x.len();
-    for i in (0..n).rev() {
-        let xi = x[i] / l.row(i)[i];
-        x[i] = xi;
-        for j in 0..i {
-            x[j] -= l.row(i)[j] * xi;
+crate::avx2_dispatch! {
+    /// `x <- L^-T x`.
+    pub(crate) fn back_subst_t(l: &RowMatrix, x: &mut [f64]) {
+        let n = x.len();
+        for i in (0..n).rev() {
+            let li = &l.row(i)[..i + 1];
+            let xi = x[i] / li[i];
+            x[i] = xi;
+            for (t, &lij) in x[..i].iter_mut().zip(&li[..i]) {
+                *t -= lij * xi;
+            }
         }
     }
 }

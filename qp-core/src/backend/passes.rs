@@ -119,6 +119,52 @@ fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
     rows_dot_with!(dot4_avx2, rows, x, scale, out);
 }
 
+/// The body of [`rows_dot_at`] with the four-row kernel `$dot4`.
+macro_rules! rows_dot_at_with {
+    ($dot4:ident, $data:expr, $idx:expr, $x:expr, $out:expr) => {{
+        let (data, idx, x, out): (&[f64], &[usize], &[f64], &mut [f64]) = ($data, $idx, $x, $out);
+        let n = x.len();
+        let k = idx.len().min(out.len());
+        let row = |r: usize| &data[r * n..(r + 1) * n];
+        let mut p = 0;
+        while p + 4 <= k {
+            let t = $dot4(
+                [
+                    row(idx[p]),
+                    row(idx[p + 1]),
+                    row(idx[p + 2]),
+                    row(idx[p + 3]),
+                ],
+                x,
+            );
+            out[p..p + 4].copy_from_slice(&t);
+            p += 4;
+        }
+        for q in p..k {
+            out[q] = dot(row(idx[q]), x);
+        }
+    }};
+}
+
+/// `out_p = dot(row_{idx[p]}, x)` for the listed rows of the row-major
+/// `data` (`x.len()` columns), four rows per sweep of `x`, each sum as
+/// [`super::dense::dot`] forms it (the same bits).
+pub(crate) fn rows_dot_at(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        unsafe { rows_dot_at_avx2(data, idx, x, out) };
+        return;
+    }
+    rows_dot_at_with!(dot4, data, idx, x, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rows_dot_at_avx2(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
+    rows_dot_at_with!(dot4_avx2, data, idx, x, out);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,6 +184,34 @@ mod tests {
                     for i in 0..m {
                         let row = &rows[i * n..(i + 1) * n];
                         assert_eq!(out[i].to_bits(), (-dot(row, &x)).to_bits());
+                    }
+                }
+            }
+        }
+        crate::simd::force_baseline(false);
+    }
+
+    #[test]
+    fn listed_rows_match_one_by_one() {
+        for baseline in [true, false] {
+            crate::simd::force_baseline(baseline);
+            for n in [0usize, 1, 3, 4, 5, 30, 31] {
+                let m = 9;
+                let rows: Vec<f64> = (0..m * n)
+                    .map(|k| ((k * 7919 % 113) as f64 - 56.0) / 7.0 + 1e-3 * k as f64)
+                    .collect();
+                let x: Vec<f64> = (0..n).map(|j| (j as f64 * 0.37).sin() * 3.0).collect();
+                for idx in [
+                    &[][..],
+                    &[3],
+                    &[8, 0, 4, 4, 1],
+                    &[2, 7, 1, 6, 0, 5, 3, 8, 4],
+                ] {
+                    let mut out = vec![0.0; idx.len()];
+                    rows_dot_at(&rows, idx, &x, &mut out);
+                    for (p, &i) in idx.iter().enumerate() {
+                        let row = &rows[i * n..(i + 1) * n];
+                        assert_eq!(out[p].to_bits(), dot(row, &x).to_bits());
                     }
                 }
             }

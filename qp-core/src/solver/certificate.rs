@@ -7,7 +7,7 @@
 //! solve shares.
 
 use crate::active_set::Side;
-use crate::backend::{axpy, dot, dot_and_abs, norm2};
+use crate::backend::{dot, dot_and_abs, norm2};
 
 use super::QpSolver;
 
@@ -76,6 +76,7 @@ impl QpSolver {
         let grad = scale_norm(r);
         let base = scale;
         let mut wrong = 0.0f64;
+        let w = &mut self.refine_t;
         for (p, a) in self.ws.active().iter().enumerate() {
             // The multiplier as reported (in the QP's units), back in the
             // LDP's: one that underflowed there no longer balances `g`.
@@ -83,23 +84,35 @@ impl QpSolver {
                 .map
                 .multiplier_ldp(a.row, self.sol.active[p].multiplier);
             scale += lam.abs();
-            axpy(-lam, self.backend.rows().row(a.row), r);
+            w[p] = -lam;
             let side = self.sol.active[p].side;
             if !side.sign_ok(lam, 0.0) {
                 wrong = wrong.max(lam.abs());
             }
-            // At its bound, on the scale of the feasibility check.
+            // At its bound, on the scale of the feasibility check: first
+            // with the row's value from the scan above and `|a x|` in place
+            // of `sum_j |a_j x_j|` (no larger, up to rounding), which
+            // passing settles; else on the row's own sums.
             let (lo, hi) = self.map.x_bounds(a.row);
             let b = match side {
                 Side::Lower | Side::Equal => lo,
                 Side::Upper => hi,
             };
-            let (t, sabs) = dot_and_abs(self.map.xrows.row(a.row), x);
-            let scale_row = self.map.xrow_hnorm(a.row) + b.abs() + sabs;
-            if !((t - b).abs() <= tol * scale_row) {
-                return false;
+            let floor = self.map.xrow_hnorm(a.row) + b.abs();
+            let t = self.cert_t[a.row];
+            if !((t - b).abs() <= tol * (floor + t.abs())) {
+                let (t, sabs) = dot_and_abs(self.map.xrows.row(a.row), x);
+                if !((t - b).abs() <= tol * (floor + sabs)) {
+                    return false;
+                }
             }
         }
+        // r -= M_W' lam, in the order of the working set (the backend holds
+        // it, as `ws.active()` lists it).
+        let k = self.ws.active().len();
+        let rows = self.backend.working_rows();
+        debug_assert!(rows.iter().eq(self.ws.active().iter().map(|a| &a.row)));
+        self.backend.rows().add_t_rows(&rows[..k], &w[..k], r);
         let stat = scale_norm(r);
         let limit = tol * scale + f64::MIN_POSITIVE;
         // `scale - base` is the sum of the multipliers' terms.

@@ -7,8 +7,7 @@
 //! Cholesky backends.
 
 use crate::active_set::{Ldp, Mode, Outcome, Side, StartError, Status};
-use crate::backend::{axpy, dot};
-use crate::problem::objective;
+use crate::backend::{rows_dot, rows_dot_at};
 
 use super::dispatch::Backend;
 use super::{ActiveConstraint, BackendKind, QpSolver, NONE};
@@ -251,7 +250,14 @@ impl QpSolver {
         self.sol.status = out.status;
         self.sol.iterations = out.iterations;
         self.map.v_of_x(&self.sol.x, &mut self.cert_v);
-        self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
+        // 1/2 x'Hx + g'x as `problem::objective` sums it (the same bits),
+        // the rows of `H` four at a time (`v` is scratch from here on).
+        rows_dot(self.h.as_slice(), &self.sol.x, 0.5, &mut self.v);
+        let mut obj = 0.0;
+        for ((&x, &hx), &g) in self.sol.x.iter().zip(&self.v).zip(&self.g) {
+            obj += x * (hx + g);
+        }
+        self.sol.objective = obj;
         self.sol.active.clear();
         for (p, a) in self.ws.active().iter().enumerate() {
             let lam = if out.status == Status::Optimal {
@@ -285,6 +291,11 @@ impl QpSolver {
     /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`
     /// (accumulated in `refine_d`).
     pub(super) fn refine(&mut self, k: usize) {
+        // The backend holds the final working set, in the order of
+        // `ws.active()`: its rows' values at `v` four rows at a time.
+        let (m, rows) = (self.backend.rows(), self.backend.working_rows());
+        debug_assert!(rows.iter().eq(self.ws.active().iter().map(|a| &a.row)));
+        rows_dot_at(m.as_slice(), &rows[..k], &self.v, &mut self.refine_r[..k]);
         // Residuals within a few roundings of `b` and `M_i v` (unit rows):
         // `v` is on the rows to working precision, and a step would move it
         // by rounding only. Then no step (`refine_t` zero).
@@ -294,7 +305,7 @@ impl QpSolver {
                 Side::Lower | Side::Equal => self.lb[a.row],
                 Side::Upper => self.ub[a.row],
             };
-            let t = dot(self.backend.rows().row(a.row), &self.v);
+            let t = self.refine_r[p];
             self.refine_r[p] = b - t;
             on_rows &= self.refine_r[p].abs() <= 8.0 * f64::EPSILON * (b.abs() + t.abs());
         }
@@ -304,13 +315,10 @@ impl QpSolver {
         }
         self.backend
             .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
-        for (p, a) in self.ws.active().iter().enumerate() {
-            axpy(
-                self.refine_t[p],
-                self.backend.rows().row(a.row),
-                &mut self.v,
-            );
-            self.refine_d[p] += self.refine_t[p];
+        let (m, rows) = (self.backend.rows(), self.backend.working_rows());
+        m.add_t_rows(&rows[..k], &self.refine_t[..k], &mut self.v);
+        for (d, t) in self.refine_d[..k].iter_mut().zip(&self.refine_t[..k]) {
+            *d += t;
         }
     }
 }

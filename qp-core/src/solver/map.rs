@@ -612,12 +612,23 @@ fn scan_one(rows: &ScanRows<'_>, i: usize, t: f64, general: bool, worst: &mut (u
 }
 
 /// `out += m' w` over the rows of `m` with a nonzero weight (a zero weight
-/// adds nothing, not even the `0 * inf` of a huge row).
+/// adds nothing, not even the `0 * inf` of a huge row), in increasing
+/// order, four rows per pass over `out` (the same bits as one [`axpy`]
+/// per row).
 pub(super) fn add_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
+    let (mut idx, mut wv, mut k) = ([0usize; 4], [0.0f64; 4], 0);
     for (i, &w) in w.iter().enumerate() {
         if w != 0.0 {
-            axpy(w, m.row(i), out);
+            (idx[k], wv[k]) = (i, w);
+            k += 1;
+            if k == 4 {
+                m.add_t_rows(&idx, &wv, out);
+                k = 0;
+            }
         }
+    }
+    for q in 0..k {
+        axpy(wv[q], m.row(idx[q]), out);
     }
 }
 
@@ -744,10 +755,13 @@ fn zero_row_into(a: &RowMatrix, r: usize, out: &mut [f64]) -> f64 {
 
 /// A bound times a scale factor: an infinite bound stays as it is, a
 /// finite one stays finite even if the product would overflow.
+/// Written as selects (no branch), so that a pass of them vectorises.
+#[inline(always)]
 fn scale_bound(b: f64, inv: f64) -> f64 {
+    let y = (b * inv).clamp(-f64::MAX, f64::MAX);
     if b.is_infinite() {
         b
     } else {
-        (b * inv).clamp(-f64::MAX, f64::MAX)
+        y
     }
 }

@@ -762,8 +762,14 @@ impl QpSolver {
         self.start_uncertified = false;
         self.x_start.copy_from_slice(x);
         self.v0_of_x = true;
-        for i in 0..self.s0.len() {
-            self.s0[i] = self.s0[i].clamp(self.lb[i], self.ub[i]);
+        // Selects (a NaN compares false and stays), so that the pass
+        // vectorises.
+        let m = self.s0.len();
+        let (lb, ub) = (&self.lb[..m], &self.ub[..m]);
+        for (i, s) in self.s0.iter_mut().enumerate() {
+            let v = *s;
+            let v = if v < lb[i] { lb[i] } else { v };
+            *s = if v > ub[i] { ub[i] } else { v };
         }
     }
 
