@@ -40,6 +40,28 @@ pub(crate) fn solve_llt(
     backward_rows(l, cap, k, lam, recip);
 }
 
+crate::avx2_dispatch! {
+    /// The two halves of [`RangeSpace::solve`] on the factor: rows
+    /// `from..k` of the forward solution `fwd` (its rows `..from` kept),
+    /// then `lam` from it by the backward solve (compiled for the
+    /// baseline and with AVX2, the same bits).
+    #[allow(clippy::too_many_arguments)]
+    fn solve_rows(
+        l: &[f64],
+        cap: usize,
+        from: usize,
+        k: usize,
+        rhs: &[f64],
+        fwd: &mut [f64],
+        lam: &mut [f64],
+        recip: &[f64],
+    ) {
+        forward_rows(l, cap, from, k, rhs, fwd, recip);
+        lam[..k].copy_from_slice(&fwd[..k]);
+        backward_rows(l, cap, k, lam, recip);
+    }
+}
+
 /// `recip[i] = 1 / L[i, i]` for `i < k`: independent divisions.
 #[inline(always)]
 fn reciprocals(l: &[f64], cap: usize, k: usize, recip: &mut [f64]) {
@@ -76,6 +98,53 @@ fn backward_rows(l: &[f64], cap: usize, k: usize, x: &mut [f64], recip: &[f64]) 
         for (t, &lij) in x[..i].iter_mut().zip(li) {
             *t -= lij * xi;
         }
+    }
+}
+
+/// The border's forward substitution `L l = G[W, e]` in place (`l` holds
+/// `G[W, e]`): `l_i = (G_ie - sum_{j < i} L_ij l_j) / L_ii`, each row's
+/// sum subtracted term by term in increasing `j`, then multiplied by the
+/// reciprocal (not divided: each row's chain carries into the next).
+///
+/// Four rows at a time: their chains over the columns before the first
+/// of them are independent, so they run side by side, then the triangle
+/// of the four. Each row's operations are those of the row alone, in the
+/// same order (the same bits); a single row's chain of subtractions is
+/// latency-bound.
+#[inline(always)]
+fn forward_border(l: &[f64], cap: usize, k: usize, y: &mut [f64], recip: &[f64]) {
+    let row = |i: usize| &l[i * cap..i * cap + i + 1];
+    let mut i = 0;
+    while i + 4 <= k {
+        let (l0, l1, l2, l3) = (row(i), row(i + 1), row(i + 2), row(i + 3));
+        let mut v = [y[i], y[i + 1], y[i + 2], y[i + 3]];
+        for (j, &yj) in y[..i].iter().enumerate() {
+            v[0] -= l0[j] * yj;
+            v[1] -= l1[j] * yj;
+            v[2] -= l2[j] * yj;
+            v[3] -= l3[j] * yj;
+        }
+        let y0 = v[0] * recip[i];
+        v[1] -= l1[i] * y0;
+        v[2] -= l2[i] * y0;
+        v[3] -= l3[i] * y0;
+        let y1 = v[1] * recip[i + 1];
+        v[2] -= l2[i + 1] * y1;
+        v[3] -= l3[i + 1] * y1;
+        let y2 = v[2] * recip[i + 2];
+        v[3] -= l3[i + 2] * y2;
+        let y3 = v[3] * recip[i + 3];
+        (y[i], y[i + 1], y[i + 2], y[i + 3]) = (y0, y1, y2, y3);
+        i += 4;
+    }
+    while i < k {
+        let li = row(i);
+        let mut v = y[i];
+        for j in 0..i {
+            v -= li[j] * y[j];
+        }
+        y[i] = v * recip[i];
+        i += 1;
     }
 }
 
@@ -211,16 +280,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let ee = self.source.diag(row);
         let se = ee.sqrt();
         let kappa = se.max(self.piv_hi) / se.min(self.piv_lo);
-        for i in 0..k {
-            let li = &head[i * cap..i * cap + i + 1];
-            let mut v = new_row[i];
-            for j in 0..i {
-                v -= li[j] * new_row[j];
-            }
-            // The reciprocal, not a division: this row's dependency chain
-            // carries into the next row's.
-            new_row[i] = v * self.recip[i];
-        }
+        forward_border(head, cap, k, &mut new_row[..k], &self.recip[..k]);
         let ll: f64 = new_row[..k].iter().map(|x| x * x).sum();
         let piv2 = ee - ll;
         let tol = if self.relaxed {
@@ -322,10 +382,8 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             from += 1;
         }
         self.fwd_rhs[from..k].copy_from_slice(&rhs[from..k]);
-        forward_rows(&self.l, cap, from, k, rhs, &mut self.fwd, &self.recip);
+        solve_rows(&self.l, cap, from, k, rhs, &mut self.fwd, lam, &self.recip);
         self.fwd_valid = k;
-        lam[..k].copy_from_slice(&self.fwd[..k]);
-        backward_rows(&self.l, cap, k, lam, &self.recip);
     }
 
     fn gram_times(&mut self, lam: &[f64], out: &mut [f64]) {
