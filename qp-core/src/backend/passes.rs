@@ -12,7 +12,7 @@ use super::dense::dot;
 
 /// The body of [`rows_dot`] with the four-row kernel `$dot4`.
 macro_rules! rows_dot_with {
-    ($dot4:ident, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
+    ($dot4:expr, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
         let (rows, x, scale, out): (&[f64], &[f64], f64, &mut [f64]) = ($rows, $x, $scale, $out);
         let n = x.len();
         let m = out.len();
@@ -70,34 +70,39 @@ fn finish4(acc: &[[f64; 4]; 4], a: [&[f64]; 4], x: &[f64], full: usize) -> [f64;
 }
 
 /// [`dot4`] with AVX2: one 4-lane register per row, the same multiplies
-/// and adds lane by lane (no fused multiply-add).
+/// and adds lane by lane (no fused multiply-add). Only for the AVX2
+/// passes below, into which it is inlined (a call per four rows would
+/// pass the rows and the sums through memory).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+#[inline(always)]
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
+unsafe fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
     use std::arch::x86_64::*;
     let n = x.len();
     let a = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];
     let full = n - n % 4;
-    let mut v = [_mm256_setzero_pd(); 4];
-    let mut j = 0;
-    while j < full {
-        // SAFETY: j + 4 <= n for x and every row (all cut to n above).
-        unsafe {
+    // SAFETY: the caller guarantees AVX2; j + 4 <= n for x and every row
+    // (all cut to n above); four lanes into four-element arrays.
+    unsafe {
+        let mut v = [_mm256_setzero_pd(); 4];
+        let mut j = 0;
+        while j < full {
             let xv = _mm256_loadu_pd(x.as_ptr().add(j));
             for r in 0..4 {
                 let av = _mm256_loadu_pd(a[r].as_ptr().add(j));
                 v[r] = _mm256_add_pd(v[r], _mm256_mul_pd(av, xv));
             }
+            j += 4;
         }
-        j += 4;
+        let mut acc = [[0.0f64; 4]; 4];
+        for r in 0..4 {
+            _mm256_storeu_pd(acc[r].as_mut_ptr(), v[r]);
+        }
+        finish4(&acc, a, x, full)
     }
-    let mut acc = [[0.0f64; 4]; 4];
-    for r in 0..4 {
-        // SAFETY: four lanes into a four-element array.
-        unsafe { _mm256_storeu_pd(acc[r].as_mut_ptr(), v[r]) };
-    }
-    finish4(&acc, a, x, full)
 }
 
 /// `out_i = scale * dot(row_i, x)` for the first `out.len()` rows of the
@@ -116,12 +121,13 @@ pub(crate) fn rows_dot(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
-    rows_dot_with!(dot4_avx2, rows, x, scale, out);
+    // SAFETY: this function runs only where the CPU has AVX2.
+    rows_dot_with!(|a, x| unsafe { dot4_avx2(a, x) }, rows, x, scale, out);
 }
 
 /// The body of [`rows_dot_at`] with the four-row kernel `$dot4`.
 macro_rules! rows_dot_at_with {
-    ($dot4:ident, $data:expr, $idx:expr, $x:expr, $out:expr) => {{
+    ($dot4:expr, $data:expr, $idx:expr, $x:expr, $out:expr) => {{
         let (data, idx, x, out): (&[f64], &[usize], &[f64], &mut [f64]) = ($data, $idx, $x, $out);
         let n = x.len();
         let k = idx.len().min(out.len());
@@ -162,7 +168,8 @@ pub(crate) fn rows_dot_at(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn rows_dot_at_avx2(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
-    rows_dot_at_with!(dot4_avx2, data, idx, x, out);
+    // SAFETY: this function runs only where the CPU has AVX2.
+    rows_dot_at_with!(|a, x| unsafe { dot4_avx2(a, x) }, data, idx, x, out);
 }
 
 #[cfg(test)]
