@@ -306,16 +306,25 @@ impl LdpMap {
         lb: &mut [f64],
         ub: &mut [f64],
     ) {
-        for i in rows {
+        // Two passes: the output rows' bounds gathered into `lb`, `ub`,
+        // then each row scaled from there (contiguous: it vectorises).
+        let rows = rows.start..rows.end.min(lb.len()).min(ub.len());
+        for i in rows.clone() {
             let r = self.ldp_to_out[i];
-            let (lo, hi) = (lb_out[r], ub_out[r]);
+            (lb[i], ub[i]) = (lb_out[r], ub_out[r]);
+        }
+        let (lb, ub) = (&mut lb[rows.clone()], &mut ub[rows.clone()]);
+        let (inv, xv) = (&self.inv_norm[rows.clone()], &self.x_to_v[rows.clone()]);
+        let (xlo, xhi) = (&mut self.xlo[rows.clone()], &mut self.xhi[rows]);
+        for i in 0..lb.len() {
+            let (lo, hi) = (lb[i], ub[i]);
             // A finite bound stays finite even if scaling would overflow
-            // (the LDP's factor and `x_bound`'s, each formed once).
-            let (inv, xinv) = (self.inv_norm[i], self.xinv(i));
+            // (the LDP's factor and `x_bound`'s, each formed once: `xinv`).
+            let (inv, xinv) = (inv[i], inv[i] / xv[i]);
             lb[i] = scale_bound(lo, inv);
             ub[i] = scale_bound(hi, inv);
-            self.xlo[i] = scale_bound(lo, xinv);
-            self.xhi[i] = scale_bound(hi, xinv);
+            xlo[i] = scale_bound(lo, xinv);
+            xhi[i] = scale_bound(hi, xinv);
         }
     }
 
