@@ -12,7 +12,7 @@ use super::dense::dot;
 
 /// The body of [`rows_dot`] with the four-row kernel `$dot4`.
 macro_rules! rows_dot_with {
-    ($dot4:ident, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
+    ($dot4:expr, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
         let (rows, x, scale, out): (&[f64], &[f64], f64, &mut [f64]) = ($rows, $x, $scale, $out);
         let n = x.len();
         let m = out.len();
@@ -70,34 +70,39 @@ fn finish4(acc: &[[f64; 4]; 4], a: [&[f64]; 4], x: &[f64], full: usize) -> [f64;
 }
 
 /// [`dot4`] with AVX2: one 4-lane register per row, the same multiplies
-/// and adds lane by lane (no fused multiply-add).
+/// and adds lane by lane (no fused multiply-add). Only for the AVX2
+/// passes below, into which it is inlined (a call per four rows would
+/// pass the rows and the sums through memory).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+#[inline(always)]
+///
+/// # Safety
+///
+/// The CPU must support AVX2.
+unsafe fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
     use std::arch::x86_64::*;
     let n = x.len();
     let a = [&a[0][..n], &a[1][..n], &a[2][..n], &a[3][..n]];
     let full = n - n % 4;
-    let mut v = [_mm256_setzero_pd(); 4];
-    let mut j = 0;
-    while j < full {
-        // SAFETY: j + 4 <= n for x and every row (all cut to n above).
-        unsafe {
+    // SAFETY: the caller guarantees AVX2; j + 4 <= n for x and every row
+    // (all cut to n above); four lanes into four-element arrays.
+    unsafe {
+        let mut v = [_mm256_setzero_pd(); 4];
+        let mut j = 0;
+        while j < full {
             let xv = _mm256_loadu_pd(x.as_ptr().add(j));
             for r in 0..4 {
                 let av = _mm256_loadu_pd(a[r].as_ptr().add(j));
                 v[r] = _mm256_add_pd(v[r], _mm256_mul_pd(av, xv));
             }
+            j += 4;
         }
-        j += 4;
+        let mut acc = [[0.0f64; 4]; 4];
+        for r in 0..4 {
+            _mm256_storeu_pd(acc[r].as_mut_ptr(), v[r]);
+        }
+        finish4(&acc, a, x, full)
     }
-    let mut acc = [[0.0f64; 4]; 4];
-    for r in 0..4 {
-        // SAFETY: four lanes into a four-element array.
-        unsafe { _mm256_storeu_pd(acc[r].as_mut_ptr(), v[r]) };
-    }
-    finish4(&acc, a, x, full)
 }
 
 /// `out_i = scale * dot(row_i, x)` for the first `out.len()` rows of the
@@ -116,7 +121,55 @@ pub(crate) fn rows_dot(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
-    rows_dot_with!(dot4_avx2, rows, x, scale, out);
+    // SAFETY: this function runs only where the CPU has AVX2.
+    rows_dot_with!(|a, x| unsafe { dot4_avx2(a, x) }, rows, x, scale, out);
+}
+
+/// The body of [`rows_dot_at`] with the four-row kernel `$dot4`.
+macro_rules! rows_dot_at_with {
+    ($dot4:expr, $data:expr, $idx:expr, $x:expr, $out:expr) => {{
+        let (data, idx, x, out): (&[f64], &[usize], &[f64], &mut [f64]) = ($data, $idx, $x, $out);
+        let n = x.len();
+        let k = idx.len().min(out.len());
+        let row = |r: usize| &data[r * n..(r + 1) * n];
+        let mut p = 0;
+        while p + 4 <= k {
+            let t = $dot4(
+                [
+                    row(idx[p]),
+                    row(idx[p + 1]),
+                    row(idx[p + 2]),
+                    row(idx[p + 3]),
+                ],
+                x,
+            );
+            out[p..p + 4].copy_from_slice(&t);
+            p += 4;
+        }
+        for q in p..k {
+            out[q] = dot(row(idx[q]), x);
+        }
+    }};
+}
+
+/// `out_p = dot(row_{idx[p]}, x)` for the listed rows of the row-major
+/// `data` (`x.len()` columns), four rows per sweep of `x`, each sum as
+/// [`super::dense::dot`] forms it (the same bits).
+pub(crate) fn rows_dot_at(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        unsafe { rows_dot_at_avx2(data, idx, x, out) };
+        return;
+    }
+    rows_dot_at_with!(dot4, data, idx, x, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rows_dot_at_avx2(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
+    // SAFETY: this function runs only where the CPU has AVX2.
+    rows_dot_at_with!(|a, x| unsafe { dot4_avx2(a, x) }, data, idx, x, out);
 }
 
 #[cfg(test)]
@@ -138,6 +191,34 @@ mod tests {
                     for i in 0..m {
                         let row = &rows[i * n..(i + 1) * n];
                         assert_eq!(out[i].to_bits(), (-dot(row, &x)).to_bits());
+                    }
+                }
+            }
+        }
+        crate::simd::force_baseline(false);
+    }
+
+    #[test]
+    fn listed_rows_match_one_by_one() {
+        for baseline in [true, false] {
+            crate::simd::force_baseline(baseline);
+            for n in [0usize, 1, 3, 4, 5, 30, 31] {
+                let m = 9;
+                let rows: Vec<f64> = (0..m * n)
+                    .map(|k| ((k * 7919 % 113) as f64 - 56.0) / 7.0 + 1e-3 * k as f64)
+                    .collect();
+                let x: Vec<f64> = (0..n).map(|j| (j as f64 * 0.37).sin() * 3.0).collect();
+                for idx in [
+                    &[][..],
+                    &[3],
+                    &[8, 0, 4, 4, 1],
+                    &[2, 7, 1, 6, 0, 5, 3, 8, 4],
+                ] {
+                    let mut out = vec![0.0; idx.len()];
+                    rows_dot_at(&rows, idx, &x, &mut out);
+                    for (p, &i) in idx.iter().enumerate() {
+                        let row = &rows[i * n..(i + 1) * n];
+                        assert_eq!(out[p].to_bits(), dot(row, &x).to_bits());
                     }
                 }
             }
