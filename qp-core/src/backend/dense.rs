@@ -80,8 +80,14 @@ impl RowMatrix {
 
     /// `out = self * x`.
     pub fn mul_vec(&self, x: &[f64], out: &mut [f64]) {
-        for (i, o) in out.iter_mut().enumerate().take(self.rows) {
-            *o = dot(self.row(i), x);
+        // Four rows per sweep of `x`, each row's sum as `dot` forms it.
+        let (k, n) = (out.len().min(self.rows), self.cols);
+        if x.len() >= n {
+            super::rows_dot(&self.data[..k * n], &x[..n], 1.0, &mut out[..k]);
+        } else {
+            for (i, o) in out.iter_mut().enumerate().take(k) {
+                *o = dot(self.row(i), x);
+            }
         }
     }
 
