@@ -170,8 +170,8 @@ impl LdpMap {
             }
         }
         order.truncate(w);
-        let (srow, lrow) = (vec![0.0; n], vec![0.0; n]);
-        let pre = vec![0.0; w];
+        // The in-place rebuild's row scratch: made by `keep_update_scratch`.
+        let (srow, lrow, pre) = (Vec::new(), Vec::new(), Vec::new());
         let mt = ldp_to_out.len();
         let mrows = RowMatrix::from_row_major(mt, n, data).expect("sized above");
         let ldp_rows = mt;
@@ -209,13 +209,17 @@ impl LdpMap {
         Ok((map, mrows))
     }
 
-    /// Allocate the spare `L` of [`LdpMap::refactor`] if it is not there
-    /// yet (a solver built for one solve has none until an update).
+    /// Allocate the spare `L` of [`LdpMap::refactor`] and the row scratch of
+    /// [`LdpMap::remap_rows`] if they are not there yet (a solver built for
+    /// one solve has none until an update).
     pub(super) fn keep_update_scratch(&mut self) {
         let n = self.l.rows();
         if self.l_next.rows() != n {
             self.l_next = RowMatrix::zeros(n, n);
         }
+        self.srow.resize(n, 0.0);
+        self.lrow.resize(n, 0.0);
+        self.pre.resize(self.ldp_rows, 0.0);
     }
 
     /// Number of LDP rows.
