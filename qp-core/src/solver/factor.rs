@@ -124,16 +124,110 @@ fn cholesky_into(
             }
         })?;
     }
+    lower_from_col_major(&f.work, n, l.as_mut_slice());
     for i in 0..n {
         let hii = h.row(i)[i] + shift;
-        let row = l.row_mut(i);
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = if j <= i { f.work[j * n + i] } else { 0.0 };
-        }
-        let lii = row[i];
+        let lii = l.row(i)[i];
         if !(lii > 0.0) || !(lii * lii > 1e-14 * hii.abs()) || !lii.is_finite() {
             return Err(QpError::NotPositiveDefinite { pivot: i });
         }
     }
     Ok(())
+}
+
+/// `l` (row-major `n x n`) = the lower triangle of the column-major `work`
+/// (faer's factor), its upper triangle zero: a transpose, by 4 x 4 tiles
+/// in registers where the CPU has AVX2 (entry by entry the reads or the
+/// writes are strided, several cycles each).
+fn lower_from_col_major(work: &[f64], n: usize, l: &mut [f64]) {
+    assert!(work.len() >= n * n && l.len() >= n * n);
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time); both slices
+        // hold `n * n` entries (asserted above).
+        done = unsafe { lower_tiles_avx2(work, n, l) };
+    }
+    for i in done..n {
+        for j in 0..n {
+            l[i * n + j] = if j <= i { work[j * n + i] } else { 0.0 };
+        }
+    }
+}
+
+/// The rows `0..4 floor(n / 4)` of [`lower_from_col_major`], by 4 x 4
+/// tiles (four columns of `work` loaded, transposed by unpacks and lane
+/// permutes, stored as four rows of `l`); returns the number of rows done.
+/// `work` and `l` hold at least `n * n` entries.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn lower_tiles_avx2(work: &[f64], n: usize, l: &mut [f64]) -> usize {
+    use std::arch::x86_64::*;
+    let full = n - n % 4;
+    let (w, out) = (work.as_ptr(), l.as_mut_ptr());
+    let mut i0 = 0;
+    while i0 < full {
+        let mut j0 = 0;
+        while j0 <= i0 {
+            // SAFETY: j0 + 3 <= i0 + 3 < full <= n, so every column
+            // `(j0 + q) * n + i0 .. + 4` and row `(i0 + r) * n + j0 .. + 4`
+            // lies within the `n * n` entries.
+            unsafe {
+                let c0 = _mm256_loadu_pd(w.add(j0 * n + i0));
+                let c1 = _mm256_loadu_pd(w.add((j0 + 1) * n + i0));
+                let c2 = _mm256_loadu_pd(w.add((j0 + 2) * n + i0));
+                let c3 = _mm256_loadu_pd(w.add((j0 + 3) * n + i0));
+                let t0 = _mm256_unpacklo_pd(c0, c1);
+                let t1 = _mm256_unpackhi_pd(c0, c1);
+                let t2 = _mm256_unpacklo_pd(c2, c3);
+                let t3 = _mm256_unpackhi_pd(c2, c3);
+                _mm256_storeu_pd(out.add(i0 * n + j0), _mm256_permute2f128_pd(t0, t2, 0x20));
+                _mm256_storeu_pd(
+                    out.add((i0 + 1) * n + j0),
+                    _mm256_permute2f128_pd(t1, t3, 0x20),
+                );
+                _mm256_storeu_pd(
+                    out.add((i0 + 2) * n + j0),
+                    _mm256_permute2f128_pd(t0, t2, 0x31),
+                );
+                _mm256_storeu_pd(
+                    out.add((i0 + 3) * n + j0),
+                    _mm256_permute2f128_pd(t1, t3, 0x31),
+                );
+            }
+            j0 += 4;
+        }
+        // The diagonal tile wrote above the diagonal too: the upper part.
+        for i in i0..i0 + 4 {
+            l[i * n + i + 1..(i + 1) * n]
+                .iter_mut()
+                .for_each(|x| *x = 0.0);
+        }
+        i0 += 4;
+    }
+    full
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lower_transpose_matches_entry_by_entry() {
+        for baseline in [true, false] {
+            crate::simd::force_baseline(baseline);
+            for n in [0usize, 1, 3, 4, 5, 8, 13, 16, 17] {
+                let work: Vec<f64> = (0..n * n).map(|k| k as f64 * 0.5 - 3.0).collect();
+                let mut l = vec![f64::NAN; n * n];
+                lower_from_col_major(&work, n, &mut l);
+                for i in 0..n {
+                    for j in 0..n {
+                        let want = if j <= i { work[j * n + i] } else { 0.0 };
+                        assert_eq!(l[i * n + j].to_bits(), want.to_bits(), "n {n} ({i}, {j})");
+                    }
+                }
+            }
+        }
+        crate::simd::force_baseline(false);
+    }
 }
