@@ -147,7 +147,8 @@ def main(argv=None) -> int:
     text = "\n".join(lines)
     text += (
         f"\n\nBoth timed in a warm process, fastest of {a.repeat}; ours "
-        "`QpSolver::new` + `solve`, DAQP its own setup_time + solve_time "
+        + (f"`QpSolver::new` ({a.backend})" if a.backend else "`QpSolver::for_one_shot`")
+        + " + `solve`, DAQP its own setup_time + solve_time "
         f"(daqp {importlib.metadata.version('daqp')}, settings {kwargs}). "
         f"{len(both)} of {len(rows)} problems {verdict} in both.\n"
     )
