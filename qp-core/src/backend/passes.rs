@@ -70,9 +70,10 @@ fn finish4(acc: &[[f64; 4]; 4], a: [&[f64]; 4], x: &[f64], full: usize) -> [f64;
 }
 
 /// [`dot4`] with AVX2: one 4-lane register per row, the same multiplies
-/// and adds lane by lane (no fused multiply-add). Only for the AVX2
-/// passes below, into which it is inlined (a call per four rows would
-/// pass the rows and the sums through memory).
+/// and adds lane by lane (no fused multiply-add), the lanes combined and
+/// the tail added in registers in the order [`finish4`] uses. Only for
+/// the AVX2 passes below, into which it is inlined (a call per four rows
+/// would pass the rows and the sums through memory).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 ///
@@ -97,11 +98,23 @@ unsafe fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
             }
             j += 4;
         }
-        let mut acc = [[0.0f64; 4]; 4];
-        for r in 0..4 {
-            _mm256_storeu_pd(acc[r].as_mut_ptr(), v[r]);
+        // Each row's lanes combined as `(l0 + l1) + (l2 + l3)` in
+        // registers, the four rows' sums in the lanes of one register:
+        // `hadd` pairs the lanes (its sums commute with `dot`'s), the
+        // permutes line up the halves.
+        let h01 = _mm256_hadd_pd(v[0], v[1]);
+        let h23 = _mm256_hadd_pd(v[2], v[3]);
+        let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
+        let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
+        let mut s = _mm256_add_pd(lo, hi);
+        // The tail, one column of the four rows at a time, added in order.
+        for i in full..n {
+            let av = _mm256_set_pd(a[3][i], a[2][i], a[1][i], a[0][i]);
+            s = _mm256_add_pd(s, _mm256_mul_pd(av, _mm256_set1_pd(x[i])));
         }
-        finish4(&acc, a, x, full)
+        let mut out = [0.0f64; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), s);
+        out
     }
 }
 
