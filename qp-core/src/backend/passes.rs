@@ -8,8 +8,6 @@
 //! then the tail), in both copies: the results are bit-identical to
 //! `dot`, row by row, on every CPU.
 
-use super::dense::dot;
-
 /// The body of [`rows_dot`] with the four-row kernel `$dot4`.
 macro_rules! rows_dot_with {
     ($dot4:expr, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
@@ -17,17 +15,21 @@ macro_rules! rows_dot_with {
         let n = x.len();
         let m = out.len();
         let full = m - m % 4;
-        let mut i = 0;
-        while i < full {
-            let row = |r: usize| &rows[(i + r) * n..(i + r + 1) * n];
-            let t = $dot4([row(0), row(1), row(2), row(3)], x);
+        let row = |i: usize| &rows[i * n..(i + 1) * n];
+        for (i, o) in (0..full).step_by(4).zip(out[..full].chunks_exact_mut(4)) {
+            let t = $dot4([row(i), row(i + 1), row(i + 2), row(i + 3)], x);
             for r in 0..4 {
-                out[i + r] = scale * t[r];
+                o[r] = scale * t[r];
             }
-            i += 4;
         }
-        for i in full..m {
-            out[i] = scale * dot(&rows[i * n..(i + 1) * n], x);
+        if full < m {
+            // The last rows in one sweep too, the last repeated in the
+            // lanes past the end (their sums unused).
+            let last = |r: usize| row((full + r).min(m - 1));
+            let t = $dot4([last(0), last(1), last(2), last(3)], x);
+            for (o, t) in out[full..].iter_mut().zip(t) {
+                *o = scale * t;
+            }
         }
     }};
 }
@@ -159,8 +161,12 @@ macro_rules! rows_dot_at_with {
             out[p..p + 4].copy_from_slice(&t);
             p += 4;
         }
-        for q in p..k {
-            out[q] = dot(row(idx[q]), x);
+        if p < k {
+            // The last rows in one sweep too, the last repeated in the
+            // lanes past the end (their sums unused).
+            let last = |r: usize| row(idx[(p + r).min(k - 1)]);
+            let t = $dot4([last(0), last(1), last(2), last(3)], x);
+            out[p..k].copy_from_slice(&t[..k - p]);
         }
     }};
 }
@@ -187,6 +193,7 @@ fn rows_dot_at_avx2(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::dense::dot;
     use super::*;
 
     #[test]
@@ -194,7 +201,7 @@ mod tests {
         for baseline in [true, false] {
             crate::simd::force_baseline(baseline);
             for n in [0usize, 1, 3, 4, 5, 8, 30, 31] {
-                for m in [0usize, 1, 4, 7, 9] {
+                for m in [0usize, 1, 2, 4, 6, 7, 9] {
                     let rows: Vec<f64> = (0..m * n)
                         .map(|k| ((k * 7919 % 113) as f64 - 56.0) / 7.0 + 1e-3 * k as f64)
                         .collect();
@@ -225,6 +232,9 @@ mod tests {
                     &[][..],
                     &[3],
                     &[8, 0, 4, 4, 1],
+                    &[5, 2],
+                    &[6, 1, 6],
+                    &[8, 0, 4, 4, 1, 7],
                     &[2, 7, 1, 6, 0, 5, 3, 8, 4],
                 ] {
                     let mut out = vec![0.0; idx.len()];
