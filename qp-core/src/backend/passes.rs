@@ -8,8 +8,6 @@
 //! then the tail), in both copies: the results are bit-identical to
 //! `dot`, row by row, on every CPU.
 
-use super::dense::dot;
-
 /// The body of [`rows_dot`] with the four-row kernel `$dot4`.
 macro_rules! rows_dot_with {
     ($dot4:expr, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
@@ -17,17 +15,21 @@ macro_rules! rows_dot_with {
         let n = x.len();
         let m = out.len();
         let full = m - m % 4;
-        let mut i = 0;
-        while i < full {
-            let row = |r: usize| &rows[(i + r) * n..(i + r + 1) * n];
-            let t = $dot4([row(0), row(1), row(2), row(3)], x);
+        let row = |i: usize| &rows[i * n..(i + 1) * n];
+        for (i, o) in (0..full).step_by(4).zip(out[..full].chunks_exact_mut(4)) {
+            let t = $dot4([row(i), row(i + 1), row(i + 2), row(i + 3)], x);
             for r in 0..4 {
-                out[i + r] = scale * t[r];
+                o[r] = scale * t[r];
             }
-            i += 4;
         }
-        for i in full..m {
-            out[i] = scale * dot(&rows[i * n..(i + 1) * n], x);
+        if full < m {
+            // The last rows in one sweep too, the last repeated in the
+            // lanes past the end (their sums unused).
+            let last = |r: usize| row((full + r).min(m - 1));
+            let t = $dot4([last(0), last(1), last(2), last(3)], x);
+            for (o, t) in out[full..].iter_mut().zip(t) {
+                *o = scale * t;
+            }
         }
     }};
 }
@@ -70,9 +72,10 @@ fn finish4(acc: &[[f64; 4]; 4], a: [&[f64]; 4], x: &[f64], full: usize) -> [f64;
 }
 
 /// [`dot4`] with AVX2: one 4-lane register per row, the same multiplies
-/// and adds lane by lane (no fused multiply-add). Only for the AVX2
-/// passes below, into which it is inlined (a call per four rows would
-/// pass the rows and the sums through memory).
+/// and adds lane by lane (no fused multiply-add), the lanes combined and
+/// the tail added in registers in the order [`finish4`] uses. Only for
+/// the AVX2 passes below, into which it is inlined (a call per four rows
+/// would pass the rows and the sums through memory).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 ///
@@ -97,11 +100,23 @@ unsafe fn dot4_avx2(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
             }
             j += 4;
         }
-        let mut acc = [[0.0f64; 4]; 4];
-        for r in 0..4 {
-            _mm256_storeu_pd(acc[r].as_mut_ptr(), v[r]);
+        // Each row's lanes combined as `(l0 + l1) + (l2 + l3)` in
+        // registers, the four rows' sums in the lanes of one register:
+        // `hadd` pairs the lanes (its sums commute with `dot`'s), the
+        // permutes line up the halves.
+        let h01 = _mm256_hadd_pd(v[0], v[1]);
+        let h23 = _mm256_hadd_pd(v[2], v[3]);
+        let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
+        let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
+        let mut s = _mm256_add_pd(lo, hi);
+        // The tail, one column of the four rows at a time, added in order.
+        for i in full..n {
+            let av = _mm256_set_pd(a[3][i], a[2][i], a[1][i], a[0][i]);
+            s = _mm256_add_pd(s, _mm256_mul_pd(av, _mm256_set1_pd(x[i])));
         }
-        finish4(&acc, a, x, full)
+        let mut out = [0.0f64; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), s);
+        out
     }
 }
 
@@ -146,8 +161,12 @@ macro_rules! rows_dot_at_with {
             out[p..p + 4].copy_from_slice(&t);
             p += 4;
         }
-        for q in p..k {
-            out[q] = dot(row(idx[q]), x);
+        if p < k {
+            // The last rows in one sweep too, the last repeated in the
+            // lanes past the end (their sums unused).
+            let last = |r: usize| row(idx[(p + r).min(k - 1)]);
+            let t = $dot4([last(0), last(1), last(2), last(3)], x);
+            out[p..k].copy_from_slice(&t[..k - p]);
         }
     }};
 }
@@ -174,6 +193,7 @@ fn rows_dot_at_avx2(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::dense::dot;
     use super::*;
 
     #[test]
@@ -181,7 +201,7 @@ mod tests {
         for baseline in [true, false] {
             crate::simd::force_baseline(baseline);
             for n in [0usize, 1, 3, 4, 5, 8, 30, 31] {
-                for m in [0usize, 1, 4, 7, 9] {
+                for m in [0usize, 1, 2, 4, 6, 7, 9] {
                     let rows: Vec<f64> = (0..m * n)
                         .map(|k| ((k * 7919 % 113) as f64 - 56.0) / 7.0 + 1e-3 * k as f64)
                         .collect();
@@ -212,6 +232,9 @@ mod tests {
                     &[][..],
                     &[3],
                     &[8, 0, 4, 4, 1],
+                    &[5, 2],
+                    &[6, 1, 6],
+                    &[8, 0, 4, 4, 1, 7],
                     &[2, 7, 1, 6, 0, 5, 3, 8, 4],
                 ] {
                     let mut out = vec![0.0; idx.len()];
