@@ -47,7 +47,9 @@ def main():
     ap.add_argument("--qp", required=True, help="the qp binary")
     ap.add_argument("--daqp-seq", required=True, help="the daqp_seq binary (daqp-baseline/build.sh)")
     ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--dir", default="mpc_vs_daqp", help="scratch folder (created)")
+    ap.add_argument(
+        "--dir", default="out/mpc_vs_daqp", help="scratch folder (created; out/ is not tracked)"
+    )
     a = ap.parse_args()
     os.makedirs(a.dir, exist_ok=True)
     dump = os.path.join(a.dir, "qps")
