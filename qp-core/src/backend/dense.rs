@@ -342,21 +342,31 @@ crate::avx2_dispatch! {
     /// The keys of [`forward_subst_rows_unit`]: for each row `c` of `src`
     /// (`n` columns), `(2 first + dense) << KEY_SHIFT | row`, `first` its
     /// first nonzero column (`n` for none), `dense` whether it has more
-    /// than one nonzero entry. The nonzero entries are counted four at a
-    /// time; only the first chunk with one is searched.
+    /// than one nonzero entry. Both searches stop at the first chunk of
+    /// four that settles them: a dense row is read only up to its second
+    /// nonzero entry.
     fn row_keys(src: &[f64], n: usize, keys: &mut [usize]) {
         for (r, (key, c)) in keys.iter_mut().zip(src.chunks_exact(n)).enumerate() {
-            let (mut first, mut count) = (n, 0usize);
-            for (q, chunk) in c.chunks(4).enumerate() {
-                let nz = chunk.iter().map(|&x| (x != 0.0) as usize).sum::<usize>();
-                if nz > 0 && first == n {
-                    first = 4 * q + chunk.iter().position(|&x| x != 0.0).unwrap_or(0);
-                }
-                count += nz;
-            }
-            *key = (2 * first + (count > 1) as usize) << KEY_SHIFT | r;
+            let first = first_nonzero(c, 0).unwrap_or(n);
+            let dense = first < n && first_nonzero(c, first + 1).is_some();
+            *key = (2 * first + dense as usize) << KEY_SHIFT | r;
         }
     }
+}
+
+/// The first `k >= from` with `c[k] != 0`, searched four entries at a time.
+#[inline(always)]
+fn first_nonzero(c: &[f64], from: usize) -> Option<usize> {
+    let tail = &c[from.min(c.len())..];
+    let chunks = tail.chunks_exact(4);
+    let rest = chunks.remainder();
+    for (q, ch) in chunks.enumerate() {
+        if (ch[0] != 0.0) | (ch[1] != 0.0) | (ch[2] != 0.0) | (ch[3] != 0.0) {
+            return ch.iter().position(|&x| x != 0.0).map(|k| from + 4 * q + k);
+        }
+    }
+    let base = from + tail.len() - rest.len();
+    rest.iter().position(|&x| x != 0.0).map(|k| base + k)
 }
 
 /// `y / ||y||` in place, from `sumsq = y'y` when that is well inside the
