@@ -321,6 +321,9 @@ pub struct QpSolver {
     /// `QpSolver::run_main`), and that start's warm set.
     start_uncertified: bool,
     start_warm: Vec<(usize, Side)>,
+    /// Whether the start is the dual phase 1's optimum, not yet measured in
+    /// x-space (see `QpSolver::phase1`).
+    dual_start_unchecked: bool,
     /// The working set the dual phase 1 starts from (LDP numbering; empty
     /// for a cold solve, the caller's warm set for a repaired warm start).
     hint: Vec<(usize, Side)>,
@@ -428,6 +431,7 @@ impl QpSolver {
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(lazy(cap)),
             start_uncertified: false,
+            dual_start_unchecked: false,
             start_warm: Vec::with_capacity(lazy(mt)),
             hint: Vec::with_capacity(lazy(mt)),
             refine_r: vec![0.0; cap],
@@ -744,14 +748,30 @@ impl QpSolver {
                 self.warm.clear();
                 self.run_main();
             } else {
-                match self.phase1(tol) {
-                    None => self.run_main(),
-                    Some((iterations, true)) => self.set_infeasible(iterations),
-                    Some((iterations, false)) => {
-                        self.set_infeasible(iterations);
-                        self.sol.status = Status::NumericalFailure;
-                    }
+                let found = self.phase1(tol, false);
+                self.run_phase1_start(found);
+                // An answer from the dual's start that fails: the start is
+                // measured in x-space now, and if it misses a row phase 1
+                // runs again with the check, which replaces it.
+                if self.dual_start_unchecked
+                    && self.sol.status == Status::NumericalFailure
+                    && self.start_fails_in_x()
+                {
+                    let found = self.phase1(tol, true);
+                    self.run_phase1_start(found);
                 }
+            }
+        }
+    }
+
+    /// The main loop from phase 1's start, or the verdict phase 1 gave.
+    fn run_phase1_start(&mut self, found: Option<(usize, bool)>) {
+        match found {
+            None => self.run_main(),
+            Some((iterations, true)) => self.set_infeasible(iterations),
+            Some((iterations, false)) => {
+                self.set_infeasible(iterations);
+                self.sol.status = Status::NumericalFailure;
             }
         }
     }

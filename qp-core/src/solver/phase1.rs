@@ -19,7 +19,18 @@ impl QpSolver {
     /// the warm set are ready for the main loop; else the iterations spent.
     /// `Some((iterations, proven))`: no start; `proven` when the rows are
     /// infeasible, else phase 1 broke down (a numerical failure).
-    pub(super) fn phase1(&mut self, tol: f64) -> Option<(usize, bool)> {
+    ///
+    /// The dual works to its tolerance in the LDP's units, and its optimum
+    /// is the start. With `check`, that start is measured in x-space first
+    /// (`O(n m)`) and replaced if it fails there (below). Without, it is
+    /// taken as it is and `dual_start_unchecked` is set: the main loop from
+    /// it usually ends where it starts, at an answer that the end-of-solve
+    /// certificate measures in x-space anyway, and only when that answer
+    /// fails does `QpSolver::solve_cold` measure the start and, if it
+    /// fails, run phase 1 again with the check (the dual is deterministic:
+    /// the same start, then the same replacement as with `check` at once).
+    pub(super) fn phase1(&mut self, tol: f64, check: bool) -> Option<(usize, bool)> {
+        self.dual_start_unchecked = false;
         let ldp = Ldp {
             c: &self.c,
             lb: &self.lb,
@@ -51,14 +62,16 @@ impl QpSolver {
             self.warm.clear();
             self.warm.extend_from_slice(&self.dual.warm);
             self.sol.phase1_iterations = it;
+            if !check {
+                self.dual_start_unchecked = true;
+                return None;
+            }
             // The dual works to its tolerance in the LDP's units; the
             // answer is certified in x-space. A start that fails there
             // (an iteration-limited answer would inherit its violation)
             // is replaced by the elastic one, measured in x-space, if
             // that finds a start; else it is kept.
-            self.v.copy_from_slice(&self.v0);
-            self.map.x_of_v(&mut self.v);
-            if self.worst_row(&self.v).1 > self.cert_tol() {
+            if self.start_fails_in_x() {
                 if let Some((it2, _)) = self.phase1_start(tol) {
                     self.sol.phase1_iterations += it2;
                 } else {
@@ -81,6 +94,16 @@ impl QpSolver {
         }
     }
 
+    /// Whether the start in `v0` violates a row in x-space beyond the
+    /// certificate's tolerance (`x = L^-T v0` into `v`, then a scan of the
+    /// rows).
+    pub(super) fn start_fails_in_x(&mut self) -> bool {
+        self.ensure_v0();
+        self.v.copy_from_slice(&self.v0);
+        self.map.x_of_v(&mut self.v);
+        self.worst_row(&self.v).1 > self.cert_tol()
+    }
+
     /// A start from phase 1 that misses the certificate (rows independent
     /// only at 1e-7 relative: phase 1 works to its own tolerance, and the
     /// dual's or the elastic point then misses such rows by about 1e-7 in
@@ -94,10 +117,7 @@ impl QpSolver {
     /// optimum does not need it (its own refinement recovers the digits).
     /// `O(m n + k^3)`, no allocation.
     pub(super) fn polish_start(&mut self) {
-        self.ensure_v0();
-        self.v.copy_from_slice(&self.v0);
-        self.map.x_of_v(&mut self.v);
-        if !(self.worst_row(&self.v).1 > self.cert_tol()) {
+        if !self.start_fails_in_x() {
             return;
         }
         self.start_uncertified = true;
