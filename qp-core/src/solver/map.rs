@@ -45,11 +45,14 @@ pub(super) struct LdpMap {
     n_general: usize,
     /// Per LDP row, for the x-space checks (`worst_row`): the bounds of
     /// the normalised row `xrows_i x` (kept with the bounds), its `H^-1`
-    /// length `1 / x_to_v`, and the factor back to the row's own units.
+    /// length `1 / x_to_v`, and the factor back to the row's own units;
+    /// the factor from the output row's units to the x-space row's
+    /// (`inv_norm / x_to_v`, formed once for the bounds of every tick).
     xlo: Vec<f64>,
     xhi: Vec<f64>,
     xhn: Vec<f64>,
     xunit: Vec<f64>,
+    xinv: Vec<f64>,
     /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
     /// whether they are free depends on the current bounds.
     wide_cols: Vec<bool>,
@@ -190,6 +193,7 @@ impl LdpMap {
             xhi: vec![0.0; mt],
             xhn: vec![0.0; mt],
             xunit: vec![0.0; mt],
+            xinv: vec![0.0; mt],
             wide_cols,
             ldp_rows,
             ldp_to_out,
@@ -235,7 +239,8 @@ impl LdpMap {
         self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
         for (i, &t) in self.x_to_v.iter().enumerate() {
             self.xhn[i] = 1.0 / t;
-            self.xunit[i] = 1.0 / self.xinv(i);
+            self.xinv[i] = self.inv_norm[i] / t;
+            self.xunit[i] = 1.0 / self.xinv[i];
         }
     }
 
@@ -341,13 +346,13 @@ impl LdpMap {
             (lb[i], ub[i]) = (lb_out[r], ub_out[r]);
         }
         let (lb, ub) = (&mut lb[rows.clone()], &mut ub[rows.clone()]);
-        let (inv, xv) = (&self.inv_norm[rows.clone()], &self.x_to_v[rows.clone()]);
+        let (inv, xinv) = (&self.inv_norm[rows.clone()], &self.xinv[rows.clone()]);
         let (xlo, xhi) = (&mut self.xlo[rows.clone()], &mut self.xhi[rows]);
         for i in 0..lb.len() {
             let (lo, hi) = (lb[i], ub[i]);
             // A finite bound stays finite even if scaling would overflow
-            // (the LDP's factor and `x_bound`'s, each formed once: `xinv`).
-            let (inv, xinv) = (inv[i], inv[i] / xv[i]);
+            // (the LDP's factor and `x_bound`'s).
+            let (inv, xinv) = (inv[i], xinv[i]);
             lb[i] = scale_bound(lo, inv);
             ub[i] = scale_bound(hi, inv);
             xlo[i] = scale_bound(lo, xinv);
@@ -370,7 +375,7 @@ impl LdpMap {
     /// The factor from the units of LDP row `i`'s output row to those of
     /// its x-space row: `inv_norm / x_to_v`.
     fn xinv(&self, i: usize) -> f64 {
-        self.inv_norm[i] / self.x_to_v[i]
+        self.xinv[i]
     }
 
     /// The `H^-1` length `1 / x_to_v` of LDP row `i`'s x-space row (part
