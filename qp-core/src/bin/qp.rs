@@ -161,7 +161,7 @@ struct SolveArgs {
     mode: Option<String>,
 
     /// Range-space backend: cholesky, gram-schmidt or gram [default:
-    /// cholesky, forming G = M M' once the solve has made m / 4 products
+    /// cholesky, forming G = M M' once the solve has made m / 2 products
     /// with G]. gram forms G at setup (m^2 n / 2 flops) and then iterates
     /// in O(m m_a) without n; cholesky, O(m n) per iteration with nothing
     /// formed up front, is the faster solve of few iterations; the default
