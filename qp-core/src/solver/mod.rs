@@ -324,6 +324,10 @@ pub struct QpSolver {
     /// Whether the start is the dual phase 1's optimum, not yet measured in
     /// x-space (see `QpSolver::phase1`).
     dual_start_unchecked: bool,
+    /// Whether the last phase 1 handed an uncertified infeasibility of a
+    /// Cholesky backend's dual to the Gram-Schmidt fallback (see
+    /// `QpSolver::phase1`).
+    dual_handed_over: bool,
     /// The working set the dual phase 1 starts from (LDP numbering; empty
     /// for a cold solve, the caller's warm set for a repaired warm start).
     hint: Vec<(usize, Side)>,
@@ -432,6 +436,7 @@ impl QpSolver {
             polish: Vec::with_capacity(lazy(cap)),
             start_uncertified: false,
             dual_start_unchecked: false,
+            dual_handed_over: false,
             start_warm: Vec::with_capacity(lazy(mt)),
             hint: Vec::with_capacity(lazy(mt)),
             refine_r: vec![0.0; cap],
@@ -713,12 +718,15 @@ impl QpSolver {
     /// backends the whole solve once more on the Gram-Schmidt fallback (see
     /// `on_fallback`). Only an answer is taken from the fallback: an
     /// infeasibility verdict that contradicts the first run's failure to
-    /// decide stays a numerical failure.
+    /// decide stays a numerical failure. A solve whose dual phase 1 handed
+    /// its uncertified verdict over (`QpSolver::phase1`) decided nothing:
+    /// there the fallback's verdict stands, whatever it is.
     fn solve_cold_checked(&mut self) {
         self.solve_cold();
         if self.sol.status == Status::NumericalFailure {
+            let undecided = !self.dual_handed_over;
             self.on_fallback(|s| s.solve_cold());
-            if self.sol.status == Status::Infeasible {
+            if self.sol.status == Status::Infeasible && undecided {
                 self.sol.status = Status::NumericalFailure;
             }
         }
@@ -728,6 +736,8 @@ impl QpSolver {
     fn solve_cold(&mut self) {
         self.sol.phase1_iterations = 0;
         self.start_uncertified = false;
+        self.dual_start_unchecked = false;
+        self.dual_handed_over = false;
         self.sol.certificate.clear();
         if self
             .map

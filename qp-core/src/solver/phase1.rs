@@ -31,6 +31,7 @@ impl QpSolver {
     /// the same start, then the same replacement as with `check` at once).
     pub(super) fn phase1(&mut self, tol: f64, check: bool) -> Option<(usize, bool)> {
         self.dual_start_unchecked = false;
+        self.dual_handed_over = false;
         let ldp = Ldp {
             c: &self.c,
             lb: &self.lb,
@@ -43,11 +44,25 @@ impl QpSolver {
         // The dual's verdict stands when its ray is a Farkas certificate in
         // x-space (see `infeasibility_certified`); only a verdict that is
         // not goes to the elastic problem.
-        if status == DualStatus::Infeasible
-            && !self.map.has_wide_entry(&self.lb_out, &self.ub_out)
-            && self.infeasibility_certified()
-        {
+        let wide =
+            status == DualStatus::Infeasible && self.map.has_wide_entry(&self.lb_out, &self.ub_out);
+        if status == DualStatus::Infeasible && !wide && self.infeasibility_certified() {
             return Some((it, true));
+        }
+        // An infeasibility the Cholesky backends' dual cannot certify on
+        // rows without wide entries: their factor of `M_W M_W'` squares the
+        // conditioning of the working rows, which on an ill-conditioned LDP
+        // (the proximal one of a semidefinite `H`, say) lets the dual
+        // wander into a false verdict; the elastic problem and the main
+        // loop on the same factor then fail too, after as many iterations
+        // again. The whole solve goes to the Gram-Schmidt fallback instead
+        // (`QpSolver::solve_cold_checked`), whose verdict then stands.
+        if status == DualStatus::Infeasible
+            && !wide
+            && !matches!(self.backend, Backend::GramSchmidt(_))
+        {
+            self.dual_handed_over = true;
+            return Some((it, false));
         }
         if status == DualStatus::Optimal {
             // v0 = -p + M_W' lam over the dual's working set.
