@@ -190,6 +190,79 @@ pub fn worst_violation(rows: &Rows, metric: Option<&Metric>, x: &[f64]) -> (f64,
     worst
 }
 
+/// The box of [`certificate_holds`]: for each variable the larger
+/// magnitude of its bounds where both are finite, else ten times the
+/// largest magnitude any answer gives it (at least 1).
+fn certificate_reach<'a>(qp: &QpProblem, answers: impl Iterator<Item = &'a Solution>) -> Vec<f64> {
+    let n = qp.n();
+    let mut reach = vec![1.0f64; n];
+    for sol in answers.filter(|s| s.x.len() == n) {
+        for (r, x) in reach.iter_mut().zip(&sol.x) {
+            if x.is_finite() {
+                *r = r.max(10.0 * x.abs());
+            }
+        }
+    }
+    if let (Some(lo), Some(hi)) = (qp.x_lb(), qp.x_ub()) {
+        for j in 0..n {
+            if lo[j].is_finite() && hi[j].is_finite() {
+                reach[j] = lo[j].abs().max(hi[j].abs());
+            }
+        }
+    }
+    reach
+}
+
+/// Whether a Farkas certificate (weights `y_i` on rows in the output
+/// numbering, as [`Solution::certificate`] gives them) proves, from the
+/// QP's own data and in exact arithmetic, that no `x` with `|x_j| <=
+/// reach_j` satisfies its rows: every such `x` that did would have `r'x >=
+/// L`, with `r = sum_i y_i a_i` and `L = sum_i y_i b_i` (`b_i` the lower
+/// bound where `y_i > 0`, the upper where `y_i < 0`), while `|r'x| <=
+/// sum_j (|r_j| + e_j) reach_j`, `e_j` the rounding bound of the computed
+/// `r_j` (`gamma sum_i |y_i a_ij|`, `gamma` of as many terms as `r_j`,
+/// `L` and that sum have together). Holds when `L`, less its own rounding
+/// bound, exceeds that.
+fn certificate_holds(rows: &Rows, cert: &[(usize, f64)], reach: &[f64]) -> bool {
+    let n = reach.len();
+    if cert.is_empty() {
+        return false;
+    }
+    let (mut r, mut rabs) = (vec![0.0f64; n], vec![0.0f64; n]);
+    let (mut l, mut labs) = (0.0f64, 0.0f64);
+    for &(i, y) in cert {
+        let Some((a, lo, hi)) = rows.rows.get(i) else {
+            return false;
+        };
+        let b = if y > 0.0 {
+            *lo
+        } else if y < 0.0 {
+            *hi
+        } else {
+            continue;
+        };
+        if !b.is_finite() || !y.is_finite() {
+            return false;
+        }
+        l += y * b;
+        labs += (y * b).abs();
+        for j in 0..n {
+            r[j] += y * a[j];
+            rabs[j] += (y * a[j]).abs();
+        }
+    }
+    // One bound for every rounding here: the `k` products and sums of each
+    // `r_j` and of `L`, and the `n` terms of the bound on `r'x`.
+    let k = (cert.len() + n + 2) as f64;
+    let gamma = k * f64::EPSILON / (1.0 - k * f64::EPSILON);
+    let sup: f64 = (0..n)
+        .map(|j| (r[j].abs() + gamma * rabs[j]) * reach[j])
+        .sum::<f64>()
+        * (1.0 + gamma);
+    let net = l - gamma * labs;
+    net.is_finite() && sup.is_finite() && net > sup
+}
+
 /// The KKT conditions of an exact-mode answer, scaled as the module says.
 pub fn kkt(
     qp: &QpProblem,
@@ -546,7 +619,23 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
         }
     }
     let verified = answers.iter().filter(|a| a.kkt_ok).count();
-    let proven_feasible = feasible_known || answers.iter().any(|a| a.kkt_ok);
+    // A KKT-verified answer satisfies the rows to the tolerance, whose
+    // scale includes `sum_j |a_j x_j|`: a point of huge entries that
+    // cancel can meet rows that no point meets exactly (parallel rows
+    // with contradictory bounds). Where an infeasibility verdict's Farkas
+    // certificate holds on the data around every answer, the QP is
+    // infeasible in exact arithmetic and feasible only through the
+    // tolerance: both verdicts are honest, and the QP is not known
+    // feasible. A point it was built around is exact evidence and wins.
+    let reach = certificate_reach(&qp, answers.iter().map(|a| &a.sol));
+    let contradictory = answers.iter().any(|a| {
+        a.sol.status == Status::Infeasible && certificate_holds(&rows, &a.sol.certificate, &reach)
+    });
+    assert!(
+        !(feasible_known && contradictory),
+        "an infeasibility certificate holds on a QP built around a feasible point"
+    );
+    let proven_feasible = feasible_known || (!contradictory && answers.iter().any(|a| a.kkt_ok));
     for a in &answers {
         assert!(
             !(proven_feasible && a.sol.status == Status::Infeasible),
@@ -932,8 +1021,39 @@ fn check_answer(
 
 #[cfg(test)]
 mod tests {
-    use super::condition_number;
+    use super::{certificate_holds, condition_number, Rows};
     use qp_core::RowMatrix;
+
+    #[test]
+    fn farkas_certificates_checked_from_the_data() {
+        // s (x1 + ... + x4) = s and s (x1 + ... + x4) in [-2, 2.94]: the
+        // same row, contradictory bounds, y = (1, -1) sums it to zero.
+        let s = 1.21e10;
+        let row = vec![s; 4];
+        let rows = Rows {
+            rows: vec![(row.clone(), s, s), (row.clone(), -2.0, 2.94)],
+        };
+        let cert = [(0, 1.0), (1, -1.0)];
+        assert!(certificate_holds(&rows, &cert, &[1e11; 4]));
+        // Overlapping bounds: no contradiction.
+        let open = Rows {
+            rows: vec![(row.clone(), s, s), (row.clone(), -2.0, 2.0 * s)],
+        };
+        assert!(!certificate_holds(&open, &cert, &[1e11; 4]));
+        // Rows 1e-12 apart: the combination leaves `r` of 1e-2 per entry,
+        // which a reach of 1e12 makes larger than `L` (4.8e10 against 1.2e10).
+        let tilted: Vec<f64> = row.iter().map(|v| v * (1.0 + 1e-12)).collect();
+        let near = Rows {
+            rows: vec![(row.clone(), s, s), (tilted, -2.0, 2.94)],
+        };
+        assert!(certificate_holds(&near, &cert, &[1.0; 4]));
+        assert!(!certificate_holds(&near, &cert, &[1e12; 4]));
+        // Wrong sign (the upper bound of the first row with the lower of
+        // the second), unknown rows, an empty certificate: no proof.
+        assert!(!certificate_holds(&rows, &[(0, -1.0), (1, 1.0)], &[1.0; 4]));
+        assert!(!certificate_holds(&rows, &[(0, 1.0), (7, -1.0)], &[1.0; 4]));
+        assert!(!certificate_holds(&rows, &[], &[1.0; 4]));
+    }
 
     #[test]
     fn condition_number_of_known_matrices() {
