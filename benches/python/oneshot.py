@@ -9,9 +9,9 @@ solve`'s JSON format and timed twice, each the fastest of R runs in a warm
 process:
 
 * ours: `BIN` (qp-core's `oneshot` example, `cargo build --release -p
-  qp-core --example oneshot`): `QpSolver::for_one_shot` + `solve` (what
-  `qp solve` and `qp_core::solve_qp` run), or with --backend NAME
-  `QpSolver::new` on that backend;
+  qp-core --example oneshot`): `qp_core::solve_qp` (what `qp solve`
+  runs), or with --backend NAME `QpSolver::new` + `solve` on that
+  backend;
 * DAQP: `daqp.solve` as qpsolvers calls it at qpbenchmark's high-accuracy
   settings, timed by DAQP's own `setup_time + solve_time` (qpsolvers'
   Python-side conversion excluded).
@@ -147,8 +147,8 @@ def main(argv=None) -> int:
     text = "\n".join(lines)
     text += (
         f"\n\nBoth timed in a warm process, fastest of {a.repeat}; ours "
-        + (f"`QpSolver::new` ({a.backend})" if a.backend else "`QpSolver::for_one_shot`")
-        + " + `solve`, DAQP its own setup_time + solve_time "
+        + (f"`QpSolver::new` ({a.backend}) + `solve`" if a.backend else "`qp_core::solve_qp`")
+        + ", DAQP its own setup_time + solve_time "
         f"(daqp {importlib.metadata.version('daqp')}, settings {kwargs}). "
         f"{len(both)} of {len(rows)} problems {verdict} in both.\n"
     )

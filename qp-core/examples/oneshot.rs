@@ -1,5 +1,5 @@
 //! One-shot time of `qp solve` problem files in a warm process: for each
-//! file, `QpSolver::for_one_shot` + `solve` (what `qp solve` runs), the
+//! file, `qp_core::solve_qp` (what `qp solve` runs), the
 //! fastest of R runs, as a peer's own timers measure its setup + solve
 //! inside a process that has already run it. One line per file:
 //! `NAME status iterations time_us`.
@@ -8,7 +8,7 @@
 //! [--backend NAME] FILE...` (`--backend`: `QpSolver::new` on `cholesky`,
 //! `gram-schmidt` or `gram` instead).
 use qp_core::format::{read_problem, Constraints};
-use qp_core::{BackendKind, QpProblem, QpSolver, RowMatrix};
+use qp_core::{solve_qp, BackendKind, QpProblem, QpSolver, RowMatrix, Settings};
 use std::time::Instant;
 
 fn load(path: &std::path::Path) -> Result<QpProblem, String> {
@@ -56,14 +56,14 @@ fn main() {
         let mut last = None;
         for _ in 0..reps {
             let t0 = Instant::now();
-            let solver = match forced {
-                Some(kind) => QpSolver::new(&qp, kind),
-                None => QpSolver::for_one_shot(&qp),
+            let sol = match forced {
+                Some(kind) => QpSolver::new(&qp, kind).map(|mut s| {
+                    let sol = s.solve();
+                    (sol.status, sol.iterations + sol.phase1_iterations)
+                }),
+                None => solve_qp(&qp, &Settings::default())
+                    .map(|sol| (sol.status, sol.iterations + sol.phase1_iterations)),
             };
-            let sol = solver.map(|mut s| {
-                let sol = s.solve();
-                (sol.status, sol.iterations + sol.phase1_iterations)
-            });
             best = best.min(t0.elapsed().as_secs_f64());
             last = Some(sol);
         }

@@ -46,7 +46,9 @@
 //! ```
 //!
 //! Its solver ([`QpSolver::for_one_shot`]) forms no Gram matrix at setup:
-//! a short solve never pays for one, a long one forms it part way.
+//! a short solve never pays for one, a long one forms it part way. Rows
+//! given twice, as `a x <= u` and `-a x <= -l` (how `G x <= h` writes a
+//! two-sided row), are solved as one; the answer names the rows as given.
 //!
 //! # A sequence of QPs (MPC)
 //!

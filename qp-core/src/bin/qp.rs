@@ -27,7 +27,7 @@
 use clap::error::ErrorKind;
 use clap::{Args, Parser, Subcommand};
 use qp_core::format::{read_problem, Constraints};
-use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Status};
+use qp_core::{solve_qp, BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Settings, Status};
 use serde::Serialize;
 use std::io::Write;
 use std::path::PathBuf;
@@ -450,23 +450,39 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
         .with_bounds(data.x_lb, data.x_ub)
         .map_err(|e| e.to_string())?;
 
-    let t0 = Instant::now();
-    let mut solver = match opts.backend {
-        Some(kind) => QpSolver::new(&qp, kind),
-        None => QpSolver::for_one_shot(&qp),
-    }
-    .map_err(|e| e.to_string())?;
-    solver.settings.mode = opts.mode;
+    let mut settings = Settings {
+        mode: opts.mode,
+        ..Settings::default()
+    };
     if let Some(k) = opts.max_iter {
-        solver.settings.max_iter = Some(k);
+        settings.max_iter = Some(k);
     }
     if let Some(t) = opts.tol {
-        solver.settings.feas_tol = t;
-        solver.settings.dual_tol = t;
+        settings.feas_tol = t;
+        settings.dual_tol = t;
     }
-    let sol = match &data.x0 {
-        Some(x0) => solver.solve_warm(x0, &[]).map_err(|e| e.to_string())?,
-        None => solver.solve(),
+    let t0 = Instant::now();
+    // The default is `solve_qp` (with its merge of opposite rows); a
+    // backend or a hint asks for a solver of one's own.
+    let owned;
+    let mut solver;
+    let sol = match (opts.backend, &data.x0) {
+        (None, None) => {
+            owned = solve_qp(&qp, &settings).map_err(|e| e.to_string())?;
+            &owned
+        }
+        (kind, x0) => {
+            solver = match kind {
+                Some(kind) => QpSolver::new(&qp, kind),
+                None => QpSolver::for_one_shot(&qp),
+            }
+            .map_err(|e| e.to_string())?;
+            solver.settings = settings;
+            match x0 {
+                Some(x0) => solver.solve_warm(x0, &[]).map_err(|e| e.to_string())?,
+                None => solver.solve(),
+            }
+        }
     };
     let solve_time_s = t0.elapsed().as_secs_f64();
 

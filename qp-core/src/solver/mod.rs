@@ -28,6 +28,7 @@ use crate::problem::{
 use dispatch::Backend;
 use map::LdpMap;
 use phase1::{Phase1, Phase1Data};
+use std::borrow::Cow;
 use std::time::Instant;
 
 mod certificate;
@@ -36,6 +37,7 @@ mod driver;
 mod factor;
 mod map;
 mod phase1;
+mod presolve;
 mod prox;
 
 /// A nonzero entry of a row of `A` below this ratio to the row's largest
@@ -147,6 +149,15 @@ pub struct Solution {
 /// `H` and `A`, keep a [`QpSolver`] instead (its setup is most of the cost
 /// of a one-shot solve).
 ///
+/// Rows of `A` that are exact copies or exact negations of another row
+/// (the `G x <= h` form of a two-sided row, `a x <= u` beside `-a x <=
+/// -l`, next to each other or stacked as `[A; -A]`) are merged into that
+/// row for the solve, as one row with both bounds (when they intersect;
+/// a pair whose bounds exclude each other is left to the solver's
+/// infeasibility verdict). The answer is on the rows as given: a held
+/// bound is reported on the row that supplied it, with that row's side
+/// and multiplier, and so are the weights of a Farkas certificate.
+///
 /// ```
 /// use qp_core::{solve_qp, QpProblem, RowMatrix, Settings, Status};
 ///
@@ -161,10 +172,22 @@ pub struct Solution {
 /// # Ok::<(), qp_core::QpError>(())
 /// ```
 pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, QpError> {
-    let mut solver = QpSolver::for_one_shot(problem)?;
+    let merged = presolve::merge_opposite_rows(problem);
+    let mut merge = None;
+    let mut solver = match merged {
+        Some((qp, map)) => {
+            merge = Some(map);
+            QpSolver::for_one_shot_owned(qp)?
+        }
+        None => QpSolver::for_one_shot(problem)?,
+    };
     solver.settings = *settings;
     solver.solve();
-    Ok(solver.sol)
+    let mut sol = solver.sol;
+    if let Some(map) = &merge {
+        map.map_back(&mut sol);
+    }
+    Ok(sol)
 }
 
 /// Where a solve started from (see [`QpSolver::solve_warm`]).
@@ -349,7 +372,7 @@ impl QpSolver {
     /// Prepare `problem` for the given backend: factor `H`, form the LDP,
     /// size every buffer. Fails if `H` is not positive definite.
     pub fn new(problem: &QpProblem, kind: BackendKind) -> Result<Self, QpError> {
-        Self::build(problem, kind, false)
+        Self::build(Cow::Borrowed(problem), kind, false)
     }
 
     /// The solver for a single solve of `problem`, the one [`solve_qp`]
@@ -366,15 +389,27 @@ impl QpSolver {
     /// nor what a solve may never need (the elastic phase 1's data, the
     /// proximal anchor of a definite `H`): their first use allocates them.
     pub fn for_one_shot(problem: &QpProblem) -> Result<Self, QpError> {
-        Self::build(problem, BackendKind::Cholesky, true)
+        Self::build(Cow::Borrowed(problem), BackendKind::Cholesky, true)
     }
 
-    fn build(problem: &QpProblem, kind: BackendKind, one_shot: bool) -> Result<Self, QpError> {
+    /// [`QpSolver::for_one_shot`] of a problem the caller gives away (its
+    /// matrices are moved into the solver, not copied).
+    fn for_one_shot_owned(problem: QpProblem) -> Result<Self, QpError> {
+        Self::build(Cow::Owned(problem), BackendKind::Cholesky, true)
+    }
+
+    /// The solver of `problem`; an owned problem's data are moved in, a
+    /// borrowed one's copied.
+    fn build(
+        problem: Cow<'_, QpProblem>,
+        kind: BackendKind,
+        one_shot: bool,
+    ) -> Result<Self, QpError> {
         let n = problem.n();
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
         let m_out = m_a + if has_bounds { n } else { 0 };
-        let (map, mrows) = LdpMap::new(problem)?;
+        let (map, mrows) = LdpMap::new(&problem)?;
         let mt = map.rows();
         let backend = if one_shot {
             Backend::one_shot(mrows)
@@ -387,19 +422,26 @@ impl QpSolver {
         // the capacity of the restart lists (made by their first use).
         let lazy = |len: usize| if one_shot { 0 } else { len };
         let prox = if map.reg > 0.0 { n } else { lazy(n) };
-        let mut lb_out = problem.lb.clone();
-        let mut ub_out = problem.ub.clone();
+        let QpProblem {
+            h,
+            g,
+            a,
+            lb: mut lb_out,
+            ub: mut ub_out,
+            x_lb,
+            x_ub,
+        } = problem.into_owned();
         if has_bounds {
-            lb_out.extend_from_slice(problem.x_lb.as_deref().unwrap_or(&[]));
-            ub_out.extend_from_slice(problem.x_ub.as_deref().unwrap_or(&[]));
+            lb_out.extend_from_slice(x_lb.as_deref().unwrap_or(&[]));
+            ub_out.extend_from_slice(x_ub.as_deref().unwrap_or(&[]));
         }
         let mut s = QpSolver {
             n,
             m_a,
             m_out,
             has_bounds,
-            h: problem.h.clone(),
-            a: problem.a.clone(),
+            h,
+            a,
             // The update's scratch: kept by a solver for a sequence, made
             // by the first update of one built for a single solve.
             h_next: RowMatrix::zeros(if one_shot { 0 } else { n }, n),
@@ -419,8 +461,8 @@ impl QpSolver {
             kind,
             map,
             p1: Phase1Data::new(lazy(n), lazy(mt)),
-            g: problem.g.clone(),
-            g_prev: problem.g.clone(),
+            g_prev: g.clone(),
+            g,
             lb_out,
             ub_out,
             p: vec![0.0; n],
