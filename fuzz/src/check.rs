@@ -619,6 +619,32 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
         }
     }
     let verified = answers.iter().filter(|a| a.kkt_ok).count();
+    // The one-shot `solve_qp` (its presolve merges rows that are copies or
+    // negations of another, and maps the answer back to the rows as given),
+    // judged as the backends' answers are; its multipliers and held rows
+    // are those of the rows as given, so the KKT check covers the map.
+    {
+        let settings = qp_core::Settings {
+            max_iter: extra.max_iter,
+            ..qp_core::Settings::default()
+        };
+        let sol = qp_core::solve_qp(&qp, &settings).expect("a validated QP");
+        let kind = BackendKind::Cholesky;
+        let kkt_ok = check_answer(
+            &qp,
+            &rows,
+            (full_metric.as_ref(), metric.as_ref()),
+            &sol,
+            (kind, Mode::Exact, must_answer),
+            extra,
+        );
+        answers.push(Answer {
+            kind,
+            mode: Mode::Exact,
+            sol,
+            kkt_ok,
+        });
+    }
     // A KKT-verified answer satisfies the rows to the tolerance, whose
     // scale includes `sum_j |a_j x_j|`: a point of huge entries that
     // cancel can meet rows that no point meets exactly (parallel rows
