@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """One-shot time, qp-core against DAQP's own timers, on a qpbenchmark test set.
 
-    python oneshot.py DIR --oneshot BIN [--repeat R] [--backend NAME] [--only NAME ...] [--out FILE.md] [--infeasible]
+    python oneshot.py DIR --oneshot BIN [--repeat R] [--rounds K] [--backend NAME] [--only NAME ...] [--out FILE.md] [--infeasible]
 
 DIR is a test-set directory (a clone of qpsolvers/mpc_qpbenchmark, say; the
 layouts of to_qp_json.load_test_set). Every problem is written in `qp
@@ -81,6 +81,13 @@ def main(argv=None) -> int:
     ap.add_argument("dir", help="test-set directory")
     ap.add_argument("--oneshot", required=True, help="qp-core's oneshot example binary")
     ap.add_argument("--repeat", type=int, default=10, help="runs per problem, fastest kept")
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="rounds of both sides one after the other, fastest per problem kept "
+        "(on a shared machine both then meet the same loads)",
+    )
     ap.add_argument("--only", nargs="+", help="only these problems")
     ap.add_argument("--out", help="write the table to this markdown file")
     ap.add_argument("--backend", help="ours on this backend instead of the one `qp solve` picks")
@@ -101,24 +108,29 @@ def main(argv=None) -> int:
             f = Path(tmp) / f"{p.name}.json"
             f.write_text(conv.dumps_problem(conv.problem_to_json(p)))
             files.append(str(f))
-        out = subprocess.run(
-            [
-                a.oneshot,
-                "--repeat",
-                str(a.repeat),
-                *(["--backend", a.backend] if a.backend else []),
-                *files,
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-        for line in out.splitlines():
-            name, status, _iters, t = line.split()[:4]
-            rows[name] = {"ours_status": status, "ours_us": float(t)}
-    for p in problems:
-        t, found, infeasible = daqp_own_time(p, kwargs, a.repeat)
-        rows[p.name].update({"daqp_us": t, "daqp_found": found, "daqp_infeasible": infeasible})
+        for _ in range(max(1, a.rounds)):
+            out = subprocess.run(
+                [
+                    a.oneshot,
+                    "--repeat",
+                    str(a.repeat),
+                    *(["--backend", a.backend] if a.backend else []),
+                    *files,
+                ],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout
+            for line in out.splitlines():
+                name, status, _iters, t = line.split()[:4]
+                r = rows.setdefault(name, {"ours_us": math.inf, "daqp_us": math.inf})
+                r["ours_status"] = status
+                r["ours_us"] = min(r["ours_us"], float(t))
+            for p in problems:
+                t, found, infeasible = daqp_own_time(p, kwargs, a.repeat)
+                r = rows[p.name]
+                r.update({"daqp_found": found, "daqp_infeasible": infeasible})
+                r["daqp_us"] = min(r["daqp_us"], t)
 
     if a.infeasible:
         both = [
@@ -146,7 +158,7 @@ def main(argv=None) -> int:
     line("all", both)
     text = "\n".join(lines)
     text += (
-        f"\n\nBoth timed in a warm process, fastest of {a.repeat}; ours "
+        f"\n\nBoth timed in a warm process, fastest of {a.repeat} in each of {max(1, a.rounds)} rounds; ours "
         + (f"`QpSolver::new` ({a.backend}) + `solve`" if a.backend else "`qp_core::solve_qp`")
         + ", DAQP its own setup_time + solve_time "
         f"(daqp {importlib.metadata.version('daqp')}, settings {kwargs}). "
