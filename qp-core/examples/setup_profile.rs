@@ -2,7 +2,9 @@
 //! problem file, best of R runs each; beside them the same-shape update
 //! `QpSolver::update_matrices(H, A)` of an existing solver (what a
 //! time-varying MPC pays instead of a new solver). The first line is
-//! `QpSolver::for_one_shot` and its solve (what `qp solve` runs).
+//! `QpSolver::for_one_shot` and its solve: the solver `solve_qp` (and so
+//! `qp solve`) builds, here on the rows as given, without `solve_qp`'s
+//! merge of rows given twice as `a x <= u`, `-a x <= -l`.
 //!
 //! `cargo run --release -p qp-core --example setup_profile -- FILE [R]`
 use qp_core::format::{read_problem, Constraints};

@@ -280,11 +280,20 @@ impl QpProblem {
     }
 }
 
-/// `1/2 x'Hx + g'x`.
+/// `1/2 x'Hx + g'x` ([`objective_with`] on scratch of its own).
 pub(crate) fn objective(h: &RowMatrix, g: &[f64], x: &[f64]) -> f64 {
+    objective_with(h, g, x, &mut vec![0.0; g.len()])
+}
+
+/// `1/2 x'Hx + g'x` as `sum_i x_i (1/2 (H x)_i + g_i)`, the rows of `H`
+/// four at a time into `hx` (scratch of at least `n` entries; each
+/// `(H x)_i` summed as `dot` sums it).
+pub(crate) fn objective_with(h: &RowMatrix, g: &[f64], x: &[f64], hx: &mut [f64]) -> f64 {
+    let n = g.len();
+    crate::backend::rows_dot(h.as_slice(), &x[..n], 0.5, &mut hx[..n]);
     let mut v = 0.0;
-    for i in 0..g.len() {
-        v += x[i] * (0.5 * crate::backend::dot(h.row(i), x) + g[i]);
+    for ((&x, &hx), &g) in x.iter().zip(&hx[..n]).zip(g) {
+        v += x * (hx + g);
     }
     v
 }

@@ -70,32 +70,6 @@ fn paired_qp(seed: u64, n: usize, k: usize, layout: Layout) -> QpProblem {
         .unwrap()
 }
 
-/// `a_r` of the QP's rows as given (rows of `A`, then unit rows).
-fn row_of(qp: &QpProblem, r: usize) -> Vec<f64> {
-    let n = qp.n();
-    if r < qp.m() {
-        qp.a().row(r).to_vec()
-    } else {
-        let mut e = vec![0.0; n];
-        e[r - qp.m()] = 1.0;
-        e
-    }
-}
-
-/// The bound of row `r` on `side` (lower for `Equal`).
-fn bound_of(qp: &QpProblem, r: usize, side: Side) -> f64 {
-    let m = qp.m();
-    let (lo, hi) = if r < m {
-        (qp.lb()[r], qp.ub()[r])
-    } else {
-        (qp.x_lb().unwrap()[r - m], qp.x_ub().unwrap()[r - m])
-    };
-    match side {
-        Side::Lower | Side::Equal => lo,
-        Side::Upper => hi,
-    }
-}
-
 #[test]
 fn merged_solves_match_unmerged_ones() {
     for seed in 0..40u64 {
@@ -123,53 +97,16 @@ fn merged_solves_match_unmerged_ones() {
             merged.objective,
             plain.objective
         );
-        // Every reported row holds at its reported bound.
-        for a in &merged.active {
-            let row = row_of(&qp, a.row);
-            let t: f64 = row.iter().zip(&merged.x).map(|(u, v)| u * v).sum();
-            let b = bound_of(&qp, a.row, a.side);
-            assert!(
-                (t - b).abs() <= 1e-9 * (1.0 + b.abs()),
-                "{tag}: row {} at {t}, bound {b}",
-                a.row
-            );
-            assert!(
-                a.side.sign_ok(a.multiplier, 1e-9),
-                "{tag}: row {} {:?} lam {}",
-                a.row,
-                a.side,
-                a.multiplier
-            );
-        }
-        // Stationarity over the reported rows.
-        let n = qp.n();
-        let mut r: Vec<f64> = (0..n)
-            .map(|i| {
-                let hx: f64 = qp
-                    .h()
-                    .row(i)
-                    .iter()
-                    .zip(&merged.x)
-                    .map(|(u, v)| u * v)
-                    .sum();
-                hx + qp.g()[i]
-            })
-            .collect();
-        for a in &merged.active {
-            for (ri, ai) in r.iter_mut().zip(row_of(&qp, a.row)) {
-                *ri -= a.multiplier * ai;
-            }
-        }
-        let gscale = 1.0 + qp.g().iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        assert!(
-            r.iter().all(|v| v.abs() <= 1e-8 * gscale),
-            "{tag}: stationarity residual {r:?}"
-        );
+        // The reported rows, sides and multipliers make a KKT point of the
+        // QP as given: each row at its side's bound, multipliers of the
+        // right sign, `H x + g = sum_i lam_i a_i` over them, no row twice.
+        common::assert_kkt(&qp, &merged, 1e-9, &tag);
         // The same rows held (a merged pair holds the row that supplied
         // the bound; without the merge, the solver may hold either copy of
         // a duplicated row, so compare the held rows' coefficients).
+        let rows = common::rows_of(&qp);
         let key = |row: usize, side: Side| {
-            let c = row_of(&qp, row);
+            let c = &rows[row].c;
             let flip = matches!(side, Side::Lower);
             let c: Vec<u64> = c
                 .iter()
@@ -201,22 +138,11 @@ fn certificates_and_held_rows_name_the_given_rows() {
     let sol = solve_qp(&qp, &Settings::default()).unwrap();
     assert_eq!(sol.status, Status::Infeasible);
     assert!(!sol.certificate.is_empty());
-    // sum_i y_i a_i = 0 and sum_i y_i b_i > 0 on the rows as given.
-    let (mut r, mut lsum) = ([0.0f64; 2], 0.0);
-    for &(row, y) in &sol.certificate {
-        assert!(row < 3, "certificate row {row}");
-        let b = if y > 0.0 { qp.lb()[row] } else { qp.ub()[row] };
-        assert!(b.is_finite(), "row {row} weighted {y} on an infinite bound");
-        lsum += y * b;
-        for (rj, aj) in r.iter_mut().zip(qp.a().row(row)) {
-            *rj += y * aj;
-        }
-    }
-    assert!(
-        r.iter().all(|v| v.abs() <= 1e-12 * (1.0 + lsum.abs())),
-        "{r:?}"
-    );
-    assert!(lsum > 0.0, "{lsum}");
+    // sum_i y_i a_i = 0 and sum_i y_i b_i > 0 on the rows as given (every
+    // certificate row exists, no weight on an infinite bound).
+    let f = common::farkas(&qp, &sol, "merged pair");
+    assert!(f.r_norm <= 1e-12 * (1.0 + f.lsum.abs()), "{f:?}");
+    assert!(f.lsum > 0.0, "{f:?}");
 
     // Feasible: the merged row holds x1 + x2 >= 0.5, reported on the
     // negated copy `-x1 - x2 <= -0.5` (upper side, multiplier -0.25).

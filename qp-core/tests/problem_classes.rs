@@ -339,7 +339,6 @@ fn infeasibility_comes_with_a_farkas_certificate() {
         if !clarabel_solve(&qp).infeasible() {
             continue;
         }
-        let rows = common::rows_of(&qp);
         for kind in BACKENDS {
             let sol = QpSolver::new(&qp, kind).unwrap().solve().clone();
             assert_eq!(sol.status, Status::Infeasible, "seed {seed} {kind:?}");
@@ -349,19 +348,8 @@ fn infeasibility_comes_with_a_farkas_certificate() {
             }
             certified += 1;
             // sum y_i a_i = 0 and sum y_i b_i > 0, checked here.
-            let mut r = vec![0.0; n];
-            let (mut l, mut scale) = (0.0, 0.0);
-            for &(i, y) in &sol.certificate {
-                let row = &rows[i];
-                for (rj, cj) in r.iter_mut().zip(&row.c) {
-                    *rj += y * cj;
-                }
-                let b = if y > 0.0 { row.lb } else { row.ub };
-                assert!(b.is_finite(), "seed {seed}: weight {y} on an infinite side");
-                l += y * b;
-                scale += y.abs() * (1.0 + b.abs()) * common::norm_inf(&row.c).max(1.0);
-            }
-            let rn = common::norm_inf(&r);
+            let f = common::farkas(&qp, &sol, &format!("seed {seed} {kind:?}"));
+            let (rn, l, scale) = (f.r_norm, f.lsum, f.scale);
             assert!(rn <= 1e-9 * scale, "seed {seed} {kind:?}: |C'y| = {rn:e}");
             assert!(l > 1e-9 * scale, "seed {seed} {kind:?}: y'b = {l:e}");
         }

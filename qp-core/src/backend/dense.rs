@@ -94,7 +94,7 @@ impl RowMatrix {
     /// `out = self' * y` over the rows listed in `rows` (with weights `y`).
     pub fn mul_t_rows(&self, rows: &[usize], y: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|o| *o = 0.0);
-        add_rows(&self.data, self.cols, rows, y, out);
+        self.add_t_rows(rows, y, out);
     }
 
     /// `out += self' * y` over the rows listed in `rows` (with weights

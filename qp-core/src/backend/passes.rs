@@ -8,26 +8,26 @@
 //! then the tail), in both copies: the results are bit-identical to
 //! `dot`, row by row, on every CPU.
 
-/// The body of [`rows_dot`] with the four-row kernel `$dot4`.
-macro_rules! rows_dot_with {
-    ($dot4:expr, $rows:expr, $x:expr, $scale:expr, $out:expr) => {{
-        let (rows, x, scale, out): (&[f64], &[f64], f64, &mut [f64]) = ($rows, $x, $scale, $out);
-        let n = x.len();
-        let m = out.len();
-        let full = m - m % 4;
-        let row = |i: usize| &rows[i * n..(i + 1) * n];
-        for (i, o) in (0..full).step_by(4).zip(out[..full].chunks_exact_mut(4)) {
-            let t = $dot4([row(i), row(i + 1), row(i + 2), row(i + 3)], x);
+/// The body of [`rows_dot`] and [`rows_dot_at`] with the four-row kernel
+/// `$dot4`: `out_p = scale * dot(row(p), x)` for `p < k`, `row` giving
+/// the `p`-th row to sum.
+macro_rules! rows_dot_by {
+    ($dot4:expr, $row:expr, $k:expr, $x:expr, $scale:expr, $out:expr) => {{
+        let (row, k) = ($row, $k);
+        let (x, scale, out): (&[f64], f64, &mut [f64]) = ($x, $scale, $out);
+        let full = k - k % 4;
+        for (p, o) in (0..full).step_by(4).zip(out[..full].chunks_exact_mut(4)) {
+            let t = $dot4([row(p), row(p + 1), row(p + 2), row(p + 3)], x);
             for r in 0..4 {
                 o[r] = scale * t[r];
             }
         }
-        if full < m {
+        if full < k {
             // The last rows in one sweep too, the last repeated in the
             // lanes past the end (their sums unused).
-            let last = |r: usize| row((full + r).min(m - 1));
+            let last = |r: usize| row((full + r).min(k - 1));
             let t = $dot4([last(0), last(1), last(2), last(3)], x);
-            for (o, t) in out[full..].iter_mut().zip(t) {
+            for (o, t) in out[full..k].iter_mut().zip(t) {
                 *o = scale * t;
             }
         }
@@ -130,45 +130,25 @@ pub(crate) fn rows_dot(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
         unsafe { rows_dot_avx2(rows, x, scale, out) };
         return;
     }
-    rows_dot_with!(dot4, rows, x, scale, out);
+    let n = x.len();
+    let row = |i: usize| &rows[i * n..(i + 1) * n];
+    rows_dot_by!(dot4, row, out.len(), x, scale, out);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
+    let n = x.len();
+    let row = |i: usize| &rows[i * n..(i + 1) * n];
     // SAFETY: this function runs only where the CPU has AVX2.
-    rows_dot_with!(|a, x| unsafe { dot4_avx2(a, x) }, rows, x, scale, out);
-}
-
-/// The body of [`rows_dot_at`] with the four-row kernel `$dot4`.
-macro_rules! rows_dot_at_with {
-    ($dot4:expr, $data:expr, $idx:expr, $x:expr, $out:expr) => {{
-        let (data, idx, x, out): (&[f64], &[usize], &[f64], &mut [f64]) = ($data, $idx, $x, $out);
-        let n = x.len();
-        let k = idx.len().min(out.len());
-        let row = |r: usize| &data[r * n..(r + 1) * n];
-        let mut p = 0;
-        while p + 4 <= k {
-            let t = $dot4(
-                [
-                    row(idx[p]),
-                    row(idx[p + 1]),
-                    row(idx[p + 2]),
-                    row(idx[p + 3]),
-                ],
-                x,
-            );
-            out[p..p + 4].copy_from_slice(&t);
-            p += 4;
-        }
-        if p < k {
-            // The last rows in one sweep too, the last repeated in the
-            // lanes past the end (their sums unused).
-            let last = |r: usize| row(idx[(p + r).min(k - 1)]);
-            let t = $dot4([last(0), last(1), last(2), last(3)], x);
-            out[p..k].copy_from_slice(&t[..k - p]);
-        }
-    }};
+    rows_dot_by!(
+        |a, x| unsafe { dot4_avx2(a, x) },
+        row,
+        out.len(),
+        x,
+        scale,
+        out
+    );
 }
 
 /// `out_p = dot(row_{idx[p]}, x)` for the listed rows of the row-major
@@ -181,14 +161,19 @@ pub(crate) fn rows_dot_at(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64
         unsafe { rows_dot_at_avx2(data, idx, x, out) };
         return;
     }
-    rows_dot_at_with!(dot4, data, idx, x, out);
+    let (n, k) = (x.len(), idx.len().min(out.len()));
+    let row = |p: usize| &data[idx[p] * n..(idx[p] + 1) * n];
+    // Times 1: the same bits as the sums themselves.
+    rows_dot_by!(dot4, row, k, x, 1.0, out);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn rows_dot_at_avx2(data: &[f64], idx: &[usize], x: &[f64], out: &mut [f64]) {
+    let (n, k) = (x.len(), idx.len().min(out.len()));
+    let row = |p: usize| &data[idx[p] * n..(idx[p] + 1) * n];
     // SAFETY: this function runs only where the CPU has AVX2.
-    rows_dot_at_with!(|a, x| unsafe { dot4_avx2(a, x) }, data, idx, x, out);
+    rows_dot_by!(|a, x| unsafe { dot4_avx2(a, x) }, row, k, x, 1.0, out);
 }
 
 #[cfg(test)]

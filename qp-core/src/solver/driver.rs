@@ -7,7 +7,8 @@
 //! Cholesky backends.
 
 use crate::active_set::{Ldp, Mode, Outcome, Side, StartError, Status};
-use crate::backend::{rows_dot, rows_dot_at};
+use crate::backend::rows_dot_at;
+use crate::problem::objective_with;
 
 use super::dispatch::Backend;
 use super::{ActiveConstraint, BackendKind, QpSolver, NONE};
@@ -250,14 +251,8 @@ impl QpSolver {
         self.sol.status = out.status;
         self.sol.iterations = out.iterations;
         self.map.v_of_x(&self.sol.x, &mut self.cert_v);
-        // 1/2 x'Hx + g'x as `problem::objective` sums it (the same bits),
-        // the rows of `H` four at a time (`v` is scratch from here on).
-        rows_dot(self.h.as_slice(), &self.sol.x, 0.5, &mut self.v);
-        let mut obj = 0.0;
-        for ((&x, &hx), &g) in self.sol.x.iter().zip(&self.v).zip(&self.g) {
-            obj += x * (hx + g);
-        }
-        self.sol.objective = obj;
+        // `v` is scratch from here on.
+        self.sol.objective = objective_with(&self.h, &self.g, &self.sol.x, &mut self.v);
         self.sol.active.clear();
         for (p, a) in self.ws.active().iter().enumerate() {
             let lam = if out.status == Status::Optimal {

@@ -694,17 +694,25 @@ fn scaled_row(a: &RowMatrix, r: usize, out: &mut [f64]) -> Option<f64> {
     let m_a = a.rows();
     if r < m_a {
         let row = a.row(r);
-        let top = max_abs(row);
-        if top < f64::MIN_POSITIVE {
-            return None;
-        }
-        let p = 1.0 / top;
+        let p = top_scale(row)?;
         out.iter_mut().zip(row).for_each(|(o, x)| *o = x * p);
         Some(p)
     } else {
         out.iter_mut().for_each(|o| *o = 0.0);
         out[r - m_a] = 1.0;
         Some(1.0)
+    }
+}
+
+/// The factor that scales `row` to largest magnitude 1, `None` for a zero
+/// (or subnormal) row, which stays out of the LDP.
+#[inline(always)]
+fn top_scale(row: &[f64]) -> Option<f64> {
+    let top = max_abs(row);
+    if top < f64::MIN_POSITIVE {
+        None
+    } else {
+        Some(1.0 / top)
     }
 }
 
@@ -722,12 +730,11 @@ crate::avx2_dispatch! {
     ) {
         for r in 0..a.rows() {
             let row = a.row(r);
-            let top = max_abs(row);
-            if top < f64::MIN_POSITIVE {
+            let Some(p) = top_scale(row) else {
                 zero.push(r);
                 continue;
-            }
-            let (k, p) = (xdata.len(), 1.0 / top);
+            };
+            let k = xdata.len();
             xdata.extend(row.iter().map(|&x| x * p));
             pre.push((r, p, unit_x_row(&mut xdata[k..], Some(&mut *wide))));
         }

@@ -27,7 +27,7 @@ use crate::problem::{
 };
 use dispatch::Backend;
 use map::LdpMap;
-use phase1::{Phase1, Phase1Data};
+use phase1::{Phase1, Phase1Data, Phase1End};
 use std::borrow::Cow;
 use std::time::Instant;
 
@@ -344,13 +344,6 @@ pub struct QpSolver {
     /// `QpSolver::run_main`), and that start's warm set.
     start_uncertified: bool,
     start_warm: Vec<(usize, Side)>,
-    /// Whether the start is the dual phase 1's optimum, not yet measured in
-    /// x-space (see `QpSolver::phase1`).
-    dual_start_unchecked: bool,
-    /// Whether the last phase 1 handed an uncertified infeasibility of a
-    /// Cholesky backend's dual to the Gram-Schmidt fallback (see
-    /// `QpSolver::phase1`).
-    dual_handed_over: bool,
     /// The working set the dual phase 1 starts from (LDP numbering; empty
     /// for a cold solve, the caller's warm set for a repaired warm start).
     hint: Vec<(usize, Side)>,
@@ -477,8 +470,6 @@ impl QpSolver {
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(lazy(cap)),
             start_uncertified: false,
-            dual_start_unchecked: false,
-            dual_handed_over: false,
             start_warm: Vec::with_capacity(lazy(mt)),
             hint: Vec::with_capacity(lazy(mt)),
             refine_r: vec![0.0; cap],
@@ -764,22 +755,23 @@ impl QpSolver {
     /// its uncertified verdict over (`QpSolver::phase1`) decided nothing:
     /// there the fallback's verdict stands, whatever it is.
     fn solve_cold_checked(&mut self) {
-        self.solve_cold();
+        let handed_over = self.solve_cold();
         if self.sol.status == Status::NumericalFailure {
-            let undecided = !self.dual_handed_over;
-            self.on_fallback(|s| s.solve_cold());
-            if self.sol.status == Status::Infeasible && undecided {
+            self.on_fallback(|s| {
+                s.solve_cold();
+            });
+            if self.sol.status == Status::Infeasible && !handed_over {
                 self.sol.status = Status::NumericalFailure;
             }
         }
     }
 
     /// The cold solve on the current backend: phase 1 if needed, the loop.
-    fn solve_cold(&mut self) {
+    /// True when phase 1 handed the solve to the Gram-Schmidt fallback
+    /// undecided ([`Phase1End::HandedOver`]).
+    fn solve_cold(&mut self) -> bool {
         self.sol.phase1_iterations = 0;
         self.start_uncertified = false;
-        self.dual_start_unchecked = false;
-        self.dual_handed_over = false;
         self.sol.certificate.clear();
         if self
             .map
@@ -800,28 +792,30 @@ impl QpSolver {
                 self.warm.clear();
                 self.run_main();
             } else {
-                let found = self.phase1(tol, false);
-                self.run_phase1_start(found);
+                let end = self.phase1(tol, false);
+                self.run_phase1_start(end);
                 // An answer from the dual's start that fails: the start is
                 // measured in x-space now, and if it misses a row phase 1
                 // runs again with the check, which replaces it.
-                if self.dual_start_unchecked
+                if end == (Phase1End::Start { unchecked: true })
                     && self.sol.status == Status::NumericalFailure
                     && self.start_fails_in_x()
                 {
-                    let found = self.phase1(tol, true);
-                    self.run_phase1_start(found);
+                    let end = self.phase1(tol, true);
+                    self.run_phase1_start(end);
                 }
+                return matches!(end, Phase1End::HandedOver(_));
             }
         }
+        false
     }
 
     /// The main loop from phase 1's start, or the verdict phase 1 gave.
-    fn run_phase1_start(&mut self, found: Option<(usize, bool)>) {
-        match found {
-            None => self.run_main(),
-            Some((iterations, true)) => self.set_infeasible(iterations),
-            Some((iterations, false)) => {
+    fn run_phase1_start(&mut self, end: Phase1End) {
+        match end {
+            Phase1End::Start { .. } => self.run_main(),
+            Phase1End::Infeasible(iterations) => self.set_infeasible(iterations),
+            Phase1End::Failed(iterations) | Phase1End::HandedOver(iterations) => {
                 self.set_infeasible(iterations);
                 self.sol.status = Status::NumericalFailure;
             }

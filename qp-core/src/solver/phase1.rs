@@ -12,26 +12,37 @@ use super::dispatch::Backend;
 use super::map::add_rows_t;
 use super::{BackendKind, QpSolver};
 
+/// How [`QpSolver::phase1`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Phase1End {
+    /// A start in `v0`, `s0` and the warm set; `unchecked`: the dual's
+    /// optimum, not measured in x-space.
+    Start { unchecked: bool },
+    /// The rows are infeasible (proven), after these iterations.
+    Infeasible(usize),
+    /// Phase 1 broke down: a numerical failure.
+    Failed(usize),
+    /// An infeasibility a Cholesky backend's dual could not certify,
+    /// handed undecided to the Gram-Schmidt fallback.
+    HandedOver(usize),
+}
+
 impl QpSolver {
     /// Phase 1: the dual method on the main backend (fast, and it ends at
     /// the optimum); when it gives no verdict, or to confirm an infeasible
     /// verdict, the elastic phase 1 in x-space. On success `v0`, `s0` and
-    /// the warm set are ready for the main loop; else the iterations spent.
-    /// `Some((iterations, proven))`: no start; `proven` when the rows are
-    /// infeasible, else phase 1 broke down (a numerical failure).
+    /// the warm set are ready for the main loop.
     ///
     /// The dual works to its tolerance in the LDP's units, and its optimum
     /// is the start. With `check`, that start is measured in x-space first
     /// (`O(n m)`) and replaced if it fails there (below). Without, it is
-    /// taken as it is and `dual_start_unchecked` is set: the main loop from
+    /// taken as it is (`Start { unchecked: true }`): the main loop from
     /// it usually ends where it starts, at an answer that the end-of-solve
     /// certificate measures in x-space anyway, and only when that answer
     /// fails does `QpSolver::solve_cold` measure the start and, if it
     /// fails, run phase 1 again with the check (the dual is deterministic:
     /// the same start, then the same replacement as with `check` at once).
-    pub(super) fn phase1(&mut self, tol: f64, check: bool) -> Option<(usize, bool)> {
-        self.dual_start_unchecked = false;
-        self.dual_handed_over = false;
+    pub(super) fn phase1(&mut self, tol: f64, check: bool) -> Phase1End {
         let ldp = Ldp {
             c: &self.c,
             lb: &self.lb,
@@ -47,7 +58,7 @@ impl QpSolver {
         let wide =
             status == DualStatus::Infeasible && self.map.has_wide_entry(&self.lb_out, &self.ub_out);
         if status == DualStatus::Infeasible && !wide && self.infeasibility_certified() {
-            return Some((it, true));
+            return Phase1End::Infeasible(it);
         }
         // An infeasibility the Cholesky backends' dual cannot certify on
         // rows without wide entries: their factor of `M_W M_W'` squares the
@@ -61,8 +72,7 @@ impl QpSolver {
             && !wide
             && !matches!(self.backend, Backend::GramSchmidt(_))
         {
-            self.dual_handed_over = true;
-            return Some((it, false));
+            return Phase1End::HandedOver(it);
         }
         if status == DualStatus::Optimal {
             // v0 = -p + M_W' lam over the dual's working set.
@@ -78,8 +88,7 @@ impl QpSolver {
             self.warm.extend_from_slice(&self.dual.warm);
             self.sol.phase1_iterations = it;
             if !check {
-                self.dual_start_unchecked = true;
-                return None;
+                return Phase1End::Start { unchecked: true };
             }
             // The dual works to its tolerance in the LDP's units; the
             // answer is certified in x-space. A start that fails there
@@ -95,7 +104,7 @@ impl QpSolver {
                 // Neither start was certified: refine the one kept.
                 self.polish_start();
             }
-            return None;
+            return Phase1End::Start { unchecked: false };
         }
         // Failed, or infeasible: the elastic problem decides (a feasible
         // point it finds overrules the dual's verdict).
@@ -103,9 +112,10 @@ impl QpSolver {
             None => {
                 self.sol.phase1_iterations += it;
                 self.polish_start();
-                None
+                Phase1End::Start { unchecked: false }
             }
-            Some((it2, proven)) => Some((it + it2, proven)),
+            Some((it2, true)) => Phase1End::Infeasible(it + it2),
+            Some((it2, false)) => Phase1End::Failed(it + it2),
         }
     }
 

@@ -35,11 +35,12 @@ pub(super) struct RowMerge {
     m: usize,
     /// Rows of the merged `A`.
     m_merged: usize,
-    /// Per merged row: the given row and side its lower bound comes from,
-    /// and the sign from the merged row to that row (`-1` for a negation).
-    lo_src: Vec<(usize, Side, f64)>,
+    /// Per merged row: the given row its lower bound comes from, and the
+    /// sign from the merged row to that row (`-1` for a negation, whose
+    /// side is then the other one).
+    lo_src: Vec<(usize, f64)>,
     /// The same for its upper bound.
-    hi_src: Vec<(usize, Side, f64)>,
+    hi_src: Vec<(usize, f64)>,
 }
 
 /// Whether row `r` is `sign` times row `c`, entry by entry (zero entries of
@@ -79,10 +80,10 @@ pub(super) fn merge_opposite_rows(problem: &QpProblem) -> Option<(QpProblem, Row
             }
             // `a_r x in [l, u]` is `a_c x in [l, u]`, or `[-u, -l]` for a
             // negation (the sides swap).
-            let (l, u, ls, us) = if sign < 0.0 {
-                (-ub[r], -lb[r], Side::Upper, Side::Lower)
+            let (l, u) = if sign < 0.0 {
+                (-ub[r], -lb[r])
             } else {
-                (lb[r], ub[r], Side::Lower, Side::Upper)
+                (lb[r], ub[r])
             };
             let (cl, cu) = if taken.is_empty() {
                 (lb[c], ub[c])
@@ -95,17 +96,17 @@ pub(super) fn merge_opposite_rows(problem: &QpProblem) -> Option<(QpProblem, Row
             if taken.is_empty() {
                 taken = vec![false; m];
                 (lo, hi) = (lb.clone(), ub.clone());
-                lo_src = (0..m).map(|k| (k, Side::Lower, 1.0)).collect();
-                hi_src = (0..m).map(|k| (k, Side::Upper, 1.0)).collect();
+                lo_src = (0..m).map(|k| (k, 1.0)).collect();
+                hi_src = lo_src.clone();
             }
             taken[r] = true;
             if l > lo[c] {
                 lo[c] = l;
-                lo_src[c] = (r, ls, sign);
+                lo_src[c] = (r, sign);
             }
             if u < hi[c] {
                 hi[c] = u;
-                hi_src[c] = (r, us, sign);
+                hi_src[c] = (r, sign);
             }
             break;
         }
@@ -113,26 +114,26 @@ pub(super) fn merge_opposite_rows(problem: &QpProblem) -> Option<(QpProblem, Row
     if taken.is_empty() {
         return None;
     }
-    let kept = || (0..m).filter(|&r| !taken[r]);
-    let m_merged = kept().count();
+    let kept: Vec<usize> = (0..m).filter(|&r| !taken[r]).collect();
+    let m_merged = kept.len();
     let mut data = Vec::with_capacity(m_merged * n);
-    for r in kept() {
+    for &r in &kept {
         data.extend_from_slice(a.row(r));
     }
     let merged = QpProblem {
         h: problem.h.clone(),
         g: problem.g.clone(),
         a: RowMatrix::from_row_major(m_merged, n, data).expect("sized above"),
-        lb: kept().map(|r| lo[r]).collect(),
-        ub: kept().map(|r| hi[r]).collect(),
+        lb: kept.iter().map(|&r| lo[r]).collect(),
+        ub: kept.iter().map(|&r| hi[r]).collect(),
         x_lb: problem.x_lb.clone(),
         x_ub: problem.x_ub.clone(),
     };
     let map = RowMerge {
         m,
         m_merged,
-        lo_src: kept().map(|r| lo_src[r]).collect(),
-        hi_src: kept().map(|r| hi_src[r]).collect(),
+        lo_src: kept.iter().map(|&r| lo_src[r]).collect(),
+        hi_src: kept.iter().map(|&r| hi_src[r]).collect(),
     };
     Some((merged, map))
 }
@@ -148,13 +149,19 @@ impl RowMerge {
     /// side the multiplier's sign says holds, when the two bounds come from
     /// different rows): given row, its side, the sign to it.
     fn source(&self, i: usize, side: Side, lam: f64) -> (usize, Side, f64) {
+        // A negated row holds the merged row's lower bound at its upper
+        // side, and the other way round.
+        let lower =
+            |(r, sign): (usize, f64)| (r, if sign < 0.0 { Side::Upper } else { Side::Lower }, sign);
+        let upper =
+            |(r, sign): (usize, f64)| (r, if sign < 0.0 { Side::Lower } else { Side::Upper }, sign);
         let (lo, hi) = (self.lo_src[i], self.hi_src[i]);
         match side {
-            Side::Lower => lo,
-            Side::Upper => hi,
-            Side::Equal if lo.0 == hi.0 => (lo.0, Side::Equal, lo.2),
-            Side::Equal if lam >= 0.0 => lo,
-            Side::Equal => hi,
+            Side::Lower => lower(lo),
+            Side::Upper => upper(hi),
+            Side::Equal if lo.0 == hi.0 => (lo.0, Side::Equal, lo.1),
+            Side::Equal if lam >= 0.0 => lower(lo),
+            Side::Equal => upper(hi),
         }
     }
 
@@ -214,8 +221,10 @@ mod tests {
             (merged.lb.clone(), merged.ub.clone()),
             (vec![-1.0, -1.0], vec![1.0, 2.0])
         );
-        assert_eq!(map.lo_src[0], (1, Side::Upper, -1.0));
-        assert_eq!(map.hi_src[1], (2, Side::Upper, 1.0));
+        assert_eq!(map.lo_src[0], (1, -1.0));
+        assert_eq!(map.hi_src[1], (2, 1.0));
+        assert_eq!(map.source(0, Side::Lower, 0.0), (1, Side::Upper, -1.0));
+        assert_eq!(map.source(1, Side::Upper, 0.0), (2, Side::Upper, 1.0));
         // Stacked: a, b, -a, -b, and an exact copy of b with a tighter bound.
         let p = qp(
             &[

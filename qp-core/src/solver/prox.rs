@@ -5,7 +5,7 @@
 
 use crate::active_set::{Mode, Outcome, Status};
 use crate::backend::{dot, dot_and_abs, max_abs};
-use crate::problem::objective;
+use crate::problem::objective_with;
 
 use super::QpSolver;
 
@@ -161,7 +161,7 @@ impl QpSolver {
             self.map.v_of_x(&self.prox_d, &mut self.v);
             self.finish(out);
             self.sol.x.copy_from_slice(&self.prox_d);
-            self.sol.objective = objective(&self.h, &self.g, &self.sol.x);
+            self.sol.objective = objective_with(&self.h, &self.g, &self.sol.x, &mut self.v);
         }
     }
 

@@ -321,6 +321,48 @@ pub fn kkt(qp: &QpProblem, sol: &Solution) -> Kkt {
     }
 }
 
+/// What a Farkas certificate (`Solution::certificate`) shows on the rows
+/// of `qp` as given: `||sum_i y_i c_i||_inf`, `sum_i y_i b_i` (`b_i` the
+/// lower bound where `y_i > 0`, the upper where `y_i < 0`) and the scale
+/// `sum_i |y_i| (1 + |b_i|) max(1, ||c_i||_inf)` to judge both by. Panics
+/// on a certificate row that does not exist or a weight on an infinite
+/// bound.
+#[derive(Debug, Clone, Copy)]
+pub struct Farkas {
+    pub r_norm: f64,
+    pub lsum: f64,
+    pub scale: f64,
+}
+
+pub fn farkas(qp: &QpProblem, sol: &Solution, what: &str) -> Farkas {
+    let rows = rows_of(qp);
+    let mut r = vec![0.0; qp.n()];
+    let (mut lsum, mut scale) = (0.0, 0.0);
+    for &(i, y) in &sol.certificate {
+        assert!(
+            i < rows.len(),
+            "{what}: certificate row {i} of {}",
+            rows.len()
+        );
+        let row = &rows[i];
+        for (rj, cj) in r.iter_mut().zip(&row.c) {
+            *rj += y * cj;
+        }
+        let b = if y > 0.0 { row.lb } else { row.ub };
+        assert!(
+            b.is_finite(),
+            "{what}: weight {y} on an infinite side of row {i}"
+        );
+        lsum += y * b;
+        scale += y.abs() * (1.0 + b.abs()) * norm_inf(&row.c).max(1.0);
+    }
+    Farkas {
+        r_norm: norm_inf(&r),
+        lsum,
+        scale,
+    }
+}
+
 /// Panic with a description unless `sol` is a KKT point of `qp` at `tol`.
 pub fn assert_kkt(qp: &QpProblem, sol: &Solution, tol: f64, what: &str) {
     let k = kkt(qp, sol);
