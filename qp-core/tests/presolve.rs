@@ -80,45 +80,128 @@ fn merged_solves_match_unmerged_ones() {
         };
         let (n, k) = (4 + (seed as usize % 9), 3 + (seed as usize % 13));
         let qp = paired_qp(seed, n, k, layout);
-        let merged = solve_qp(&qp, &Settings::default()).unwrap();
-        let mut solver = QpSolver::for_one_shot(&qp).unwrap();
-        let plain = solver.solve().clone();
         let tag = format!("seed {seed} ({layout:?}, n {n}, {} rows)", qp.m());
-        assert_eq!(merged.status, Status::Optimal, "{tag}");
-        assert_eq!(plain.status, Status::Optimal, "{tag}");
-        let scale = 1.0 + merged.x.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        for (u, v) in merged.x.iter().zip(&plain.x) {
-            assert!((u - v).abs() <= 1e-8 * scale, "{tag}: x {u} vs {v}");
+        check_against_unmerged(&qp, &tag);
+    }
+}
+
+/// `solve_qp` (merged) against `QpSolver::for_one_shot` (not merged) on
+/// `qp`: the same point and objective, the same held rows with sides and
+/// multipliers, and a KKT point over the rows as given.
+fn check_against_unmerged(qp: &QpProblem, tag: &str) {
+    let merged = solve_qp(qp, &Settings::default()).unwrap();
+    let mut solver = QpSolver::for_one_shot(qp).unwrap();
+    let plain = solver.solve().clone();
+    assert_eq!(merged.status, Status::Optimal, "{tag}");
+    assert_eq!(plain.status, Status::Optimal, "{tag}");
+    let scale = 1.0 + merged.x.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    for (u, v) in merged.x.iter().zip(&plain.x) {
+        assert!((u - v).abs() <= 1e-8 * scale, "{tag}: x {u} vs {v}");
+    }
+    let obj_scale = 1.0 + plain.objective.abs();
+    assert!(
+        (merged.objective - plain.objective).abs() <= 1e-9 * obj_scale,
+        "{tag}: objective {} vs {}",
+        merged.objective,
+        plain.objective
+    );
+    // The reported rows, sides and multipliers make a KKT point of the
+    // QP as given: each row at its side's bound, multipliers of the
+    // right sign, `H x + g = sum_i lam_i a_i` over them, no row twice.
+    common::assert_kkt(qp, &merged, 1e-9, tag);
+    // The same rows held (a merged pair holds the row that supplied
+    // the bound; without the merge, the solver may hold either copy of
+    // a duplicated row, so compare the held rows' coefficients).
+    let rows = common::rows_of(qp);
+    let key = |row: usize, side: Side| {
+        let c = &rows[row].c;
+        let flip = matches!(side, Side::Lower);
+        let c: Vec<u64> = c
+            .iter()
+            .map(|v| if flip { -v } else { *v }.to_bits())
+            .collect();
+        (c, matches!(side, Side::Equal))
+    };
+    let mut held: Vec<_> = merged.active.iter().map(|a| key(a.row, a.side)).collect();
+    let mut want: Vec<_> = plain.active.iter().map(|a| key(a.row, a.side)).collect();
+    held.sort();
+    want.sort();
+    assert_eq!(held, want, "{tag}: held rows differ");
+}
+
+/// Variable bounds written as rows `v e_j` (`v` in `+-1, +-2, +-0.5`,
+/// some two-sided, some one-sided, some as `G x <= h` pairs), among dense
+/// rows, around a feasible point; a row `3 e_0` (not a power of two: stays
+/// a row). With `own_bounds`, the QP also has simple bounds, looser or
+/// tighter than the rows' (only some variables get a row); without, every
+/// variable gets one (so all become bounds).
+fn bound_rows_qp(seed: u64, n: usize, own_bounds: bool) -> QpProblem {
+    let mut rng = common::rng(seed);
+    let h = common::spd(&mut rng, n, 1e3, 1.0);
+    let g: Vec<f64> = (0..n).map(|_| rng.gen_range(-30.0..30.0)).collect();
+    let xf: Vec<f64> = (0..n).map(|_| rng.gen_range(-0.5..0.5)).collect();
+    let inf = f64::INFINITY;
+    let scales = [1.0, -1.0, 2.0, -2.0, 0.5, -0.5];
+    let mut rows: Vec<(Vec<f64>, f64, f64)> = Vec::new();
+    let dense = |rng: &mut rand_chacha::ChaCha8Rng, rows: &mut Vec<(Vec<f64>, f64, f64)>| {
+        let a: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let ax: f64 = a.iter().zip(&xf).map(|(u, v)| u * v).sum();
+        rows.push((a, -inf, ax + rng.gen_range(0.0..0.3)));
+    };
+    for j in 0..n {
+        if own_bounds && j % 2 == 1 {
+            dense(&mut rng, &mut rows);
+            continue;
         }
-        let obj_scale = 1.0 + plain.objective.abs();
-        assert!(
-            (merged.objective - plain.objective).abs() <= 1e-9 * obj_scale,
-            "{tag}: objective {} vs {}",
-            merged.objective,
-            plain.objective
-        );
-        // The reported rows, sides and multipliers make a KKT point of the
-        // QP as given: each row at its side's bound, multipliers of the
-        // right sign, `H x + g = sum_i lam_i a_i` over them, no row twice.
-        common::assert_kkt(&qp, &merged, 1e-9, &tag);
-        // The same rows held (a merged pair holds the row that supplied
-        // the bound; without the merge, the solver may hold either copy of
-        // a duplicated row, so compare the held rows' coefficients).
-        let rows = common::rows_of(&qp);
-        let key = |row: usize, side: Side| {
-            let c = &rows[row].c;
-            let flip = matches!(side, Side::Lower);
-            let c: Vec<u64> = c
-                .iter()
-                .map(|v| if flip { -v } else { *v }.to_bits())
-                .collect();
-            (c, matches!(side, Side::Equal))
-        };
-        let mut held: Vec<_> = merged.active.iter().map(|a| key(a.row, a.side)).collect();
-        let mut want: Vec<_> = plain.active.iter().map(|a| key(a.row, a.side)).collect();
-        held.sort();
-        want.sort();
-        assert_eq!(held, want, "{tag}: held rows differ");
+        let v = scales[rng.gen_range(0..scales.len())];
+        let mut a = vec![0.0; n];
+        a[j] = v;
+        // `v x_j` in [v xf_j - d1, v xf_j + d2], one side sometimes open.
+        let (d1, d2) = (rng.gen_range(0.05..0.6), rng.gen_range(0.05..0.6));
+        let c = v * xf[j];
+        match j % 3 {
+            0 => rows.push((a, c - d1, c + d2)),
+            1 => rows.push((a, -inf, c + d2)),
+            _ => {
+                // The `G x <= h` pair of a two-sided row.
+                let neg: Vec<f64> = a.iter().map(|x| -x).collect();
+                rows.push((a, -inf, c + d2));
+                rows.push((neg, -inf, -(c - d1)));
+            }
+        }
+        if j % 4 == 3 {
+            dense(&mut rng, &mut rows);
+        }
+    }
+    let mut a3 = vec![0.0; n];
+    a3[0] = 3.0;
+    rows.push((a3, -inf, 3.0 * xf[0] + 0.1));
+    let m = rows.len();
+    let a: Vec<f64> = rows.iter().flat_map(|(a, _, _)| a.clone()).collect();
+    let qp = QpProblem::new(h, g)
+        .unwrap()
+        .with_constraints(
+            RowMatrix::from_row_major(m, n, a).unwrap(),
+            rows.iter().map(|r| r.1).collect(),
+            rows.iter().map(|r| r.2).collect(),
+        )
+        .unwrap();
+    if !own_bounds {
+        return qp;
+    }
+    let lo: Vec<f64> = xf.iter().map(|x| x - rng.gen_range(0.1..0.8)).collect();
+    let hi: Vec<f64> = xf.iter().map(|x| x + rng.gen_range(0.1..0.8)).collect();
+    qp.with_bounds(Some(lo), Some(hi)).unwrap()
+}
+
+#[test]
+fn rows_stating_bounds_solve_as_bounds() {
+    for seed in 0..40u64 {
+        let own_bounds = seed % 2 == 0;
+        let n = 3 + (seed as usize % 11);
+        let qp = bound_rows_qp(100 + seed, n, own_bounds);
+        let tag = format!("seed {seed} (n {n}, {} rows, bounds {own_bounds})", qp.m());
+        check_against_unmerged(&qp, &tag);
     }
 }
 

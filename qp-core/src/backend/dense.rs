@@ -354,6 +354,20 @@ crate::avx2_dispatch! {
     }
 }
 
+/// Per row of `a`, its shape `2 first + dense` as [`row_keys`] finds it:
+/// `first` the first nonzero column (`n` for a zero row), `dense` whether
+/// the row has a second nonzero entry. Rows that are multiples of each
+/// other have the same shape.
+pub(crate) fn row_shapes(a: &RowMatrix) -> Vec<usize> {
+    // Filled, not `vec![0; m]`: glibc's calloc skips its per-thread cache.
+    let mut keys: Vec<usize> = std::iter::repeat_n(0, a.rows()).collect();
+    if a.cols() > 0 {
+        row_keys(a.as_slice(), a.cols(), &mut keys);
+    }
+    keys.iter_mut().for_each(|k| *k >>= KEY_SHIFT);
+    keys
+}
+
 /// The first `k >= from` with `c[k] != 0`, searched four entries at a time.
 #[inline(always)]
 fn first_nonzero(c: &[f64], from: usize) -> Option<usize> {

@@ -69,7 +69,7 @@ pub mod kernels;
 pub use cholesky::GramCholesky;
 pub(crate) use dense::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows_unit, lt_times,
-    max_abs, norm2,
+    max_abs, norm2, row_shapes,
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;

@@ -149,14 +149,17 @@ pub struct Solution {
 /// `H` and `A`, keep a [`QpSolver`] instead (its setup is most of the cost
 /// of a one-shot solve).
 ///
-/// Rows of `A` that are exact copies or exact negations of another row
-/// (the `G x <= h` form of a two-sided row, `a x <= u` beside `-a x <=
-/// -l`, next to each other or stacked as `[A; -A]`) are merged into that
-/// row for the solve, as one row with both bounds (when they intersect;
-/// a pair whose bounds exclude each other is left to the solver's
-/// infeasibility verdict). The answer is on the rows as given: a held
-/// bound is reported on the row that supplied it, with that row's side
-/// and multiplier, and so are the weights of a Farkas certificate.
+/// Rows of `A` are first put back into the form they state, exactly:
+/// a row `v e_j` with `v = +-2^k` (a simple bound written as a row)
+/// tightens `x_j`'s bounds, when the QP has simple bounds or such rows
+/// bound every variable, and a row that is an exact copy or negation of
+/// another (the `G x <= h` form of a two-sided row, `a x <= u` beside `-a x
+/// <= -l`, next to each other or stacked as `[A; -A]`) merges into that row
+/// as one row with both bounds. A row whose bounds exclude the ones it
+/// would join is left as it is, for the solver's infeasibility verdict.
+/// The answer is on the rows as given: a held bound is reported on the row
+/// that supplied it, with that row's side and multiplier, and so are the
+/// weights of a Farkas certificate.
 ///
 /// ```
 /// use qp_core::{solve_qp, QpProblem, RowMatrix, Settings, Status};
@@ -172,7 +175,7 @@ pub struct Solution {
 /// # Ok::<(), qp_core::QpError>(())
 /// ```
 pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, QpError> {
-    let merged = presolve::merge_opposite_rows(problem);
+    let merged = presolve::merge_rows(problem);
     let mut merge = None;
     let mut solver = match merged {
         Some((qp, map)) => {
