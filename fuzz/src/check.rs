@@ -176,7 +176,13 @@ pub fn worst_violation(rows: &Rows, metric: Option<&Metric>, x: &[f64]) -> (f64,
             if !b.is_finite() {
                 continue;
             }
-            let scale = row_scale(&a, x, b, hn).max(f64::MIN_POSITIVE);
+            // A row that is exactly zero compares 0 with its bound, on the
+            // scale `1 + |b|` the crate documents (`0 = 1e-12` holds).
+            let scale = if a.iter().all(|&v| v == 0.0) {
+                1.0 + b.abs()
+            } else {
+                row_scale(&a, x, b, hn).max(f64::MIN_POSITIVE)
+            };
             let rel = if viol.is_nan() {
                 f64::INFINITY
             } else {
