@@ -48,7 +48,10 @@
 //! Its solver ([`QpSolver::for_one_shot`]) forms no Gram matrix at setup:
 //! a short solve never pays for one, a long one forms it part way. Rows
 //! given twice, as `a x <= u` and `-a x <= -l` (how `G x <= h` writes a
-//! two-sided row), are solved as one; the answer names the rows as given.
+//! two-sided row), are solved as one, and rows `+-2^k e_j` (simple bounds
+//! written as rows) as bounds; the answer names the rows as given.
+//! [`OneShot`] is the same in two steps (setup, then one solve, cold or
+//! from a point).
 //!
 //! # A sequence of QPs (MPC)
 //!
@@ -230,7 +233,8 @@ pub use active_set::{Mode, Settings, Side, Status};
 pub use backend::RowMatrix;
 pub use problem::{QpError, QpProblem, MAX_CONDITION_ESTIMATE};
 pub use solver::{
-    solve_qp, ActiveConstraint, BackendKind, QpSolver, Solution, Start, PROX_REG, WIDE_ROW_RATIO,
+    solve_qp, ActiveConstraint, BackendKind, OneShot, QpSolver, Solution, Start, PROX_REG,
+    WIDE_ROW_RATIO,
 };
 
 /// The examples of the workspace README, compiled as doctests.

@@ -34,9 +34,13 @@ Settings (keywords of every function and of :class:`Solver`):
   or ``"add_only"`` (the paper's: rows are only ever added; feasible,
   possibly slightly sub-optimal);
 - ``backend``: ``"cholesky"``, ``"gram_schmidt"`` or ``"gram"`` (default:
-  for :func:`solve_qp` and :func:`solve_problem` ``"cholesky"``, forming
-  the Gram matrix once a solve has made as many products with it as a
-  quarter of the rows (a long solve then iterates as ``"gram"``); for a
+  for :func:`solve_qp` and :func:`solve_problem` qp-core's one-shot solve,
+  which first merges rows given as ``a x <= u`` beside ``-a x <= -l`` (how
+  ``G x <= h`` writes a two-sided row) and takes rows ``+-2^k e_j`` as
+  bounds, the answer and its multipliers on the rows as given, then
+  solves on ``"cholesky"``, forming the Gram matrix once a solve has made
+  as many products with it as half the rows (a long solve then iterates
+  as ``"gram"``); for a
   :class:`Solver`, which amortises the Gram matrix over its solves,
   ``"gram"`` up to ``4 n`` rows and 3000);
 - ``max_iter``: positive int, iteration limit (default: an internal guard);
@@ -56,6 +60,7 @@ import sys
 import numpy as np
 
 from ._qp_core import NativeSolver as _NativeSolver
+from ._qp_core import OneShotSolver as _OneShotSolver
 from ._qp_core import QpError
 
 try:
@@ -145,14 +150,16 @@ def _settings(kwargs) -> tuple:
     return mode, backend, max_iter, time_budget, feas_tol, dual_tol
 
 
-def _one_shot(settings: tuple) -> tuple:
-    """The settings of a single solve: without a backend given, qp-core's
-    one-shot choice (``QpSolver::for_one_shot``: cholesky, forming the Gram
-    matrix once the solve turns out long) rather than the persistent
-    solver's."""
+def _one_shot(data, settings):
+    """The native solver of a single solve: without a backend given,
+    qp-core's one-shot solve (``qp_core::OneShot``: ``solve_qp``'s presolve,
+    which merges rows given as ``a x <= u`` beside ``-a x <= -l`` and takes
+    rows ``+-2^k e_j`` as bounds, then cholesky, forming the Gram matrix
+    once the solve turns out long); with one, the persistent solver on it."""
     if settings[1] is not None:
-        return settings
-    return (settings[0], "_one_shot") + tuple(settings[2:])
+        return _native(data, settings)
+    mode, _, max_iter, time_budget, feas_tol, dual_tol = settings
+    return _OneShotSolver(*data, mode, max_iter, time_budget, feas_tol, dual_tol)
 
 
 def _real(name, v, allow_zero=False) -> float:
@@ -296,8 +303,7 @@ def solve_qp(
     Raises :class:`QpError` (a ``ValueError``) on invalid data or settings,
     with a message naming the field.
     """
-    s = _one_shot(_settings(settings))
-    native = _native(_data(P, q, G, h, A, b, lb, ub), s)
+    native = _one_shot(_data(P, q, G, h, A, b, lb, ub), _settings(settings))
     answer = _solve_native(native, initvals)
     if verbose:
         status, _, _, iters, p1, start, solve_time = answer[:7]
@@ -324,9 +330,8 @@ def solve_problem(problem, initvals=None, verbose=False, **settings):
 
     ``initvals``, ``verbose`` and ``settings`` as in :func:`solve_qp`.
     """
-    s = _one_shot(_settings(settings))
     data = _data(problem.P, problem.q, problem.G, problem.h, problem.A, problem.b, problem.lb, problem.ub)
-    native = _native(data, s)
+    native = _one_shot(data, _settings(settings))
     return _solution(problem, native, _solve_native(native, initvals), verbose)
 
 

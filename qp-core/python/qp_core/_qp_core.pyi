@@ -64,3 +64,27 @@ class NativeSolver:
         g: Optional[np.ndarray] = None,
         a: Optional[np.ndarray] = None,
     ) -> None: ...
+
+class OneShotSolver:
+    def __init__(
+        self,
+        p: np.ndarray,
+        q: np.ndarray,
+        g: Optional[np.ndarray],
+        h: Optional[np.ndarray],
+        a: Optional[np.ndarray],
+        b: Optional[np.ndarray],
+        lb: Optional[np.ndarray],
+        ub: Optional[np.ndarray],
+        mode: str,
+        max_iter: Optional[int],
+        time_budget: Optional[float],
+        feas_tol: float,
+        dual_tol: float,
+    ) -> None: ...
+    @property
+    def setup_time(self) -> float: ...
+    @property
+    def backend(self) -> str: ...
+    def solve(self) -> Answer: ...
+    def solve_warm(self, x0: np.ndarray) -> Answer: ...

@@ -26,7 +26,8 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use qp_core::{
-    BackendKind, Mode, QpError as CoreError, QpProblem, QpSolver, RowMatrix, Side, Status,
+    BackendKind, Mode, OneShot, QpError as CoreError, QpProblem, QpSolver, RowMatrix, Settings,
+    Side, Solution, Status,
 };
 use std::time::{Duration, Instant};
 
@@ -222,6 +223,67 @@ type Answer<'py> = (
     Option<Bound<'py, PyArray1<f64>>>,
 );
 
+/// The problem of the Python arguments (see [`NativeSolver`]), with the
+/// rows' bounds and the layout that maps rows back to qpsolvers' fields.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn convert(
+    p: &PyReadonlyArray2<'_, f64>,
+    q: &PyReadonlyArray1<'_, f64>,
+    g: &Option<PyReadonlyArray2<'_, f64>>,
+    h: &Option<PyReadonlyArray1<'_, f64>>,
+    a: &Option<PyReadonlyArray2<'_, f64>>,
+    b: &Option<PyReadonlyArray1<'_, f64>>,
+    lb: &Option<PyReadonlyArray1<'_, f64>>,
+    ub: &Option<PyReadonlyArray1<'_, f64>>,
+) -> PyResult<(QpProblem, Vec<f64>, Vec<f64>, Layout)> {
+    let (pv, qv) = (p.as_array(), q.as_array());
+    let (gv, hv) = (
+        g.as_ref().map(|x| x.as_array()),
+        h.as_ref().map(|x| x.as_array()),
+    );
+    let (av, bv) = (
+        a.as_ref().map(|x| x.as_array()),
+        b.as_ref().map(|x| x.as_array()),
+    );
+    let (lbv, ubv) = (
+        lb.as_ref().map(|x| x.as_array()),
+        ub.as_ref().map(|x| x.as_array()),
+    );
+    let pair = |m: &Option<ArrayView2<'_, f64>>,
+                v: &Option<ArrayView1<'_, f64>>,
+                names: (&str, &str)|
+     -> PyResult<usize> {
+        match (m, v) {
+            (Some(m), Some(_)) => Ok(m.nrows()),
+            (None, None) => Ok(0),
+            (Some(_), None) => Err(qp_err(format!(
+                "{}: missing, {} is given",
+                names.1, names.0
+            ))),
+            (None, Some(_)) => Err(qp_err(format!(
+                "{}: missing, {} is given",
+                names.0, names.1
+            ))),
+        }
+    };
+    let lay = Layout {
+        n: qv.len(),
+        m_g: pair(&gv, &hv, ("G", "h"))?,
+        m_a: pair(&av, &bv, ("A", "b"))?,
+        has_box: lbv.is_some() || ubv.is_some(),
+    };
+    let (qp, row_lo, row_hi) = build_problem(
+        &pv,
+        &qv,
+        gv.as_ref().zip(hv.as_ref()),
+        av.as_ref().zip(bv.as_ref()),
+        lbv.as_ref(),
+        ubv.as_ref(),
+        &lay,
+    )?;
+    Ok((qp, row_lo, row_hi, lay))
+}
+
 /// qp-core's dense solver on one qpsolvers problem (see the module docs).
 ///
 /// `NativeSolver(P, q, G, h, A, b, lb, ub, mode, backend, max_iter,
@@ -303,10 +365,18 @@ fn build_problem(
     Ok((qp, lo, hi))
 }
 
+/// The Python name of a backend.
+fn backend_name(kind: BackendKind) -> &'static str {
+    match kind {
+        BackendKind::Cholesky => "cholesky",
+        BackendKind::GramSchmidt => "gram_schmidt",
+        BackendKind::Gram => "gram",
+    }
+}
+
 fn parse_backend(backend: Option<&str>, lay: &Layout) -> PyResult<BackendKind> {
     Ok(match backend {
         None => BackendKind::for_size(lay.n, lay.rows()),
-        // The one-shot functions' default (not a user setting).
         Some("cholesky") => BackendKind::Cholesky,
         Some("gram_schmidt") => BackendKind::GramSchmidt,
         Some("gram") => BackendKind::Gram,
@@ -319,16 +389,15 @@ fn parse_backend(backend: Option<&str>, lay: &Layout) -> PyResult<BackendKind> {
     })
 }
 
-fn settings_into(
-    solver: &mut QpSolver,
+/// The solver settings of the Python arguments, checked.
+fn settings_of(
     mode: &str,
     max_iter: Option<usize>,
     time_budget: Option<f64>,
     feas_tol: f64,
     dual_tol: f64,
-) -> PyResult<()> {
-    let s = &mut solver.settings;
-    s.mode = match mode {
+) -> PyResult<Settings> {
+    let mode = match mode {
         "exact" => Mode::Exact,
         "add_only" => Mode::AddOnly,
         other => {
@@ -342,8 +411,7 @@ fn settings_into(
             "max_iter: expected a positive integer, got 0".into(),
         ));
     }
-    s.max_iter = max_iter;
-    s.time_budget = match time_budget {
+    let time_budget = match time_budget {
         None => None,
         Some(t) => Some(Duration::try_from_secs_f64(t).map_err(|_| {
             qp_err(format!(
@@ -358,66 +426,96 @@ fn settings_into(
             )));
         }
     }
-    s.feas_tol = feas_tol;
-    s.dual_tol = dual_tol;
+    Ok(Settings {
+        mode,
+        max_iter,
+        time_budget,
+        feas_tol,
+        dual_tol,
+        ..Settings::default()
+    })
+}
+
+fn settings_into(
+    solver: &mut QpSolver,
+    mode: &str,
+    max_iter: Option<usize>,
+    time_budget: Option<f64>,
+    feas_tol: f64,
+    dual_tol: f64,
+) -> PyResult<()> {
+    let bulk_join = solver.settings.bulk_join;
+    solver.settings = Settings {
+        bulk_join,
+        ..settings_of(mode, max_iter, time_budget, feas_tol, dual_tol)?
+    };
     Ok(())
+}
+
+/// A solution as the Python half reads it (qpsolvers' multipliers `z`,
+/// `y`, `z_box`; see the module docs).
+fn answer_of<'py>(py: Python<'py>, sol: &Solution, lay: &Layout, solve_time: f64) -> Answer<'py> {
+    let has_x = sol.x.len() == lay.n
+        && !matches!(
+            sol.status,
+            Status::Infeasible | Status::Unbounded | Status::NumericalFailure
+        );
+    let start = match sol.start {
+        qp_core::Start::Cold => "cold",
+        qp_core::Start::Warm => "warm",
+        qp_core::Start::Repaired => "repaired",
+        _ => "other",
+    };
+    let status = status_name(sol.status);
+    if !has_x {
+        return (
+            status,
+            None,
+            f64::NAN,
+            sol.iterations,
+            sol.phase1_iterations,
+            start,
+            solve_time,
+            None,
+            None,
+            None,
+        );
+    }
+    let mut z = vec![0.0; lay.m_g];
+    let mut y = vec![0.0; lay.m_a];
+    let mut zb = vec![0.0; if lay.has_box { lay.n } else { 0 }];
+    for c in &sol.active {
+        let r = c.row;
+        if r < lay.m_g {
+            z[r] = -c.multiplier;
+        } else if r < lay.m_g + lay.m_a {
+            y[r - lay.m_g] = -c.multiplier;
+        } else if let Some(v) = zb.get_mut(r - lay.m_g - lay.m_a) {
+            *v = -c.multiplier;
+        }
+    }
+    let opt = |v: Vec<f64>, present: bool| present.then(|| PyArray1::from_vec(py, v));
+    (
+        status,
+        Some(PyArray1::from_slice(py, &sol.x)),
+        sol.objective,
+        sol.iterations,
+        sol.phase1_iterations,
+        start,
+        solve_time,
+        opt(z, lay.m_g > 0),
+        opt(y, lay.m_a > 0),
+        opt(zb, lay.has_box),
+    )
 }
 
 impl NativeSolver {
     fn answer<'py>(&self, py: Python<'py>) -> Answer<'py> {
-        let sol = self.solver.solution();
-        let lay = &self.lay;
-        let has_x = sol.x.len() == lay.n
-            && !matches!(
-                sol.status,
-                Status::Infeasible | Status::Unbounded | Status::NumericalFailure
-            );
-        let start = match sol.start {
-            qp_core::Start::Cold => "cold",
-            qp_core::Start::Warm => "warm",
-            qp_core::Start::Repaired => "repaired",
-            _ => "other",
-        };
-        let status = status_name(sol.status);
-        if !has_x {
-            return (
-                status,
-                None,
-                f64::NAN,
-                sol.iterations,
-                sol.phase1_iterations,
-                start,
-                self.solver.last_solve_time(),
-                None,
-                None,
-                None,
-            );
-        }
-        let mut z = vec![0.0; lay.m_g];
-        let mut y = vec![0.0; lay.m_a];
-        let mut zb = vec![0.0; if lay.has_box { lay.n } else { 0 }];
-        for c in &sol.active {
-            let r = c.row;
-            if r < lay.m_g {
-                z[r] = -c.multiplier;
-            } else if r < lay.m_g + lay.m_a {
-                y[r - lay.m_g] = -c.multiplier;
-            } else if let Some(v) = zb.get_mut(r - lay.m_g - lay.m_a) {
-                *v = -c.multiplier;
-            }
-        }
-        let opt = |v: Vec<f64>, present: bool| present.then(|| PyArray1::from_vec(py, v));
-        (
-            status,
-            Some(PyArray1::from_slice(py, &sol.x)),
-            sol.objective,
-            sol.iterations,
-            sol.phase1_iterations,
-            start,
+        answer_of(
+            py,
+            self.solver.solution(),
+            &self.lay,
             self.solver.last_solve_time(),
-            opt(z, lay.m_g > 0),
-            opt(y, lay.m_a > 0),
-            opt(zb, lay.has_box),
         )
     }
 
@@ -452,67 +550,11 @@ impl NativeSolver {
         feas_tol: f64,
         dual_tol: f64,
     ) -> PyResult<Self> {
-        let (pv, qv) = (p.as_array(), q.as_array());
-        let (gv, hv) = (
-            g.as_ref().map(|x| x.as_array()),
-            h.as_ref().map(|x| x.as_array()),
-        );
-        let (av, bv) = (
-            a.as_ref().map(|x| x.as_array()),
-            b.as_ref().map(|x| x.as_array()),
-        );
-        let (lbv, ubv) = (
-            lb.as_ref().map(|x| x.as_array()),
-            ub.as_ref().map(|x| x.as_array()),
-        );
-        let pair = |m: &Option<ArrayView2<'_, f64>>,
-                    v: &Option<ArrayView1<'_, f64>>,
-                    names: (&str, &str)|
-         -> PyResult<usize> {
-            match (m, v) {
-                (Some(m), Some(_)) => Ok(m.nrows()),
-                (None, None) => Ok(0),
-                (Some(_), None) => Err(qp_err(format!(
-                    "{}: missing, {} is given",
-                    names.1, names.0
-                ))),
-                (None, Some(_)) => Err(qp_err(format!(
-                    "{}: missing, {} is given",
-                    names.0, names.1
-                ))),
-            }
-        };
-        let lay = Layout {
-            n: qv.len(),
-            m_g: pair(&gv, &hv, ("G", "h"))?,
-            m_a: pair(&av, &bv, ("A", "b"))?,
-            has_box: lbv.is_some() || ubv.is_some(),
-        };
         let t0 = Instant::now();
-        let (qp, row_lo, row_hi) = build_problem(
-            &pv,
-            &qv,
-            gv.as_ref().zip(hv.as_ref()),
-            av.as_ref().zip(bv.as_ref()),
-            lbv.as_ref(),
-            ubv.as_ref(),
-            &lay,
-        )?;
-        // The one-shot functions' default (not a user setting).
-        let one_shot = backend == Some("_one_shot");
-        let kind = if one_shot {
-            BackendKind::Cholesky
-        } else {
-            parse_backend(backend, &lay)?
-        };
+        let (qp, row_lo, row_hi, lay) = convert(&p, &q, &g, &h, &a, &b, &lb, &ub)?;
+        let kind = parse_backend(backend, &lay)?;
         let mut solver = py
-            .detach(|| {
-                if one_shot {
-                    QpSolver::for_one_shot(&qp)
-                } else {
-                    QpSolver::new(&qp, kind)
-                }
-            })
+            .detach(|| QpSolver::new(&qp, kind))
             .map_err(|e| qp_err(message(&e, &lay)))?;
         settings_into(&mut solver, mode, max_iter, time_budget, feas_tol, dual_tol)?;
         let setup_time = t0.elapsed().as_secs_f64();
@@ -543,11 +585,7 @@ impl NativeSolver {
     /// The backend in use: `"cholesky"`, `"gram_schmidt"` or `"gram"`.
     #[getter]
     fn backend(&self) -> &'static str {
-        match self.solver.backend() {
-            BackendKind::Cholesky => "cholesky",
-            BackendKind::GramSchmidt => "gram_schmidt",
-            BackendKind::Gram => "gram",
-        }
+        backend_name(self.solver.backend())
     }
 
     /// Change the settings (same meaning as the constructor's).
@@ -757,9 +795,110 @@ impl NativeSolver {
 }
 
 /// The native module, `qp_core._qp_core`.
+/// qp-core's one-shot solve (`qp_core::OneShot`: `solve_qp`'s presolve,
+/// then one solve), the default of the one-shot functions.
+///
+/// `OneShotSolver(P, q, G, h, A, b, lb, ub, mode, max_iter, time_budget,
+/// feas_tol, dual_tol)`, arguments as [`NativeSolver`]'s; `solve()` or
+/// `solve_warm(x0)` once.
+#[pyclass(module = "qp_core._qp_core")]
+struct OneShotSolver {
+    /// The solver until its one solve.
+    one: Option<OneShot>,
+    lay: Layout,
+    setup_time: f64,
+    backend: &'static str,
+}
+
+impl OneShotSolver {
+    fn run<'py>(&mut self, py: Python<'py>, x0: Option<Vec<f64>>) -> PyResult<Answer<'py>> {
+        let one = self
+            .one
+            .take()
+            .ok_or_else(|| qp_err("solve: this one-shot solver has solved already".into()))?;
+        let (sol, solve_time) = py.detach(|| {
+            let t0 = Instant::now();
+            let sol = match &x0 {
+                Some(x0) => one.solve_from(x0),
+                None => Ok(one.solve()),
+            };
+            (sol, t0.elapsed().as_secs_f64())
+        });
+        let sol: Solution = sol.map_err(|e| qp_err(message(&e, &self.lay)))?;
+        Ok(answer_of(py, &sol, &self.lay, solve_time))
+    }
+}
+
+#[pymethods]
+impl OneShotSolver {
+    #[new]
+    #[pyo3(signature = (p, q, g, h, a, b, lb, ub, mode, max_iter, time_budget, feas_tol, dual_tol))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        p: PyReadonlyArray2<'_, f64>,
+        q: PyReadonlyArray1<'_, f64>,
+        g: Option<PyReadonlyArray2<'_, f64>>,
+        h: Option<PyReadonlyArray1<'_, f64>>,
+        a: Option<PyReadonlyArray2<'_, f64>>,
+        b: Option<PyReadonlyArray1<'_, f64>>,
+        lb: Option<PyReadonlyArray1<'_, f64>>,
+        ub: Option<PyReadonlyArray1<'_, f64>>,
+        mode: &str,
+        max_iter: Option<usize>,
+        time_budget: Option<f64>,
+        feas_tol: f64,
+        dual_tol: f64,
+    ) -> PyResult<Self> {
+        let t0 = Instant::now();
+        let (qp, _, _, lay) = convert(&p, &q, &g, &h, &a, &b, &lb, &ub)?;
+        let settings = settings_of(mode, max_iter, time_budget, feas_tol, dual_tol)?;
+        let one = py
+            .detach(|| OneShot::new(&qp, &settings))
+            .map_err(|e| qp_err(message(&e, &lay)))?;
+        let backend = backend_name(one.backend());
+        Ok(OneShotSolver {
+            one: Some(one),
+            lay,
+            setup_time: t0.elapsed().as_secs_f64(),
+            backend,
+        })
+    }
+
+    /// Seconds spent on the setup (conversion, checks, the presolve, the
+    /// factorisation of P and the change of variable).
+    #[getter]
+    fn setup_time(&self) -> f64 {
+        self.setup_time
+    }
+
+    /// The backend the solve runs on.
+    #[getter]
+    fn backend(&self) -> &'static str {
+        self.backend
+    }
+
+    /// Solve from no start.
+    fn solve<'py>(&mut self, py: Python<'py>) -> PyResult<Answer<'py>> {
+        self.run(py, None)
+    }
+
+    /// Solve from the point `x0` (a hint: repaired when it violates a row).
+    fn solve_warm<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Answer<'py>> {
+        let x0 = vec1(&x0.as_array());
+        check_len("initvals", x0.len(), self.lay.n)?;
+        self.run(py, Some(x0))
+    }
+}
+
 #[pymodule]
 fn _qp_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("QpError", m.py().get_type::<QpError>())?;
     m.add_class::<NativeSolver>()?;
+    m.add_class::<OneShotSolver>()?;
     Ok(())
 }

@@ -408,6 +408,50 @@ def test_update_matrices_in_place_and_repair():
     np.testing.assert_allclose(again.x, cold.x, atol=1e-12)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_one_shot_presolve_names_the_rows_as_given(seed):
+    # Two-sided rows written as G x <= h pairs (a, -a) and the box written
+    # as rows +-e_j, +-2 e_j: the one-shot functions merge them and report
+    # z on the rows as given; the same problem on a backend of one's own
+    # (no presolve) and DAQP agree.
+    rng = np.random.default_rng([7, seed])
+    n, k = 6, 4
+    M = rng.standard_normal((n, n))
+    P, q = M @ M.T + 0.1 * np.eye(n), 10.0 * rng.standard_normal(n)
+    x0 = 0.3 * rng.standard_normal(n)
+    C = rng.standard_normal((k, n))
+    lo, hi = C @ x0 - 0.1, C @ x0 + 0.1
+    E = np.eye(n) * rng.choice([1.0, 2.0], n)[:, None]
+    G = np.vstack([C, E, -C, -E])  # [G1; -G1]: pairs half the rows apart
+    h = np.concatenate([hi, E @ x0 + 0.2, -lo, -(E @ x0) + 0.2])
+    problem = qpsolvers.Problem(P, q, G, h)
+    sol = qp_core.solve_problem(problem)
+    plain = qp_core.solve_problem(problem, backend="cholesky")
+    assert sol.found and plain.found
+    np.testing.assert_allclose(sol.x, plain.x, atol=1e-9 * (1 + np.abs(plain.x).max()))
+    np.testing.assert_allclose(sol.z, plain.z, atol=1e-7 * (1 + np.abs(plain.z).max()))
+    assert np.all(sol.z >= -1e-12) and np.count_nonzero(sol.z) > 0
+    assert sol.dual_residual() < 1e-8 * (1 + np.abs(q).max())
+    assert sol.primal_residual() < 1e-9 * (1 + np.abs(h).max())
+    # A start point goes through the same presolve.
+    warm = qp_core.solve_problem(problem, initvals=x0)
+    assert warm.extras["start"] in ("warm", "repaired")
+    np.testing.assert_allclose(warm.x, sol.x, atol=1e-9 * (1 + np.abs(sol.x).max()))
+    if "daqp" in qpsolvers.available_solvers:
+        ref = qpsolvers.solve_problem(problem, solver="daqp", primal_tol=1e-12, dual_tol=1e-12)
+        np.testing.assert_allclose(sol.z, ref.z, atol=1e-6 * (1 + np.abs(ref.z).max()))
+
+
+def test_one_shot_native_solves_once():
+    from qp_core._qp_core import OneShotSolver
+
+    one = OneShotSolver(np.eye(2), np.array([-1.0, -1.0]), None, None, None, None, None, None, "exact", None, None, 1e-9, 1e-9)
+    assert one.backend == "cholesky" and one.setup_time > 0
+    assert one.solve()[0] == "optimal"
+    _raises("solved already", one.solve)
+    _raises("initvals", OneShotSolver(np.eye(2), np.zeros(2), None, None, None, None, None, None, "exact", None, None, 1e-9, 1e-9).solve_warm, np.zeros(3))
+
+
 def test_initvals_and_settings_change():
     P, q, A, b, lb, ub = hand_problem()
     sol = qp_core.solve_problem(qpsolvers.Problem(P, q, None, None, A, b, lb, ub), initvals=np.array([0.5, 0.5]))

@@ -27,7 +27,7 @@
 use clap::error::ErrorKind;
 use clap::{Args, Parser, Subcommand};
 use qp_core::format::{read_problem, Constraints};
-use qp_core::{solve_qp, BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Settings, Status};
+use qp_core::{BackendKind, Mode, OneShot, QpProblem, QpSolver, RowMatrix, Settings, Status};
 use serde::Serialize;
 use std::io::Write;
 use std::path::PathBuf;
@@ -462,23 +462,23 @@ fn solve(args: &SolveArgs) -> Result<(String, u8), String> {
         settings.dual_tol = t;
     }
     let t0 = Instant::now();
-    // The default is `solve_qp` (with its merge of opposite rows); a
-    // backend or a hint asks for a solver of one's own.
+    // The default is `solve_qp`'s presolve and one-shot solver (from the
+    // hint when there is one); a backend asks for a solver of one's own.
     let owned;
     let mut solver;
-    let sol = match (opts.backend, &data.x0) {
-        (None, None) => {
-            owned = solve_qp(&qp, &settings).map_err(|e| e.to_string())?;
+    let sol = match opts.backend {
+        None => {
+            let one = OneShot::new(&qp, &settings).map_err(|e| e.to_string())?;
+            owned = match &data.x0 {
+                Some(x0) => one.solve_from(x0).map_err(|e| e.to_string())?,
+                None => one.solve(),
+            };
             &owned
         }
-        (kind, x0) => {
-            solver = match kind {
-                Some(kind) => QpSolver::new(&qp, kind),
-                None => QpSolver::for_one_shot(&qp),
-            }
-            .map_err(|e| e.to_string())?;
+        Some(kind) => {
+            solver = QpSolver::new(&qp, kind).map_err(|e| e.to_string())?;
             solver.settings = settings;
-            match x0 {
+            match &data.x0 {
                 Some(x0) => solver.solve_warm(x0, &[]).map_err(|e| e.to_string())?,
                 None => solver.solve(),
             }

@@ -175,22 +175,85 @@ pub struct Solution {
 /// # Ok::<(), qp_core::QpError>(())
 /// ```
 pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, QpError> {
-    let merged = presolve::merge_rows(problem);
-    let mut merge = None;
-    let mut solver = match merged {
-        Some((qp, map)) => {
-            merge = Some(map);
-            QpSolver::for_one_shot_owned(qp)?
-        }
-        None => QpSolver::for_one_shot(problem)?,
-    };
-    solver.settings = *settings;
-    solver.solve();
-    let mut sol = solver.sol;
-    if let Some(map) = &merge {
-        map.map_back(&mut sol);
+    Ok(OneShot::new(problem, settings)?.solve())
+}
+
+/// [`solve_qp`] in two steps, for a caller that times its setup apart or
+/// starts from a point: [`OneShot::new`] runs the presolve and builds the
+/// solver, [`OneShot::solve`] or [`OneShot::solve_from`] solves once and
+/// maps the answer back to the rows as given. It is consumed by the solve:
+/// the merged rows cannot take the persistent solver's updates (a row's
+/// new bounds could undo a merge). For a sequence of QPs keep a
+/// [`QpSolver`].
+///
+/// ```
+/// use qp_core::{OneShot, QpProblem, RowMatrix, Settings, Start, Status};
+///
+/// // x1 + x2 <= 1 written as two rows (`G x <= h` of a two-sided row):
+/// // they merge; the answer names the row that holds.
+/// let h = RowMatrix::from_row_major(2, 2, vec![1.0, 0.0, 0.0, 1.0]).unwrap();
+/// let a = RowMatrix::from_row_major(2, 2, vec![1.0, 1.0, -1.0, -1.0]).unwrap();
+/// let inf = f64::INFINITY;
+/// let qp = QpProblem::new(h, vec![-1.0, -1.0])?
+///     .with_constraints(a, vec![-inf, -inf], vec![1.0, 0.5])?;
+/// let solver = OneShot::new(&qp, &Settings::default())?;
+/// let sol = solver.solve_from(&[0.0, 0.0])?;
+/// assert_eq!((sol.status, sol.start), (Status::Optimal, Start::Warm));
+/// assert_eq!(sol.active[0].row, 0);
+/// assert!((sol.x[0] - 0.5).abs() < 1e-12);
+/// # Ok::<(), qp_core::QpError>(())
+/// ```
+#[derive(Debug)]
+pub struct OneShot {
+    solver: QpSolver,
+    merge: Option<presolve::RowMerge>,
+}
+
+impl OneShot {
+    /// The presolve of [`solve_qp`] and [`QpSolver::for_one_shot`] on its
+    /// result, with `settings`.
+    pub fn new(problem: &QpProblem, settings: &Settings) -> Result<Self, QpError> {
+        let (mut solver, merge) = match presolve::merge_rows(problem) {
+            Some((qp, map)) => (QpSolver::for_one_shot_owned(qp)?, Some(map)),
+            None => (QpSolver::for_one_shot(problem)?, None),
+        };
+        solver.settings = *settings;
+        Ok(OneShot { solver, merge })
     }
-    Ok(sol)
+
+    /// Rows of `A` the solver holds after the presolve (the given number
+    /// when nothing merged).
+    pub fn rows(&self) -> usize {
+        self.solver.m_a
+    }
+
+    /// The backend the solve runs on.
+    pub fn backend(&self) -> BackendKind {
+        self.solver.backend()
+    }
+
+    /// Solve cold ([`QpSolver::solve`]).
+    pub fn solve(mut self) -> Solution {
+        self.solver.solve();
+        self.answer()
+    }
+
+    /// Solve from the point `x0`, with no working set
+    /// ([`QpSolver::solve_warm`]: a hint, repaired when it violates a row).
+    /// Errors for a `x0` of the wrong length or with a non-finite entry.
+    pub fn solve_from(mut self, x0: &[f64]) -> Result<Solution, QpError> {
+        self.solver.solve_warm(x0, &[])?;
+        Ok(self.answer())
+    }
+
+    /// The solver's answer on the rows as given.
+    fn answer(self) -> Solution {
+        let mut sol = self.solver.sol;
+        if let Some(map) = &self.merge {
+            map.map_back(&mut sol);
+        }
+        sol
+    }
 }
 
 /// Where a solve started from (see [`QpSolver::solve_warm`]).

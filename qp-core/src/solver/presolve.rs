@@ -41,6 +41,7 @@ use super::{ActiveConstraint, Solution};
 
 /// Where each bound of the merged problem came from, and how to map its
 /// answer back.
+#[derive(Debug)]
 pub(super) struct RowMerge {
     /// Rows of `A` as given.
     m: usize,
