@@ -227,43 +227,56 @@ pub(super) fn merge_rows(problem: &QpProblem) -> Option<(QpProblem, RowMerge)> {
             }
         }
     }
-    let w = work?;
+    let mut w = work?;
     if !w.taken.iter().any(|&t| t) {
         return None;
     }
-    let kept: Vec<usize> = (0..m).filter(|&r| !w.taken[r]).collect();
-    let m_merged = kept.len();
+    // The kept rows moved up in place over the taken ones, the variable
+    // bounds (if any) after them: bounds and sources are then the merged
+    // problem's as they stand.
+    let m_merged = w.taken.iter().filter(|&&t| !t).count();
     let mut data = Vec::with_capacity(m_merged * n);
-    for &r in &kept {
-        data.extend_from_slice(a.row(r));
+    let mut k = 0;
+    for r in 0..m {
+        if !w.taken[r] {
+            data.extend_from_slice(a.row(r));
+            w.lo[k] = w.lo[r];
+            w.hi[k] = w.hi[r];
+            w.lo_src[k] = w.lo_src[r];
+            w.hi_src[k] = w.hi_src[r];
+            k += 1;
+        }
     }
+    let tail = w.lo.len();
+    w.lo.copy_within(m..tail, k);
+    w.hi.copy_within(m..tail, k);
+    w.lo_src.copy_within(m..tail, k);
+    w.hi_src.copy_within(m..tail, k);
+    let len = k + tail - m;
+    w.lo.truncate(len);
+    w.hi.truncate(len);
+    w.lo_src.truncate(len);
+    w.hi_src.truncate(len);
     // Bounds tightened by rows, or the QP's own.
-    let (x_lb, x_ub) = if w.lo.len() > m {
-        (Some(w.lo[m..].to_vec()), Some(w.hi[m..].to_vec()))
+    let (x_lb, x_ub) = if tail > m {
+        (Some(w.lo.split_off(k)), Some(w.hi.split_off(k)))
     } else {
         (problem.x_lb.clone(), problem.x_ub.clone())
-    };
-    let picks = |v: &[f64]| -> Vec<f64> { kept.iter().map(|&r| v[r]).collect() };
-    let sources = |s: &[(usize, f64)]| -> Vec<(usize, f64)> {
-        kept.iter()
-            .map(|&r| s[r])
-            .chain(s[m..].iter().copied())
-            .collect()
     };
     let merged = QpProblem {
         h: problem.h.clone(),
         g: problem.g.clone(),
         a: RowMatrix::from_row_major(m_merged, n, data).expect("sized above"),
-        lb: picks(&w.lo),
-        ub: picks(&w.hi),
+        lb: w.lo,
+        ub: w.hi,
         x_lb,
         x_ub,
     };
     let map = RowMerge {
         m,
         m_merged,
-        lo_src: sources(&w.lo_src),
-        hi_src: sources(&w.hi_src),
+        lo_src: w.lo_src,
+        hi_src: w.hi_src,
     };
     Some((merged, map))
 }
