@@ -149,10 +149,10 @@ pub struct Solution {
 /// `H` and `A`, keep a [`QpSolver`] instead (its setup is most of the cost
 /// of a one-shot solve).
 ///
-/// Rows of `A` are first put back into the form they state, exactly:
-/// a row `v e_j` with `v = +-2^k` (a simple bound written as a row)
-/// tightens `x_j`'s bounds, when the QP has simple bounds or such rows
-/// bound every variable, and a row that is an exact copy or negation of
+/// Rows of `A` are first put back into the form they state, exactly: a
+/// row `v e_j` with `v = +-2^k`, `|k| <= 64` (a simple bound written as a
+/// row) tightens `x_j`'s bounds, when the QP has simple bounds or such
+/// rows bound every variable, and a row that is an exact copy or negation of
 /// another (the `G x <= h` form of a two-sided row, `a x <= u` beside `-a x
 /// <= -l`, next to each other or stacked as `[A; -A]`) merges into that row
 /// as one row with both bounds. A row whose bounds exclude the ones it

@@ -10,9 +10,10 @@
 //! rows. The LDP carries double-sided rows and simple bounds natively, so
 //! each becomes what it states again:
 //!
-//! - A row with one nonzero `v = +-2^k` states `x_j in [lb/v, ub/v]` (the
-//!   ends swapped for `v < 0`; exact: dividing by a power of two is exact
-//!   unless the quotient underflows, and such a row stays a row). It
+//! - A row with one nonzero `v = +-2^k` (`|k| <= 64`) states `x_j in
+//!   [lb/v, ub/v]` (the ends swapped for `v < 0`; exact: dividing by a
+//!   power of two is exact unless the quotient underflows, and such a row
+//!   stays a row). It
 //!   tightens `x_j`'s bounds when the QP has simple bounds, or when such
 //!   rows bound every variable (otherwise the `n` bound rows would cost
 //!   more than the rows they replace).
@@ -33,7 +34,7 @@
 //! bounds do not intersect the bounds it would join: the solver's
 //! infeasibility verdict and certificate on the two stand as they are.
 
-use crate::active_set::Side;
+use crate::active_set::{Side, Status};
 use crate::backend::{row_shapes, RowMatrix};
 use crate::problem::QpProblem;
 
@@ -92,7 +93,7 @@ fn row_multiple(a: &RowMatrix, r: usize, c: usize) -> Option<f64> {
 }
 
 /// `(j, v)` when row `r` of `a`, of shape `shape` ([`row_shapes`]), is
-/// `v e_j` with `v = +-2^k` (normal).
+/// `v e_j` with `v = +-2^k`, `|k| <= MAX_BOUND_EXPONENT`.
 fn bound_row(a: &RowMatrix, r: usize, shape: usize) -> Option<(usize, f64)> {
     let j = shape / 2;
     if shape % 2 == 1 || j >= a.cols() {
@@ -100,8 +101,17 @@ fn bound_row(a: &RowMatrix, r: usize, shape: usize) -> Option<(usize, f64)> {
     }
     let v = a.row(r)[j];
     const MANTISSA: u64 = (1 << 52) - 1;
-    (v.is_normal() && v.to_bits() & MANTISSA == 0).then_some((j, v))
+    let k = ((v.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+    (v.is_normal() && v.to_bits() & MANTISSA == 0 && k.abs() <= MAX_BOUND_EXPONENT)
+        .then_some((j, v))
 }
+
+/// Rows `+-2^k e_j` become bounds only for `|k|` up to this: the bound's
+/// multiplier maps back to the row's as `lam / v`, which a coefficient
+/// near the ends of the exponent range would overflow or underflow (a
+/// row `2^-1022 x = -5 2^-1022` has a multiplier of 1e309 where the bound
+/// has 130). Such rows stay rows, as the solver takes them.
+const MAX_BOUND_EXPONENT: i64 = 64;
 
 /// `b / v` when it is exact (`v` a power of two; a quotient that
 /// underflows is not), infinite bounds staying infinite.
@@ -308,8 +318,26 @@ impl RowMerge {
         row - self.m_merged + self.m
     }
 
-    /// The answer of the merged problem on the rows as given.
+    /// The answer of the merged problem on the rows as given. Every
+    /// multiplier and weight maps exactly (scales are powers of two within
+    /// [`MAX_BOUND_EXPONENT`]) unless it is beyond double precision in the
+    /// given rows' units: then the answer is [`Status::NumericalFailure`],
+    /// as the certificate of the unmerged solve would make it.
     pub(super) fn map_back(&self, sol: &mut Solution) {
+        self.map_rows(sol);
+        let finite = sol.active.iter().all(|a| a.multiplier.is_finite())
+            && sol.certificate.iter().all(|(_, y)| y.is_finite());
+        if !finite {
+            sol.status = Status::NumericalFailure;
+            sol.x.clear();
+            sol.objective = f64::NAN;
+            sol.active.clear();
+            sol.certificate.clear();
+        }
+    }
+
+    /// [`RowMerge::map_back`]'s renumbering and scaling.
+    fn map_rows(&self, sol: &mut Solution) {
         for a in sol.active.iter_mut() {
             if a.row >= self.lo_src.len() {
                 a.row = self.shifted(a.row);
@@ -451,6 +479,44 @@ mod tests {
         assert_eq!(bound_row(&rows, 0, shapes[0]), Some((1, -0.25)));
         assert_eq!(bound_row(&rows, 1, shapes[1]), None);
         assert_eq!(bound_row(&rows, 2, shapes[2]), None);
+        // Powers of two within 2^+-64 only.
+        for (v, want) in [
+            (2f64.powi(64), true),
+            (2f64.powi(65), false),
+            (2f64.powi(-1022), false),
+        ] {
+            let rows = RowMatrix::from_row_major(1, 1, vec![v]).unwrap();
+            assert_eq!(
+                bound_row(&rows, 0, row_shapes(&rows)[0]).is_some(),
+                want,
+                "{v:e}"
+            );
+        }
+        // A multiplier beyond double precision in the given row's units is
+        // a numerical failure, not an infinite multiplier.
+        let map = RowMerge {
+            m: 1,
+            m_merged: 0,
+            lo_src: vec![(0, 2f64.powi(64))],
+            hi_src: vec![(0, 2f64.powi(64))],
+        };
+        let mut sol = Solution {
+            status: Status::Optimal,
+            x: vec![1.0],
+            objective: 0.0,
+            iterations: 1,
+            phase1_iterations: 0,
+            active: vec![ActiveConstraint {
+                row: 0,
+                side: Side::Lower,
+                multiplier: 1e300,
+            }],
+            start: super::super::Start::Cold,
+            certificate: Vec::new(),
+        };
+        map.map_back(&mut sol);
+        assert_eq!(sol.status, Status::NumericalFailure);
+        assert!(sol.x.is_empty() && sol.active.is_empty());
         // 3 is not a power of two.
         let rows = RowMatrix::from_row_major(1, 2, vec![0.0, 3.0]).unwrap();
         assert_eq!(bound_row(&rows, 0, row_shapes(&rows)[0]), None);
