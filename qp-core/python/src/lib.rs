@@ -389,8 +389,10 @@ fn parse_backend(backend: Option<&str>, lay: &Layout) -> PyResult<BackendKind> {
     })
 }
 
-/// The solver settings of the Python arguments, checked.
+/// `base` with the Python arguments' settings, checked (the fields Python
+/// does not set are `base`'s).
 fn settings_of(
+    base: Settings,
     mode: &str,
     max_iter: Option<usize>,
     time_budget: Option<f64>,
@@ -432,7 +434,7 @@ fn settings_of(
         time_budget,
         feas_tol,
         dual_tol,
-        ..Settings::default()
+        ..base
     })
 }
 
@@ -444,11 +446,14 @@ fn settings_into(
     feas_tol: f64,
     dual_tol: f64,
 ) -> PyResult<()> {
-    let bulk_join = solver.settings.bulk_join;
-    solver.settings = Settings {
-        bulk_join,
-        ..settings_of(mode, max_iter, time_budget, feas_tol, dual_tol)?
-    };
+    solver.settings = settings_of(
+        solver.settings,
+        mode,
+        max_iter,
+        time_budget,
+        feas_tol,
+        dual_tol,
+    )?;
     Ok(())
 }
 
@@ -794,7 +799,6 @@ impl NativeSolver {
     }
 }
 
-/// The native module, `qp_core._qp_core`.
 /// qp-core's one-shot solve (`qp_core::OneShot`: `solve_qp`'s presolve,
 /// then one solve), the default of the one-shot functions.
 ///
@@ -852,7 +856,14 @@ impl OneShotSolver {
     ) -> PyResult<Self> {
         let t0 = Instant::now();
         let (qp, _, _, lay) = convert(&p, &q, &g, &h, &a, &b, &lb, &ub)?;
-        let settings = settings_of(mode, max_iter, time_budget, feas_tol, dual_tol)?;
+        let settings = settings_of(
+            Settings::default(),
+            mode,
+            max_iter,
+            time_budget,
+            feas_tol,
+            dual_tol,
+        )?;
         let one = py
             .detach(|| OneShot::new(&qp, &settings))
             .map_err(|e| qp_err(message(&e, &lay)))?;
@@ -895,6 +906,7 @@ impl OneShotSolver {
     }
 }
 
+/// The native module, `qp_core._qp_core`.
 #[pymodule]
 fn _qp_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("QpError", m.py().get_type::<QpError>())?;

@@ -112,11 +112,8 @@ impl QpSolver {
         // the loop refuses it only if it holds a NaN, which magnitudes beyond
         // double precision produce.
         if self.run_main_checked().is_err() {
-            self.sol.status = Status::NumericalFailure;
-            self.sol.x.clear();
-            self.sol.objective = f64::NAN;
+            self.sol.discard_as_failure();
             self.sol.iterations = 0;
-            self.sol.active.clear();
         }
     }
 
@@ -193,10 +190,7 @@ impl QpSolver {
             // the others first).
             self.backend.clear();
         }
-        self.sol.status = Status::NumericalFailure;
-        self.sol.x.clear();
-        self.sol.objective = f64::NAN;
-        self.sol.active.clear();
+        self.sol.discard_as_failure();
         Ok(())
     }
 

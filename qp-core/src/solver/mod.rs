@@ -197,6 +197,7 @@ pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, Qp
 /// let qp = QpProblem::new(h, vec![-1.0, -1.0])?
 ///     .with_constraints(a, vec![-inf, -inf], vec![1.0, 0.5])?;
 /// let solver = OneShot::new(&qp, &Settings::default())?;
+/// assert_eq!(solver.rows(), 1);
 /// let sol = solver.solve_from(&[0.0, 0.0])?;
 /// assert_eq!((sol.status, sol.start), (Status::Optimal, Start::Warm));
 /// assert_eq!(sol.active[0].row, 0);
@@ -271,6 +272,15 @@ pub enum Start {
 }
 
 impl Solution {
+    /// A numerical failure: no point, objective or working set (what the
+    /// solve found is not an answer).
+    pub(super) fn discard_as_failure(&mut self) {
+        self.status = Status::NumericalFailure;
+        self.x.clear();
+        self.objective = f64::NAN;
+        self.active.clear();
+    }
+
     /// The working set to warm-start the next, similar QP, as the paper
     /// forms it before every warm start: a row is dropped when its
     /// multiplier has the wrong sign by more than `tol` times the largest

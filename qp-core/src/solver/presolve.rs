@@ -13,10 +13,9 @@
 //! - A row with one nonzero `v = +-2^k` (`|k| <= 64`) states `x_j in
 //!   [lb/v, ub/v]` (the ends swapped for `v < 0`; exact: dividing by a
 //!   power of two is exact unless the quotient underflows, and such a row
-//!   stays a row). It
-//!   tightens `x_j`'s bounds when the QP has simple bounds, or when such
-//!   rows bound every variable (otherwise the `n` bound rows would cost
-//!   more than the rows they replace).
+//!   stays a row). It tightens `x_j`'s bounds when the QP has simple
+//!   bounds, or when such rows bound every variable (otherwise the `n`
+//!   bound rows would cost more than the rows they replace).
 //! - A row that is `+-1` times the row just before it (`a, -a`
 //!   interleaved) or the row half the rows before it (`[A; -A]`) merges
 //!   into it, with bounds the intersection of the two (negating a bound is
@@ -34,7 +33,7 @@
 //! bounds do not intersect the bounds it would join: the solver's
 //! infeasibility verdict and certificate on the two stand as they are.
 
-use crate::active_set::{Side, Status};
+use crate::active_set::Side;
 use crate::backend::{row_shapes, RowMatrix};
 use crate::problem::QpProblem;
 
@@ -93,7 +92,8 @@ fn row_multiple(a: &RowMatrix, r: usize, c: usize) -> Option<f64> {
 }
 
 /// `(j, v)` when row `r` of `a`, of shape `shape` ([`row_shapes`]), is
-/// `v e_j` with `v = +-2^k`, `|k| <= MAX_BOUND_EXPONENT`.
+/// `v e_j` with `v = +-2^k`, `|k| <= MAX_BOUND_EXPONENT` (a range that
+/// leaves out zero, subnormals, infinities and NaN by their exponents).
 fn bound_row(a: &RowMatrix, r: usize, shape: usize) -> Option<(usize, f64)> {
     let j = shape / 2;
     if shape % 2 == 1 || j >= a.cols() {
@@ -102,8 +102,7 @@ fn bound_row(a: &RowMatrix, r: usize, shape: usize) -> Option<(usize, f64)> {
     let v = a.row(r)[j];
     const MANTISSA: u64 = (1 << 52) - 1;
     let k = ((v.to_bits() >> 52) & 0x7ff) as i64 - 1023;
-    (v.is_normal() && v.to_bits() & MANTISSA == 0 && k.abs() <= MAX_BOUND_EXPONENT)
-        .then_some((j, v))
+    (v.to_bits() & MANTISSA == 0 && k.abs() <= MAX_BOUND_EXPONENT).then_some((j, v))
 }
 
 /// Rows `+-2^k e_j` become bounds only for `|k|` up to this: the bound's
@@ -321,17 +320,14 @@ impl RowMerge {
     /// The answer of the merged problem on the rows as given. Every
     /// multiplier and weight maps exactly (scales are powers of two within
     /// [`MAX_BOUND_EXPONENT`]) unless it is beyond double precision in the
-    /// given rows' units: then the answer is [`Status::NumericalFailure`],
+    /// given rows' units: then the answer is [`crate::Status::NumericalFailure`],
     /// as the certificate of the unmerged solve would make it.
     pub(super) fn map_back(&self, sol: &mut Solution) {
         self.map_rows(sol);
         let finite = sol.active.iter().all(|a| a.multiplier.is_finite())
             && sol.certificate.iter().all(|(_, y)| y.is_finite());
         if !finite {
-            sol.status = Status::NumericalFailure;
-            sol.x.clear();
-            sol.objective = f64::NAN;
-            sol.active.clear();
+            sol.discard_as_failure();
             sol.certificate.clear();
         }
     }
@@ -368,6 +364,7 @@ impl RowMerge {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::active_set::Status;
 
     fn qp(rows: &[[f64; 2]], ub: &[f64]) -> QpProblem {
         let h = RowMatrix::from_row_major(2, 2, vec![1.0, 0.0, 0.0, 1.0]).unwrap();
@@ -416,6 +413,7 @@ mod tests {
         assert!(merge_rows(&qp(&[[0.0, 0.0], [0.0, 0.0]], &[1.0, 1.0])).is_none());
         assert!(merge_rows(&qp(&[[1.0, 2.0], [1.0, 2.5]], &[1.0, 1.0])).is_none());
     }
+
     #[test]
     fn rows_that_state_bounds_become_bounds() {
         let inf = f64::INFINITY;
