@@ -234,7 +234,7 @@ pub use backend::RowMatrix;
 pub use problem::{QpError, QpProblem, MAX_CONDITION_ESTIMATE};
 pub use solver::{
     solve_qp, ActiveConstraint, BackendKind, OneShot, QpSolver, Solution, Start, PROX_REG,
-    WIDE_ROW_RATIO,
+    PROX_REG_SEMIDEFINITE, WIDE_ROW_RATIO,
 };
 
 /// The examples of the workspace README, compiled as doctests.

@@ -2,7 +2,7 @@
 //! or `H + reg I = L L'` for a semidefinite or ill-conditioned `H` (the
 //! proximal case), with the checks that refuse an indefinite `H`.
 
-use super::PROX_REG;
+use super::{PROX_REG, PROX_REG_SEMIDEFINITE};
 use crate::backend::RowMatrix;
 use crate::problem::{QpError, MAX_CONDITION_ESTIMATE};
 
@@ -29,10 +29,11 @@ const PSD_TOL: f64 = 1e-10;
 
 /// The factor the change of variable uses, and its regularisation: `H = L
 /// L'` for a positive definite `H` whose condition estimate is within
-/// [`MAX_CONDITION_ESTIMATE`] (`reg = 0`); else, for a semidefinite or
-/// ill-conditioned `H`, `H + reg I = L L'` with `reg = PROX_REG max_i H_ii`
-/// (or `PROX_REG` for `H = 0`). An `H` with a clearly negative eigenvalue
-/// is refused.
+/// [`MAX_CONDITION_ESTIMATE`] (`reg = 0`); else `H + reg I = L L'` with
+/// `reg = r max_i H_ii` (`r` for `H = 0`), `r` being
+/// [`PROX_REG_SEMIDEFINITE`] for a semidefinite `H` and [`PROX_REG`] for
+/// an ill-conditioned one. An `H` with a clearly negative eigenvalue is
+/// refused.
 pub(super) fn factor_hessian(
     h: &RowMatrix,
     f: &mut Factoring,
@@ -48,9 +49,9 @@ pub(super) fn factor_hessian_into(
     l: &mut RowMatrix,
     f: &mut Factoring,
 ) -> Result<f64, QpError> {
-    match cholesky_into(h, 0.0, l, f) {
+    let rel = match cholesky_into(h, 0.0, l, f) {
         Ok(()) if condition_estimate(l) <= MAX_CONDITION_ESTIMATE => return Ok(0.0),
-        Ok(()) => {}
+        Ok(()) => PROX_REG,
         Err(QpError::NotPositiveDefinite { pivot }) => {
             // Semidefinite: `H + PSD_TOL ||H||_inf I` has a factor (`||H||_inf`,
             // the largest absolute row sum, bounds the largest eigenvalue's
@@ -60,12 +61,13 @@ pub(super) fn factor_hessian_into(
             if !(norm == 0.0 || cholesky_into(h, PSD_TOL * norm, l, f).is_ok()) {
                 return Err(QpError::NotPositiveDefinite { pivot });
             }
+            PROX_REG_SEMIDEFINITE
         }
         Err(e) => return Err(e),
-    }
+    };
     let n = h.rows();
     let top = (0..n).fold(0.0f64, |a, i| a.max(h.row(i)[i]));
-    let reg = PROX_REG * if top > 0.0 { top } else { 1.0 };
+    let reg = rel * if top > 0.0 { top } else { 1.0 };
     cholesky_into(h, reg, l, f)?;
     Ok(reg)
 }
@@ -229,5 +231,43 @@ mod tests {
             }
         }
         crate::simd::force_baseline(false);
+    }
+
+    /// A rank-10 `H` of 49 variables with 98 rows, equalities and a box
+    /// (`tests/data/semidefinite/rank10_n49.json`, made by
+    /// `benches/python/families.py --seed 0`): the Cholesky backends solve
+    /// it themselves, without the Gram-Schmidt fallback. With a hundred
+    /// times smaller [`PROX_REG_SEMIDEFINITE`] their dual phase 1 ends in a
+    /// verdict of infeasibility its ray does not certify, and only the
+    /// fallback solves it.
+    #[cfg(feature = "cli")]
+    #[test]
+    fn a_rank_deficient_h_solves_without_the_fallback() {
+        use crate::{BackendKind, QpProblem, QpSolver, Status};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/semidefinite/rank10_n49.json");
+        let data = crate::format::read_problem(&path).unwrap();
+        let n = data.n;
+        let c = data.constraints.expect("rows");
+        let qp = QpProblem::new(RowMatrix::from_row_major(n, n, data.h).unwrap(), data.g)
+            .unwrap()
+            .with_constraints(RowMatrix::from_row_major(c.m, n, c.a).unwrap(), c.lb, c.ub)
+            .unwrap()
+            .with_bounds(data.x_lb, data.x_ub)
+            .unwrap();
+        let mut gs = QpSolver::new(&qp, BackendKind::GramSchmidt).unwrap();
+        let want = gs.solve().objective;
+        for kind in [BackendKind::Cholesky, BackendKind::Gram] {
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            assert!(s.map.reg > 0.0, "{kind:?}: semidefinite");
+            let sol = s.solve();
+            assert_eq!(sol.status, Status::Optimal, "{kind:?}");
+            assert!(
+                (sol.objective - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                "{kind:?}: {} against {want}",
+                sol.objective
+            );
+            assert!(s.fallback.is_none(), "{kind:?}: solved on the fallback");
+        }
     }
 }

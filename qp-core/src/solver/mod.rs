@@ -331,8 +331,10 @@ const NONE: usize = usize::MAX;
 /// fails but no eigenvalue is below `-1e-10 ||H||_inf`), or its
 /// condition estimate exceeds
 /// [`MAX_CONDITION_ESTIMATE`](crate::MAX_CONDITION_ESTIMATE), the change of
-/// variable uses `H + reg I` with `reg = PROX_REG max_i H_ii` ([`PROX_REG`] is
-/// `1e-9`), and a solve runs proximal-point outer iterations: the
+/// variable uses `H + reg I` with `reg = r max_i H_ii` (`r` is
+/// [`PROX_REG_SEMIDEFINITE`], `1e-7`, for a semidefinite `H`, and
+/// [`PROX_REG`], `1e-9`, for an ill-conditioned one; why those values: at
+/// each), and a solve runs proximal-point outer iterations: the
 /// subproblem `min 1/2 x'(H + reg I)x + (g - reg x_k)'x` over the same rows,
 /// centred at the last answer `x_k` and warm-started from its point and
 /// working set, on the one factorisation. At a subproblem's optimum the KKT
@@ -341,8 +343,8 @@ const NONE: usize = usize::MAX;
 /// `feas_tol / 10` or the rounding of `H x + g`. Once the working set
 /// settles, each outer iteration is one primal iteration (one solve of eq.
 /// 21 and a pass over the rows) plus `O(n^2 + n m)` for the new centre; the
-/// public MPC set's semidefinite problems (n = 384) take 20-40 iterations
-/// in all. A QP whose objective has no lower bound shows itself by steps
+/// public MPC set's semidefinite problems (n = 384) take 39 and 73
+/// iterations in all. A QP whose objective has no lower bound shows itself by steps
 /// that settle on a direction `d` with `H d = 0`, `g'd < 0` that every row
 /// allows: [`Status::Unbounded`]. At most 10 000 outer iterations (or the
 /// iteration limit over all of them), and the residual must shrink by 10 %
@@ -1048,6 +1050,33 @@ impl QpSolver {
     }
 }
 
-/// The proximal regularisation relative to the largest diagonal entry of
-/// `H`: `reg = PROX_REG max_i H_ii` (see [`QpSolver`]).
+/// The proximal regularisation of an ill-conditioned, positive definite
+/// `H` (its condition estimate beyond
+/// [`MAX_CONDITION_ESTIMATE`](crate::MAX_CONDITION_ESTIMATE)), relative to
+/// the largest diagonal entry: `reg = PROX_REG max_i H_ii` (see
+/// [`QpSolver`]). A semidefinite `H` takes [`PROX_REG_SEMIDEFINITE`].
+///
+/// Small, because a proximal subproblem moves `x` along an eigenvector of
+/// `H` of eigenvalue `d` by the fraction `d / (d + reg)` of the way left:
+/// `H = diag(1, 1e-11)` converges in the outer iterations at `1e-9` and
+/// stalls at `1e-7` (10 % less residual per 100 subproblems is the rule).
 pub const PROX_REG: f64 = 1e-9;
+
+/// The proximal regularisation of a semidefinite `H` (its Cholesky
+/// factorisation fails; an LP's `H = 0` too), relative to the largest
+/// diagonal entry: `reg = PROX_REG_SEMIDEFINITE max_i H_ii` (`reg =
+/// PROX_REG_SEMIDEFINITE` for `H = 0`).
+///
+/// The value trades the conditioning of the LDP against the number of
+/// proximal subproblems. On the null space of `H` a subproblem reaches
+/// the rows that bound it, whatever `reg`; but `L` of `H + reg I` spans
+/// `sqrt(max_i H_ii / reg)`, and the Cholesky backends factor Gram
+/// matrices `M_W M_W'`, whose condition is the square of that of `M_W =
+/// C_W L^-T`. A hundred times smaller a value leaves a span of `1e9` in
+/// them: on a rank-deficient `H` (n = 49, rank 10) the dual phase 1 then
+/// stops at a verdict of infeasibility that its ray does not certify, and
+/// the solve runs a second time on the Gram-Schmidt backend, at five
+/// times DAQP's time; at `1e-7` it solves at once. Larger values cost
+/// subproblems: the semidefinite problems of the public MPC set (n = 384)
+/// take 39 and 73 iterations in all at `1e-7`, 52 and 96 at `1e-6`.
+pub const PROX_REG_SEMIDEFINITE: f64 = 1e-7;
