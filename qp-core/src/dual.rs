@@ -14,6 +14,7 @@
 
 use crate::active_set::{bound, warm_side, Ldp, Side};
 use crate::backend::RangeSpace;
+use crate::scratch::Slab;
 
 /// How the dual phase ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,22 +27,24 @@ pub(crate) enum DualStatus {
     Failed,
 }
 
+/// Buffers of [`DualWorkspace::f`].
+pub(crate) const S: usize = 0;
+const RHS: usize = 3;
+
 /// Scratch of the dual phase, sized once.
 #[derive(Debug, Clone)]
 pub(crate) struct DualWorkspace {
     m: usize,
-    /// Row values `s = c + G[:, W] lam`.
-    pub(crate) s: Vec<f64>,
+    /// Row values `s = c + G[:, W] lam` (buffer `S`), then the scratch
+    /// `G[:, j]`, `z` (`m` each), `rhs` and `r` (`cap` each), in one
+    /// allocation.
+    pub(crate) f: Slab<f64, 5>,
     /// Multipliers of the working rows, in backend order.
     pub(crate) lam: Vec<f64>,
     pub(crate) sides: Vec<Side>,
-    in_w: Vec<bool>,
-    /// Rows whose violation is rounding and that no step can fix.
-    skip: Vec<bool>,
-    gcol: Vec<f64>,
-    z: Vec<f64>,
-    rhs: Vec<f64>,
-    r: Vec<f64>,
+    /// Per row: in the working set (buffer 0); its violation is rounding
+    /// that no step can fix (buffer 1).
+    flags: Slab<bool, 2>,
     /// Working set at the end, for the primal loop's warm start.
     pub(crate) warm: Vec<(usize, Side)>,
     /// After [`DualStatus::Infeasible`]: the dual ray that proved it, as
@@ -57,15 +60,10 @@ impl DualWorkspace {
     pub(crate) fn new(m: usize, cap: usize) -> Self {
         DualWorkspace {
             m,
-            s: vec![0.0; m],
+            f: Slab::new(0.0, [m, m, m, cap, cap]),
             lam: Vec::with_capacity(cap + 1),
             sides: Vec::with_capacity(cap + 1),
-            in_w: vec![false; m],
-            skip: vec![false; m],
-            gcol: vec![0.0; m],
-            z: vec![0.0; m],
-            rhs: vec![0.0; cap],
-            r: vec![0.0; cap],
+            flags: Slab::new(false, [m, m]),
             warm: Vec::with_capacity(cap),
             ray: Vec::with_capacity(cap + 1),
         }
@@ -87,17 +85,19 @@ impl DualWorkspace {
     ) -> (DualStatus, usize) {
         let m = self.m;
         backend.clear();
-        self.s.copy_from_slice(ldp.c);
+        self.f.get_mut(S).copy_from_slice(ldp.c);
         self.lam.clear();
         self.sides.clear();
-        self.in_w.iter_mut().for_each(|x| *x = false);
-        self.skip.iter_mut().for_each(|x| *x = false);
+        self.flags.get_mut(0).iter_mut().for_each(|x| *x = false);
+        self.flags.get_mut(1).iter_mut().for_each(|x| *x = false);
         self.warm.clear();
         self.ray.clear();
         let mut iterations = 0usize;
         if !warm.is_empty() {
             self.start_from(backend, ldp, warm);
         }
+        let [s, gcol, z, rhs, rw] = self.f.parts_mut();
+        let [in_w, skip] = self.flags.parts_mut();
         loop {
             // The most violated row not in W, by its distance in the LDP
             // (rows normalised): the row a dual active-set solver adds.
@@ -106,10 +106,10 @@ impl DualWorkspace {
             let mut best = None;
             let mut best_viol = 0.0;
             for j in 0..m {
-                if self.in_w[j] || self.skip[j] {
+                if in_w[j] || skip[j] {
                     continue;
                 }
-                let (lo, hi, v) = (ldp.lb[j], ldp.ub[j], self.s[j]);
+                let (lo, hi, v) = (ldp.lb[j], ldp.ub[j], s[j]);
                 let (viol, side) = if v < lo {
                     (lo - v, Side::Lower)
                 } else if v > hi {
@@ -130,12 +130,12 @@ impl DualWorkspace {
                 break;
             };
             // sigma: the sign of j's multiplier (+ at a lower bound).
-            let b = if self.s[j] < ldp.lb[j] {
+            let b = if s[j] < ldp.lb[j] {
                 ldp.lb[j]
             } else {
                 ldp.ub[j]
             };
-            let sigma = if self.s[j] < b { 1.0 } else { -1.0 };
+            let sigma = if s[j] < b { 1.0 } else { -1.0 };
             let mut lam_j = 0.0;
             loop {
                 if iterations >= max_iter {
@@ -144,28 +144,28 @@ impl DualWorkspace {
                 iterations += 1;
                 let k = backend.working_rows().len();
                 // z = G[:, j] - G[:, W] r,  r = G_WW^-1 G[W, j]
-                backend.gram_column(j, &mut self.gcol);
+                backend.gram_column(j, gcol);
                 for (p, &w) in backend.working_rows().iter().enumerate() {
-                    self.rhs[p] = self.gcol[w];
+                    rhs[p] = gcol[w];
                 }
                 if k > 0 {
-                    backend.solve(&self.rhs[..k], &mut self.r[..k]);
-                    backend.gram_times(&self.r[..k], &mut self.z);
+                    backend.solve(&rhs[..k], &mut rw[..k]);
+                    backend.gram_times(&rw[..k], z);
                 } else {
-                    self.z.iter_mut().for_each(|x| *x = 0.0);
+                    z.iter_mut().for_each(|x| *x = 0.0);
                 }
                 for i in 0..m {
-                    self.z[i] = self.gcol[i] - self.z[i];
+                    z[i] = gcol[i] - z[i];
                 }
-                let gjj = self.gcol[j];
-                let zj = self.z[j];
+                let gjj = gcol[j];
+                let zj = z[j];
                 // Primal step: s_j reaches b at t1, if j can join: the
                 // factor itself decides (it is appended now, and taken out
                 // again if a dual step comes first).
                 let joined =
                     zj > 1e-12 * gjj && (backend.add(j).is_ok() || backend.add_relaxed(j).is_ok());
                 let t1 = if joined {
-                    ((b - self.s[j]) / (sigma * zj)).max(0.0)
+                    ((b - s[j]) / (sigma * zj)).max(0.0)
                 } else {
                     f64::INFINITY
                 };
@@ -173,7 +173,7 @@ impl DualWorkspace {
                 let mut t2 = f64::INFINITY;
                 let mut leave = None;
                 for p in 0..k {
-                    let dl = -sigma * self.r[p];
+                    let dl = -sigma * rw[p];
                     let t = match self.sides[p] {
                         Side::Lower if dl < 0.0 => (self.lam[p] / -dl).max(0.0),
                         Side::Upper if dl > 0.0 => (-self.lam[p] / dl).max(0.0),
@@ -188,25 +188,25 @@ impl DualWorkspace {
                     // No step can satisfy j. A violation within rounding of
                     // the working rows (j dependent on them, as at a vertex
                     // of an ill-conditioned problem) is noise: j sits out.
-                    let viol = (b - self.s[j]).abs();
+                    let viol = (b - s[j]).abs();
                     if viol <= 1e-6 * (1.0 + b.abs()) {
-                        self.skip[j] = true;
+                        skip[j] = true;
                         break;
                     }
                     // The ray: lam_j grows by sigma, the working
                     // multipliers by -sigma r, and no sign breaks.
                     self.ray.push((j, sigma));
                     for (p, &w) in backend.working_rows().iter().enumerate() {
-                        self.ray.push((w, -sigma * self.r[p]));
+                        self.ray.push((w, -sigma * rw[p]));
                     }
                     return (DualStatus::Infeasible, iterations);
                 }
                 let t = t1.min(t2);
                 for i in 0..m {
-                    self.s[i] += sigma * t * self.z[i];
+                    s[i] += sigma * t * z[i];
                 }
                 for p in 0..k {
-                    self.lam[p] -= sigma * t * self.r[p];
+                    self.lam[p] -= sigma * t * rw[p];
                 }
                 lam_j += sigma * t;
                 if t2 < t1 {
@@ -219,14 +219,14 @@ impl DualWorkspace {
                     backend.remove(p);
                     self.lam.remove(p);
                     self.sides.remove(p);
-                    self.in_w[row] = false;
+                    in_w[row] = false;
                     continue;
                 }
                 // Full step: j, already appended, is at its bound.
-                self.s[j] = b;
+                s[j] = b;
                 self.lam.push(lam_j);
                 self.sides.push(side);
-                self.in_w[j] = true;
+                in_w[j] = true;
                 break;
             }
         }
@@ -245,28 +245,30 @@ impl DualWorkspace {
         ldp: &Ldp<'_>,
         warm: &[(usize, Side)],
     ) {
+        let [in_w, _] = self.flags.parts_mut();
         for &(row, side) in warm {
-            if row >= self.m || self.in_w[row] {
+            if row >= self.m || in_w[row] {
                 continue;
             }
             let Some(side) = warm_side(side, ldp.lb[row], ldp.ub[row]) else {
                 continue;
             };
             if backend.add(row).is_ok() {
-                self.in_w[row] = true;
+                in_w[row] = true;
                 self.sides.push(side);
             }
         }
+        let rhs = self.f.get_mut(RHS);
         loop {
             let k = self.sides.len();
             if k == 0 {
                 return;
             }
             for (p, &r) in backend.working_rows().iter().enumerate() {
-                self.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
+                rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
             }
             self.lam.resize(k, 0.0);
-            backend.solve(&self.rhs[..k], &mut self.lam[..k]);
+            backend.solve(&rhs[..k], &mut self.lam[..k]);
             let mut worst = None;
             let mut worst_val = 0.0;
             for p in 0..k {
@@ -286,15 +288,16 @@ impl DualWorkspace {
             let row = backend.working_rows()[p];
             backend.remove(p);
             self.sides.remove(p);
-            self.in_w[row] = false;
+            in_w[row] = false;
         }
         let k = self.sides.len();
-        backend.gram_times(&self.lam[..k], &mut self.z);
+        let [s, _, z, _, _] = self.f.parts_mut();
+        backend.gram_times(&self.lam[..k], z);
         for i in 0..self.m {
-            self.s[i] = ldp.c[i] + self.z[i];
+            s[i] = ldp.c[i] + z[i];
         }
         for (p, &r) in backend.working_rows().iter().enumerate() {
-            self.s[r] = bound(ldp, r, self.sides[p]);
+            s[r] = bound(ldp, r, self.sides[p]);
         }
     }
 }

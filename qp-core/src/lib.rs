@@ -226,6 +226,7 @@ mod dual;
 pub mod format;
 pub mod mpc;
 pub mod problem;
+mod scratch;
 pub mod simd;
 pub mod solver;
 

@@ -1,6 +1,7 @@
 //! Cholesky factor of `M_W M_W'` with bordered append and removal.
 
 use super::{DependentRow, FullStep, GramSource, RangeSpace};
+use crate::scratch::Slab;
 
 /// Floor of the Cholesky dependence test, `pivot^2 <= tol * G[e, e]`.
 const CHOL_DEP_FLOOR: f64 = 1e-14;
@@ -166,6 +167,9 @@ pub(crate) fn dot4(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
+/// Buffer of [`GramCholesky::v`] holding the reciprocal pivots.
+const RECIP: usize = 3;
+
 /// `L L' = M_W M_W'`, kept as the working set changes one row at a time,
 /// over any [`GramSource`].
 ///
@@ -181,17 +185,15 @@ pub struct GramCholesky<S> {
     /// Row-major `cap x cap`, lower triangle used.
     l: Vec<f64>,
     rows: Vec<usize>,
-    scratch: Vec<f64>,
-    /// Forward solution `y = L^-1 rhs` of the last solve, valid for its
-    /// first `fwd_valid` rows as long as those rows of `L` and of `rhs` are
-    /// unchanged: an append keeps them, a removal at `pos` keeps `..pos`.
-    /// The primal loop solves with the same right-hand side on a working set
-    /// that grew by one row, so the forward half costs `O(m_a)` then.
-    fwd: Vec<f64>,
-    fwd_rhs: Vec<f64>,
+    /// `cap` each, in one allocation: the removal's scratch; the forward
+    /// solution `y = L^-1 rhs` of the last solve and that `rhs`, valid for
+    /// their first `fwd_valid` rows as long as those rows of `L` and of
+    /// `rhs` are unchanged (an append keeps them, a removal at `pos` keeps
+    /// `..pos`: the primal loop solves with the same right-hand side on a
+    /// working set that grew by one row, so the forward half costs `O(m_a)`
+    /// then); `1 / L[i, i]` for the working rows.
+    v: Slab<f64, 4>,
     fwd_valid: usize,
-    /// `1 / L[i, i]` for the working rows.
-    recip: Vec<f64>,
     /// Smallest and largest `L[i, i]` of the working rows (`INFINITY`, 0
     /// when empty).
     piv_lo: f64,
@@ -214,11 +216,8 @@ impl<S: GramSource> GramCholesky<S> {
             cap,
             l: vec![0.0; cap * cap],
             rows: Vec::with_capacity(cap),
-            scratch: vec![0.0; cap],
-            fwd: vec![0.0; cap],
-            fwd_rhs: vec![0.0; cap],
+            v: Slab::new(0.0, [cap; 4]),
             fwd_valid: 0,
-            recip: vec![0.0; cap],
             piv_lo: f64::INFINITY,
             piv_hi: 0.0,
             relaxed: false,
@@ -280,7 +279,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let ee = self.source.diag(row);
         let se = ee.sqrt();
         let kappa = se.max(self.piv_hi) / se.min(self.piv_lo);
-        forward_border(head, cap, k, &mut new_row[..k], &self.recip[..k]);
+        forward_border(head, cap, k, &mut new_row[..k], &self.v.get(RECIP)[..k]);
         let ll: f64 = new_row[..k].iter().map(|x| x * x).sum();
         let piv2 = ee - ll;
         let tol = if self.relaxed {
@@ -293,7 +292,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         }
         let piv = piv2.sqrt();
         new_row[k] = piv;
-        self.recip[k] = 1.0 / piv;
+        self.v.get_mut(RECIP)[k] = 1.0 / piv;
         self.piv_lo = self.piv_lo.min(piv);
         self.piv_hi = self.piv_hi.max(piv);
         self.rows.push(row);
@@ -316,22 +315,23 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let cap = self.cap;
         // Trailing block rank-one update with x = old column `pos` below it.
         let r = k - pos - 1;
+        let [scratch, _, _, recip] = self.v.parts_mut();
         for i in 0..r {
-            self.scratch[i] = self.l[(pos + 1 + i) * cap + pos];
+            scratch[i] = self.l[(pos + 1 + i) * cap + pos];
         }
         for c in 0..r {
             let kk = (pos + 1 + c) * cap + (pos + 1 + c);
             let lkk = self.l[kk];
-            let xk = self.scratch[c];
+            let xk = scratch[c];
             let rr = lkk.hypot(xk);
             let cs = rr / lkk;
             let sn = xk / lkk;
             self.l[kk] = rr;
             for i in c + 1..r {
                 let idx = (pos + 1 + i) * cap + (pos + 1 + c);
-                let lik = (self.l[idx] + sn * self.scratch[i]) / cs;
+                let lik = (self.l[idx] + sn * scratch[i]) / cs;
                 self.l[idx] = lik;
-                self.scratch[i] = cs * self.scratch[i] - sn * lik;
+                scratch[i] = cs * scratch[i] - sn * lik;
             }
         }
         // Shift rows up and delete column `pos`.
@@ -348,7 +348,7 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         // The diagonal from `pos` on changed: its reciprocals and the pivot
         // range anew (O(k), beside the O(k^2) above).
         let k = k - 1;
-        reciprocals(&self.l, cap, k, &mut self.recip);
+        reciprocals(&self.l, cap, k, recip);
         (self.piv_lo, self.piv_hi) = (0..k).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
             let d = self.l[i * cap + i];
             (lo.min(d), hi.max(d))
@@ -378,11 +378,12 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         // gives).
         let mut from = 0;
         let valid = self.fwd_valid.min(k);
-        while from < valid && rhs[from].to_bits() == self.fwd_rhs[from].to_bits() {
+        let [_, fwd, fwd_rhs, recip] = self.v.parts_mut();
+        while from < valid && rhs[from].to_bits() == fwd_rhs[from].to_bits() {
             from += 1;
         }
-        self.fwd_rhs[from..k].copy_from_slice(&rhs[from..k]);
-        solve_rows(&self.l, cap, from, k, rhs, &mut self.fwd, lam, &self.recip);
+        fwd_rhs[from..k].copy_from_slice(&rhs[from..k]);
+        solve_rows(&self.l, cap, from, k, rhs, fwd, lam, recip);
         self.fwd_valid = k;
     }
 

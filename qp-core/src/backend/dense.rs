@@ -5,6 +5,7 @@
 
 use super::GramSource;
 use crate::problem::QpError;
+use crate::scratch::filled;
 
 /// A dense row-major matrix: row `i` is contiguous.
 #[derive(Debug, Clone, PartialEq)]
@@ -566,7 +567,7 @@ impl DenseRows {
         let n = m.cols();
         DenseRows {
             m,
-            y: vec![0.0; n],
+            y: filled(0.0, n),
             lazy: None,
         }
     }

@@ -4,6 +4,7 @@
 use super::cholesky::solve_llt;
 use super::dense::{axpy, dot};
 use super::{DependentRow, RangeSpace, RowMatrix};
+use crate::scratch::filled;
 
 /// Relative remainder below which an appended row counts as dependent:
 /// `remainder^2 <= DEP_TOL * ||e||^2`, a remainder below 1e-9 of the row's
@@ -53,8 +54,8 @@ impl GramSchmidt {
             q: vec![0.0; n * cap],
             r: vec![0.0; cap * cap],
             rows: Vec::with_capacity(cap),
-            e: vec![0.0; n],
-            t: vec![0.0; cap],
+            e: filled(0.0, n),
+            t: filled(0.0, cap),
             m,
         }
     }

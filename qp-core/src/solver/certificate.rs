@@ -9,7 +9,7 @@
 use crate::active_set::Side;
 use crate::backend::{dot, dot_and_abs, norm2};
 
-use super::QpSolver;
+use super::{QpSolver, CERT_T, CERT_V, P};
 
 impl QpSolver {
     /// Tolerance of the certificate and of the start check of
@@ -54,9 +54,14 @@ impl QpSolver {
         if !self.sol.active.iter().all(|a| a.multiplier.is_finite()) {
             return false;
         }
-        let worst =
-            self.map
-                .worst_row_into(x, &self.lb_out, &self.ub_out, tol, &mut self.cert_t, false);
+        let worst = self.map.worst_row_into(
+            x,
+            &self.lb_out,
+            &self.ub_out,
+            tol,
+            self.scratch.get_mut(CERT_T),
+            false,
+        );
         if worst.1 > tol {
             return false;
         }
@@ -65,9 +70,10 @@ impl QpSolver {
         }
         let x = &self.sol.x;
         // r = L'x, formed with x (`QpSolver::finish`).
-        let r = &mut self.cert_v;
-        let mut scale = scale_norm(r) + scale_norm(&self.p);
-        for (ri, pi) in r.iter_mut().zip(&self.p) {
+        let [_, _, w, r, cert_t, _] = self.scratch.parts_mut();
+        let p = self.pv.get(P);
+        let mut scale = scale_norm(r) + scale_norm(p);
+        for (ri, pi) in r.iter_mut().zip(p) {
             *ri += pi;
         }
         // The gradient `v + p`: a wrongly signed multiplier is judged
@@ -76,7 +82,6 @@ impl QpSolver {
         let grad = scale_norm(r);
         let base = scale;
         let mut wrong = 0.0f64;
-        let w = &mut self.refine_t;
         for (p, a) in self.ws.active().iter().enumerate() {
             // The multiplier as reported (in the QP's units), back in the
             // LDP's: one that underflowed there no longer balances `g`.
@@ -99,7 +104,7 @@ impl QpSolver {
                 Side::Upper => hi,
             };
             let floor = self.map.xrow_hnorm(a.row) + b.abs();
-            let t = self.cert_t[a.row];
+            let t = cert_t[a.row];
             if !((t - b).abs() <= tol * (floor + t.abs())) {
                 let (t, sabs) = dot_and_abs(self.map.xrows.row(a.row), x);
                 if !((t - b).abs() <= tol * (floor + sabs)) {
@@ -134,7 +139,7 @@ impl QpSolver {
     pub(super) fn infeasibility_certified(&mut self) -> bool {
         let tol = self.cert_tol();
         let n = self.n;
-        let (r, rabs) = (&mut self.cert_v, &mut self.v);
+        let (r, rabs) = (self.scratch.get_mut(CERT_V), &mut self.v);
         r.iter_mut().for_each(|x| *x = 0.0);
         rabs.iter_mut().for_each(|x| *x = 0.0);
         let (mut lsum, mut slack, mut bmax) = (0.0f64, 0.0f64, 0.0f64);

@@ -11,7 +11,9 @@ use crate::backend::rows_dot_at;
 use crate::problem::objective_with;
 
 use super::dispatch::Backend;
-use super::{ActiveConstraint, BackendKind, QpSolver, NONE};
+use super::{
+    ActiveConstraint, BackendKind, QpSolver, CERT_V, NONE, P, REFINE_D, ROW_LB, ROW_UB, V0,
+};
 
 /// Restarts of the main loop when its optimum fails the certificate on a
 /// row (see `QpSolver::run_main_checked`).
@@ -125,14 +127,11 @@ impl QpSolver {
         let mut settings = self.settings;
         let mut used = 0usize;
         for attempt in 0..=MAX_RESTARTS {
-            let ldp = Ldp {
-                c: &self.c,
-                lb: &self.lb,
-                ub: &self.ub,
-            };
+            let [c, lb, ub, s0] = self.row_data.parts();
+            let ldp = Ldp { c, lb, ub };
             let run = self
                 .backend
-                .run(&mut self.ws, &ldp, &self.s0, &self.warm, &settings);
+                .run(&mut self.ws, &ldp, s0, &self.warm, &settings);
             // The first run's refusal is the caller's (a bad start or warm
             // set); a restart's is ours, and ends in a numerical failure.
             let mut out = match run {
@@ -170,11 +169,12 @@ impl QpSolver {
             };
             // The side it violates, in LDP units.
             let t = self.map.row_s_of_x(i, &self.sol.x);
-            let side = if self.lb[i] == self.ub[i] {
+            let (lb, ub) = (self.row_data.get(ROW_LB), self.row_data.get(ROW_UB));
+            let side = if lb[i] == ub[i] {
                 Side::Equal
-            } else if t < self.lb[i] {
+            } else if t < lb[i] {
                 Side::Lower
-            } else if t > self.ub[i] {
+            } else if t > ub[i] {
                 Side::Upper
             } else {
                 break;
@@ -207,14 +207,16 @@ impl QpSolver {
         super::map::point(
             self.backend.rows(),
             pt.theta0,
-            &self.v0,
-            &self.p,
+            self.pv.get(V0),
+            self.pv.get(P),
             pt.mu,
             &mut self.v,
         );
         let k = self.ws.active().len();
         let optimal = out.status == Status::Optimal;
-        self.refine_d[..k].iter_mut().for_each(|d| *d = 0.0);
+        self.scratch.get_mut(REFINE_D)[..k]
+            .iter_mut()
+            .for_each(|d| *d = 0.0);
         if optimal && k > 0 {
             self.refine(k);
         }
@@ -244,13 +246,13 @@ impl QpSolver {
         self.sol.x.extend_from_slice(&self.v);
         self.sol.status = out.status;
         self.sol.iterations = out.iterations;
-        self.map.v_of_x(&self.sol.x, &mut self.cert_v);
+        self.map.v_of_x(&self.sol.x, self.scratch.get_mut(CERT_V));
         // `v` is scratch from here on.
         self.sol.objective = objective_with(&self.h, &self.g, &self.sol.x, &mut self.v);
         self.sol.active.clear();
         for (p, a) in self.ws.active().iter().enumerate() {
             let lam = if out.status == Status::Optimal {
-                a.multiplier + self.refine_d[p]
+                a.multiplier + self.scratch.get(REFINE_D)[p]
             } else {
                 a.multiplier
             };
@@ -278,35 +280,36 @@ impl QpSolver {
     /// `v = -p + M_W' lam` loses digits when `|p|` is much larger than `|v|`;
     /// project it back onto the working rows, `v += M_W' d` with
     /// `(M_W M_W') d = b_W - M_W v`, and correct the multipliers by `d`
-    /// (accumulated in `refine_d`).
+    /// (accumulated in `REFINE_D`).
     pub(super) fn refine(&mut self, k: usize) {
         // The backend holds the final working set, in the order of
         // `ws.active()`: its rows' values at `v` four rows at a time.
         let (m, rows) = (self.backend.rows(), self.backend.working_rows());
         debug_assert!(rows.iter().eq(self.ws.active().iter().map(|a| &a.row)));
-        rows_dot_at(m.as_slice(), &rows[..k], &self.v, &mut self.refine_r[..k]);
+        let [res, acc, step, ..] = self.scratch.parts_mut();
+        let (lb, ub) = (self.row_data.get(ROW_LB), self.row_data.get(ROW_UB));
+        rows_dot_at(m.as_slice(), &rows[..k], &self.v, &mut res[..k]);
         // Residuals within a few roundings of `b` and `M_i v` (unit rows):
         // `v` is on the rows to working precision, and a step would move it
-        // by rounding only. Then no step (`refine_t` zero).
+        // by rounding only. Then no step (`REFINE_T` zero).
         let mut on_rows = true;
         for (p, a) in self.ws.active().iter().enumerate() {
             let b = match a.side {
-                Side::Lower | Side::Equal => self.lb[a.row],
-                Side::Upper => self.ub[a.row],
+                Side::Lower | Side::Equal => lb[a.row],
+                Side::Upper => ub[a.row],
             };
-            let t = self.refine_r[p];
-            self.refine_r[p] = b - t;
-            on_rows &= self.refine_r[p].abs() <= 8.0 * f64::EPSILON * (b.abs() + t.abs());
+            let t = res[p];
+            res[p] = b - t;
+            on_rows &= res[p].abs() <= 8.0 * f64::EPSILON * (b.abs() + t.abs());
         }
         if on_rows {
-            self.refine_t[..k].iter_mut().for_each(|t| *t = 0.0);
+            step[..k].iter_mut().for_each(|t| *t = 0.0);
             return;
         }
-        self.backend
-            .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
+        self.backend.solve_working(&res[..k], &mut step[..k]);
         let (m, rows) = (self.backend.rows(), self.backend.working_rows());
-        m.add_t_rows(&rows[..k], &self.refine_t[..k], &mut self.v);
-        for (d, t) in self.refine_d[..k].iter_mut().zip(&self.refine_t[..k]) {
+        m.add_t_rows(&rows[..k], &step[..k], &mut self.v);
+        for (d, t) in acc[..k].iter_mut().zip(&step[..k]) {
             *d += t;
         }
     }

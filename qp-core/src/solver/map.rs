@@ -19,6 +19,7 @@ use crate::backend::{
     max_abs, rows_dot, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
+use crate::scratch::{filled, Slab};
 
 /// The QP-to-LDP map of one `H` and `A` (see the module docs). Built by
 /// [`LdpMap::new`]; a same-shape update refactors `H`
@@ -47,12 +48,10 @@ pub(super) struct LdpMap {
     /// the normalised row `xrows_i x` (kept with the bounds), its `H^-1`
     /// length `1 / x_to_v`, and the factor back to the row's own units;
     /// the factor from the output row's units to the x-space row's
-    /// (`inv_norm / x_to_v`, formed once for the bounds of every tick).
-    xlo: Vec<f64>,
-    xhi: Vec<f64>,
-    xhn: Vec<f64>,
-    xunit: Vec<f64>,
-    xinv: Vec<f64>,
+    /// (`inv_norm / x_to_v`, formed once for the bounds of every tick):
+    /// `xlo`, `xhi`, `xhn`, `xunit`, `xinv`, one buffer each in this
+    /// order, in one allocation.
+    xs: Slab<f64, 5>,
     /// Variables with a wide entry in some row (see [`WIDE_ROW_RATIO`]);
     /// whether they are free depends on the current bounds.
     wide_cols: Vec<bool>,
@@ -83,6 +82,13 @@ pub(super) struct LdpMap {
     pre: Vec<f64>,
 }
 
+/// Buffers of [`LdpMap::xs`].
+const XLO: usize = 0;
+const XHI: usize = 1;
+const XHN: usize = 2;
+const XUNIT: usize = 3;
+const XINV: usize = 4;
+
 impl LdpMap {
     /// Factor `H` and map every row of `C = [A; I]`: zero rows, and rows
     /// whose scale factors are not representable, never enter the LDP
@@ -111,7 +117,7 @@ impl LdpMap {
             let k = zero_scale.len();
             zero_scale.push(zero_row_into(&problem.a, r, &mut zero_data[k * n..]));
         };
-        let mut wide_cols = vec![false; n];
+        let mut wide_cols = filled(false, n);
         let mut xdata = Vec::with_capacity(m_out * n);
         // (row of C, its scale to largest entry 1, then the norm of that)
         let mut pre = Vec::with_capacity(m_out);
@@ -132,12 +138,12 @@ impl LdpMap {
             xdata[k + r - m_a] = 1.0;
             pre.push((r, 1.0, 1.0));
         }
-        let mut data = vec![0.0; xdata.len()];
-        let mut norms = vec![0.0; pre.len()];
-        let mut order = vec![0; pre.len()];
+        let mut data = filled(0.0, xdata.len());
+        let mut norms = filled(0.0, pre.len());
+        let mut order = filled(0, pre.len());
         forward_subst_rows_unit(&l, &xdata, &mut data, &mut norms, &mut order);
         let mut ldp_to_out = Vec::with_capacity(pre.len());
-        let mut out_to_ldp = vec![NONE; m_out];
+        let mut out_to_ldp = filled(NONE, m_out);
         let mut inv_norm = Vec::with_capacity(pre.len());
         let mut x_to_v = Vec::with_capacity(pre.len());
         // Kept rows are moved up in place over the ones left out.
@@ -189,11 +195,7 @@ impl LdpMap {
             xrows,
             x_to_v,
             n_general: 0,
-            xlo: vec![0.0; mt],
-            xhi: vec![0.0; mt],
-            xhn: vec![0.0; mt],
-            xunit: vec![0.0; mt],
-            xinv: vec![0.0; mt],
+            xs: Slab::new(0.0, [mt; 5]),
             wide_cols,
             ldp_rows,
             ldp_to_out,
@@ -237,10 +239,11 @@ impl LdpMap {
     fn refresh_row_data(&mut self) {
         let m_a = self.m_a;
         self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
+        let [_, _, xhn, xunit, xinv] = self.xs.parts_mut();
         for (i, &t) in self.x_to_v.iter().enumerate() {
-            self.xhn[i] = 1.0 / t;
-            self.xinv[i] = self.inv_norm[i] / t;
-            self.xunit[i] = 1.0 / self.xinv[i];
+            xhn[i] = 1.0 / t;
+            xinv[i] = self.inv_norm[i] / t;
+            xunit[i] = 1.0 / xinv[i];
         }
     }
 
@@ -346,8 +349,9 @@ impl LdpMap {
             (lb[i], ub[i]) = (lb_out[r], ub_out[r]);
         }
         let (lb, ub) = (&mut lb[rows.clone()], &mut ub[rows.clone()]);
-        let (inv, xinv) = (&self.inv_norm[rows.clone()], &self.xinv[rows.clone()]);
-        let (xlo, xhi) = (&mut self.xlo[rows.clone()], &mut self.xhi[rows]);
+        let [xlo, xhi, _, _, xinv] = self.xs.parts_mut();
+        let (inv, xinv) = (&self.inv_norm[rows.clone()], &xinv[rows.clone()]);
+        let (xlo, xhi) = (&mut xlo[rows.clone()], &mut xhi[rows]);
         for i in 0..lb.len() {
             let (lo, hi) = (lb[i], ub[i]);
             // A finite bound stays finite even if scaling would overflow
@@ -369,19 +373,19 @@ impl LdpMap {
     /// The bounds of LDP row `i`'s x-space row as [`LdpMap::x_bound`] gives
     /// them for the current bounds (kept by [`LdpMap::refresh_bounds`]).
     pub(super) fn x_bounds(&self, i: usize) -> (f64, f64) {
-        (self.xlo[i], self.xhi[i])
+        (self.xs.get(XLO)[i], self.xs.get(XHI)[i])
     }
 
     /// The factor from the units of LDP row `i`'s output row to those of
     /// its x-space row: `inv_norm / x_to_v`.
     fn xinv(&self, i: usize) -> f64 {
-        self.xinv[i]
+        self.xs.get(XINV)[i]
     }
 
     /// The `H^-1` length `1 / x_to_v` of LDP row `i`'s x-space row (part
     /// of the rounding scale of the x-space checks).
     pub(super) fn xrow_hnorm(&self, i: usize) -> f64 {
-        self.xhn[i]
+        self.xs.get(XHN)[i]
     }
 
     /// A multiplier of LDP row `i` in the QP's units (its output row).
@@ -512,7 +516,11 @@ impl LdpMap {
         for i in ng..mt {
             t[i] = x[self.ldp_to_out[i] - self.m_a];
         }
-        let (lo, hi, hn) = (&self.xlo[..mt], &self.xhi[..mt], &self.xhn[..mt]);
+        let (lo, hi, hn) = (
+            &self.xs.get(XLO)[..mt],
+            &self.xs.get(XHI)[..mt],
+            &self.xs.get(XHN)[..mt],
+        );
         let mut within = true;
         for i in 0..mt {
             // As `scan_one` tests it (NaN fails).
@@ -542,10 +550,10 @@ impl LdpMap {
             xrows: self.xrows.as_slice(),
             x,
             ldp_to_out: &self.ldp_to_out,
-            xhn: &self.xhn,
-            xlo: &self.xlo,
-            xhi: &self.xhi,
-            xunit: &self.xunit,
+            xhn: self.xs.get(XHN),
+            xlo: self.xs.get(XLO),
+            xhi: self.xs.get(XHI),
+            xunit: self.xs.get(XUNIT),
             floor,
         }
     }

@@ -25,6 +25,7 @@ use crate::problem::{
     check_finite, check_finite_matrix, check_len, check_symmetrise, clean_bounds_into, QpError,
     QpProblem,
 };
+use crate::scratch::{filled, Slab};
 use dispatch::Backend;
 use map::LdpMap;
 use phase1::{Phase1, Phase1Data, Phase1End};
@@ -390,10 +391,12 @@ pub struct QpSolver {
     g_prev: Vec<f64>,
     lb_out: Vec<f64>,
     ub_out: Vec<f64>,
-    p: Vec<f64>,
-    c: Vec<f64>,
-    lb: Vec<f64>,
-    ub: Vec<f64>,
+    /// The LDP's linear term `p = L^-1 g` (`P`) and the loop's start `v0`
+    /// (`V0`, scratch), `n` each, in one allocation.
+    pv: Slab<f64, 2>,
+    /// The LDP's `c`, `lb`, `ub` and the loop's start `s0` (scratch), one
+    /// entry per LDP row each, in one allocation (`ROW_*`).
+    row_data: Slab<f64, 4>,
     backend: Backend,
     /// A Gram-Schmidt backend over the same `M`, built the first time an
     /// answer of a Cholesky backend fails its certificate (see
@@ -406,13 +409,10 @@ pub struct QpSolver {
     /// phase 1 and its certificate decide almost every QP).
     phase1: Option<Box<Phase1>>,
     // Scratch.
-    s0: Vec<f64>,
-    v0: Vec<f64>,
-    /// A start given as a point `x` (a warm start, phase 1's elastic
-    /// point): `x`, and whether `v0 = L'x` is still to be formed from it.
-    /// The loop's point weighs `v0` by `theta0`, which a full step makes
-    /// 0: an optimum never needs it (see `QpSolver::ensure_v0`).
-    x_start: Vec<f64>,
+    /// Whether `v0 = L'x` is still to be formed from a start given as a
+    /// point `x` (a warm start, phase 1's elastic point), kept in
+    /// `X_START`. The loop's point weighs `v0` by `theta0`, which a full
+    /// step makes 0: an optimum never needs it (see `QpSolver::ensure_v0`).
     v0_of_x: bool,
     v: Vec<f64>,
     warm: Vec<(usize, Side)>,
@@ -425,13 +425,11 @@ pub struct QpSolver {
     /// The working set the dual phase 1 starts from (LDP numbering; empty
     /// for a cold solve, the caller's warm set for a repaired warm start).
     hint: Vec<(usize, Side)>,
-    refine_r: Vec<f64>,
-    refine_d: Vec<f64>,
-    refine_t: Vec<f64>,
-    /// Scratch of length n (certificate).
-    cert_v: Vec<f64>,
-    /// Scratch of the certificate's row scan, one entry per LDP row.
-    cert_t: Vec<f64>,
+    /// Scratch in one allocation, in this order: the refinement's
+    /// residual, accumulated correction and step (one entry per working
+    /// row), the certificate's vector of length `n` and its row scan (one
+    /// entry per LDP row), and the start point (`X_START`).
+    scratch: Slab<f64, 6>,
     /// Settings used by `solve`.
     pub settings: Settings,
     sol: Solution,
@@ -516,8 +514,8 @@ impl QpSolver {
             // The update's scratch: kept by a solver for a sequence, made
             // by the first update of one built for a single solve.
             h_next: RowMatrix::zeros(if one_shot { 0 } else { n }, n),
-            anchor: vec![0.0; prox],
-            prox_d: vec![0.0; prox],
+            anchor: filled(0.0, prox),
+            prox_d: filled(0.0, prox),
             // The main loop after the dual phase 1 starts from the dual's
             // working set, which the backend holds factored.
             ws: {
@@ -532,29 +530,21 @@ impl QpSolver {
             kind,
             map,
             p1: Phase1Data::new(lazy(n), lazy(mt)),
-            g_prev: g.clone(),
+            // Only `set_linear_cost` needs it (to undo a refused `g`).
+            g_prev: if one_shot { Vec::new() } else { g.clone() },
             g,
             lb_out,
             ub_out,
-            p: vec![0.0; n],
-            c: vec![0.0; mt],
-            lb: vec![0.0; mt],
-            ub: vec![0.0; mt],
-            s0: vec![0.0; mt],
-            v0: vec![0.0; n],
-            x_start: vec![0.0; n],
+            pv: Slab::new(0.0, [n; 2]),
+            row_data: Slab::new(0.0, [mt; 4]),
             v0_of_x: false,
-            v: vec![0.0; n],
+            v: filled(0.0, n),
             warm: Vec::with_capacity(mt),
             polish: Vec::with_capacity(lazy(cap)),
             start_uncertified: false,
             start_warm: Vec::with_capacity(lazy(mt)),
             hint: Vec::with_capacity(lazy(mt)),
-            refine_r: vec![0.0; cap],
-            refine_d: vec![0.0; cap],
-            refine_t: vec![0.0; cap],
-            cert_v: vec![0.0; n],
-            cert_t: vec![0.0; mt],
+            scratch: Slab::new(0.0, [cap, cap, cap, n, mt, n]),
             settings: Settings::default(),
             sol: Solution {
                 status: Status::Optimal,
@@ -732,7 +722,8 @@ impl QpSolver {
     pub fn set_linear_cost(&mut self, g: &[f64]) -> Result<(), QpError> {
         check_len("g", g, self.n)?;
         check_finite("g", g)?;
-        self.g_prev.copy_from_slice(&self.g);
+        self.g_prev.clear();
+        self.g_prev.extend_from_slice(&self.g);
         self.g.copy_from_slice(g);
         // `g` is judged on its own (centre 0); each solve sets its own
         // proximal centre.
@@ -756,8 +747,9 @@ impl QpSolver {
             &mut self.lb_out[..m],
             &mut self.ub_out[..m],
         )?;
+        let [_, ldp_lb, ldp_ub, _] = self.row_data.parts_mut();
         self.map
-            .refresh_row_bounds(&self.lb_out, &self.ub_out, &mut self.lb, &mut self.ub);
+            .refresh_row_bounds(&self.lb_out, &self.ub_out, ldp_lb, ldp_ub);
         Ok(())
     }
 
@@ -786,17 +778,19 @@ impl QpSolver {
     /// the current proximal subproblem (`g` itself without
     /// regularisation); refuses a `g` whose image overflows.
     fn refresh_cost(&mut self) -> Result<(), QpError> {
-        self.p.copy_from_slice(&self.g);
+        let p = self.pv.get_mut(P);
+        p.copy_from_slice(&self.g);
         if self.map.reg > 0.0 {
-            for (p, &x) in self.p.iter_mut().zip(&self.anchor) {
+            for (p, &x) in p.iter_mut().zip(&self.anchor) {
                 *p -= self.map.reg * x;
             }
         }
-        self.map.p_of_g(&mut self.p);
-        rows_dot(self.backend.rows().as_slice(), &self.p, -1.0, &mut self.c);
+        self.map.p_of_g(p);
+        let c = self.row_data.get_mut(ROW_C);
+        rows_dot(self.backend.rows().as_slice(), p, -1.0, c);
         // Without an early exit, so that the test vectorises.
         let finite = |v: &[f64]| v.iter().fold(true, |a, x| a & x.is_finite());
-        if finite(&self.p) & finite(&self.c) {
+        if finite(p) & finite(c) {
             Ok(())
         } else {
             Err(QpError::Overflow { field: "g" })
@@ -805,8 +799,8 @@ impl QpSolver {
 
     /// The bounds into the LDP's units and the map's x-space ones.
     fn refresh_bounds(&mut self) {
-        self.map
-            .refresh_bounds(&self.lb_out, &self.ub_out, &mut self.lb, &mut self.ub);
+        let [_, lb, ub, _] = self.row_data.parts_mut();
+        self.map.refresh_bounds(&self.lb_out, &self.ub_out, lb, ub);
     }
 
     /// Solve from no start: from `x = -H^-1 g` if it is feasible, else from
@@ -861,12 +855,13 @@ impl QpSolver {
             // tolerance here would be measured on normalised rows, and a row
             // of large norm would then be violated by much more in `A x`.
             let tol = self.settings.feas_tol;
-            let feasible =
-                (0..self.c.len()).all(|i| self.c[i] >= self.lb[i] && self.c[i] <= self.ub[i]);
-            self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+            let [c, lb, ub, s0] = self.row_data.parts_mut();
+            let feasible = (0..c.len()).all(|i| c[i] >= lb[i] && c[i] <= ub[i]);
+            let [p, v0] = self.pv.parts_mut();
+            v0.iter_mut().zip(&*p).for_each(|(v, p)| *v = -p);
             self.v0_of_x = false;
             if feasible {
-                self.s0.copy_from_slice(&self.c);
+                s0.copy_from_slice(c);
                 self.warm.clear();
                 self.run_main();
             } else {
@@ -905,7 +900,7 @@ impl QpSolver {
     /// start within the tolerance of a bound is put on it; a NaN stays, for
     /// the loop to refuse).
     fn start_from_x(&mut self, x: &[f64]) {
-        self.map.s_of_x(x, &mut self.s0);
+        self.map.s_of_x(x, self.row_data.get_mut(ROW_S0));
         self.start_from_measured(x);
     }
 
@@ -913,13 +908,14 @@ impl QpSolver {
     /// itself is formed when needed ([`QpSolver::ensure_v0`]).
     fn start_from_measured(&mut self, x: &[f64]) {
         self.start_uncertified = false;
-        self.x_start.copy_from_slice(x);
+        self.scratch.get_mut(X_START).copy_from_slice(x);
         self.v0_of_x = true;
         // Selects (a NaN compares false and stays), so that the pass
         // vectorises.
-        let m = self.s0.len();
-        let (lb, ub) = (&self.lb[..m], &self.ub[..m]);
-        for (i, s) in self.s0.iter_mut().enumerate() {
+        let [_, lb, ub, s0] = self.row_data.parts_mut();
+        let m = s0.len();
+        let (lb, ub) = (&lb[..m], &ub[..m]);
+        for (i, s) in s0.iter_mut().enumerate() {
             let v = *s;
             let v = if v < lb[i] { lb[i] } else { v };
             *s = if v > ub[i] { ub[i] } else { v };
@@ -929,7 +925,8 @@ impl QpSolver {
     /// `v0 = L'x` of a start given as a point, if not formed yet.
     pub(super) fn ensure_v0(&mut self) {
         if self.v0_of_x {
-            self.map.v_of_x(&self.x_start, &mut self.v0);
+            self.map
+                .v_of_x(self.scratch.get(X_START), self.pv.get_mut(V0));
             self.v0_of_x = false;
         }
     }
@@ -985,9 +982,14 @@ impl QpSolver {
         // that the solver's own answers are always accepted back), zero
         // rows included.
         let tol = self.cert_tol();
-        let worst =
-            self.map
-                .worst_row_into(x0, &self.lb_out, &self.ub_out, tol, &mut self.s0, true);
+        let worst = self.map.worst_row_into(
+            x0,
+            &self.lb_out,
+            &self.ub_out,
+            tol,
+            self.row_data.get_mut(ROW_S0),
+            true,
+        );
         let usable = !(worst.1 > self.cert_tol());
         let mut repaired = !usable;
         if self.map.reg > 0.0 {
@@ -1049,6 +1051,23 @@ impl QpSolver {
         &self.sol
     }
 }
+
+/// Buffers of [`QpSolver::pv`].
+const P: usize = 0;
+const V0: usize = 1;
+
+/// Buffers of [`QpSolver::row_data`].
+const ROW_C: usize = 0;
+const ROW_LB: usize = 1;
+const ROW_UB: usize = 2;
+const ROW_S0: usize = 3;
+
+/// Buffers of [`QpSolver::scratch`].
+const REFINE_R: usize = 0;
+const REFINE_D: usize = 1;
+const CERT_V: usize = 3;
+const CERT_T: usize = 4;
+const X_START: usize = 5;
 
 /// The proximal regularisation of an ill-conditioned, positive definite
 /// `H` (its condition estimate beyond

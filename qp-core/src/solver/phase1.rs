@@ -7,10 +7,11 @@
 use crate::active_set::{Ldp, Mode, Settings, Side, Workspace};
 use crate::backend::{axpy, dot, max_abs, RowMatrix};
 use crate::dual::DualStatus;
+use crate::scratch::filled;
 
 use super::dispatch::Backend;
 use super::map::add_rows_t;
-use super::{BackendKind, QpSolver};
+use super::{BackendKind, QpSolver, CERT_V, P, REFINE_R, ROW_C, ROW_LB, ROW_UB, V0};
 
 /// How [`QpSolver::phase1`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,12 +44,9 @@ impl QpSolver {
     /// fails, run phase 1 again with the check (the dual is deterministic:
     /// the same start, then the same replacement as with `check` at once).
     pub(super) fn phase1(&mut self, tol: f64, check: bool) -> Phase1End {
-        let ldp = Ldp {
-            c: &self.c,
-            lb: &self.lb,
-            ub: &self.ub,
-        };
-        let guard = 10 * (self.c.len() + self.n) + 100;
+        let [c, lb, ub, _] = self.row_data.parts();
+        let ldp = Ldp { c, lb, ub };
+        let guard = 10 * (c.len() + self.n) + 100;
         let (status, it) = self
             .backend
             .dual(&mut self.dual, &ldp, &self.hint, tol, guard);
@@ -76,13 +74,16 @@ impl QpSolver {
         }
         if status == DualStatus::Optimal {
             // v0 = -p + M_W' lam over the dual's working set.
-            self.v0.iter_mut().zip(&self.p).for_each(|(v, p)| *v = -p);
+            let [p, v0] = self.pv.parts_mut();
+            v0.iter_mut().zip(&*p).for_each(|(v, p)| *v = -p);
             self.v0_of_x = false;
             for (&(r, _), &l) in self.dual.warm.iter().zip(&self.dual.lam) {
-                axpy(l, self.backend.rows().row(r), &mut self.v0);
+                axpy(l, self.backend.rows().row(r), v0);
             }
-            for i in 0..self.s0.len() {
-                self.s0[i] = self.dual.s[i].clamp(self.lb[i], self.ub[i]);
+            let [_, lb, ub, s0] = self.row_data.parts_mut();
+            let s = self.dual.f.get(crate::dual::S);
+            for i in 0..s0.len() {
+                s0[i] = s[i].clamp(lb[i], ub[i]);
             }
             self.warm.clear();
             self.warm.extend_from_slice(&self.dual.warm);
@@ -124,7 +125,7 @@ impl QpSolver {
     /// rows).
     pub(super) fn start_fails_in_x(&mut self) -> bool {
         self.ensure_v0();
-        self.v.copy_from_slice(&self.v0);
+        self.v.copy_from_slice(self.pv.get(V0));
         self.map.x_of_v(&mut self.v);
         self.worst_row(&self.v).1 > self.cert_tol()
     }
@@ -147,15 +148,15 @@ impl QpSolver {
         }
         self.start_uncertified = true;
         self.backend.clear();
-        let cap = self.refine_r.len();
+        let cap = self.scratch.get(REFINE_R).len();
         let mut rows = std::mem::take(&mut self.polish);
         rows.clear();
-        for i in 0..self.c.len() {
+        for i in 0..self.row_data.get(ROW_LB).len() {
             if rows.len() >= cap {
                 break;
             }
-            let t = dot(self.backend.rows().row(i), &self.v0);
-            let (lo, hi) = (self.lb[i], self.ub[i]);
+            let t = dot(self.backend.rows().row(i), self.pv.get(V0));
+            let (lo, hi) = (self.row_data.get(ROW_LB)[i], self.row_data.get(ROW_UB)[i]);
             let near = |b: f64| (t - b).abs() <= 1e-6 * (1.0 + b.abs());
             let side = if lo == hi && (near(lo) || t < lo || t > hi) {
                 Side::Equal
@@ -168,31 +169,35 @@ impl QpSolver {
             };
             if self.backend.add(i) {
                 let b = if side == Side::Upper { hi } else { lo };
-                self.refine_r[rows.len()] = b - t;
+                self.scratch.get_mut(REFINE_R)[rows.len()] = b - t;
                 rows.push((i, side));
             }
         }
         let k = rows.len();
         if k > 0 {
-            self.backend
-                .solve_working(&self.refine_r[..k], &mut self.refine_t[..k]);
-            // Keep the unrefined start in cert_v until the refined one passes.
-            self.cert_v.copy_from_slice(&self.v0);
+            let [res, _, step, saved, ..] = self.scratch.parts_mut();
+            self.backend.solve_working(&res[..k], &mut step[..k]);
+            // Keep the unrefined start in `saved` until the refined one
+            // passes.
+            let v0 = self.pv.get_mut(V0);
+            saved.copy_from_slice(v0);
             for (p, &(r, _)) in rows.iter().enumerate() {
-                axpy(self.refine_t[p], self.backend.rows().row(r), &mut self.v0);
+                axpy(step[p], self.backend.rows().row(r), v0);
             }
-            self.v.copy_from_slice(&self.v0);
+            self.v.copy_from_slice(v0);
             self.map.x_of_v(&mut self.v);
             if self.worst_row(&self.v).1 <= self.cert_tol() {
                 self.start_uncertified = false;
-                for i in 0..self.s0.len() {
-                    self.s0[i] =
-                        dot(self.backend.rows().row(i), &self.v0).clamp(self.lb[i], self.ub[i]);
+                let [_, lb, ub, s0] = self.row_data.parts_mut();
+                for i in 0..s0.len() {
+                    s0[i] = dot(self.backend.rows().row(i), self.pv.get(V0)).clamp(lb[i], ub[i]);
                 }
                 self.warm.clear();
                 self.warm.extend_from_slice(&rows);
             } else {
-                self.v0.copy_from_slice(&self.cert_v);
+                self.pv
+                    .get_mut(V0)
+                    .copy_from_slice(self.scratch.get(CERT_V));
             }
         }
         // Not refined: the start and warm set of phase 1 stand.
@@ -206,13 +211,16 @@ impl QpSolver {
     /// the origin when that is far out). On success `v0`, `s0` and an empty
     /// warm set are ready for the main phase; else the phase-1 iterations.
     pub(super) fn phase1_start(&mut self, tol: f64) -> Option<(usize, bool)> {
-        if self.p1.c.len() != self.c.len() || self.p1.xc.len() != self.n {
+        let mt = self.row_data.get(ROW_C).len();
+        if self.p1.c.len() != mt || self.p1.xc.len() != self.n {
             // A solver built for one solve makes it on first use.
-            self.p1 = Phase1Data::new(self.n, self.c.len());
+            self.p1 = Phase1Data::new(self.n, mt);
         }
         let d = &mut self.p1;
         // x_u = L^-T (-p)
-        d.xc.iter_mut().zip(&self.p).for_each(|(x, p)| *x = -p);
+        d.xc.iter_mut()
+            .zip(self.pv.get(P))
+            .for_each(|(x, p)| *x = -p);
         self.map.x_of_v(&mut d.xc);
         let mut bmax = 0.0f64;
         for (i, &r) in self.map.ldp_to_out.iter().enumerate() {
@@ -278,11 +286,11 @@ impl Phase1Data {
     /// Zeroed data for `n` variables and `mt` LDP rows.
     pub(super) fn new(n: usize, mt: usize) -> Self {
         Phase1Data {
-            xc: vec![0.0; n],
-            p: vec![0.0; n],
-            c: vec![0.0; mt],
-            lb: vec![0.0; mt],
-            ub: vec![0.0; mt],
+            xc: filled(0.0, n),
+            p: filled(0.0, n),
+            c: filled(0.0, mt),
+            lb: filled(0.0, mt),
+            ub: filled(0.0, mt),
         }
     }
 }
@@ -351,11 +359,11 @@ impl Phase1 {
             backend: Backend::new(BackendKind::Cholesky, e.clone()),
             confirm: Backend::new(BackendKind::GramSchmidt, e),
             ws: Workspace::new(rows, cap),
-            c: vec![0.0; rows],
-            lb: vec![0.0; rows],
-            ub: vec![0.0; rows],
-            s0: vec![0.0; rows],
-            mu: vec![0.0; mt],
+            c: filled(0.0, rows),
+            lb: filled(0.0, rows),
+            ub: filled(0.0, rows),
+            s0: filled(0.0, rows),
+            mu: filled(0.0, mt),
             warm: Vec::with_capacity(cap),
         }
     }

@@ -36,6 +36,7 @@
 use crate::active_set::Side;
 use crate::backend::{row_shapes, RowMatrix};
 use crate::problem::QpProblem;
+use crate::scratch::filled;
 
 use super::{ActiveConstraint, Solution};
 
@@ -152,7 +153,7 @@ impl Merging {
         }
         let lo_src: Vec<(usize, f64)> = (0..m + nb).map(|k| (k, 1.0)).collect();
         Merging {
-            taken: vec![false; m],
+            taken: filled(false, m),
             lo,
             hi,
             hi_src: lo_src.clone(),
@@ -196,7 +197,7 @@ pub(super) fn merge_rows(problem: &QpProblem) -> Option<(QpProblem, RowMerge)> {
         .collect();
     let to_bounds = !singles.is_empty()
         && (problem.has_bounds() || {
-            let mut covered = vec![false; n];
+            let mut covered = filled(false, n);
             singles.iter().for_each(|&(_, j, _)| covered[j] = true);
             covered.iter().all(|&c| c)
         });

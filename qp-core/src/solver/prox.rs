@@ -7,7 +7,7 @@ use crate::active_set::{Mode, Outcome, Status};
 use crate::backend::{dot, dot_and_abs, max_abs};
 use crate::problem::objective_with;
 
-use super::QpSolver;
+use super::{QpSolver, P};
 
 /// Proximal subproblems at most per solve (semidefinite `H`); a solve that
 /// needs more ends [`Status::IterationLimit`] with its feasible point.
@@ -25,7 +25,7 @@ impl QpSolver {
     /// then the solve that follows reports a numerical failure.
     pub(super) fn refresh_prox_cost(&mut self) {
         if self.refresh_cost().is_err() {
-            self.p.iter_mut().for_each(|x| *x = f64::NAN);
+            self.pv.get_mut(P).iter_mut().for_each(|x| *x = f64::NAN);
         }
     }
 
@@ -155,8 +155,9 @@ impl QpSolver {
         let kkt = self.settings.mode == Mode::Exact;
         if !self.certify(kkt) {
             // Back to the answer as it was (the multipliers less the step).
+            let [_, acc, step, ..] = self.scratch.parts_mut();
             for p in 0..k {
-                self.refine_d[p] -= self.refine_t[p];
+                acc[p] -= step[p];
             }
             self.map.v_of_x(&self.prox_d, &mut self.v);
             self.finish(out);
