@@ -182,7 +182,9 @@ const RECIP: usize = 3;
 pub struct GramCholesky<S> {
     source: S,
     cap: usize,
-    /// Row-major `cap x cap`, lower triangle used.
+    /// Row-major `cap x cap`, lower triangle used; as long as the largest
+    /// working set has been (its room is reserved: a row is zeroed when a
+    /// working set first reaches it).
     l: Vec<f64>,
     rows: Vec<usize>,
     /// `cap` each, in one allocation: the removal's scratch; the forward
@@ -214,7 +216,7 @@ impl<S: GramSource> GramCholesky<S> {
         GramCholesky {
             source,
             cap,
-            l: vec![0.0; cap * cap],
+            l: Vec::with_capacity(cap * cap),
             rows: Vec::with_capacity(cap),
             v: Slab::new(0.0, [cap; 4]),
             fwd_valid: 0,
@@ -270,6 +272,9 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             return Err(DependentRow { row });
         }
         let cap = self.cap;
+        if self.l.len() < (k + 1) * cap {
+            self.l.resize((k + 1) * cap, 0.0);
+        }
         // Border column G[W, e], then forward substitution L l = G[W, e].
         let (head, tail) = self.l.split_at_mut(k * cap);
         let new_row = &mut tail[..cap];

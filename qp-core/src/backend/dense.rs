@@ -251,7 +251,9 @@ const BLOCK_SUBST_N: usize = 64;
 /// (the rows of `C L^-T` from those of `C`), `||y||` into `norms` and
 /// `y / ||y||` into the same row of `dst`. A `y` of norm zero or not finite
 /// is written as it is (its norm says so). `order` is scratch of one entry
-/// per row.
+/// per row. The last `units` rows of `src` are the unit rows `e_0, ...,
+/// e_{units - 1}` (the variable bounds of `C = [A; I]`): their shapes are
+/// known and not searched for.
 ///
 /// Below [`BLOCK_SUBST_N`] variables, by substitution, eight rows side by
 /// side so that their chains of dependent operations overlap (one row
@@ -275,6 +277,7 @@ pub(crate) fn forward_subst_rows_unit(
     dst: &mut [f64],
     norms: &mut [f64],
     order: &mut [usize],
+    units: usize,
 ) {
     let n = l.rows();
     if n == 0 || src.is_empty() {
@@ -285,7 +288,20 @@ pub(crate) fn forward_subst_rows_unit(
     if n < BLOCK_SUBST_N {
         // Keys `(2 first + dense) << KEY_SHIFT | row`, sorted: by first
         // nonzero, the rows of that one entry alone first, then by row.
-        row_keys(src, n, &mut order[..rows]);
+        let searched = rows - units;
+        debug_assert!(
+            units <= n
+                && (0..units).all(|j| {
+                    let row = &src[(searched + j) * n..(searched + j + 1) * n];
+                    row.iter()
+                        .enumerate()
+                        .all(|(k, &x)| x == if k == j { 1.0 } else { 0.0 })
+                })
+        );
+        row_keys(&src[..searched * n], n, &mut order[..searched]);
+        for (j, key) in order[searched..rows].iter_mut().enumerate() {
+            *key = (2 * j) << KEY_SHIFT | (searched + j);
+        }
         order[..rows].sort_unstable();
         // A row of one entry after another in the same column (`x_k <= u`
         // and `-x_k <= -l` written as rows, say) has the other's result
@@ -776,6 +792,66 @@ mod tests {
     }
 
     #[test]
+    fn row_keys_name_the_first_entry_and_a_second() {
+        // Zero rows, signed zeros, a NaN, one entry anywhere, two, dense.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for n in [1usize, 2, 3, 4, 5, 7, 8, 9, 16, 33] {
+            let mut src = Vec::new();
+            for r in 0..40 {
+                let mut row = vec![if r % 5 == 0 { -0.0 } else { 0.0 }; n];
+                for _ in 0..r % 4 {
+                    let k = rng.gen_range(0..n);
+                    row[k] = if r % 7 == 0 {
+                        f64::NAN
+                    } else {
+                        rng.gen_range(-1.0..1.0)
+                    };
+                }
+                src.extend_from_slice(&row);
+            }
+            let mut keys = vec![0; 40];
+            row_keys(&src, n, &mut keys);
+            for (r, (c, &key)) in src.chunks_exact(n).zip(&keys).enumerate() {
+                let nonzero: Vec<usize> = (0..n).filter(|&k| c[k] != 0.0).collect();
+                let first = nonzero.first().copied().unwrap_or(n);
+                let want = (2 * first + (nonzero.len() > 1) as usize) << KEY_SHIFT | r;
+                assert_eq!(key, want, "n {n} row {r}: {c:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn unit_rows_named_as_such_give_the_same_bits() {
+        // Rows of `A` then the bounds' unit rows, as the change of variable
+        // lays them out: the known shapes of the unit rows order the rows
+        // exactly as the search does.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for n in [1usize, 3, 8, 17, 50, 63, 70] {
+            let l = random_l(&mut rng, n, 3.0);
+            let m = 2 * n + 1;
+            let mut src = vec![0.0; (m + n) * n];
+            for (r, row) in src.chunks_exact_mut(n).take(m).enumerate() {
+                if r % 2 == 0 {
+                    row[rng.gen_range(0..n)] = rng.gen_range(-2.0..2.0);
+                } else {
+                    row.iter_mut().for_each(|x| *x = rng.gen_range(-1.0..1.0));
+                }
+            }
+            for j in 0..n {
+                src[(m + j) * n + j] = 1.0;
+            }
+            let run = |units: usize| {
+                let mut dst = vec![f64::NAN; (m + n) * n];
+                let (mut norms, mut order) = (vec![f64::NAN; m + n], vec![0; m + n]);
+                forward_subst_rows_unit(&l, &src, &mut dst, &mut norms, &mut order, units);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                (bits(&dst), bits(&norms))
+            };
+            assert_eq!(run(n), run(0), "n {n}");
+        }
+    }
+
+    #[test]
     fn subst_rows_match_the_row_by_row_substitution() {
         // Every size on both sides of the blocked path, dense and sparse
         // rows (a single entry, as a bound written as a row, in any
@@ -802,7 +878,7 @@ mod tests {
             }
             let mut dst = vec![f64::NAN; rows * n];
             let (mut norms, mut order) = (vec![f64::NAN; rows], vec![0; rows]);
-            forward_subst_rows_unit(&l, &src, &mut dst, &mut norms, &mut order);
+            forward_subst_rows_unit(&l, &src, &mut dst, &mut norms, &mut order, 0);
             // |L^-1| by substituting the unit vectors, in absolute value.
             let mut abs_inv = vec![0.0; n * n];
             for j in 0..n {

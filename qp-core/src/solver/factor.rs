@@ -73,7 +73,8 @@ pub(super) fn factor_hessian_into(
 }
 
 /// Scratch of the factorisation of `H`: a column-major `n x n` matrix
-/// (faer's native layout) and faer's stack for `n`.
+/// (faer's native layout; filled by each factorisation, so its room is
+/// reserved, not zeroed) and faer's stack for `n`.
 #[derive(Debug, Clone)]
 pub(super) struct Factoring {
     work: Vec<f64>,
@@ -88,7 +89,7 @@ impl Factoring {
             Default::default(),
         );
         Factoring {
-            work: vec![0.0; n * n],
+            work: Vec::with_capacity(n * n),
             stack: vec![std::mem::MaybeUninit::new(0); req.size_bytes() + req.align_bytes()],
         }
     }
@@ -106,7 +107,8 @@ fn cholesky_into(
 ) -> Result<(), QpError> {
     let n = h.rows();
     // Column-major copy: `H` is symmetric, so its row-major data serve.
-    f.work.copy_from_slice(h.as_slice());
+    f.work.clear();
+    f.work.extend_from_slice(h.as_slice());
     for i in 0..n {
         f.work[i * n + i] += shift;
     }

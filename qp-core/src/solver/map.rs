@@ -141,7 +141,9 @@ impl LdpMap {
         let mut data = filled(0.0, xdata.len());
         let mut norms = filled(0.0, pre.len());
         let mut order = filled(0, pre.len());
-        forward_subst_rows_unit(&l, &xdata, &mut data, &mut norms, &mut order);
+        // The bounds' rows, `e_0..e_{n-1}`, come last.
+        let units = if has_bounds { n } else { 0 };
+        forward_subst_rows_unit(&l, &xdata, &mut data, &mut norms, &mut order, units);
         let mut ldp_to_out = Vec::with_capacity(pre.len());
         let mut out_to_ldp = filled(NONE, m_out);
         let mut inv_norm = Vec::with_capacity(pre.len());
@@ -290,6 +292,7 @@ impl LdpMap {
             m.as_mut_slice(),
             &mut self.x_to_v,
             &mut self.order,
+            0,
         );
         for i in 0..m.rows() {
             let xnorm = self.inv_norm[i];
