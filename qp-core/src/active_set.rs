@@ -20,7 +20,7 @@
 
 use crate::backend::kernels::{finish_direction, fmax};
 use crate::backend::{FullStep, RangeSpace};
-use crate::scratch::Slab;
+use crate::scratch::filled;
 use std::time::{Duration, Instant};
 
 /// Which side of a row is held in the working set.
@@ -250,30 +250,33 @@ pub struct PrimalCombination<'a> {
 #[derive(Debug, Clone)]
 pub struct Workspace {
     m: usize,
-    /// The loop's buffers of floats in one allocation ([`Bufs`] names
-    /// them): `s` and `ratio` (buffers `s_at` and `1 - s_at`: a full step
-    /// swaps them), `md`, `blocked`, `mu` (`m` each), `rhs` and `lam`
-    /// (`capacity` each).
-    f: Slab<f64, 7>,
-    s_at: usize,
+    /// `s = M v` for every row.
+    s: Vec<f64>,
+    /// `M d` for every row, then scratch.
+    md: Vec<f64>,
+    /// Scratch of the ratio test: each row's step to its bound.
+    ratio: Vec<f64>,
+    /// `INFINITY` for rows that cannot block (working or ignored), else 0:
+    /// the ratio test's mask, as a float so that its pass vectorises.
+    blocked: Vec<f64>,
     /// Sides of the working rows, parallel to the backend's `working_rows`.
     sides: Vec<Side>,
-    /// Per row, in one allocation: whether it is a working row not yet at
-    /// its bound (`PENDING`: warm-start rows until the point reaches them;
-    /// every other working row is held exactly at its bound); whether it
-    /// was refused as dependent at a point where nothing was pending
-    /// (`IGNORED`: it sits out the ratio test until the next removal);
-    /// whether it is in `touched` (`TOUCHED`).
-    flags: Slab<bool, 3>,
-    /// Per row, in one allocation: its position in the working set, or
-    /// `usize::MAX` (`POS`); the scratch of the warm start with
-    /// `keep_factor`, each warm row's first position in the warm set, else
-    /// `usize::MAX` (`WARM_AT`).
-    idx: Slab<usize, 2>,
+    /// Working rows not yet at their bound (warm-start rows until the point
+    /// reaches them). Every other working row is held exactly at its bound.
+    pending: Vec<bool>,
+    /// Position in the working set of each row, or `usize::MAX`.
+    pos: Vec<usize>,
+    rhs: Vec<f64>,
+    lam: Vec<f64>,
+    /// Rows refused as dependent at a point where nothing was pending; they
+    /// sit out the ratio test until the next removal.
+    ignored: Vec<bool>,
     n_ignored: usize,
-    /// Point combination (its row weights are `mu`).
+    /// Point combination.
     theta0: f64,
+    mu: Vec<f64>,
     touched: Vec<usize>,
+    is_touched: Vec<bool>,
     /// Working rows with sides and multipliers, filled at the end.
     active: Vec<ActiveRow>,
     /// Direction components below this are rounding.
@@ -282,6 +285,9 @@ pub struct Workspace {
     order: Vec<(f64, usize)>,
     /// See [`Workspace::set_keep_factor`].
     keep_factor: bool,
+    /// Scratch of the warm start with `keep_factor`: each warm row's
+    /// first position in the warm set, else `NOT_IN_W`.
+    warm_at: Vec<usize>,
 }
 
 /// A row of the final working set.
@@ -296,52 +302,6 @@ pub struct ActiveRow {
 }
 
 const NOT_IN_W: usize = usize::MAX;
-
-/// Buffers of [`Workspace::f`] after `s` and `ratio`.
-const MD: usize = 2;
-const BLOCKED: usize = 3;
-const MU: usize = 4;
-const RHS: usize = 5;
-const LAM: usize = 6;
-/// Buffers of [`Workspace::flags`] and [`Workspace::idx`].
-const PENDING: usize = 0;
-const IGNORED: usize = 1;
-const TOUCHED: usize = 2;
-const POS: usize = 0;
-const WARM_AT: usize = 1;
-
-/// The loop's float buffers, borrowed together.
-struct Bufs<'a> {
-    /// `s = M v` for every row.
-    s: &'a mut [f64],
-    /// Scratch of the ratio test: each row's step to its bound (the row
-    /// values of a full step after the full-step check).
-    ratio: &'a mut [f64],
-    /// `M d` for every row, then scratch.
-    md: &'a mut [f64],
-    /// `INFINITY` for rows that cannot block (working or ignored), else 0:
-    /// the ratio test's mask, as a float so that its pass vectorises.
-    blocked: &'a mut [f64],
-    /// The point combination's row weights.
-    mu: &'a mut [f64],
-    /// Right-hand side and solution of eq. 21, per working row.
-    rhs: &'a mut [f64],
-    lam: &'a mut [f64],
-}
-
-fn bufs(f: &mut Slab<f64, 7>, s_at: usize) -> Bufs<'_> {
-    let [a, b, md, blocked, mu, rhs, lam] = f.parts_mut();
-    let (s, ratio) = if s_at == 0 { (a, b) } else { (b, a) };
-    Bufs {
-        s,
-        ratio,
-        md,
-        blocked,
-        mu,
-        rhs,
-        lam,
-    }
-}
 
 /// `wrong = WRONG_SIGN[side as usize] * lam` is positive for a wrongly
 /// signed multiplier: a lower side wants `lam >= 0`, an upper `lam <= 0`
@@ -365,18 +325,26 @@ impl Workspace {
     pub fn new(m: usize, capacity: usize) -> Self {
         Workspace {
             m,
-            f: Slab::new(0.0, [m, m, m, m, m, capacity, capacity]),
-            s_at: 0,
+            s: filled(0.0, m),
+            md: filled(0.0, m),
+            ratio: filled(0.0, m),
+            blocked: filled(0.0, m),
             sides: Vec::with_capacity(capacity),
-            flags: Slab::new(false, [m; 3]),
-            idx: Slab::new(NOT_IN_W, [m; 2]),
+            pending: filled(false, m),
+            pos: filled(NOT_IN_W, m),
+            rhs: filled(0.0, capacity),
+            lam: filled(0.0, capacity),
+            ignored: filled(false, m),
             n_ignored: 0,
             theta0: 1.0,
+            mu: filled(0.0, m),
             touched: Vec::with_capacity(m),
+            is_touched: filled(false, m),
             active: Vec::with_capacity(capacity),
             noise: 0.0,
             order: Vec::with_capacity(m),
             keep_factor: false,
+            warm_at: filled(NOT_IN_W, m),
         }
     }
 
@@ -402,7 +370,7 @@ impl Workspace {
 
     /// `s = M v` at the point reached.
     pub fn row_values(&self) -> &[f64] {
-        self.f.get(self.s_at)
+        &self.s
     }
 
     /// The final working set, in the order rows joined, with multipliers.
@@ -415,7 +383,7 @@ impl Workspace {
     pub fn point(&self) -> PrimalCombination<'_> {
         PrimalCombination {
             theta0: self.theta0,
-            mu: self.f.get(MU),
+            mu: &self.mu,
         }
     }
 
@@ -482,11 +450,7 @@ impl Workspace {
         // Only a refused start takes a second pass, to name the row.
         let ok;
         {
-            let (lb, ub, s) = (
-                &ldp.lb[..m],
-                &ldp.ub[..m],
-                &mut self.f.get_mut(self.s_at)[..m],
-            );
+            let (lb, ub, s) = (&ldp.lb[..m], &ldp.ub[..m], &mut self.s[..m]);
             let s0 = &s0[..m];
             let mut bad = 0u64;
             for j in 0..m {
@@ -524,9 +488,9 @@ impl Workspace {
 
         // Reset state: only what the last solve set.
         for a in &self.active {
-            self.idx.get_mut(POS)[a.row] = NOT_IN_W;
-            self.f.get_mut(BLOCKED)[a.row] = 0.0;
-            self.flags.get_mut(PENDING)[a.row] = false;
+            self.pos[a.row] = NOT_IN_W;
+            self.blocked[a.row] = 0.0;
+            self.pending[a.row] = false;
         }
         // With `keep_factor`, the longest leading run of the backend's rows
         // that are all warm rows stays factored (the factor of a leading
@@ -534,12 +498,12 @@ impl Workspace {
         let mut kept = 0;
         if self.keep_factor {
             for (q, &(row, _)) in warm.iter().enumerate() {
-                if self.idx.get(WARM_AT)[row] == NOT_IN_W {
-                    self.idx.get_mut(WARM_AT)[row] = q;
+                if self.warm_at[row] == NOT_IN_W {
+                    self.warm_at[row] = q;
                 }
             }
             let rows = backend.working_rows();
-            while kept < rows.len() && self.idx.get(WARM_AT)[rows[kept]] != NOT_IN_W {
+            while kept < rows.len() && self.warm_at[rows[kept]] != NOT_IN_W {
                 kept += 1;
             }
             backend.truncate(kept);
@@ -550,8 +514,8 @@ impl Workspace {
         self.sides.clear();
         self.clear_ignored();
         for &r in &self.touched {
-            self.f.get_mut(MU)[r] = 0.0;
-            self.flags.get_mut(TOUCHED)[r] = false;
+            self.mu[r] = 0.0;
+            self.is_touched[r] = false;
         }
         self.touched.clear();
         self.theta0 = 1.0;
@@ -562,16 +526,16 @@ impl Workspace {
         // flops).
         for p in 0..kept {
             let row = backend.working_rows()[p];
-            let side = warm[self.idx.get(WARM_AT)[row]].1;
+            let side = warm[self.warm_at[row]].1;
             self.join_warm(ldp, row, side, tol);
         }
         if self.keep_factor {
             for &(row, _) in warm {
-                self.idx.get_mut(WARM_AT)[row] = NOT_IN_W;
+                self.warm_at[row] = NOT_IN_W;
             }
         }
         for &(row, side) in warm {
-            if self.idx.get(POS)[row] != NOT_IN_W {
+            if self.pos[row] != NOT_IN_W {
                 continue;
             }
             if backend.add(row).is_ok() {
@@ -617,7 +581,7 @@ impl Workspace {
             // (2) Step length by the ratio test (26), unless the check
             // found no row that could block.
             let (alpha, blocking, stepped) = if certain_full {
-                self.s_at = 1 - self.s_at;
+                std::mem::swap(&mut self.s, &mut self.ratio);
                 (1.0, None, true)
             } else {
                 let (alpha, blocking) = self.ratio_test(ldp);
@@ -631,17 +595,17 @@ impl Workspace {
 
             if let Some((j, side)) = blocking {
                 // (3) A row blocks: it joins the working set at its bound.
-                self.f.get_mut(self.s_at)[j] = bound(ldp, j, side);
+                self.s[j] = bound(ldp, j, side);
                 match self.add_blocking(backend, j, side) {
                     Joined::Changed => {
-                        if bulk && self.idx.get(POS)[j] != NOT_IN_W {
+                        if bulk && self.pos[j] != NOT_IN_W {
                             bulk = false;
                             self.bulk_join(backend, ldp, j, settings.bulk_join, settings.dual_tol);
                         }
                     }
                     Joined::Ignored => {
                         let keep = 1.0 - alpha;
-                        self.f.get_mut(MD).iter_mut().for_each(|x| *x *= keep);
+                        self.md.iter_mut().for_each(|x| *x *= keep);
                         reuse_direction = true;
                     }
                 }
@@ -649,10 +613,9 @@ impl Workspace {
             }
 
             // Full step: the working rows are at their bounds.
-            let s = self.f.get_mut(self.s_at);
             for (p, &r) in backend.working_rows().iter().enumerate() {
-                s[r] = bound(ldp, r, self.sides[p]);
-                self.flags.get_mut(PENDING)[r] = false;
+                self.s[r] = bound(ldp, r, self.sides[p]);
+                self.pending[r] = false;
             }
             if settings.mode == Mode::AddOnly {
                 break Status::Optimal;
@@ -667,18 +630,17 @@ impl Workspace {
         // After a blocked last step they belong to the previous set: solve
         // once more so that the multipliers match the rows reported.
         let k = self.sides.len();
-        let b = bufs(&mut self.f, self.s_at);
         if status != Status::Optimal && k > 0 {
             for (p, &r) in backend.working_rows().iter().enumerate() {
-                b.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
+                self.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
             }
-            backend.solve(&b.rhs[..k], &mut b.lam[..k]);
+            backend.solve(&self.rhs[..k], &mut self.lam[..k]);
         }
         for (p, &r) in backend.working_rows().iter().enumerate() {
             self.active.push(ActiveRow {
                 row: r,
                 side: self.sides[p],
-                multiplier: b.lam[p],
+                multiplier: self.lam[p],
             });
         }
         Ok(Outcome { status, iterations })
@@ -689,15 +651,14 @@ impl Workspace {
     #[inline(always)]
     fn join_warm(&mut self, ldp: &Ldp<'_>, row: usize, side: Side, tol: f64) {
         let side = normalise_side(side, ldp.lb[row], ldp.ub[row]);
-        self.idx.get_mut(POS)[row] = self.sides.len();
-        self.f.get_mut(BLOCKED)[row] = f64::INFINITY;
+        self.pos[row] = self.sides.len();
+        self.blocked[row] = f64::INFINITY;
         self.sides.push(side);
         let b = bound(ldp, row, side);
-        let s = self.f.get_mut(self.s_at);
-        if (s[row] - b).abs() <= tol * (1.0 + b.abs()) {
-            s[row] = b;
+        if (self.s[row] - b).abs() <= tol * (1.0 + b.abs()) {
+            self.s[row] = b;
         } else {
-            self.flags.get_mut(PENDING)[row] = true;
+            self.pending[row] = true;
         }
     }
 
@@ -713,23 +674,22 @@ impl Workspace {
         check: bool,
     ) -> bool {
         let k = self.sides.len();
-        let b = bufs(&mut self.f, self.s_at);
         for (p, &r) in backend.working_rows().iter().enumerate() {
             // b_W + M_W p = b_W - c_W
-            b.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
+            self.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
         }
         let m = self.m;
-        let (c, s) = (&ldp.c[..m], &b.s[..m]);
+        let (c, s) = (&ldp.c[..m], &self.s[..m]);
         let check = check.then(|| FullStep {
             lb: &ldp.lb[..m],
             ub: &ldp.ub[..m],
-            blocked: &b.blocked[..m],
-            full: &mut b.ratio[..m],
+            blocked: &self.blocked[..m],
+            full: &mut self.ratio[..m],
         });
-        let md = &mut b.md[..m];
+        let md = &mut self.md[..m];
         let (big, may_block) = if k > 0 {
-            backend.solve(&b.rhs[..k], &mut b.lam[..k]);
-            backend.direction(&b.lam[..k], c, s, check, md)
+            backend.solve(&self.rhs[..k], &mut self.lam[..k]);
+            backend.direction(&self.lam[..k], c, s, check, md)
         } else {
             md.iter_mut().for_each(|x| *x = 0.0);
             finish_direction(md, c, s, check)
@@ -757,8 +717,12 @@ impl Workspace {
         let thr = self.noise.max(f64::MIN_POSITIVE);
         let m = self.m;
         let (lb, ub) = (&ldp.lb[..m], &ldp.ub[..m]);
-        let b = bufs(&mut self.f, self.s_at);
-        let (md, s, blocked, ratio) = (&b.md[..m], &b.s[..m], &b.blocked[..m], &mut b.ratio[..m]);
+        let (md, s, blocked, ratio) = (
+            &self.md[..m],
+            &self.s[..m],
+            &self.blocked[..m],
+            &mut self.ratio[..m],
+        );
         // Pass 1 (branch-free, explicit vectors where the CPU has AVX2):
         // each row's step to the bound it moves to if it is a candidate for
         // a full step (INFINITY otherwise), and the smallest.
@@ -804,32 +768,30 @@ impl Workspace {
         k: usize,
         stepped: bool,
     ) {
-        let m = self.m;
-        let b = bufs(&mut self.f, self.s_at);
         if !stepped {
-            for (s, &d) in b.s[..m].iter_mut().zip(&b.md[..m]) {
-                *s += alpha * d;
+            for j in 0..self.m {
+                self.s[j] += alpha * self.md[j];
             }
         }
         // Working rows at their bound stay there exactly: along d they move
         // by rounding only, which would otherwise accumulate.
         for (p, &r) in backend.working_rows()[..k].iter().enumerate() {
-            if !self.flags.get(PENDING)[r] {
-                b.s[r] = bound(ldp, r, self.sides[p]);
+            if !self.pending[r] {
+                self.s[r] = bound(ldp, r, self.sides[p]);
             }
         }
         // v <- (1 - alpha) v + alpha (-p + M_W' lam)
         let keep = 1.0 - alpha;
         self.theta0 *= keep;
         for &r in &self.touched {
-            b.mu[r] *= keep;
+            self.mu[r] *= keep;
         }
         for (p, &r) in backend.working_rows()[..k].iter().enumerate() {
-            if !self.flags.get(TOUCHED)[r] {
-                self.flags.get_mut(TOUCHED)[r] = true;
+            if !self.is_touched[r] {
+                self.is_touched[r] = true;
                 self.touched.push(r);
             }
-            b.mu[r] += alpha * b.lam[p];
+            self.mu[r] += alpha * self.lam[p];
         }
     }
 
@@ -843,8 +805,8 @@ impl Workspace {
         side: Side,
     ) -> Joined {
         if backend.add(j).is_ok() {
-            self.idx.get_mut(POS)[j] = self.sides.len();
-            self.f.get_mut(BLOCKED)[j] = f64::INFINITY;
+            self.pos[j] = self.sides.len();
+            self.blocked[j] = f64::INFINITY;
             self.sides.push(side);
             return Joined::Changed;
         }
@@ -853,7 +815,7 @@ impl Workspace {
         while p > 0 {
             p -= 1;
             let r = backend.working_rows()[p];
-            if self.flags.get(PENDING)[r] {
+            if self.pending[r] {
                 self.remove_at(backend, p);
                 dropped = true;
             }
@@ -862,12 +824,12 @@ impl Workspace {
         // would not move along d: it blocked, so it is independent enough.
         let joined = backend.add(j).is_ok() || backend.add_relaxed(j).is_ok();
         if joined {
-            self.idx.get_mut(POS)[j] = self.sides.len();
-            self.f.get_mut(BLOCKED)[j] = f64::INFINITY;
+            self.pos[j] = self.sides.len();
+            self.blocked[j] = f64::INFINITY;
             self.sides.push(side);
         } else {
-            self.flags.get_mut(IGNORED)[j] = true;
-            self.f.get_mut(BLOCKED)[j] = f64::INFINITY;
+            self.ignored[j] = true;
+            self.blocked[j] = f64::INFINITY;
             self.n_ignored += 1;
         }
         if dropped || joined {
@@ -891,11 +853,10 @@ impl Workspace {
         dual_tol: f64,
     ) {
         self.order.clear();
-        let ratio = self.f.get(1 - self.s_at);
-        for (r, &t) in ratio[..self.m].iter().enumerate() {
+        for r in 0..self.m {
             // Working and ignored rows have an infinite step.
-            if r != j && t != f64::INFINITY {
-                self.order.push((t, r));
+            if r != j && self.ratio[r] != f64::INFINITY {
+                self.order.push((self.ratio[r], r));
             }
         }
         // In place, no allocation.
@@ -903,25 +864,24 @@ impl Workspace {
             .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let first = self.sides.len();
         for &(_, r) in self.order.iter().take(count) {
-            let side = if self.f.get(MD)[r] > 0.0 {
+            let side = if self.md[r] > 0.0 {
                 Side::Upper
             } else {
                 Side::Lower
             };
             if backend.add(r).is_ok() {
-                self.idx.get_mut(POS)[r] = self.sides.len();
-                self.f.get_mut(BLOCKED)[r] = f64::INFINITY;
+                self.pos[r] = self.sides.len();
+                self.blocked[r] = f64::INFINITY;
                 self.sides.push(normalise_side(side, ldp.lb[r], ldp.ub[r]));
-                self.flags.get_mut(PENDING)[r] = true;
+                self.pending[r] = true;
             }
         }
         while self.sides.len() > first {
             let k = self.sides.len();
-            let b = bufs(&mut self.f, self.s_at);
             for (p, &r) in backend.working_rows().iter().enumerate() {
-                b.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
+                self.rhs[p] = bound(ldp, r, self.sides[p]) - ldp.c[r];
             }
-            backend.solve(&b.rhs[..k], &mut b.lam[..k]);
+            backend.solve(&self.rhs[..k], &mut self.lam[..k]);
             match self.most_wrong_multiplier(backend, first, k, dual_tol) {
                 None => break,
                 Some(p) => self.remove_at(backend, p),
@@ -948,7 +908,7 @@ impl Workspace {
         k: usize,
         dual_tol: f64,
     ) -> Option<usize> {
-        let (lam, rhs) = (&self.f.get(LAM)[..k], &self.f.get(RHS)[..k]);
+        let (lam, rhs) = (&self.lam[..k], &self.rhs[..k]);
         // Usually every sign is right: then no row norm is needed.
         let any_wrong = lam[from..]
             .iter()
@@ -988,11 +948,8 @@ impl Workspace {
 
     fn clear_ignored(&mut self) {
         if self.n_ignored > 0 {
-            self.flags
-                .get_mut(IGNORED)
-                .iter_mut()
-                .for_each(|x| *x = false);
-            for (b, &p) in self.f.get_mut(BLOCKED).iter_mut().zip(self.idx.get(POS)) {
+            self.ignored.iter_mut().for_each(|x| *x = false);
+            for (b, &p) in self.blocked.iter_mut().zip(&self.pos) {
                 *b = if p == NOT_IN_W { 0.0 } else { f64::INFINITY };
             }
             self.n_ignored = 0;
@@ -1003,11 +960,11 @@ impl Workspace {
         let r = backend.working_rows()[p];
         backend.remove(p);
         self.sides.remove(p);
-        self.idx.get_mut(POS)[r] = NOT_IN_W;
-        self.f.get_mut(BLOCKED)[r] = 0.0;
-        self.flags.get_mut(PENDING)[r] = false;
+        self.pos[r] = NOT_IN_W;
+        self.blocked[r] = 0.0;
+        self.pending[r] = false;
         for (q, &row) in backend.working_rows().iter().enumerate().skip(p) {
-            self.idx.get_mut(POS)[row] = q;
+            self.pos[row] = q;
         }
         // Dependence may have changed: every row may block again.
         self.clear_ignored();
