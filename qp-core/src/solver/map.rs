@@ -16,7 +16,7 @@ use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows_unit, lt_times,
-    max_abs, rows_dot, RowMatrix,
+    max_abs, norm2, rows_dot, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 use crate::scratch::{filled, Slab};
@@ -805,9 +805,10 @@ fn map_row(l: &RowMatrix, row: &[f64], pre: f64, lrow: &mut [f64]) -> bool {
     lrow.copy_from_slice(row);
     forward_subst(l, lrow);
     let xnorm = dot(row, row).sqrt();
-    let big = max_abs(lrow);
-    let norm_scaled = big * (dot(lrow, lrow) / (big * big)).sqrt();
-    scales_fit(xnorm, norm_scaled, pre)
+    // Rescaled by the largest entry, as the change of variable takes the
+    // norm near the ends of the exponent range (`forward_subst_rows_unit`):
+    // the same rows fit here as there.
+    scales_fit(xnorm, norm2(lrow), pre)
 }
 
 /// Whether the scale factors between x-space, the LDP and the QP's units
@@ -857,5 +858,28 @@ fn scale_bound(b: f64, inv: f64) -> f64 {
         b
     } else {
         y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_fits_here_as_in_the_change_of_variable() {
+        // `L = diag(1e-160, 1)`: `L^-1 e_0` has the entry 1e160, whose
+        // square overflows. The substitution of the change of variable
+        // takes that row in (its norm rescaled); so does `map_row`.
+        let l = RowMatrix::from_row_major(2, 2, vec![1e-160, 0.0, 0.0, 1.0]).unwrap();
+        for row in [[1.0, 0.0], [1.0, 0.5], [0.0, 1.0]] {
+            let mut data = vec![0.0; 2];
+            let (mut norms, mut order) = (vec![0.0; 1], vec![0; 1]);
+            crate::backend::forward_subst_rows_unit(&l, &row, &mut data, &mut norms, &mut order, 0);
+            let xnorm = dot(&row, &row).sqrt();
+            let want = scales_fit(xnorm, norms[0], 1.0);
+            let mut lrow = vec![0.0; 2];
+            assert_eq!(map_row(&l, &row, 1.0, &mut lrow), want, "{row:?}");
+            assert!(want, "{row:?}: the LDP takes it");
+        }
     }
 }
