@@ -365,6 +365,13 @@ fn build_problem(
     Ok((qp, lo, hi))
 }
 
+/// The backends under their Python names (what `parse_backend` reads).
+const BACKENDS: [BackendKind; 3] = [
+    BackendKind::Cholesky,
+    BackendKind::GramSchmidt,
+    BackendKind::Gram,
+];
+
 /// The Python name of a backend.
 fn backend_name(kind: BackendKind) -> &'static str {
     match kind {
@@ -375,18 +382,18 @@ fn backend_name(kind: BackendKind) -> &'static str {
 }
 
 fn parse_backend(backend: Option<&str>, lay: &Layout) -> PyResult<BackendKind> {
-    Ok(match backend {
-        None => BackendKind::for_size(lay.n, lay.rows()),
-        Some("cholesky") => BackendKind::Cholesky,
-        Some("gram_schmidt") => BackendKind::GramSchmidt,
-        Some("gram") => BackendKind::Gram,
-        Some(other) => {
-            return Err(qp_err(format!(
-                "backend: unknown backend {other:?} (expected \"cholesky\", \"gram_schmidt\" or \
+    let Some(name) = backend else {
+        return Ok(BackendKind::for_size(lay.n, lay.rows()));
+    };
+    BACKENDS
+        .into_iter()
+        .find(|&k| backend_name(k) == name)
+        .ok_or_else(|| {
+            qp_err(format!(
+                "backend: unknown backend {name:?} (expected \"cholesky\", \"gram_schmidt\" or \
                  \"gram\")"
-            )))
-        }
-    })
+            ))
+        })
 }
 
 /// `base` with the Python arguments' settings, checked (the fields Python

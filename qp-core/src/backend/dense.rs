@@ -376,8 +376,7 @@ crate::avx2_dispatch! {
 /// the row has a second nonzero entry. Rows that are multiples of each
 /// other have the same shape.
 pub(crate) fn row_shapes(a: &RowMatrix) -> Vec<usize> {
-    // Filled, not `vec![0; m]`: glibc's calloc skips its per-thread cache.
-    let mut keys: Vec<usize> = std::iter::repeat_n(0, a.rows()).collect();
+    let mut keys = filled(0usize, a.rows());
     if a.cols() > 0 {
         row_keys(a.as_slice(), a.cols(), &mut keys);
     }
