@@ -33,6 +33,17 @@ pub(super) struct LdpMap {
     has_bounds: bool,
     /// `L` of `H + reg I = L L'`, row-major lower triangle.
     l: RowMatrix,
+    /// `L^-1` (row-major, lower triangle, zeros above), room for it kept
+    /// by a solver for a sequence of QPs of at most [`INVERSE_MAX_N`]
+    /// variables, formed by [`LdpMap::use_inverse`]: the per-solve
+    /// products `p = L^-1 g` and `x = L^-T v` are then matrix products,
+    /// where a substitution at these sizes is bound by the latency of its
+    /// chain of dependent operations (one row after the other). Empty
+    /// otherwise.
+    linv: RowMatrix,
+    /// Scratch of length `n` for the products with `linv`, empty until
+    /// `linv` holds `L^-1` (the substitutions are used until then).
+    tri: Vec<f64>,
     /// The proximal regularisation (0 for a well-conditioned positive
     /// definite `H`): see [`super::QpSolver`]'s section on semidefinite
     /// Hessians.
@@ -81,6 +92,13 @@ pub(super) struct LdpMap {
     /// The scale of each LDP row's row of `C` (the in-place rebuild).
     pre: Vec<f64>,
 }
+
+/// The largest number of variables for which a solver kept for a sequence
+/// of QPs holds `L^-1` ([`LdpMap::keep_update_scratch`]): its `n^3 / 6`
+/// multiply-adds, once per factorisation, and `n^2` entries buy products
+/// that run at the machine's throughput. Beyond it the substitutions'
+/// rows are long enough to keep the machine busy on their own.
+const INVERSE_MAX_N: usize = 128;
 
 /// Buffers of [`LdpMap::xs`].
 const XLO: usize = 0;
@@ -193,6 +211,8 @@ impl LdpMap {
             m_a,
             has_bounds,
             l,
+            linv: RowMatrix::zeros(0, 0),
+            tri: Vec::new(),
             reg,
             xrows,
             x_to_v,
@@ -228,6 +248,23 @@ impl LdpMap {
         self.srow.resize(n, 0.0);
         self.lrow.resize(n, 0.0);
         self.pre.resize(self.ldp_rows, 0.0);
+        if n <= INVERSE_MAX_N && self.linv.rows() != n {
+            self.linv = RowMatrix::zeros(n, n);
+            self.tri.reserve_exact(n);
+        }
+    }
+
+    /// From now on, `p = L^-1 g` and `x = L^-T v` as products with `L^-1`
+    /// (formed here, and again with each new `L`), if the room for it was
+    /// kept ([`LdpMap::keep_update_scratch`]). Called by the first change
+    /// of `g`: a solver's first solve has the bits of a solver built for
+    /// one solve, and a sequence pays for the inverse once.
+    pub(super) fn use_inverse(&mut self) {
+        let n = self.l.rows();
+        if self.tri.is_empty() && self.linv.rows() == n && n > 0 {
+            invert_lower(&self.l, &mut self.linv);
+            self.tri.resize(n, 0.0);
+        }
     }
 
     /// Number of LDP rows.
@@ -257,6 +294,9 @@ impl LdpMap {
         let reg = factor_hessian_into(h, &mut self.l_next, &mut self.factoring)?;
         std::mem::swap(&mut self.l, &mut self.l_next);
         self.reg = reg;
+        if !self.tri.is_empty() {
+            invert_lower(&self.l, &mut self.linv);
+        }
         Ok(())
     }
 
@@ -413,14 +453,27 @@ impl LdpMap {
         lt_times(&self.l, x, v);
     }
 
-    /// `x = L^-T v`, in place.
-    pub(super) fn x_of_v(&self, v: &mut [f64]) {
-        back_subst_t(&self.l, v);
+    /// `x = L^-T v`, in place: `x = sum_i v_i (L^-1)_i` with the kept
+    /// inverse (rows four at a time), else by substitution.
+    pub(super) fn x_of_v(&mut self, v: &mut [f64]) {
+        if self.tri.is_empty() {
+            back_subst_t(&self.l, v);
+        } else {
+            self.tri.copy_from_slice(v);
+            v.iter_mut().for_each(|x| *x = 0.0);
+            add_rows_t(&self.linv, &self.tri, v);
+        }
     }
 
-    /// `p = L^-1 g`, in place (the LDP's linear term of a cost `g`).
-    pub(super) fn p_of_g(&self, g: &mut [f64]) {
-        forward_subst(&self.l, g);
+    /// `p = L^-1 g`, in place (the LDP's linear term of a cost `g`): the
+    /// rows of the kept inverse times `g`, else by substitution.
+    pub(super) fn p_of_g(&mut self, g: &mut [f64]) {
+        if self.tri.is_empty() {
+            forward_subst(&self.l, g);
+        } else {
+            self.tri.copy_from_slice(g);
+            rows_dot(self.linv.as_slice(), &self.tri, 1.0, g);
+        }
     }
 
     /// The LDP row values `s = M v` for `v = L'x`, from `x` directly
@@ -861,6 +914,28 @@ fn scale_bound(b: f64, inv: f64) -> f64 {
     }
 }
 
+/// `inv <- L^-1` for the lower triangular `l` (both `n x n`, row-major;
+/// zeros above the diagonal of `inv`), row by row: `(L^-1)_i = (e_i -
+/// sum_{k < i} L_ik (L^-1)_k) / L_ii`, each row a sum of the rows before
+/// it (vectorised) rather than a substitution per column.
+fn invert_lower(l: &RowMatrix, inv: &mut RowMatrix) {
+    let n = l.rows();
+    for i in 0..n {
+        let (done, rest) = inv.as_mut_slice().split_at_mut(i * n);
+        let row = &mut rest[..n];
+        row.iter_mut().for_each(|x| *x = 0.0);
+        let li = l.row(i);
+        for (k, &lik) in li[..i].iter().enumerate() {
+            if lik != 0.0 {
+                axpy(-lik, &done[k * n..k * n + k + 1], &mut row[..k + 1]);
+            }
+        }
+        row[i] = 1.0;
+        let d = 1.0 / li[i];
+        row[..=i].iter_mut().for_each(|x| *x *= d);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -880,6 +955,61 @@ mod tests {
             let mut lrow = vec![0.0; 2];
             assert_eq!(map_row(&l, &row, 1.0, &mut lrow), want, "{row:?}");
             assert!(want, "{row:?}: the LDP takes it");
+        }
+    }
+
+    #[test]
+    fn products_with_the_kept_inverse_match_the_substitutions() {
+        // A seeded SPD `H` of n = 20 with a spread of scales; its map
+        // without and with the inverse.
+        let n = 20;
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+        let mut h = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let s: f64 = (0..n).map(|k| b[i * n + k] * b[j * n + k]).sum();
+                h[i * n + j] = s + if i == j { 1e-3 * (1.0 + i as f64) } else { 0.0 };
+            }
+        }
+        let h = RowMatrix::from_row_major(n, n, h).unwrap();
+        let qp = QpProblem::new(h, vec![0.0; n]).unwrap();
+        let (plain, _) = LdpMap::new(&qp).unwrap();
+        let mut kept = plain.clone();
+        kept.keep_update_scratch();
+        kept.use_inverse();
+        assert!(!kept.tri.is_empty(), "n = {n} keeps the inverse");
+        // L L^-1 = I.
+        for i in 0..n {
+            for j in 0..n {
+                let s: f64 = (0..n).map(|k| kept.l.row(i)[k] * kept.linv.row(k)[j]).sum();
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((s - want).abs() < 1e-10, "(L L^-1)[{i}, {j}] = {s}");
+            }
+        }
+        let close = |a: &[f64], b: &[f64], what: &str| {
+            let scale = max_abs(a);
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{what}: {x} against {y}");
+            }
+        };
+        let mut plain = plain;
+        for _ in 0..5 {
+            let g: Vec<f64> = (0..n).map(|_| rnd()).collect();
+            let (mut a, mut b) = (g.clone(), g.clone());
+            plain.p_of_g(&mut a);
+            kept.p_of_g(&mut b);
+            close(&a, &b, "p");
+            let (mut a, mut b) = (g.clone(), g);
+            plain.x_of_v(&mut a);
+            kept.x_of_v(&mut b);
+            close(&a, &b, "x");
         }
     }
 }

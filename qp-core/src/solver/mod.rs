@@ -719,9 +719,17 @@ impl QpSolver {
     }
 
     /// Replace `g` (length `n`, finite): `p = L^-1 g`, `c = -M p`.
+    ///
+    /// On a solver built by [`QpSolver::new`] with at most 128 variables,
+    /// the first call also forms `L^-1` (`n^3 / 6` multiply-adds, no
+    /// allocation): from then on `p` and each answer's `x = L^-T v` are
+    /// matrix products instead of substitutions, whose chains of dependent
+    /// operations bound their speed at these sizes. The answers agree to
+    /// rounding, not bit for bit, with those of a solver without it.
     pub fn set_linear_cost(&mut self, g: &[f64]) -> Result<(), QpError> {
         check_len("g", g, self.n)?;
         check_finite("g", g)?;
+        self.map.use_inverse();
         self.g_prev.clear();
         self.g_prev.extend_from_slice(&self.g);
         self.g.copy_from_slice(g);
