@@ -254,6 +254,15 @@ fn matmul(a: &[f64], b: &[f64], r: usize, k: usize, c: usize) -> Vec<f64> {
     out
 }
 
+/// The number of steps at the end of the horizon whose state rows keep
+/// their own step in [`CondensedMpc::shift_into`]. On the three systems
+/// that `qp mpc` ships (double integrator, quadrotor axis, spring chain),
+/// warm solves take 1.55, 1.69 and 1.18 iterations per tick with 3,
+/// against 1.69, 2.00 and 1.18 with a plain shift (0) and 1.57, 1.73 and
+/// 1.18 with 2; on the first two, 1.60 and 1.76 with 6, and 2.76 and 3.29
+/// with every step kept (the working set not shifted at all).
+pub const TAIL_STEPS: usize = 3;
+
 impl CondensedMpc {
     /// Condense `sys`; checks every field (dimensions, finite entries, `Q`,
     /// `R`, `P` symmetric, `R` positive definite, `Q`, `P` positive
@@ -550,13 +559,23 @@ impl CondensedMpc {
 
     /// Shift a horizon solution and its working set by one sample, the warm
     /// start of the next tick (`QpSolver::solve_warm(u_out, warm_out)`):
-    /// `u_out = (u_1, ..., u_{N-1}, u_{N-1})`; a state row of step `k + 1`
-    /// becomes the same row of step `k` (the rows of `x_1` are dropped), a
-    /// bound on `u_{k+1}` becomes the same bound on `u_k` (those of `u_0`
-    /// are dropped), sides kept. The shifted point need not be feasible
-    /// (`solve_warm` repairs it). No allocation once `warm_out` has the
-    /// capacity. Panics if `u` or `u_out` is not of length `n`; rows beyond
-    /// `m + n` are dropped.
+    /// `u_out = (u_1, ..., u_{N-1}, u_{N-1})`. Sides are kept, and:
+    ///
+    /// * a state row of step `k + 1` becomes the same row of step `k` (the
+    ///   rows of `x_1` are dropped), except near the end of the horizon:
+    ///   the rows of the last [`TAIL_STEPS`] steps keep the steps they had
+    ///   (a row of step `N - TAIL_STEPS + 1` gives both). Those steps sit
+    ///   in the new horizon where they sat in the old one, at the same
+    ///   distance from the terminal cost, and a row held there by it is
+    ///   likely held there again;
+    /// * a bound on `u_{k+1}` becomes the same bound on `u_k` (those of
+    ///   `u_0` are dropped), and a bound on `u_{N-1}` also stays, as
+    ///   `u_out` repeats `u_{N-1}`.
+    ///
+    /// The shifted point need not be feasible (`solve_warm` repairs it).
+    /// `warm_out` gets at most `m + n` entries, and no allocation once it
+    /// has that capacity. Panics if `u` or `u_out` is not of length `n`;
+    /// rows beyond `m + n` are dropped.
     pub fn shift_into(
         &self,
         u: &[f64],
@@ -572,13 +591,23 @@ impl CondensedMpc {
         let nb = self.bounded.len();
         let has_var = self.var_lo.is_some();
         warm_out.clear();
+        // State rows from here on are in the last `TAIL_STEPS` steps.
+        let tail = m.saturating_sub(TAIL_STEPS * nb);
         for (row, side) in working {
             if row < m {
-                if row >= nb {
+                if row >= nb && row < tail + nb {
                     warm_out.push((row - nb, side));
                 }
-            } else if has_var && row < m + n && row - m >= nu {
-                warm_out.push((row - nu, side));
+                if row >= tail {
+                    warm_out.push((row, side));
+                }
+            } else if has_var && row < m + n {
+                if row - m >= nu {
+                    warm_out.push((row - nu, side));
+                }
+                if row + nu >= m + n {
+                    warm_out.push((row, side));
+                }
             }
         }
     }

@@ -263,15 +263,19 @@ fn shift_moves_the_solution_and_the_working_set_one_sample() {
     let mpc = CondensedMpc::new(&sys).unwrap();
     let (n, m) = (mpc.n(), mpc.m()); // 10, 10; 2 rows per step, nu = 2
     let u: Vec<f64> = (0..n).map(|i| i as f64).collect();
+    // N = 5: the state rows of x_3..x_5 (the last TAIL_STEPS = 3 steps)
+    // keep their step; those of x_2..x_3 shift.
+    assert_eq!(qp_core::mpc::TAIL_STEPS, 3);
     let working = [
         (0, Side::Lower),     // x_1 row: dropped
         (1, Side::Upper),     // x_1 row: dropped
         (3, Side::Upper),     // x_2, component 2 -> row 1
-        (8, Side::Lower),     // x_5 -> x_4: row 6
+        (5, Side::Upper),     // x_3, component 2 -> row 3, and stays: row 5
+        (8, Side::Lower),     // x_5: stays, row 8
         (m, Side::Lower),     // u_0 bound: dropped
         (m + 1, Side::Lower), // u_0 bound: dropped
         (m + 2, Side::Lower), // u_1, first -> u_0: m
-        (m + 9, Side::Upper), // u_4, second -> u_3: m + 7
+        (m + 9, Side::Upper), // u_4, second -> u_3: m + 7, and stays: m + 9
         (m + n, Side::Upper), // beyond the rows: dropped
     ];
     let mut u_out = vec![0.0; n];
@@ -282,9 +286,12 @@ fn shift_moves_the_solution_and_the_working_set_one_sample() {
         warm,
         [
             (1, Side::Upper),
-            (6, Side::Lower),
+            (3, Side::Upper),
+            (5, Side::Upper),
+            (8, Side::Lower),
             (m, Side::Lower),
-            (m + 7, Side::Upper)
+            (m + 7, Side::Upper),
+            (m + 9, Side::Upper)
         ]
     );
 }
