@@ -149,6 +149,20 @@ fn forward_border(l: &[f64], cap: usize, k: usize, y: &mut [f64], recip: &[f64])
     }
 }
 
+/// `sqrt(a^2 + b^2)` for a rotation of the factor: the plain formula
+/// where the squares can neither overflow nor lose the larger one to
+/// underflow (the usual case: several times faster than `hypot`), else
+/// `hypot`.
+#[inline(always)]
+fn rotation_norm(a: f64, b: f64) -> f64 {
+    let big = a.abs().max(b.abs());
+    if big > 1e-150 && big < 1e150 {
+        (a * a + b * b).sqrt()
+    } else {
+        a.hypot(b)
+    }
+}
+
 /// `a . b` in four interleaved partial sums, added as `(s0 + s1) + (s2 + s3)`.
 #[inline(always)]
 pub(crate) fn dot4(a: &[f64], b: &[f64]) -> f64 {
@@ -328,26 +342,22 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
             let kk = (pos + 1 + c) * cap + (pos + 1 + c);
             let lkk = self.l[kk];
             let xk = scratch[c];
-            let rr = lkk.hypot(xk);
-            let cs = rr / lkk;
-            let sn = xk / lkk;
+            let rr = rotation_norm(lkk, xk);
+            // Divisions once per column: the rows below multiply.
+            let (cs, inv_cs, sn) = (rr / lkk, lkk / rr, xk / lkk);
             self.l[kk] = rr;
             for i in c + 1..r {
                 let idx = (pos + 1 + i) * cap + (pos + 1 + c);
-                let lik = (self.l[idx] + sn * scratch[i]) / cs;
+                let lik = (self.l[idx] + sn * scratch[i]) * inv_cs;
                 self.l[idx] = lik;
                 scratch[i] = cs * scratch[i] - sn * lik;
             }
         }
-        // Shift rows up and delete column `pos`.
+        // Shift rows up and delete column `pos`: two contiguous moves a row.
         for i in pos + 1..k {
-            let (dst_i, src_i) = (i - 1, i);
-            for j in 0..pos {
-                self.l[dst_i * cap + j] = self.l[src_i * cap + j];
-            }
-            for j in pos + 1..=i {
-                self.l[dst_i * cap + j - 1] = self.l[src_i * cap + j];
-            }
+            let (dst, src) = ((i - 1) * cap, i * cap);
+            self.l.copy_within(src..src + pos, dst);
+            self.l.copy_within(src + pos + 1..src + i + 1, dst + pos);
         }
         self.rows.remove(pos);
         // The diagonal from `pos` on changed: its reciprocals and the pivot
