@@ -371,21 +371,13 @@ pub(crate) fn clean_bounds_into(
     let n = out_lo.len();
     check_len(lo_name, lo, n)?;
     check_len(hi_name, hi, n)?;
-    let clean = |v: f64| {
-        if v.abs() >= INFINITY_THRESHOLD {
-            v.signum() * f64::INFINITY
-        } else {
-            v
-        }
-    };
-    // One pass without branches decides the usual case (valid bounds);
-    // only a failure (a NaN compares false) looks for the first bad row.
-    let mut valid = true;
-    for i in 0..n {
-        let (a, b) = (clean(lo[i]), clean(hi[i]));
-        valid &= (a <= b) & (a != f64::INFINITY) & (b != f64::NEG_INFINITY);
+    // One pass without branches decides the usual case (valid bounds) and
+    // then writes them; only a failure (a NaN compares false) looks for
+    // the first bad row, with the output untouched.
+    if clean_pass(lo, hi, out_lo, out_hi) {
+        return Ok(());
     }
-    for i in 0..if valid { 0 } else { n } {
+    for i in 0..n {
         for (v, name) in [(lo[i], lo_name), (hi[i], hi_name)] {
             if v.is_nan() {
                 return Err(QpError::NonFinite {
@@ -395,7 +387,7 @@ pub(crate) fn clean_bounds_into(
                 });
             }
         }
-        let (a, b) = (clean(lo[i]), clean(hi[i]));
+        let (a, b) = (clean_bound(lo[i]), clean_bound(hi[i]));
         if a > b || a == f64::INFINITY || b == f64::NEG_INFINITY {
             return Err(QpError::BoundsCrossed {
                 field: pair,
@@ -405,11 +397,46 @@ pub(crate) fn clean_bounds_into(
             });
         }
     }
+    // Not reached (the pass and the rows test the same conditions); were
+    // it, the bounds are valid.
     for i in 0..n {
-        out_lo[i] = clean(lo[i]);
-        out_hi[i] = clean(hi[i]);
+        out_lo[i] = clean_bound(lo[i]);
+        out_hi[i] = clean_bound(hi[i]);
     }
     Ok(())
+}
+
+/// `|v| >= INFINITY_THRESHOLD` as the infinity of its sign, else `v`.
+#[inline(always)]
+fn clean_bound(v: f64) -> f64 {
+    if v.abs() >= INFINITY_THRESHOLD {
+        v.signum() * f64::INFINITY
+    } else {
+        v
+    }
+}
+
+crate::avx2_dispatch! {
+    /// Whether every pair `(clean_bound(lo_i), clean_bound(hi_i))` is
+    /// valid (`lo <= hi`, no NaN, no `+inf` below nor `-inf` above), in
+    /// one pass without branches; if so, the cleaned bounds into `out_lo`
+    /// and `out_hi` (left as they were otherwise). All four of one length.
+    fn clean_pass(lo: &[f64], hi: &[f64], out_lo: &mut [f64], out_hi: &mut [f64]) -> bool {
+        let n = out_lo.len();
+        let (lo, hi, out_hi) = (&lo[..n], &hi[..n], &mut out_hi[..n]);
+        let mut valid = true;
+        for i in 0..n {
+            let (a, b) = (clean_bound(lo[i]), clean_bound(hi[i]));
+            valid &= (a <= b) & (a != f64::INFINITY) & (b != f64::NEG_INFINITY);
+        }
+        if valid {
+            for i in 0..n {
+                out_lo[i] = clean_bound(lo[i]);
+                out_hi[i] = clean_bound(hi[i]);
+            }
+        }
+        valid
+    }
 }
 
 /// Validate a pair of bound vectors: lengths, no NaN, `|b| >= 1e20` becomes

@@ -208,3 +208,48 @@ fn row_major_data_of_the_wrong_length_is_a_typed_error() {
     // rows * cols beyond usize: never a matrix.
     assert!(RowMatrix::from_row_major(usize::MAX, 2, vec![]).is_err());
 }
+
+#[test]
+fn bad_bounds_are_refused_by_row_and_leave_the_solver_as_it_was() {
+    use qp_core::QpError;
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let (n, m) = (5, 9);
+    let qp = random_qp(&mut rng, n, m);
+    let inf = f64::INFINITY;
+    for kind in [
+        BackendKind::Cholesky,
+        BackendKind::GramSchmidt,
+        BackendKind::Gram,
+    ] {
+        let mut solver = QpSolver::new(&qp, kind).unwrap();
+        let want = solver.solve().clone();
+        let (lb, ub) = (qp.lb().to_vec(), qp.ub().to_vec());
+        let with = |v: &[f64], i: usize, x: f64| {
+            let mut v = v.to_vec();
+            v[i] = x;
+            v
+        };
+        let cases = [
+            (with(&lb, 3, f64::NAN), ub.clone(), "lb", 3),
+            (lb.clone(), with(&ub, 6, f64::NAN), "ub", 6),
+            (with(&lb, 4, ub[4] + 1.0), ub.clone(), "lb/ub", 4),
+            (with(&lb, 7, inf), with(&ub, 7, inf), "lb/ub", 7),
+            (lb.clone(), with(&ub, 2, -1e25), "lb/ub", 2),
+        ];
+        for (lo, hi, field, row) in cases {
+            let e = solver.set_bounds(&lo, &hi).unwrap_err();
+            let (got_field, got_row) = match e {
+                QpError::NonFinite { field, row, .. } => (field, row),
+                QpError::BoundsCrossed { field, index, .. } => (field, index),
+                other => panic!("{}: {other:?}", kind.name()),
+            };
+            assert_eq!((got_field, got_row), (field, row), "{}: {e}", kind.name());
+            let again = solver.solve();
+            assert_eq!(again.x, want.x, "{} after {e}", kind.name());
+        }
+        // Bounds of 1e20 and beyond are infinite, and accepted as such.
+        let wide_lb = with(&lb, 0, -1e20);
+        solver.set_bounds(&wide_lb, &ub).unwrap();
+        assert_eq!(solver.solve().status, Status::Optimal);
+    }
+}

@@ -395,16 +395,7 @@ impl LdpMap {
         let [xlo, xhi, _, _, xinv] = self.xs.parts_mut();
         let (inv, xinv) = (&self.inv_norm[rows.clone()], &xinv[rows.clone()]);
         let (xlo, xhi) = (&mut xlo[rows.clone()], &mut xhi[rows]);
-        for i in 0..lb.len() {
-            let (lo, hi) = (lb[i], ub[i]);
-            // A finite bound stays finite even if scaling would overflow
-            // (the LDP's factor and `x_bound`'s).
-            let (inv, xinv) = (inv[i], xinv[i]);
-            lb[i] = scale_bound(lo, inv);
-            ub[i] = scale_bound(hi, inv);
-            xlo[i] = scale_bound(lo, xinv);
-            xhi[i] = scale_bound(hi, xinv);
-        }
+        scale_bounds([lb, ub, xlo, xhi], inv, xinv);
     }
 
     /// A bound `b` of LDP row `i`'s output row, for its x-space row
@@ -898,6 +889,25 @@ fn zero_row_into(a: &RowMatrix, r: usize, out: &mut [f64]) -> f64 {
     } else {
         out[..n].copy_from_slice(row);
         0.0
+    }
+}
+
+crate::avx2_dispatch! {
+    /// Each row's bounds (in `lb`, `ub`) into the LDP's units (`inv`, in
+    /// place) and the x-space row's (`xinv`, into `xlo`, `xhi`), by
+    /// [`scale_bound`]: a finite bound stays finite even if scaling would
+    /// overflow. All slices of one length.
+    fn scale_bounds(out: [&mut [f64]; 4], inv: &[f64], xinv: &[f64]) {
+        let [lb, ub, xlo, xhi] = out;
+        let n = lb.len();
+        let (ub, xlo, xhi, inv, xinv) = (&mut ub[..n], &mut xlo[..n], &mut xhi[..n], &inv[..n], &xinv[..n]);
+        for i in 0..n {
+            let (lo, hi) = (lb[i], ub[i]);
+            lb[i] = scale_bound(lo, inv[i]);
+            ub[i] = scale_bound(hi, inv[i]);
+            xlo[i] = scale_bound(lo, xinv[i]);
+            xhi[i] = scale_bound(hi, xinv[i]);
+        }
     }
 }
 
