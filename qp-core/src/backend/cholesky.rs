@@ -83,17 +83,85 @@ fn forward_rows(
     y: &mut [f64],
     recip: &[f64],
 ) {
-    for i in from..k {
-        let li = &l[i * cap..i * cap + i];
-        y[i] = (rhs[i] - dot4(li, &y[..i])) * recip[i];
+    let row = |i: usize| &l[i * cap..i * cap + i];
+    // Up to a multiple of four one row at a time, then four rows at once:
+    // rows `4b..4b + 4` share the full chunks `..4b` of their sums (one
+    // load of `y` for four rows), each into its own four lanes as `dot4`
+    // forms them, then each row's tail in order (the same bits as `dot4`
+    // row by row).
+    let mut i = from;
+    while i < k && i % 4 != 0 {
+        y[i] = (rhs[i] - dot4(row(i), &y[..i])) * recip[i];
+        i += 1;
+    }
+    while i + 4 <= k {
+        let (l0, l1, l2, l3) = (row(i), row(i + 1), row(i + 2), row(i + 3));
+        let mut acc = [[0.0f64; 4]; 4];
+        for j0 in (0..i).step_by(4) {
+            let yc = &y[j0..j0 + 4];
+            for (r, lr) in [l0, l1, l2, l3].iter().enumerate() {
+                let lc = &lr[j0..j0 + 4];
+                for q in 0..4 {
+                    acc[r][q] += lc[q] * yc[q];
+                }
+            }
+        }
+        let sum = |a: &[f64; 4]| (a[0] + a[1]) + (a[2] + a[3]);
+        let y0 = (rhs[i] - sum(&acc[0])) * recip[i];
+        acc[1][0] += l1[i] * y0;
+        acc[2][0] += l2[i] * y0;
+        acc[3][0] += l3[i] * y0;
+        let y1 = (rhs[i + 1] - sum(&acc[1])) * recip[i + 1];
+        acc[2][1] += l2[i + 1] * y1;
+        acc[3][1] += l3[i + 1] * y1;
+        let y2 = (rhs[i + 2] - sum(&acc[2])) * recip[i + 2];
+        acc[3][2] += l3[i + 2] * y2;
+        let y3 = (rhs[i + 3] - sum(&acc[3])) * recip[i + 3];
+        (y[i], y[i + 1], y[i + 2], y[i + 3]) = (y0, y1, y2, y3);
+        i += 4;
+    }
+    while i < k {
+        y[i] = (rhs[i] - dot4(row(i), &y[..i])) * recip[i];
+        i += 1;
     }
 }
 
 /// `L' x = y` in place, by rows of `L` (`x[..i] -= x[i] L[i, ..i]`).
+///
+/// Four rows at a time, from the last: their triangle first, then one
+/// pass over the entries before them that subtracts the four rows' terms
+/// in the order the rows one by one would (the same bits), so that `x` is
+/// read and written once per four rows and the chain from one row's
+/// result into the next row's entry is the triangle's alone.
 #[inline(always)]
 fn backward_rows(l: &[f64], cap: usize, k: usize, x: &mut [f64], recip: &[f64]) {
-    for i in (0..k).rev() {
-        let li = &l[i * cap..i * cap + i];
+    let row = |i: usize| &l[i * cap..i * cap + i];
+    let mut i = k;
+    while i >= 4 {
+        let (r0, r1, r2, r3) = (i - 1, i - 2, i - 3, i - 4);
+        let (l0, l1, l2, l3) = (row(r0), row(r1), row(r2), row(r3));
+        let x0 = x[r0] * recip[r0];
+        x[r0] = x0;
+        x[r1] -= l0[r1] * x0;
+        let x1 = x[r1] * recip[r1];
+        x[r1] = x1;
+        x[r2] -= l0[r2] * x0;
+        x[r2] -= l1[r2] * x1;
+        let x2 = x[r2] * recip[r2];
+        x[r2] = x2;
+        x[r3] -= l0[r3] * x0;
+        x[r3] -= l1[r3] * x1;
+        x[r3] -= l2[r3] * x2;
+        let x3 = x[r3] * recip[r3];
+        x[r3] = x3;
+        let cols = l0[..r3].iter().zip(&l1[..r3]).zip(&l2[..r3]).zip(&l3[..r3]);
+        for (t, (((&a0, &a1), &a2), &a3)) in x[..r3].iter_mut().zip(cols) {
+            *t = (((*t - a0 * x0) - a1 * x1) - a2 * x2) - a3 * x3;
+        }
+        i -= 4;
+    }
+    for i in (0..i).rev() {
+        let li = row(i);
         let xi = x[i] * recip[i];
         x[i] = xi;
         for (t, &lij) in x[..i].iter_mut().zip(li) {
