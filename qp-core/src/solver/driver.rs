@@ -7,7 +7,7 @@
 //! Cholesky backends.
 
 use crate::active_set::{Ldp, Mode, Outcome, Side, StartError, Status};
-use crate::backend::{dot, rows_dot_at};
+use crate::backend::rows_dot_at;
 use crate::problem::objective_with;
 
 use super::dispatch::Backend;
@@ -237,13 +237,9 @@ impl QpSolver {
     /// `x = L^-T v` and the solution from the loop's outcome (multipliers
     /// corrected by the refinement when optimal). Overwrites `v` with `x`,
     /// and `cert_v` with `r = L'x`, which the certificate's stationarity
-    /// test reads. The objective is `1/2 ||r||^2 + g'x` (`x'Hx = ||L'x||^2`
-    /// to rounding, `O(n)` beside the `O(n^2)` of `H x`), or `1/2 x'Hx +
-    /// g'x` from `H` itself under a proximal regularisation (`L L' = H +
-    /// reg I`, where `||r||^2 - reg ||x||^2` would cancel along the null
-    /// space of a semidefinite `H`). Not `1/2 ||r||^2 + p'r`, which
-    /// cancels where `|p| |r|` dwarfs the objective (a tiny or
-    /// iteration-limited answer) and loses it.
+    /// test reads. The objective is `1/2 x'Hx + g'x` from `H` itself: the
+    /// shorter `1/2 ||r||^2 + p'r` cancels where `|p| |r|` dwarfs the
+    /// objective (a tiny or iteration-limited answer) and loses it.
     pub(super) fn finish(&mut self, out: Outcome) {
         self.map.x_of_v(&mut self.v);
         self.sol.x.clear();
@@ -252,12 +248,7 @@ impl QpSolver {
         self.sol.iterations = out.iterations;
         self.map.v_of_x(&self.sol.x, self.scratch.get_mut(CERT_V));
         // `v` is scratch from here on.
-        self.sol.objective = if self.map.reg == 0.0 {
-            let r = self.scratch.get(CERT_V);
-            0.5 * dot(r, r) + dot(&self.g, &self.sol.x)
-        } else {
-            objective_with(&self.h, &self.g, &self.sol.x, &mut self.v)
-        };
+        self.sol.objective = objective_with(&self.h, &self.g, &self.sol.x, &mut self.v);
         self.sol.active.clear();
         for (p, a) in self.ws.active().iter().enumerate() {
             let lam = if out.status == Status::Optimal {
