@@ -543,3 +543,46 @@ fn dependent_row_refused_after_swap() {
         failures.join("\n")
     );
 }
+
+/// An append right after a solve whose right-hand side was the new row's
+/// border `G[W, e]` (what the dual phase 1 does) takes that solve's
+/// forward solution as the border: the factor still matches a rebuild
+/// and direct algebra, as does an append after a solve with another
+/// right-hand side.
+#[test]
+fn append_after_a_solve_with_its_border_matches_rebuild() {
+    for (case, &(mm, n)) in SHAPES.iter().enumerate() {
+        let mut r = rng(70 + case as u64);
+        let m = random_matrix(&mut r, mm, n);
+        let cap = mm.min(n);
+        for precomputed in [false, true] {
+            let make = || {
+                if precomputed {
+                    GramCholesky::new(DenseRows::with_lazy_gram(m.clone(), 0))
+                } else {
+                    GramCholesky::new(DenseRows::new(m.clone()))
+                }
+            };
+            let mut b = make();
+            let mut col = vec![0.0; mm];
+            for step in 0..cap {
+                let w = b.working_rows().to_vec();
+                let free: Vec<usize> = (0..mm).filter(|x| !w.contains(x)).collect();
+                let e = free[r.gen_range(0..free.len())];
+                if !w.is_empty() {
+                    b.gram_column(e, &mut col);
+                    let mut rhs: Vec<f64> = w.iter().map(|&i| col[i]).collect();
+                    if step % 3 == 2 {
+                        // Not the border: the append substitutes.
+                        rhs[0] *= 1.0 + 1e-9;
+                    }
+                    let mut lam = vec![0.0; w.len()];
+                    b.solve(&rhs, &mut lam);
+                }
+                assert_eq!(b.add(e), Ok(()), "case {case} step {step}: row {e} refused");
+                let what = format!("case {case} precomputed {precomputed} step {step}");
+                check_cholesky(&mut b, &m, make, &mut r, &what);
+            }
+        }
+    }
+}

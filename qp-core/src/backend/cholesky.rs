@@ -36,7 +36,8 @@ pub(crate) fn solve_llt(
 ) {
     reciprocals(l, cap, k, recip);
     // L w2 = w1 (23b)
-    forward_rows(l, cap, 0, k, rhs, lam, recip);
+    lam[..k].copy_from_slice(&rhs[..k]);
+    forward_rows(l, cap, 0, k, lam, recip);
     // L' lam = w2 (23c)
     backward_rows(l, cap, k, lam, recip);
 }
@@ -57,7 +58,8 @@ crate::avx2_dispatch! {
         lam: &mut [f64],
         recip: &[f64],
     ) {
-        forward_rows(l, cap, from, k, rhs, fwd, recip);
+        fwd[from..k].copy_from_slice(&rhs[from..k]);
+        forward_rows(l, cap, from, k, fwd, recip);
         lam[..k].copy_from_slice(&fwd[..k]);
         backward_rows(l, cap, k, lam, recip);
     }
@@ -71,18 +73,11 @@ fn reciprocals(l: &[f64], cap: usize, k: usize, recip: &mut [f64]) {
     }
 }
 
-/// Rows `from..k` of the forward solve `L y = rhs` (rows `..from` of `y`
-/// already solved), each row's dot product in four partial sums.
+/// Rows `from..k` of the forward solve `L y = rhs` in place (`y[from..k]`
+/// holds `rhs[from..k]`, rows `..from` of `y` already solved), each row's
+/// dot product in four partial sums.
 #[inline(always)]
-fn forward_rows(
-    l: &[f64],
-    cap: usize,
-    from: usize,
-    k: usize,
-    rhs: &[f64],
-    y: &mut [f64],
-    recip: &[f64],
-) {
+fn forward_rows(l: &[f64], cap: usize, from: usize, k: usize, y: &mut [f64], recip: &[f64]) {
     let row = |i: usize| &l[i * cap..i * cap + i];
     // Up to a multiple of four one row at a time, then four rows at once:
     // rows `4b..4b + 4` share the full chunks `..4b` of their sums (one
@@ -91,7 +86,7 @@ fn forward_rows(
     // row by row).
     let mut i = from;
     while i < k && i % 4 != 0 {
-        y[i] = (rhs[i] - dot4(row(i), &y[..i])) * recip[i];
+        y[i] = (y[i] - dot4(row(i), &y[..i])) * recip[i];
         i += 1;
     }
     while i + 4 <= k {
@@ -107,21 +102,21 @@ fn forward_rows(
             }
         }
         let sum = |a: &[f64; 4]| (a[0] + a[1]) + (a[2] + a[3]);
-        let y0 = (rhs[i] - sum(&acc[0])) * recip[i];
+        let y0 = (y[i] - sum(&acc[0])) * recip[i];
         acc[1][0] += l1[i] * y0;
         acc[2][0] += l2[i] * y0;
         acc[3][0] += l3[i] * y0;
-        let y1 = (rhs[i + 1] - sum(&acc[1])) * recip[i + 1];
+        let y1 = (y[i + 1] - sum(&acc[1])) * recip[i + 1];
         acc[2][1] += l2[i + 1] * y1;
         acc[3][1] += l3[i + 1] * y1;
-        let y2 = (rhs[i + 2] - sum(&acc[2])) * recip[i + 2];
+        let y2 = (y[i + 2] - sum(&acc[2])) * recip[i + 2];
         acc[3][2] += l3[i + 2] * y2;
-        let y3 = (rhs[i + 3] - sum(&acc[3])) * recip[i + 3];
+        let y3 = (y[i + 3] - sum(&acc[3])) * recip[i + 3];
         (y[i], y[i + 1], y[i + 2], y[i + 3]) = (y0, y1, y2, y3);
         i += 4;
     }
     while i < k {
-        y[i] = (rhs[i] - dot4(row(i), &y[..i])) * recip[i];
+        y[i] = (y[i] - dot4(row(i), &y[..i])) * recip[i];
         i += 1;
     }
 }
@@ -366,7 +361,22 @@ impl<S: GramSource> RangeSpace for GramCholesky<S> {
         let ee = self.source.diag(row);
         let se = ee.sqrt();
         let kappa = se.max(self.piv_hi) / se.min(self.piv_lo);
-        forward_border(head, cap, k, &mut new_row[..k], &self.v.get(RECIP)[..k]);
+        // The last solve's forward solution `L^-1 rhs`, if its right-hand
+        // side was this border (the dual phase 1 solves with `G[W, e]`
+        // just before it appends `e`: that halves the triangular work of
+        // its iterations), else the substitution.
+        let [_, fwd, fwd_rhs, recip] = self.v.parts();
+        let border = &mut new_row[..k];
+        if self.fwd_valid >= k
+            && border
+                .iter()
+                .zip(&fwd_rhs[..k])
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        {
+            border.copy_from_slice(&fwd[..k]);
+        } else {
+            forward_border(head, cap, k, border, &recip[..k]);
+        }
         let ll: f64 = new_row[..k].iter().map(|x| x * x).sum();
         let piv2 = ee - ll;
         let tol = if self.relaxed {
