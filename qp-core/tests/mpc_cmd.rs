@@ -390,11 +390,17 @@ fn closed_loop_double_integrator() {
     for t in 0..100 {
         assert_eq!(csv.s(t, "status"), "optimal", "tick {t}");
         assert_eq!(csv.f(t, "tick") as usize, t);
-        let expected_start = if t == 0 { "cold" } else { "warm" };
         if t == 0 {
-            assert_eq!(csv.s(t, "start"), expected_start);
+            assert_eq!(csv.s(t, "start"), "cold");
+        } else if csv.s(t, "start") == "cold" {
+            // The unconstrained minimiser satisfied every row: solve_warm
+            // takes it (one full step) without the start check.
+            assert_eq!(csv.f(t, "iterations"), 1.0, "tick {t}");
         } else {
-            assert_ne!(csv.s(t, "start"), "cold", "tick {t}");
+            assert!(
+                ["warm", "repaired"].contains(&csv.s(t, "start")),
+                "tick {t}"
+            );
         }
         let (p, v, u) = (csv.f(t, "x_0"), csv.f(t, "x_1"), csv.f(t, "u_0"));
         assert!((-0.1 - tol..=10.0 + tol).contains(&p), "tick {t}: p = {p}");

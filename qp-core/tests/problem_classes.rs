@@ -279,7 +279,7 @@ fn mpc_warm_starts_from_points_the_new_bounds_made_infeasible() {
         let mut s = QpSolver::new(&di.problem(state), kind).unwrap();
         let mut prev = s.solve().clone();
         assert_eq!(prev.status, Status::Optimal);
-        let (mut repaired, mut warm_used) = (0, 0);
+        let (mut repaired, mut warm_used, mut unconstrained) = (0, 0, 0);
         state = [5.0, 0.0];
         for tick in 0..99 {
             state = di.step(state, prev.x[0]);
@@ -301,6 +301,11 @@ fn mpc_warm_starts_from_points_the_new_bounds_made_infeasible() {
                 match sol.start {
                     Start::Repaired => repaired += 1,
                     Start::Warm => warm_used += 1,
+                    // The unconstrained minimiser is feasible: taken at once.
+                    Start::Cold => {
+                        assert!(sol.active.is_empty(), "{kind:?} tick {tick} {how}");
+                        unconstrained += 1;
+                    }
                     other => panic!("{other:?}"),
                 }
                 // The same optimum as a cold solve of the same QP.
@@ -319,10 +324,10 @@ fn mpc_warm_starts_from_points_the_new_bounds_made_infeasible() {
             prev = sol;
         }
         // The state bounds move with the state: some shifted points are
-        // infeasible, most are not.
+        // infeasible, most are not; at the end no row is active.
         assert!(
-            repaired > 0 && warm_used > 0,
-            "{kind:?}: {repaired} repaired, {warm_used} warm"
+            repaired > 0 && warm_used > 0 && unconstrained > 0,
+            "{kind:?}: {repaired} repaired, {warm_used} warm, {unconstrained} unconstrained"
         );
     }
 }

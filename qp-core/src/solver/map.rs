@@ -267,6 +267,12 @@ impl LdpMap {
         }
     }
 
+    /// Whether some row of the QP is left out of the LDP (zero, or not
+    /// representable after scaling): its bounds are checked on their own.
+    pub(super) fn has_rows_outside(&self) -> bool {
+        !self.zero_rows.is_empty()
+    }
+
     /// Number of LDP rows.
     pub(super) fn rows(&self) -> usize {
         self.ldp_rows

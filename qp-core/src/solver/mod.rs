@@ -859,12 +859,10 @@ impl QpSolver {
         {
             self.set_infeasible(0);
         } else {
-            // v0 = -p: s0 = c. Taken only if it is feasible exactly: a
-            // tolerance here would be measured on normalised rows, and a row
-            // of large norm would then be violated by much more in `A x`.
+            // v0 = -p: s0 = c, taken only if it is feasible exactly.
             let tol = self.settings.feas_tol;
-            let [c, lb, ub, s0] = self.row_data.parts_mut();
-            let feasible = (0..c.len()).all(|i| c[i] >= lb[i] && c[i] <= ub[i]);
+            let feasible = self.unconstrained_feasible();
+            let [c, _, _, s0] = self.row_data.parts_mut();
             let [p, v0] = self.pv.parts_mut();
             v0.iter_mut().zip(&*p).for_each(|(v, p)| *v = -p);
             self.v0_of_x = false;
@@ -889,6 +887,15 @@ impl QpSolver {
             }
         }
         false
+    }
+
+    /// Whether the unconstrained minimiser `v0 = -p` (`s0 = c`) satisfies
+    /// every LDP row exactly: a tolerance here would be measured on
+    /// normalised rows, and a row of large norm would then be violated by
+    /// much more in `A x`.
+    fn unconstrained_feasible(&self) -> bool {
+        let [c, lb, ub, _] = self.row_data.parts();
+        (0..c.len()).all(|i| c[i] >= lb[i] && c[i] <= ub[i])
     }
 
     /// The main loop from phase 1's start, or the verdict phase 1 gave.
@@ -943,8 +950,13 @@ impl QpSolver {
     /// output numbering, as [`Solution::active`] gives them; `x0` need not
     /// lie on them).
     ///
-    /// `x0` is a hint. When it satisfies every row (within the certificate's
-    /// tolerance) the primal loop starts from it ([`Start::Warm`]). When it
+    /// `x0` is a hint. When the unconstrained minimiser `-H^-1 g` satisfies
+    /// every row, that is the answer and the solve takes it as
+    /// [`QpSolver::solve`] does ([`Start::Cold`]; one test of the rows, no
+    /// pass over `x0`), except under a proximal regularisation or with
+    /// rows kept out of the LDP. Else, when `x0` satisfies every row
+    /// (within the certificate's tolerance) the primal loop starts from it
+    /// ([`Start::Warm`]). When it
     /// does not, which is the normal case in MPC where the state bounds move
     /// with the measured state, the solve starts from the working set alone:
     /// the dual phase 1 from the minimiser on those rows, as a dual
@@ -985,6 +997,19 @@ impl QpSolver {
             if !self.push_warm(row, side) {
                 return Err(QpError::BadWarmStart { row });
             }
+        }
+        // The unconstrained minimiser `x = -H^-1 g` (`s = c`), when it
+        // satisfies every row, is the answer whatever the start: the cold
+        // start takes it at the cost of one test of the rows, without the
+        // start check's pass over them (the usual tick of an MPC whose
+        // constraints are all inactive). Not under a proximal
+        // regularisation, whose first subproblem is centred at `x0`.
+        if self.map.reg == 0.0 && !self.map.has_rows_outside() && self.unconstrained_feasible() {
+            self.hint.clear();
+            self.solve_cold_checked();
+            self.sol.start = Start::Cold;
+            self.last_time = t0.elapsed().as_secs_f64();
+            return Ok(&self.sol);
         }
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
