@@ -782,10 +782,20 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     );
                     // x0 is a hint: a point that violates a row is
                     // repaired (a start from the working set alone), one
-                    // that satisfies every row is used.
+                    // that satisfies every row is used, unless the
+                    // unconstrained minimiser satisfies every row: then
+                    // that is taken at once (a cold start, no row active).
                     let (viol, r) = worst_violation(&rows, metric.as_ref(), &extra.x0);
+                    let unconstrained = w.start == Start::Cold;
                     assert!(
-                        metric.is_none() || viol <= 10.0 * TOL || w.start == Start::Repaired,
+                        !unconstrained || w.status != Status::Optimal || w.active.is_empty(),
+                        "{kind:?}: a cold start from solve_warm must be the unconstrained minimiser"
+                    );
+                    assert!(
+                        metric.is_none()
+                            || viol <= 10.0 * TOL
+                            || w.start == Start::Repaired
+                            || unconstrained,
                         "{kind:?}: infeasible x0 used as a start (row {r}, {viol:e} scaled)"
                     );
                     assert!(
@@ -806,7 +816,7 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                             Mode::Exact,
                             ordinary
                                 && well_scaled_values(&extra.x0)
-                                && (w.start == Start::Warm || proven_feasible),
+                                && (w.start != Start::Repaired || proven_feasible),
                         ),
                         extra,
                     );
