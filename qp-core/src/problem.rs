@@ -371,13 +371,10 @@ pub(crate) fn clean_bounds_into(
     let n = out_lo.len();
     check_len(lo_name, lo, n)?;
     check_len(hi_name, hi, n)?;
-    // One pass without branches decides the usual case (valid bounds) and
-    // then writes them; only a failure (a NaN compares false) looks for
-    // the first bad row, with the output untouched.
-    if clean_pass(lo, hi, out_lo, out_hi) {
-        return Ok(());
-    }
-    for i in 0..n {
+    // One pass without branches decides the usual case (valid bounds);
+    // only a failure (a NaN compares false) looks for the first bad row,
+    // with the output untouched.
+    for i in 0..if bounds_valid(lo, hi) { 0 } else { n } {
         for (v, name) in [(lo[i], lo_name), (hi[i], hi_name)] {
             if v.is_nan() {
                 return Err(QpError::NonFinite {
@@ -397,12 +394,7 @@ pub(crate) fn clean_bounds_into(
             });
         }
     }
-    // Not reached (the pass and the rows test the same conditions); were
-    // it, the bounds are valid.
-    for i in 0..n {
-        out_lo[i] = clean_bound(lo[i]);
-        out_hi[i] = clean_bound(hi[i]);
-    }
+    write_clean_bounds(lo, hi, out_lo, out_hi);
     Ok(())
 }
 
@@ -419,23 +411,28 @@ fn clean_bound(v: f64) -> f64 {
 crate::avx2_dispatch! {
     /// Whether every pair `(clean_bound(lo_i), clean_bound(hi_i))` is
     /// valid (`lo <= hi`, no NaN, no `+inf` below nor `-inf` above), in
-    /// one pass without branches; if so, the cleaned bounds into `out_lo`
-    /// and `out_hi` (left as they were otherwise). All four of one length.
-    fn clean_pass(lo: &[f64], hi: &[f64], out_lo: &mut [f64], out_hi: &mut [f64]) -> bool {
-        let n = out_lo.len();
-        let (lo, hi, out_hi) = (&lo[..n], &hi[..n], &mut out_hi[..n]);
+    /// one pass without branches (`lo`, `hi` of one length).
+    fn bounds_valid(lo: &[f64], hi: &[f64]) -> bool {
+        let hi = &hi[..lo.len()];
         let mut valid = true;
-        for i in 0..n {
+        for i in 0..lo.len() {
             let (a, b) = (clean_bound(lo[i]), clean_bound(hi[i]));
             valid &= (a <= b) & (a != f64::INFINITY) & (b != f64::NEG_INFINITY);
         }
-        if valid {
-            for i in 0..n {
-                out_lo[i] = clean_bound(lo[i]);
-                out_hi[i] = clean_bound(hi[i]);
-            }
-        }
         valid
+    }
+}
+
+crate::avx2_dispatch! {
+    /// The cleaned bounds into `out_lo` and `out_hi` (all four of one
+    /// length).
+    fn write_clean_bounds(lo: &[f64], hi: &[f64], out_lo: &mut [f64], out_hi: &mut [f64]) {
+        let n = out_lo.len();
+        let (lo, hi, out_hi) = (&lo[..n], &hi[..n], &mut out_hi[..n]);
+        for i in 0..n {
+            out_lo[i] = clean_bound(lo[i]);
+            out_hi[i] = clean_bound(hi[i]);
+        }
     }
 }
 

@@ -5,6 +5,12 @@ use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Side, Status};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+const BACKENDS: [BackendKind; 3] = [
+    BackendKind::Cholesky,
+    BackendKind::GramSchmidt,
+    BackendKind::Gram,
+];
+
 fn random_qp(rng: &mut ChaCha8Rng, n: usize, m: usize) -> QpProblem {
     let b: Vec<f64> = (0..n * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
     let mut h = vec![0.0; n * n];
@@ -88,11 +94,7 @@ fn random_kkt_all_backends() {
         let m = rng.gen_range(0..3 * n + 1);
         let qp = random_qp(&mut rng, n, m);
         let mut objs = Vec::new();
-        for kind in [
-            BackendKind::Cholesky,
-            BackendKind::GramSchmidt,
-            BackendKind::Gram,
-        ] {
+        for kind in BACKENDS {
             let mut s = QpSolver::new(&qp, kind).unwrap();
             let sol = s.solve().clone();
             assert_eq!(sol.status, Status::Optimal, "case {case} {kind:?}");
@@ -151,11 +153,7 @@ fn vertex_with_many_duplicated_rows() {
             ub,
         )
         .unwrap();
-    for kind in [
-        BackendKind::Cholesky,
-        BackendKind::GramSchmidt,
-        BackendKind::Gram,
-    ] {
+    for kind in BACKENDS {
         for mode in [Mode::Exact, Mode::AddOnly] {
             let mut s = QpSolver::new(&qp, kind).unwrap();
             s.settings.mode = mode;
@@ -216,11 +214,7 @@ fn bad_bounds_are_refused_by_row_and_leave_the_solver_as_it_was() {
     let (n, m) = (5, 9);
     let qp = random_qp(&mut rng, n, m);
     let inf = f64::INFINITY;
-    for kind in [
-        BackendKind::Cholesky,
-        BackendKind::GramSchmidt,
-        BackendKind::Gram,
-    ] {
+    for kind in BACKENDS {
         let mut solver = QpSolver::new(&qp, kind).unwrap();
         let want = solver.solve().clone();
         let (lb, ub) = (qp.lb().to_vec(), qp.ub().to_vec());

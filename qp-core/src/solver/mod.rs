@@ -815,6 +815,15 @@ impl QpSolver {
     /// the point phase 1 finds; [`Status::Infeasible`] if there is none.
     pub fn solve(&mut self) -> &Solution {
         let t0 = Instant::now();
+        self.solve_from_nothing();
+        self.last_time = t0.elapsed().as_secs_f64();
+        &self.sol
+    }
+
+    /// The body of [`QpSolver::solve`] (and of [`QpSolver::solve_warm`]
+    /// when the unconstrained minimiser is the answer): no hint, the
+    /// proximal centre at 0, the cold solve, the proximal iterations.
+    fn solve_from_nothing(&mut self) {
         self.hint.clear();
         if self.map.reg > 0.0 {
             self.anchor.iter_mut().for_each(|x| *x = 0.0);
@@ -823,8 +832,6 @@ impl QpSolver {
         self.solve_cold_checked();
         self.sol.start = Start::Cold;
         self.prox_iterate();
-        self.last_time = t0.elapsed().as_secs_f64();
-        &self.sol
     }
 
     /// [`QpSolver::solve_cold`], and as a last resort for the Cholesky
@@ -1005,9 +1012,7 @@ impl QpSolver {
         // constraints are all inactive). Not under a proximal
         // regularisation, whose first subproblem is centred at `x0`.
         if self.map.reg == 0.0 && !self.map.has_rows_outside() && self.unconstrained_feasible() {
-            self.hint.clear();
-            self.solve_cold_checked();
-            self.sol.start = Start::Cold;
+            self.solve_from_nothing();
             self.last_time = t0.elapsed().as_secs_f64();
             return Ok(&self.sol);
         }
