@@ -783,19 +783,27 @@ pub fn check_problem(built: Built, extra: &Extra) -> Reached {
                     // x0 is a hint: a point that violates a row is
                     // repaired (a start from the working set alone), one
                     // that satisfies every row is used, unless the
-                    // unconstrained minimiser satisfies every row: then
-                    // that is taken at once (a cold start, no row active).
+                    // unconstrained minimiser satisfies every row (then
+                    // that is taken at once: a cold start, no row active)
+                    // or the minimiser on the warm rows does (the start is
+                    // there, and the point is not needed).
                     let (viol, r) = worst_violation(&rows, metric.as_ref(), &extra.x0);
                     let unconstrained = w.start == Start::Cold;
+                    let from_set = w.start == Start::WarmSet;
                     assert!(
                         !unconstrained || w.status != Status::Optimal || w.active.is_empty(),
                         "{kind:?}: a cold start from solve_warm must be the unconstrained minimiser"
                     );
                     assert!(
+                        !from_set || !warm.is_empty(),
+                        "{kind:?}: a start from the warm rows without warm rows"
+                    );
+                    assert!(
                         metric.is_none()
                             || viol <= 10.0 * TOL
                             || w.start == Start::Repaired
-                            || unconstrained,
+                            || unconstrained
+                            || from_set,
                         "{kind:?}: infeasible x0 used as a start (row {r}, {viol:e} scaled)"
                     );
                     assert!(

@@ -405,6 +405,45 @@ impl Workspace {
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
+        self.dispatch(backend, ldp, Some(s0), warm, settings)
+    }
+
+    /// Solve the LDP from the minimiser on the warm-start working set's
+    /// rows, when that point satisfies every row: the loop's first
+    /// iteration, its direction from the unconstrained minimiser `s = c`,
+    /// is then the start, and no start point is needed (what a dual
+    /// active-set solver's warm start does, with the primal loop
+    /// continuing from there).
+    ///
+    /// When the minimiser on the warm rows violates a row by more than the
+    /// tolerance, the solve refuses with
+    /// [`StartError::InfeasibleStart`], naming the first such row, and
+    /// nothing else happened: the backend still holds the factor of the
+    /// warm rows, so that a [`Workspace::solve`] with the same warm set
+    /// and [`Workspace::set_keep_factor`] keeps it. Otherwise the outcome
+    /// is that of [`Workspace::solve`], the first iteration included in
+    /// its count; that iteration is taken whatever the limits of
+    /// `settings` (without it there is no feasible point to report).
+    pub fn solve_from_set<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        warm: &[(usize, Side)],
+        settings: &Settings,
+    ) -> Result<Outcome, StartError> {
+        self.dispatch(backend, ldp, None, warm, settings)
+    }
+
+    /// The loop's copy for this CPU.
+    #[inline(always)]
+    fn dispatch<B: RangeSpace + ?Sized>(
+        &mut self,
+        backend: &mut B,
+        ldp: &Ldp<'_>,
+        s0: Option<&[f64]>,
+        warm: &[(usize, Side)],
+        settings: &Settings,
+    ) -> Result<Outcome, StartError> {
         #[cfg(target_arch = "x86_64")]
         if crate::simd::avx2_enabled() {
             // SAFETY: the CPU supports AVX2 (checked at run time).
@@ -420,7 +459,7 @@ impl Workspace {
         &mut self,
         backend: &mut B,
         ldp: &Ldp<'_>,
-        s0: &[f64],
+        s0: Option<&[f64]>,
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
@@ -433,7 +472,7 @@ impl Workspace {
         &mut self,
         backend: &mut B,
         ldp: &Ldp<'_>,
-        s0: &[f64],
+        s0: Option<&[f64]>,
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
@@ -443,36 +482,20 @@ impl Workspace {
         check_len("c", ldp.c.len(), m)?;
         check_len("lb", ldp.lb.len(), m)?;
         check_len("ub", ldp.ub.len(), m)?;
-        check_len("s0", s0.len(), m)?;
         let tol = settings.feas_tol;
-        // One branch-free pass: start feasibility, the copy of s0, and the
-        // problem scale (for the noise floor of direction components).
-        // Only a refused start takes a second pass, to name the row.
-        let ok;
-        {
-            let (lb, ub, s) = (&ldp.lb[..m], &ldp.ub[..m], &mut self.s[..m]);
-            let s0 = &s0[..m];
-            let mut bad = 0u64;
-            for j in 0..m {
-                let v = s0[j];
-                let t = tol * (1.0 + v.abs());
-                bad += !((v >= lb[j] - t) & (v <= ub[j] + t)) as u64;
-                s[j] = v;
-            }
-            ok = bad == 0;
-        }
-        if !ok {
-            for j in 0..m {
-                let v = s0[j];
-                let t = tol * (1.0 + v.abs());
-                if !((v >= ldp.lb[j] - t) & (v <= ldp.ub[j] + t)) {
-                    let viol = (ldp.lb[j] - v).max(v - ldp.ub[j]);
-                    return Err(StartError::InfeasibleStart {
-                        row: j,
-                        violation: if viol.is_nan() { f64::NAN } else { viol },
-                    });
+        // From the warm set's minimiser: the first direction starts at the
+        // unconstrained minimiser `s = c`, and its full step is the start.
+        let from_set = s0.is_none();
+        match s0 {
+            Some(s0) => {
+                check_len("s0", s0.len(), m)?;
+                // One branch-free pass: start feasibility and the copy of
+                // s0.
+                if let Some((row, violation)) = copy_checked(s0, ldp, tol, &mut self.s[..m]) {
+                    return Err(StartError::InfeasibleStart { row, violation });
                 }
             }
+            None => self.s[..m].copy_from_slice(&ldp.c[..m]),
         }
         for &(row, side) in warm {
             let ok = row < m
@@ -555,7 +578,10 @@ impl Workspace {
         // Bulk join still to do (at most once per solve).
         let mut bulk = settings.bulk_join > 0 && settings.mode == Mode::Exact;
         let status = loop {
-            if !reuse_direction {
+            // The start from the warm set's minimiser takes its first
+            // iteration whatever the limits: it is what finds the point.
+            let first_from_set = from_set && iterations == 0;
+            if !reuse_direction && !first_from_set {
                 if iterations >= max_iter {
                     break Status::IterationLimit;
                 }
@@ -575,6 +601,17 @@ impl Workspace {
             if !reuse_direction {
                 certain_full = self.compute_direction(backend, ldp, !last_blocked);
                 iterations += 1;
+                if from_set && iterations == 1 {
+                    // The full step's row values (in `ratio`) are the
+                    // minimiser on the warm rows: the start, if every row
+                    // holds there.
+                    let full = &self.ratio[..m];
+                    if let Some((row, violation)) = first_outside(full, ldp, tol) {
+                        self.release_warm(backend);
+                        return Err(StartError::InfeasibleStart { row, violation });
+                    }
+                    certain_full = true;
+                }
             }
             reuse_direction = false;
 
@@ -644,6 +681,18 @@ impl Workspace {
             });
         }
         Ok(Outcome { status, iterations })
+    }
+
+    /// Undo what joining the warm rows set (the working set is not
+    /// reported): the rows leave the workspace's state, the backend keeps
+    /// their factor.
+    fn release_warm<B: RangeSpace + ?Sized>(&mut self, backend: &B) {
+        for &r in backend.working_rows() {
+            self.pos[r] = NOT_IN_W;
+            self.blocked[r] = 0.0;
+            self.pending[r] = false;
+        }
+        self.sides.clear();
     }
 
     /// Warm row `row`, just appended to the backend's working set, at
@@ -1173,5 +1222,49 @@ pub(crate) fn bound(ldp: &Ldp<'_>, j: usize, side: Side) -> f64 {
     match side {
         Side::Lower | Side::Equal => ldp.lb[j],
         Side::Upper => ldp.ub[j],
+    }
+}
+
+/// Whether `v` (row values) is outside row `j`'s bounds by more than the
+/// start's tolerance `tol (1 + |v|)` (NaN is outside).
+#[inline(always)]
+fn outside(v: f64, lb: f64, ub: f64, tol: f64) -> bool {
+    let t = tol * (1.0 + v.abs());
+    !((v >= lb - t) & (v <= ub + t))
+}
+
+/// The first row of `s` outside its bounds (see [`outside`]), with its
+/// violation (NaN for a NaN value). One branch-free pass first: only a
+/// refusal looks for the row.
+#[inline(always)]
+fn first_outside(s: &[f64], ldp: &Ldp<'_>, tol: f64) -> Option<(usize, f64)> {
+    let m = s.len();
+    let (lb, ub) = (&ldp.lb[..m], &ldp.ub[..m]);
+    let mut bad = 0u64;
+    for j in 0..m {
+        bad += outside(s[j], lb[j], ub[j], tol) as u64;
+    }
+    if bad == 0 {
+        return None;
+    }
+    let j = (0..m).find(|&j| outside(s[j], lb[j], ub[j], tol))?;
+    let viol = (lb[j] - s[j]).max(s[j] - ub[j]);
+    Some((j, if viol.is_nan() { f64::NAN } else { viol }))
+}
+
+/// `out = s0` and [`first_outside`] of it, in one pass while it holds.
+#[inline(always)]
+fn copy_checked(s0: &[f64], ldp: &Ldp<'_>, tol: f64, out: &mut [f64]) -> Option<(usize, f64)> {
+    let m = out.len();
+    let (lb, ub, s0) = (&ldp.lb[..m], &ldp.ub[..m], &s0[..m]);
+    let mut bad = 0u64;
+    for j in 0..m {
+        bad += outside(s0[j], lb[j], ub[j], tol) as u64;
+        out[j] = s0[j];
+    }
+    if bad == 0 {
+        None
+    } else {
+        first_outside(s0, ldp, tol)
     }
 }

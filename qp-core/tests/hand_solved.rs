@@ -139,6 +139,9 @@ fn issue_problem_warm_start_off_the_warm_rows() {
         // its lower bound 0 (both wrong), plus the equality.
         let warm = [(1usize, Side::Upper), (2, Side::Lower), (0, Side::Equal)];
         let sol = s.solve_warm(&[0.5, 0.5], &warm).unwrap().clone();
+        // The warm rows' minimiser (0.7, 0) misses the equality: the start
+        // is the point.
+        assert_eq!(sol.start, Start::Warm, "{}", kind.name());
         check_exact(
             &sol,
             &Expected {
@@ -159,15 +162,18 @@ fn infeasible_start_is_repaired() {
         let cold = s.solve().clone();
         assert_eq!(cold.status, Status::Optimal);
         // Violates the equality; violates the upper bound of x1 (row 1),
-        // with and without the optimal working set.
-        for (x0, warm) in [
-            (vec![0.1, 0.1], vec![]),
-            (vec![0.9, 0.1], vec![]),
-            (vec![0.9, 0.1], cold.warm_start_set(1e-9)),
+        // with and without the optimal working set (whose minimiser is the
+        // answer: the point is then not needed).
+        let optimal_set = cold.warm_start_set(1e-9);
+        for (x0, warm, start) in [
+            (vec![0.1, 0.1], vec![], Start::Repaired),
+            (vec![0.9, 0.1], vec![], Start::Repaired),
+            (vec![0.9, 0.1], optimal_set.clone(), Start::WarmSet),
+            (vec![0.9, 0.1], vec![(2, Side::Lower)], Start::Repaired),
         ] {
             let sol = s.solve_warm(&x0, &warm).unwrap();
             assert_eq!(sol.status, Status::Optimal, "{}: {x0:?}", kind.name());
-            assert_eq!(sol.start, Start::Repaired, "{}: {x0:?}", kind.name());
+            assert_eq!(sol.start, start, "{}: {x0:?} {warm:?}", kind.name());
             for (a, b) in sol.x.iter().zip(&cold.x) {
                 assert!(
                     (a - b).abs() <= 1e-12,
@@ -178,9 +184,12 @@ fn infeasible_start_is_repaired() {
             }
             assert!((sol.objective - cold.objective).abs() <= 1e-12);
         }
-        // A feasible point is used as it is.
-        let sol = s.solve_warm(&cold.x, &cold.warm_start_set(1e-9)).unwrap();
+        // A feasible point is used as it is, unless the warm rows'
+        // minimiser is feasible too.
+        let sol = s.solve_warm(&cold.x, &[]).unwrap();
         assert_eq!(sol.start, Start::Warm);
+        let sol = s.solve_warm(&cold.x, &optimal_set).unwrap();
+        assert_eq!(sol.start, Start::WarmSet);
     }
 }
 

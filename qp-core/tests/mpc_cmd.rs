@@ -398,7 +398,7 @@ fn closed_loop_double_integrator() {
             assert_eq!(csv.f(t, "iterations"), 1.0, "tick {t}");
         } else {
             assert!(
-                ["warm", "repaired"].contains(&csv.s(t, "start")),
+                ["warm", "warm_set", "repaired"].contains(&csv.s(t, "start")),
                 "tick {t}"
             );
         }

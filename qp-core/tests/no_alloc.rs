@@ -15,6 +15,7 @@ use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Side, Start, St
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+mod common;
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;
 use counting_alloc::count_allocs;
@@ -142,17 +143,24 @@ fn check_solver(kind: BackendKind, mode: Mode) {
     assert_eq!(count, 0, "{kind:?} {mode:?}: limited solve allocated");
     solver.settings.max_iter = None;
 
-    // An infeasible start is repaired (the dual phase 1 from the working
-    // set), also without allocating.
+    // An infeasible start is not needed with the optimal working set (its
+    // minimiser is the start), and is repaired without one (the dual
+    // phase 1), both without allocating.
     let bad = vec![10.0; n];
     let warm: Vec<(usize, Side)> = first.active.iter().map(|a| (a.row, a.side)).collect();
-    let (res, count) = count_allocs(|| solver.solve_warm(&bad, &warm).map(|s| (s.status, s.start)));
-    assert_eq!(
-        res,
-        Ok((Status::Optimal, Start::Repaired)),
-        "{kind:?} {mode:?}: infeasible x0"
-    );
-    assert_eq!(count, 0, "{kind:?} {mode:?}: repairing x0 allocated");
+    for (set, start) in [(&warm[..], Start::WarmSet), (&[][..], Start::Repaired)] {
+        let (res, count) =
+            count_allocs(|| solver.solve_warm(&bad, set).map(|s| (s.status, s.start)));
+        assert_eq!(
+            res,
+            Ok((Status::Optimal, start)),
+            "{kind:?} {mode:?}: infeasible x0"
+        );
+        assert_eq!(
+            count, 0,
+            "{kind:?} {mode:?}: {start:?} from an infeasible x0 allocated"
+        );
+    }
 }
 
 #[test]
@@ -248,29 +256,15 @@ fn no_alloc_infeasible_detection() {
 /// space with a feasible start `s0 = M v0` far from the minimiser `-p`.
 #[test]
 fn no_alloc_raw_loop_precomputed_gram() {
-    let (m, n) = (40, 16);
-    let mut rng = ChaCha8Rng::seed_from_u64(4242);
-    let data: Vec<f64> = (0..m * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
-    let mrows = RowMatrix::from_row_major(m, n, data).unwrap();
-    let v0: Vec<f64> = (0..n).map(|_| rng.gen_range(-0.2..0.2)).collect();
-    let p: Vec<f64> = (0..n).map(|_| rng.gen_range(-8.0..8.0)).collect();
-    let mut s0 = vec![0.0; m];
-    mrows.mul_vec(&v0, &mut s0);
-    let mut c = vec![0.0; m];
-    mrows.mul_vec(&p, &mut c);
-    c.iter_mut().for_each(|x| *x = -*x);
-    let mut lb = vec![f64::NEG_INFINITY; m];
-    let mut ub = vec![f64::INFINITY; m];
-    for i in 0..m {
-        match i % 3 {
-            0 => lb[i] = s0[i] - rng.gen_range(0.0..0.5),
-            1 => ub[i] = s0[i] + rng.gen_range(0.0..0.5),
-            _ => {
-                lb[i] = s0[i] - rng.gen_range(0.0..0.5);
-                ub[i] = s0[i] + rng.gen_range(0.0..0.5);
-            }
-        }
-    }
+    let common::RandomLdp {
+        m: mrows,
+        c,
+        mut lb,
+        mut ub,
+        s0,
+        ..
+    } = common::random_ldp(4242, 40, 16, 8.0);
+    let m = mrows.rows();
     lb[5] = s0[5];
     ub[5] = s0[5];
     let mut backend = GramCholesky::new(PrecomputedGram::new(&mrows));
@@ -313,5 +307,13 @@ fn no_alloc_raw_loop_precomputed_gram() {
         for (j, &s) in ws.row_values().iter().enumerate() {
             assert!(s >= lb[j] - 1e-8 && s <= ub[j] + 1e-8, "row {j}: {s}");
         }
+        // From the working set's minimiser (the answer), and refused from
+        // row 5's alone (it misses other rows: the minimiser `-p` is far).
+        let (out, count) = count_allocs(|| ws.solve_from_set(&mut backend, &ldp, &sides, &budget));
+        assert_eq!(out.unwrap().status, Status::Optimal);
+        assert_eq!(count, 0, "{mode:?}: Workspace::solve_from_set allocated");
+        let (out, count) = count_allocs(|| ws.solve_from_set(&mut backend, &ldp, &warm, &budget));
+        assert!(out.is_err(), "{mode:?}: {out:?}");
+        assert_eq!(count, 0, "{mode:?}: a refused solve_from_set allocated");
     }
 }

@@ -279,7 +279,7 @@ fn mpc_warm_starts_from_points_the_new_bounds_made_infeasible() {
         let mut s = QpSolver::new(&di.problem(state), kind).unwrap();
         let mut prev = s.solve().clone();
         assert_eq!(prev.status, Status::Optimal);
-        let (mut repaired, mut warm_used, mut unconstrained) = (0, 0, 0);
+        let (mut repaired, mut warm_used, mut from_set, mut unconstrained) = (0, 0, 0, 0);
         state = [5.0, 0.0];
         for tick in 0..99 {
             state = di.step(state, prev.x[0]);
@@ -301,6 +301,8 @@ fn mpc_warm_starts_from_points_the_new_bounds_made_infeasible() {
                 match sol.start {
                     Start::Repaired => repaired += 1,
                     Start::Warm => warm_used += 1,
+                    // The minimiser on the warm rows is feasible: the start.
+                    Start::WarmSet => from_set += 1,
                     // The unconstrained minimiser is feasible: taken at once.
                     Start::Cold => {
                         assert!(sol.active.is_empty(), "{kind:?} tick {tick} {how}");
@@ -324,10 +326,12 @@ fn mpc_warm_starts_from_points_the_new_bounds_made_infeasible() {
             prev = sol;
         }
         // The state bounds move with the state: some shifted points are
-        // infeasible, most are not; at the end no row is active.
+        // infeasible, most are not, and mostly the working set holds; at
+        // the end no row is active.
         assert!(
-            repaired > 0 && warm_used > 0 && unconstrained > 0,
-            "{kind:?}: {repaired} repaired, {warm_used} warm, {unconstrained} unconstrained"
+            repaired > 0 && warm_used > 0 && from_set > 0 && unconstrained > 0,
+            "{kind:?}: {repaired} repaired, {warm_used} warm, {from_set} from the set, \
+             {unconstrained} unconstrained"
         );
     }
 }

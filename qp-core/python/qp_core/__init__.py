@@ -324,7 +324,8 @@ def solve_problem(problem, initvals=None, verbose=False, **settings):
     ``"iteration_limit"``, ``"time_limit"``, ``"infeasible"``,
     ``"unbounded"``, ``"numerical_failure"``), ``iterations``,
     ``phase1_iterations`` (spent finding a feasible start), ``start``
-    (``"cold"``, ``"warm"``, ``"repaired"``), ``backend``, ``setup_time``,
+    (``"cold"``, ``"warm"``, ``"warm_set"``, ``"repaired"``), ``backend``,
+    ``setup_time``,
     ``solve_time``. With ``iteration_limit`` and ``time_limit`` the point
     ``x`` is feasible but ``found`` is False.
 

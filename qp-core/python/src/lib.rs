@@ -475,6 +475,7 @@ fn answer_of<'py>(py: Python<'py>, sol: &Solution, lay: &Layout, solve_time: f64
     let start = match sol.start {
         qp_core::Start::Cold => "cold",
         qp_core::Start::Warm => "warm",
+        qp_core::Start::WarmSet => "warm_set",
         qp_core::Start::Repaired => "repaired",
         _ => "other",
     };

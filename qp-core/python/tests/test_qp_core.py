@@ -367,7 +367,8 @@ def test_warm_start_sequence():
         ws = dict(s.working_set)
         for i in np.flatnonzero(np.abs(sol.z) > 1e-8):
             assert ws.get(int(i)) == "upper"
-    assert set(starts) <= {"warm", "repaired"} and starts.count("warm") > 0
+    assert set(starts) <= {"warm", "warm_set", "repaired"}
+    assert starts.count("warm") + starts.count("warm_set") > 0
     assert warm_iters < cold_iters
 
 
@@ -403,7 +404,8 @@ def test_update_matrices_in_place_and_repair():
     assert cold.extras["start"] == "cold"
     s.working_set = cold_ws = s.working_set
     again = s.solve()
-    assert again.extras["start"] == "warm"
+    # The chosen working set's minimiser is feasible: the start.
+    assert again.extras["start"] == "warm_set"
     assert s.working_set == cold_ws
     np.testing.assert_allclose(again.x, cold.x, atol=1e-12)
 

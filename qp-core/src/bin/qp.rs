@@ -134,8 +134,8 @@ Output:
                        ended the run early)
   DIR/timings.csv      one row per tick: tick, time_us, iterations, status
                        (optimal|iteration_limit|infeasible|unbounded|
-                       numerical_failure), start (cold|warm|repaired: how the
-                       solve started), objective (1/2 U'HU + g'U of the
+                       numerical_failure), start (cold|warm|warm_set|
+                       repaired: how the solve started), objective (1/2 U'HU + g'U of the
                        answer: the MPC cost less its constant in x_0),
                        x_0..x_{nx-1}
                        (the measured state), u_0..u_{nu-1} (the input applied)

@@ -137,18 +137,24 @@ impl Backend {
         }
     }
 
+    /// The primal loop on this backend: from the start `s0`, or with `None`
+    /// from the minimiser on the warm rows
+    /// ([`Workspace::solve_from_set`]).
     pub(super) fn run(
         &mut self,
         ws: &mut Workspace,
         ldp: &Ldp<'_>,
-        s0: &[f64],
+        s0: Option<&[f64]>,
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
-        match self {
-            Backend::Cholesky(b) => ws.solve(b, ldp, s0, warm, settings),
-            Backend::GramSchmidt(b) => ws.solve(b, ldp, s0, warm, settings),
-            Backend::Gram(b, _) => ws.solve(b, ldp, s0, warm, settings),
+        match (self, s0) {
+            (Backend::Cholesky(b), Some(s0)) => ws.solve(b, ldp, s0, warm, settings),
+            (Backend::GramSchmidt(b), Some(s0)) => ws.solve(b, ldp, s0, warm, settings),
+            (Backend::Gram(b, _), Some(s0)) => ws.solve(b, ldp, s0, warm, settings),
+            (Backend::Cholesky(b), None) => ws.solve_from_set(b, ldp, warm, settings),
+            (Backend::GramSchmidt(b), None) => ws.solve_from_set(b, ldp, warm, settings),
+            (Backend::Gram(b, _), None) => ws.solve_from_set(b, ldp, warm, settings),
         }
     }
 }

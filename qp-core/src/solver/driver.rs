@@ -42,6 +42,21 @@ impl QpSolver {
         true
     }
 
+    /// The primal loop from the minimiser on the warm rows in `warm`, when
+    /// that satisfies every row ([`crate::active_set::Workspace::solve_from_set`]):
+    /// no start point is needed. False, with nothing solved (the backend
+    /// keeps the warm rows' factor), when it does not, and when the loop
+    /// from it ends in a numerical failure (the caller's other start then
+    /// decides).
+    pub(super) fn run_from_set(&mut self) -> bool {
+        self.start_uncertified = false;
+        self.v0_of_x = false;
+        if self.run_main_from(false).is_err() {
+            return false;
+        }
+        self.sol.status != Status::NumericalFailure
+    }
+
     /// Run `f` with the Gram-Schmidt fallback as the backend, if the backend
     /// is a Cholesky one (which factors the Gram matrix `M_W M_W'` and so
     /// squares the conditioning of near-dependent working rows; QR of
@@ -124,11 +139,18 @@ impl QpSolver {
     /// certificate on a row; what still fails is a numerical failure. The
     /// first run's refusal of the start is the error.
     pub(super) fn run_main_checked(&mut self) -> Result<(), StartError> {
+        self.run_main_from(true)
+    }
+
+    /// [`QpSolver::run_main_checked`] from `s0` (`measured`), or from the
+    /// minimiser on the warm rows ([`crate::active_set::Workspace::solve_from_set`]).
+    fn run_main_from(&mut self, measured: bool) -> Result<(), StartError> {
         let mut settings = self.settings;
         let mut used = 0usize;
         for attempt in 0..=MAX_RESTARTS {
             let [c, lb, ub, s0] = self.row_data.parts();
             let ldp = Ldp { c, lb, ub };
+            let s0 = measured.then_some(s0);
             let run = self
                 .backend
                 .run(&mut self.ws, &ldp, s0, &self.warm, &settings);

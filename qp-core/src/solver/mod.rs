@@ -267,6 +267,10 @@ pub enum Start {
     Cold,
     /// The caller's point and working set.
     Warm,
+    /// The caller's working set alone: the minimiser on its rows satisfied
+    /// every row and the primal loop started there (the caller's point was
+    /// not needed).
+    WarmSet,
     /// The caller's point violated a row (or the loop refused it): the
     /// dual phase 1 started from the caller's working set instead.
     Repaired,
@@ -961,9 +965,13 @@ impl QpSolver {
     /// every row, that is the answer and the solve takes it as
     /// [`QpSolver::solve`] does ([`Start::Cold`]; one test of the rows, no
     /// pass over `x0`), except under a proximal regularisation or with
-    /// rows kept out of the LDP. Else, when `x0` satisfies every row
+    /// rows kept out of the LDP. With the same exceptions, when the
+    /// minimiser on the warm rows satisfies every row, the primal loop
+    /// starts there ([`Start::WarmSet`]: the loop's first iteration finds
+    /// it, and `x0` is not read; the usual tick of an MPC whose working set
+    /// holds). Else, when `x0` satisfies every row
     /// (within the certificate's tolerance) the primal loop starts from it
-    /// ([`Start::Warm`]). When it
+    /// ([`Start::Warm`]; the warm rows stay factored from the try). When it
     /// does not, which is the normal case in MPC where the state bounds move
     /// with the measured state, the solve starts from the working set alone:
     /// the dual phase 1 from the minimiser on those rows, as a dual
@@ -1011,8 +1019,24 @@ impl QpSolver {
         // start check's pass over them (the usual tick of an MPC whose
         // constraints are all inactive). Not under a proximal
         // regularisation, whose first subproblem is centred at `x0`.
-        if self.map.reg == 0.0 && !self.map.has_rows_outside() && self.unconstrained_feasible() {
+        let plain = self.map.reg == 0.0 && !self.map.has_rows_outside();
+        if plain && self.unconstrained_feasible() {
             self.solve_from_nothing();
+            self.last_time = t0.elapsed().as_secs_f64();
+            return Ok(&self.sol);
+        }
+        // The minimiser on the warm rows, when it satisfies every row, is
+        // a start that needs no pass over `x0` (the usual tick of an MPC
+        // whose working set holds): the loop's first iteration finds it.
+        // When it does not, the factor of the warm rows stays for the
+        // start from `x0`. Not under a limit of no iterations: finding
+        // that start is one.
+        if plain
+            && !self.warm.is_empty()
+            && self.settings.max_iter != Some(0)
+            && self.run_from_set()
+        {
+            self.sol.start = Start::WarmSet;
             self.last_time = t0.elapsed().as_secs_f64();
             return Ok(&self.sol);
         }

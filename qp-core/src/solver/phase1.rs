@@ -455,7 +455,7 @@ impl Phase1 {
             // Warm: the rows of the previous round (held in self.warm as
             // elastic rows while rounds go on).
             let warm_rows: &[(usize, Side)] = &self.warm[..warm_len];
-            let out = match backend.run(&mut self.ws, &ldp, &self.s0, warm_rows, &settings) {
+            let out = match backend.run(&mut self.ws, &ldp, Some(&self.s0), warm_rows, &settings) {
                 Ok(o) => o,
                 // The elastic start refused: a NaN from magnitudes beyond
                 // double precision. No verdict.

@@ -132,6 +132,53 @@ pub fn norm2(x: &[f64]) -> f64 {
     dot(x, x).sqrt()
 }
 
+/// A random LDP in constraint space, `min 1/2 ||v + p||^2` subject to
+/// `lb <= M v <= ub`, with a feasible start `s0 = M v0` (`|v0_i| <= 0.2`)
+/// far from the minimiser `-p` (`|p_i| <= p_max`); `c = -M p`. Rows by
+/// `i % 3`: a lower bound, an upper bound, both, each within 0.5 of `s0`.
+pub struct RandomLdp {
+    pub m: RowMatrix,
+    pub p: Vec<f64>,
+    pub c: Vec<f64>,
+    pub lb: Vec<f64>,
+    pub ub: Vec<f64>,
+    pub s0: Vec<f64>,
+}
+
+/// [`RandomLdp`] of `rows x n` from the seed.
+pub fn random_ldp(seed: u64, rows: usize, n: usize, p_max: f64) -> RandomLdp {
+    let mut rng = rng(seed);
+    let data: Vec<f64> = (0..rows * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let m = RowMatrix::from_row_major(rows, n, data).unwrap();
+    let v0: Vec<f64> = (0..n).map(|_| rng.gen_range(-0.2..0.2)).collect();
+    let p: Vec<f64> = (0..n).map(|_| rng.gen_range(-p_max..p_max)).collect();
+    let mut s0 = vec![0.0; rows];
+    m.mul_vec(&v0, &mut s0);
+    let mut c = vec![0.0; rows];
+    m.mul_vec(&p, &mut c);
+    c.iter_mut().for_each(|x| *x = -*x);
+    let mut lb = vec![f64::NEG_INFINITY; rows];
+    let mut ub = vec![f64::INFINITY; rows];
+    for i in 0..rows {
+        match i % 3 {
+            0 => lb[i] = s0[i] - rng.gen_range(0.0..0.5),
+            1 => ub[i] = s0[i] + rng.gen_range(0.0..0.5),
+            _ => {
+                lb[i] = s0[i] - rng.gen_range(0.0..0.5);
+                ub[i] = s0[i] + rng.gen_range(0.0..0.5);
+            }
+        }
+    }
+    RandomLdp {
+        m,
+        p,
+        c,
+        lb,
+        ub,
+        s0,
+    }
+}
+
 /// Solve the dense `n x n` system `a x = b` (row-major) by Gaussian
 /// elimination with partial pivoting.
 pub fn dense_solve(a: &[f64], b: &[f64]) -> Vec<f64> {

@@ -92,6 +92,7 @@ fn start_name(s: Start) -> &'static str {
     match s {
         Start::Cold => "cold",
         Start::Warm => "warm",
+        Start::WarmSet => "warm_set",
         _ => "repaired",
     }
 }
