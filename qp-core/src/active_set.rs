@@ -529,7 +529,16 @@ impl Workspace {
             while kept < rows.len() && self.warm_at[rows[kept]] != NOT_IN_W {
                 kept += 1;
             }
-            backend.truncate(kept);
+            if self.removal_is_cheaper(rows, kept) {
+                for p in (kept..rows.len()).rev() {
+                    if self.warm_at[backend.working_rows()[p]] == NOT_IN_W {
+                        backend.remove(p);
+                    }
+                }
+                kept = backend.working_rows().len();
+            } else {
+                backend.truncate(kept);
+            }
         }
         if kept == 0 {
             backend.clear();
@@ -681,6 +690,33 @@ impl Workspace {
             });
         }
         Ok(Outcome { status, iterations })
+    }
+
+    /// Whether taking the backend's rows that are not warm rows out of the
+    /// factor one by one (from the last; each removal at position `p` of
+    /// `k` rows costs about `(k - p)^2` plane rotations) is cheaper than
+    /// truncating it to the leading run of `kept` warm rows and appending
+    /// the warm rows after it again (an append at size `i` costs about
+    /// `i^2 / 2` multiply-adds). A rotation weighs `REMOVAL_WEIGHT`
+    /// multiply-adds (timed on the shipped MPC examples: with removal
+    /// always, the ticks with 15 to 23 rows ran 4-7 % slower, those with
+    /// 29 and 30 rows 6-16 % faster).
+    fn removal_is_cheaper(&self, rows: &[usize], kept: usize) -> bool {
+        let (mut k, mut removal, mut append) = (rows.len(), 0usize, 0usize);
+        let mut size = kept;
+        for (p, &r) in rows.iter().enumerate().skip(kept).rev() {
+            if self.warm_at[r] == NOT_IN_W {
+                removal += (k - p) * (k - p);
+                k -= 1;
+            }
+        }
+        for &r in &rows[kept..] {
+            if self.warm_at[r] != NOT_IN_W {
+                append += size * size / 2;
+                size += 1;
+            }
+        }
+        REMOVAL_WEIGHT * removal < append
     }
 
     /// Undo what joining the warm rows set (the working set is not
@@ -1224,6 +1260,10 @@ pub(crate) fn bound(ldp: &Ldp<'_>, j: usize, side: Side) -> f64 {
         Side::Upper => ldp.ub[j],
     }
 }
+
+/// Multiply-adds one plane rotation of a removal from the factor weighs
+/// against an append's (see `Workspace::removal_is_cheaper`).
+const REMOVAL_WEIGHT: usize = 3;
 
 /// Whether `v` (row values) is outside row `j`'s bounds by more than the
 /// start's tolerance `tol (1 + |v|)` (NaN is outside).
