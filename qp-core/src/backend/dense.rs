@@ -102,24 +102,31 @@ impl RowMatrix {
     /// `y`), added in the order of `rows`: the same bits as one
     /// [`axpy`] per row.
     pub(crate) fn add_t_rows(&self, rows: &[usize], y: &[f64], out: &mut [f64]) {
-        add_rows(&self.data, self.cols, rows, y, out);
+        add_rows(&self.data, self.cols, self.cols, rows, y, out);
+    }
+
+    /// [`RowMatrix::add_t_rows`] on the first `len` columns only: the
+    /// same values there when the listed rows are zero beyond them (the
+    /// rows of a lower-triangular matrix up to row `len - 1`).
+    pub(crate) fn add_t_rows_upto(&self, rows: &[usize], y: &[f64], out: &mut [f64], len: usize) {
+        add_rows(&self.data, self.cols, len.min(self.cols), rows, y, out);
     }
 }
 
 crate::avx2_dispatch! {
     /// `out += sum_k w_k row_{rows[k]}` of the row-major `data` (`cols`
-    /// columns), added in the order of `rows` as one `y += a x` per row
-    /// would (the same bits), four rows per pass over `out` (a quarter of
-    /// its loads and stores).
-    fn add_rows(data: &[f64], cols: usize, rows: &[usize], w: &[f64], out: &mut [f64]) {
-        let out = &mut out[..cols];
-        let row = |r: usize| &data[r * cols..(r + 1) * cols];
+    /// columns) over the first `len` columns, added in the order of
+    /// `rows` as one `y += a x` per row would (the same bits), four rows
+    /// per pass over `out` (a quarter of its loads and stores).
+    fn add_rows(data: &[f64], cols: usize, len: usize, rows: &[usize], w: &[f64], out: &mut [f64]) {
+        let out = &mut out[..len];
+        let row = |r: usize| &data[r * cols..r * cols + len];
         let k = rows.len().min(w.len());
         let mut p = 0;
         while p + 4 <= k {
             let (a, b, c, d) = (row(rows[p]), row(rows[p + 1]), row(rows[p + 2]), row(rows[p + 3]));
             let (wa, wb, wc, wd) = (w[p], w[p + 1], w[p + 2], w[p + 3]);
-            for j in 0..cols {
+            for j in 0..len {
                 out[j] = (((out[j] + wa * a[j]) + wb * b[j]) + wc * c[j]) + wd * d[j];
             }
             p += 4;

@@ -151,6 +151,53 @@ fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
     );
 }
 
+/// The body of [`rows_dot_lower`] with the four-row kernel `$dot4`: rows
+/// `p..p + 4` (`p` a multiple of four) summed over their first
+/// `min(n, p + 4)` columns, the last rows repeated in the lanes past the
+/// end as in [`rows_dot`].
+macro_rules! rows_dot_lower_by {
+    ($dot4:expr, $rows:expr, $x:expr, $out:expr) => {{
+        let (rows, x, out): (&[f64], &[f64], &mut [f64]) = ($rows, $x, $out);
+        let (n, k) = (x.len(), out.len());
+        let mut p = 0;
+        while p < k {
+            let len = (p + 4).min(n);
+            let row = |r: usize| {
+                let i = (p + r).min(k - 1);
+                &rows[i * n..i * n + len]
+            };
+            let t = $dot4([row(0), row(1), row(2), row(3)], &x[..len]);
+            for (o, t) in out[p..(p + 4).min(k)].iter_mut().zip(t) {
+                *o = t;
+            }
+            p += 4;
+        }
+    }};
+}
+
+/// `out_i = dot(row_i, x)` for the first `out.len()` rows of the
+/// row-major lower-triangular `rows` (`x.len()` columns), each group of
+/// four rows over the columns up to its last diagonal: the same values as
+/// [`rows_dot`], bit for bit up to the sign of a zero sum (the columns
+/// left out are zeros, which add nothing to a lane; a length that is a
+/// multiple of four leaves no tail).
+pub(crate) fn rows_dot_lower(rows: &[f64], x: &[f64], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        unsafe { rows_dot_lower_avx2(rows, x, out) };
+        return;
+    }
+    rows_dot_lower_by!(dot4, rows, x, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rows_dot_lower_avx2(rows: &[f64], x: &[f64], out: &mut [f64]) {
+    // SAFETY: this function runs only where the CPU has AVX2.
+    rows_dot_lower_by!(|a, x| unsafe { dot4_avx2(a, x) }, rows, x, out);
+}
+
 /// `out_p = dot(row_{idx[p]}, x)` for the listed rows of the row-major
 /// `data` (`x.len()` columns), four rows per sweep of `x`, each sum as
 /// [`super::dense::dot`] forms it (the same bits).
@@ -197,6 +244,34 @@ mod tests {
                         let row = &rows[i * n..(i + 1) * n];
                         assert_eq!(out[i].to_bits(), (-dot(row, &x)).to_bits());
                     }
+                }
+            }
+        }
+        crate::simd::force_baseline(false);
+    }
+
+    #[test]
+    fn lower_rows_match_the_full_sums() {
+        for baseline in [true, false] {
+            crate::simd::force_baseline(baseline);
+            for n in [0usize, 1, 3, 4, 5, 8, 9, 30, 31] {
+                // Lower triangular, zeros above the diagonal.
+                let rows: Vec<f64> = (0..n * n)
+                    .map(|k| {
+                        let (i, j) = (k / n, k % n);
+                        if j > i {
+                            0.0
+                        } else {
+                            ((k * 7919 % 113) as f64 - 56.0) / 7.0 + 1e-3 * k as f64
+                        }
+                    })
+                    .collect();
+                let x: Vec<f64> = (0..n).map(|j| (j as f64 * 0.37).sin() * 3.0).collect();
+                let mut out = vec![0.0; n];
+                rows_dot_lower(&rows, &x, &mut out);
+                for i in 0..n {
+                    let row = &rows[i * n..(i + 1) * n];
+                    assert_eq!(out[i].to_bits(), dot(row, &x).to_bits(), "n {n} row {i}");
                 }
             }
         }

@@ -16,7 +16,7 @@ use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows_unit, lt_times,
-    max_abs, norm2, rows_dot, RowMatrix,
+    max_abs, norm2, rows_dot, rows_dot_lower, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 use crate::scratch::{filled, Slab};
@@ -458,7 +458,7 @@ impl LdpMap {
         } else {
             self.tri.copy_from_slice(v);
             v.iter_mut().for_each(|x| *x = 0.0);
-            add_rows_t(&self.linv, &self.tri, v);
+            add_lower_rows_t(&self.linv, &self.tri, v);
         }
     }
 
@@ -469,7 +469,7 @@ impl LdpMap {
             forward_subst(&self.l, g);
         } else {
             self.tri.copy_from_slice(g);
-            rows_dot(self.linv.as_slice(), &self.tri, 1.0, g);
+            rows_dot_lower(self.linv.as_slice(), &self.tri, g);
         }
     }
 
@@ -731,6 +731,28 @@ pub(super) fn add_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
     }
     for q in 0..k {
         axpy(wv[q], m.row(idx[q]), out);
+    }
+}
+
+/// [`add_rows_t`] for a lower-triangular `m`: each group of rows only on
+/// the columns up to its last row's diagonal (the same values: the
+/// entries left out are zeros, which change a sum only in the sign of a
+/// zero).
+fn add_lower_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
+    let (mut idx, mut wv, mut k) = ([0usize; 4], [0.0f64; 4], 0);
+    for (i, &w) in w.iter().enumerate() {
+        if w != 0.0 {
+            (idx[k], wv[k]) = (i, w);
+            k += 1;
+            if k == 4 {
+                m.add_t_rows_upto(&idx, &wv, out, i + 1);
+                k = 0;
+            }
+        }
+    }
+    for q in 0..k {
+        let len = idx[q] + 1;
+        axpy(wv[q], &m.row(idx[q])[..len], &mut out[..len]);
     }
 }
 
