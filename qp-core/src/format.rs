@@ -452,7 +452,11 @@ fn json_error(text: &[u8], e: &serde_json::Error, source: &str) -> String {
     let offset = byte_offset(text, e.line(), e.column());
     let field = top_level_key(text, offset);
     let token = token_at(text, offset);
+    // The field as written, escaped if it holds a control character (an
+    // unterminated key can run past a line end): the message stays one
+    // line.
     let where_ = match &field {
+        Some(k) if k.chars().any(char::is_control) => format!("{}: ", k.escape_debug()),
         Some(k) => format!("{k}: "),
         None => format!("{source}: "),
     };

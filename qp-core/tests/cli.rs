@@ -648,6 +648,11 @@ fn unreadable_and_malformed_files() {
             "malformed JSON",
         ),
         (
+            "a bad escape in a key, then a line end",
+            b"{\"H\\u\n\": [[1]], \"g\": [1]}",
+            "malformed JSON",
+        ),
+        (
             "bad token in ub",
             b"{\"H\": [[1]], \"g\": [1], \"A\": [[1]], \"lb\": [1], \"ub\": [x]}",
             "ub",
