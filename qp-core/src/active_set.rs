@@ -417,10 +417,12 @@ impl Workspace {
     ///
     /// When the minimiser on the warm rows violates a row by more than the
     /// tolerance, the solve refuses with
-    /// [`StartError::InfeasibleStart`], naming the first such row, and
-    /// nothing else happened: the backend still holds the factor of the
-    /// warm rows, so that a [`Workspace::solve`] with the same warm set
-    /// and [`Workspace::set_keep_factor`] keeps it. Otherwise the outcome
+    /// [`StartError::InfeasibleStart`], naming the first such row and by
+    /// how much. No working set is reported then ([`Workspace::active`] is
+    /// empty, [`Workspace::row_values`] hold no answer), and the backend
+    /// holds the factor of the warm rows, so that a [`Workspace::solve`]
+    /// with the same warm set and [`Workspace::set_keep_factor`] keeps it.
+    /// Otherwise the outcome
     /// is that of [`Workspace::solve`], the first iteration included in
     /// its count; that iteration is taken whatever the limits of
     /// `settings` (without it there is no feasible point to report).
