@@ -405,7 +405,7 @@ impl Workspace {
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
-        self.dispatch(backend, ldp, Some(s0), warm, settings)
+        self.run(backend, ldp, Some(s0), warm, settings)
     }
 
     /// Solve the LDP from the minimiser on the warm-start working set's
@@ -433,12 +433,13 @@ impl Workspace {
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
-        self.dispatch(backend, ldp, None, warm, settings)
+        self.run(backend, ldp, None, warm, settings)
     }
 
-    /// The loop's copy for this CPU.
+    /// [`Workspace::solve`] from `Some(s0)`, [`Workspace::solve_from_set`]
+    /// from `None`: the loop's copy for this CPU.
     #[inline(always)]
-    fn dispatch<B: RangeSpace + ?Sized>(
+    pub(crate) fn run<B: RangeSpace + ?Sized>(
         &mut self,
         backend: &mut B,
         ldp: &Ldp<'_>,
@@ -491,9 +492,8 @@ impl Workspace {
         match s0 {
             Some(s0) => {
                 check_len("s0", s0.len(), m)?;
-                // One branch-free pass: start feasibility and the copy of
-                // s0.
-                if let Some((row, violation)) = copy_checked(s0, ldp, tol, &mut self.s[..m]) {
+                self.s[..m].copy_from_slice(&s0[..m]);
+                if let Some((row, violation)) = first_outside(&self.s[..m], ldp, tol) {
                     return Err(StartError::InfeasibleStart { row, violation });
                 }
             }
@@ -612,7 +612,7 @@ impl Workspace {
             if !reuse_direction {
                 certain_full = self.compute_direction(backend, ldp, !last_blocked);
                 iterations += 1;
-                if from_set && iterations == 1 {
+                if first_from_set {
                     // The full step's row values (in `ratio`) are the
                     // minimiser on the warm rows: the start, if every row
                     // holds there.
@@ -1292,21 +1292,4 @@ fn first_outside(s: &[f64], ldp: &Ldp<'_>, tol: f64) -> Option<(usize, f64)> {
     let j = (0..m).find(|&j| outside(s[j], lb[j], ub[j], tol))?;
     let viol = (lb[j] - s[j]).max(s[j] - ub[j]);
     Some((j, if viol.is_nan() { f64::NAN } else { viol }))
-}
-
-/// `out = s0` and [`first_outside`] of it, in one pass while it holds.
-#[inline(always)]
-fn copy_checked(s0: &[f64], ldp: &Ldp<'_>, tol: f64, out: &mut [f64]) -> Option<(usize, f64)> {
-    let m = out.len();
-    let (lb, ub, s0) = (&ldp.lb[..m], &ldp.ub[..m], &s0[..m]);
-    let mut bad = 0u64;
-    for j in 0..m {
-        bad += outside(s0[j], lb[j], ub[j], tol) as u64;
-        out[j] = s0[j];
-    }
-    if bad == 0 {
-        None
-    } else {
-        first_outside(s0, ldp, tol)
-    }
 }

@@ -1,15 +1,12 @@
 //! Quick end-to-end checks of the dense front end: KKT on seeded random
 //! problems for every backend, cold (phase 1) and warm.
 
-use qp_core::{BackendKind, Mode, QpProblem, QpSolver, RowMatrix, Side, Status};
+mod common;
+
+use common::BACKENDS;
+use qp_core::{Mode, QpProblem, QpSolver, RowMatrix, Side, Status};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-
-const BACKENDS: [BackendKind; 3] = [
-    BackendKind::Cholesky,
-    BackendKind::GramSchmidt,
-    BackendKind::Gram,
-];
 
 fn random_qp(rng: &mut ChaCha8Rng, n: usize, m: usize) -> QpProblem {
     let b: Vec<f64> = (0..n * n).map(|_| rng.gen_range(-1.0..1.0)).collect();

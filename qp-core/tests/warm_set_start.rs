@@ -91,31 +91,23 @@ fn the_optimal_working_set_starts_at_the_answer() {
                 );
             }
         };
-        let mut b = cholesky(&case);
-        let mut ws = Workspace::new(case.m.rows(), b.capacity());
-        let out = ws
-            .solve_from_set(&mut b, &case.ldp(), &set, &Settings::default())
-            .unwrap();
-        assert_eq!(out.status, Status::Optimal);
-        check("cholesky", &ws, out.iterations);
-        let mut b = GramSchmidt::new(case.m.clone());
-        let mut ws = Workspace::new(case.m.rows(), b.capacity());
-        let out = ws
-            .solve_from_set(&mut b, &case.ldp(), &set, &Settings::default())
-            .unwrap();
-        assert_eq!(out.status, Status::Optimal);
-        check("gram-schmidt", &ws, out.iterations);
-        // A limit of no iterations does not stop the first: it finds the
-        // point.
+        // Each backend, then again with a limit of no iterations, which
+        // does not stop the first: it finds the point.
         let limited = Settings {
             max_iter: Some(0),
             ..Settings::default()
         };
-        let out = ws
-            .solve_from_set(&mut b, &case.ldp(), &set, &limited)
-            .unwrap();
-        assert_eq!(out.status, Status::Optimal, "seed {seed}");
-        check("limited", &ws, out.iterations);
+        let (mut chol, mut gs) = (cholesky(&case), GramSchmidt::new(case.m.clone()));
+        let backends: [(&str, &mut dyn RangeSpace); 2] =
+            [("cholesky", &mut chol), ("gram-schmidt", &mut gs)];
+        for (name, b) in backends {
+            let mut ws = Workspace::new(case.m.rows(), b.capacity());
+            for (how, settings) in [("", Settings::default()), (" limited", limited)] {
+                let out = ws.solve_from_set(b, &case.ldp(), &set, &settings).unwrap();
+                assert_eq!(out.status, Status::Optimal, "{name}{how} seed {seed}");
+                check(&format!("{name}{how}"), &ws, out.iterations);
+            }
+        }
     }
 }
 

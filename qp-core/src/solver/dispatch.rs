@@ -148,13 +148,10 @@ impl Backend {
         warm: &[(usize, Side)],
         settings: &Settings,
     ) -> Result<Outcome, StartError> {
-        match (self, s0) {
-            (Backend::Cholesky(b), Some(s0)) => ws.solve(b, ldp, s0, warm, settings),
-            (Backend::GramSchmidt(b), Some(s0)) => ws.solve(b, ldp, s0, warm, settings),
-            (Backend::Gram(b, _), Some(s0)) => ws.solve(b, ldp, s0, warm, settings),
-            (Backend::Cholesky(b), None) => ws.solve_from_set(b, ldp, warm, settings),
-            (Backend::GramSchmidt(b), None) => ws.solve_from_set(b, ldp, warm, settings),
-            (Backend::Gram(b, _), None) => ws.solve_from_set(b, ldp, warm, settings),
+        match self {
+            Backend::Cholesky(b) => ws.run(b, ldp, s0, warm, settings),
+            Backend::GramSchmidt(b) => ws.run(b, ldp, s0, warm, settings),
+            Backend::Gram(b, _) => ws.run(b, ldp, s0, warm, settings),
         }
     }
 }

@@ -718,20 +718,7 @@ fn scan_one(rows: &ScanRows<'_>, i: usize, t: f64, general: bool, worst: &mut (u
 /// order, four rows per pass over `out` (the same bits as one [`axpy`]
 /// per row).
 pub(super) fn add_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
-    let (mut idx, mut wv, mut k) = ([0usize; 4], [0.0f64; 4], 0);
-    for (i, &w) in w.iter().enumerate() {
-        if w != 0.0 {
-            (idx[k], wv[k]) = (i, w);
-            k += 1;
-            if k == 4 {
-                m.add_t_rows(&idx, &wv, out);
-                k = 0;
-            }
-        }
-    }
-    for q in 0..k {
-        axpy(wv[q], m.row(idx[q]), out);
-    }
+    add_rows_t_by(m, w, out, false);
 }
 
 /// [`add_rows_t`] for a lower-triangular `m`: each group of rows only on
@@ -739,19 +726,28 @@ pub(super) fn add_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
 /// entries left out are zeros, which change a sum only in the sign of a
 /// zero).
 fn add_lower_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
+    add_rows_t_by(m, w, out, true);
+}
+
+/// The body of [`add_rows_t`] and, with `lower`, of [`add_lower_rows_t`].
+#[inline(always)]
+fn add_rows_t_by(m: &RowMatrix, w: &[f64], out: &mut [f64], lower: bool) {
+    let n = m.cols();
+    // The columns a group of rows ending at row `last` adds to.
+    let len = |last: usize| if lower { last + 1 } else { n };
     let (mut idx, mut wv, mut k) = ([0usize; 4], [0.0f64; 4], 0);
     for (i, &w) in w.iter().enumerate() {
         if w != 0.0 {
             (idx[k], wv[k]) = (i, w);
             k += 1;
             if k == 4 {
-                m.add_t_rows_upto(&idx, &wv, out, i + 1);
+                m.add_t_rows_upto(&idx, &wv, out, len(i));
                 k = 0;
             }
         }
     }
     for q in 0..k {
-        let len = idx[q] + 1;
+        let len = len(idx[q]);
         axpy(wv[q], &m.row(idx[q])[..len], &mut out[..len]);
     }
 }

@@ -1013,6 +1013,15 @@ impl QpSolver {
                 return Err(QpError::BadWarmStart { row });
             }
         }
+        self.sol.start = self.solve_warm_checked(x0);
+        self.last_time = t0.elapsed().as_secs_f64();
+        Ok(&self.sol)
+    }
+
+    /// The body of [`QpSolver::solve_warm`] once its arguments are checked
+    /// (the warm set in `warm`): the solve from the first start that
+    /// applies, and that start.
+    fn solve_warm_checked(&mut self, x0: &[f64]) -> Start {
         // The unconstrained minimiser `x = -H^-1 g` (`s = c`), when it
         // satisfies every row, is the answer whatever the start: the cold
         // start takes it at the cost of one test of the rows, without the
@@ -1022,8 +1031,7 @@ impl QpSolver {
         let plain = self.map.reg == 0.0 && !self.map.has_rows_outside();
         if plain && self.unconstrained_feasible() {
             self.solve_from_nothing();
-            self.last_time = t0.elapsed().as_secs_f64();
-            return Ok(&self.sol);
+            return Start::Cold;
         }
         // The minimiser on the warm rows, when it satisfies every row, is
         // a start that needs no pass over `x0` (the usual tick of an MPC
@@ -1036,9 +1044,7 @@ impl QpSolver {
             && self.settings.max_iter != Some(0)
             && self.run_from_set()
         {
-            self.sol.start = Start::WarmSet;
-            self.last_time = t0.elapsed().as_secs_f64();
-            return Ok(&self.sol);
+            return Start::WarmSet;
         }
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
@@ -1070,14 +1076,12 @@ impl QpSolver {
             self.solve_cold_checked();
             self.hint.clear();
         }
-        self.sol.start = if repaired {
+        self.prox_iterate();
+        if repaired {
             Start::Repaired
         } else {
             Start::Warm
-        };
-        self.prox_iterate();
-        self.last_time = t0.elapsed().as_secs_f64();
-        Ok(&self.sol)
+        }
     }
 
     /// Append the warm row `row` (output numbering) at `side` to `warm` in
