@@ -362,19 +362,23 @@ pub(crate) fn forward_subst_rows_unit(
     }
 }
 
-crate::avx2_dispatch! {
-    /// The keys of [`forward_subst_rows_unit`]: for each row `c` of `src`
-    /// (`n` columns), `(2 first + dense) << KEY_SHIFT | row`, `first` its
-    /// first nonzero column (`n` for none), `dense` whether it has more
-    /// than one nonzero entry. Both searches stop at the first chunk of
-    /// four that settles them: a dense row is read only up to its second
-    /// nonzero entry.
-    fn row_keys(src: &[f64], n: usize, keys: &mut [usize]) {
+/// The keys of [`forward_subst_rows_unit`]: for each row `c` of `src`
+/// (`n` columns), `(2 first + dense) << KEY_SHIFT | row`, `first` its
+/// first nonzero column (`n` for none), `dense` whether it has more than
+/// one nonzero entry ([`row_shape`]).
+fn row_keys(src: &[f64], n: usize, keys: &mut [usize]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
         for (r, (key, c)) in keys.iter_mut().zip(src.chunks_exact(n)).enumerate() {
-            let first = first_nonzero(c, 0).unwrap_or(n);
-            let dense = first < n && first_nonzero(c, first + 1).is_some();
+            // SAFETY: the CPU supports AVX2 (checked at run time).
+            let (first, dense) = unsafe { row_shape_avx2(c) };
             *key = (2 * first + dense as usize) << KEY_SHIFT | r;
         }
+        return;
+    }
+    for (r, (key, c)) in keys.iter_mut().zip(src.chunks_exact(n)).enumerate() {
+        let (first, dense) = row_shape(c);
+        *key = (2 * first + dense as usize) << KEY_SHIFT | r;
     }
 }
 
@@ -391,19 +395,55 @@ pub(crate) fn row_shapes(a: &RowMatrix) -> Vec<usize> {
     keys
 }
 
-/// The first `k >= from` with `c[k] != 0`, searched four entries at a time.
-#[inline(always)]
-fn first_nonzero(c: &[f64], from: usize) -> Option<usize> {
-    let tail = &c[from.min(c.len())..];
-    let chunks = tail.chunks_exact(4);
-    let rest = chunks.remainder();
-    for (q, ch) in chunks.enumerate() {
-        if (ch[0] != 0.0) | (ch[1] != 0.0) | (ch[2] != 0.0) | (ch[3] != 0.0) {
-            return ch.iter().position(|&x| x != 0.0).map(|k| from + 4 * q + k);
+/// The first nonzero column of `c` (`c.len()` for none) and whether a
+/// second entry is nonzero (NaN is nonzero, `-0.0` is not). The search
+/// stops at the entry that settles it: a dense row is read up to its
+/// second nonzero entry only.
+fn row_shape(c: &[f64]) -> (usize, bool) {
+    let mut nz = c.iter().enumerate().filter(|(_, &x)| x != 0.0);
+    match nz.next() {
+        None => (c.len(), false),
+        Some((first, _)) => (first, nz.next().is_some()),
+    }
+}
+
+/// [`row_shape`] four entries at a time: one compare and one bit mask of
+/// the nonzero entries per load, two loads per step.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_shape_avx2(c: &[f64]) -> (usize, bool) {
+    use std::arch::x86_64::*;
+    let n = c.len();
+    let p = c.as_ptr();
+    let zero = _mm256_setzero_pd();
+    let mut first = None;
+    let mut i = 0;
+    while i + 8 <= n {
+        // SAFETY: entries `i..i + 8` lie within `c` (`i + 8 <= n`).
+        let (lo, hi) = unsafe { (_mm256_loadu_pd(p.add(i)), _mm256_loadu_pd(p.add(i + 4))) };
+        let m = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(lo, zero)) as u32
+            | (_mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(hi, zero)) as u32) << 4;
+        if m != 0 {
+            if let Some(f) = first {
+                return (f, true);
+            }
+            let f = i + m.trailing_zeros() as usize;
+            if m & (m - 1) != 0 {
+                return (f, true);
+            }
+            first = Some(f);
+        }
+        i += 8;
+    }
+    for (k, &x) in c[i..].iter().enumerate() {
+        if x != 0.0 {
+            if let Some(f) = first {
+                return (f, true);
+            }
+            first = Some(i + k);
         }
     }
-    let base = from + tail.len() - rest.len();
-    rest.iter().position(|&x| x != 0.0).map(|k| base + k)
+    (first.unwrap_or(n), false)
 }
 
 /// `y / ||y||` in place, from `sumsq = y'y` when that is well inside the
@@ -801,7 +841,7 @@ mod tests {
     fn row_keys_name_the_first_entry_and_a_second() {
         // Zero rows, signed zeros, a NaN, one entry anywhere, two, dense.
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        for n in [1usize, 2, 3, 4, 5, 7, 8, 9, 16, 33] {
+        for n in [1usize, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, 24, 33] {
             let mut src = Vec::new();
             for r in 0..40 {
                 let mut row = vec![if r % 5 == 0 { -0.0 } else { 0.0 }; n];
@@ -822,6 +862,9 @@ mod tests {
                 let first = nonzero.first().copied().unwrap_or(n);
                 let want = (2 * first + (nonzero.len() > 1) as usize) << KEY_SHIFT | r;
                 assert_eq!(key, want, "n {n} row {r}: {c:?}");
+                // The portable copy (`row_keys` takes the AVX2 one where
+                // the CPU has it).
+                assert_eq!(row_shape(c), (first, nonzero.len() > 1), "n {n} row {r}");
             }
         }
     }
