@@ -373,6 +373,42 @@ impl Workspace {
         &self.s
     }
 
+    /// Take the optimum of another method on the same backend as this
+    /// workspace's last solve, as [`Workspace::active`] and
+    /// [`Workspace::point`] report it: the point is the caller's start
+    /// `v0` itself (`theta0 = 1`, no row weights), the working set `rows`
+    /// at their sides with multipliers `lam`, in the backend's order
+    /// (`backend_rows`, which must hold the same rows: false, and nothing
+    /// changed, when not). The next solve starts afresh as after any
+    /// other.
+    pub(crate) fn adopt_optimum(
+        &mut self,
+        backend_rows: &[usize],
+        rows: &[(usize, Side)],
+        lam: &[f64],
+    ) -> bool {
+        let same = rows.len() == backend_rows.len()
+            && lam.len() >= rows.len()
+            && rows
+                .iter()
+                .zip(backend_rows)
+                .all(|(a, &b)| a.0 == b && b < self.m);
+        if !same {
+            return false;
+        }
+        self.forget_rows();
+        self.clear_point();
+        for (&(row, side), &multiplier) in rows.iter().zip(lam) {
+            self.sides.push(side);
+            self.active.push(ActiveRow {
+                row,
+                side,
+                multiplier,
+            });
+        }
+        true
+    }
+
     /// The final working set, in the order rows joined, with multipliers.
     pub fn active(&self) -> &[ActiveRow] {
         &self.active
@@ -512,11 +548,7 @@ impl Workspace {
         }
 
         // Reset state: only what the last solve set.
-        for a in &self.active {
-            self.pos[a.row] = NOT_IN_W;
-            self.blocked[a.row] = 0.0;
-            self.pending[a.row] = false;
-        }
+        self.forget_rows();
         // With `keep_factor`, the longest leading run of the backend's rows
         // that are all warm rows stays factored (the factor of a leading
         // run of rows is the leading block of the factor), the rest leave.
@@ -545,15 +577,7 @@ impl Workspace {
         if kept == 0 {
             backend.clear();
         }
-        self.sides.clear();
-        self.clear_ignored();
-        for &r in &self.touched {
-            self.mu[r] = 0.0;
-            self.is_touched[r] = false;
-        }
-        self.touched.clear();
-        self.theta0 = 1.0;
-        self.active.clear();
+        self.clear_point();
 
         // Warm start: the rows kept factored (at the sides the warm set
         // names), then the other warm rows factored in (at most m_a^3/3
@@ -1031,6 +1055,30 @@ impl Workspace {
         let net = if net2 > 0.0 { net2.sqrt() } else { 0.0 };
         let scale = fmax(fmax(net, 1e-3 * gross), f64::MIN_POSITIVE);
         (worst != usize::MAX && worst_val > dual_tol * scale).then_some(worst)
+    }
+
+    /// The per-row marks of the last solve's working rows (position,
+    /// blocking mask, pending) back to those of a row outside the set.
+    fn forget_rows(&mut self) {
+        for a in &self.active {
+            self.pos[a.row] = NOT_IN_W;
+            self.blocked[a.row] = 0.0;
+            self.pending[a.row] = false;
+        }
+    }
+
+    /// The point back to the start (`theta0 = 1`, no row weights), no row
+    /// ignored, no sides and no reported rows; after [`Workspace::forget_rows`].
+    fn clear_point(&mut self) {
+        self.sides.clear();
+        self.clear_ignored();
+        for &r in &self.touched {
+            self.mu[r] = 0.0;
+            self.is_touched[r] = false;
+        }
+        self.touched.clear();
+        self.theta0 = 1.0;
+        self.active.clear();
     }
 
     fn clear_ignored(&mut self) {

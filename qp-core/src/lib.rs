@@ -206,8 +206,9 @@
 //! success it
 //! prints one JSON object on stdout: `status` (`optimal`, `iteration_limit`,
 //! `infeasible`, `unbounded`), `x` and `objective` (null when infeasible or
-//! unbounded), `iterations`, `phase1_iterations` (the iterations spent
-//! finding a start, not bounded by `--max-iter`), `active` (`row`, `side`
+//! unbounded), `iterations` (0 when phase 1 ended at the optimum),
+//! `phase1_iterations` (the iterations spent finding a start, not bounded
+//! by `--max-iter`), `active` (`row`, `side`
 //! `lower`/`upper`/`equal`, `multiplier`; rows of `A` first, then row `m + j`
 //! for the bound on `x_j`; `H x + g = sum_i multiplier_i a_i`, lower side
 //! `>= 0`, upper `<= 0`) and `solve_time_s` (setup included). Exit status 0

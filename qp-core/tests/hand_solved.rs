@@ -116,15 +116,38 @@ fn issue_problem() -> QpProblem {
         .unwrap()
 }
 
+/// The issue's problem's answer.
+const ISSUE_ANSWER: Expected<'static> = Expected {
+    x: &[0.3, 0.7],
+    objective: 1.88,
+    active: &[(0, Side::Equal, 2.9), (2, Side::Upper, -0.2)],
+};
+
 #[test]
 fn issue_problem_all_backends_both_modes() {
-    let qp = issue_problem();
-    let e = Expected {
-        x: &[0.3, 0.7],
-        objective: 1.88,
-        active: &[(0, Side::Equal, 2.9), (2, Side::Upper, -0.2)],
-    };
-    check_all(&qp, &e, &[0.5, 0.5], "issue");
+    check_all(&issue_problem(), &ISSUE_ANSWER, &[0.5, 0.5], "issue");
+}
+
+/// The issue's problem cold: the unconstrained minimiser misses the rows,
+/// the dual phase 1 ends at the optimum, and that is the answer, with its
+/// multipliers (the dual's, in the solution's units and signs), without
+/// an iteration of the main loop, on every backend and in both modes.
+#[test]
+fn dual_optimum_is_the_answer_without_a_main_iteration() {
+    let (qp, e) = (issue_problem(), ISSUE_ANSWER);
+    for kind in BACKENDS {
+        for mode in [Mode::Exact, Mode::AddOnly] {
+            let what = format!("{} / {mode:?}", kind.name());
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            s.settings.mode = mode;
+            let sol = s.solve().clone();
+            check_exact(&sol, &e, &what);
+            assert_kkt(&qp, &sol, 1e-12, &what);
+            assert_eq!(sol.start, Start::Cold, "{what}");
+            assert_eq!(sol.iterations, 0, "{what}: {sol:?}");
+            assert!(sol.phase1_iterations > 0, "{what}: {sol:?}");
+        }
+    }
 }
 
 /// The issue's problem with the equality written as a double-sided row

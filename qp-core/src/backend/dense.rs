@@ -535,49 +535,70 @@ crate::avx2_dispatch! {
         norms: &mut [f64],
         order: &[usize],
     ) {
-        const B: usize = SUBST_BLOCK;
-        let mut y = [[0.0f64; B]; BLOCK_SUBST_N];
-        let mut ct = [[0.0f64; B]; BLOCK_SUBST_N];
-        let mut inv_diag = [0.0f64; BLOCK_SUBST_N];
-        for (j, d) in inv_diag[..n].iter_mut().enumerate() {
-            *d = 1.0 / l[j * n + j];
+        // Its arrays on the stack sized to `n`'s bracket: they are zeroed
+        // on every call, and one setup makes one call.
+        if n <= 16 {
+            subst_rows_block_in::<16>(l, n, src, dst, norms, order)
+        } else if n <= 32 {
+            subst_rows_block_in::<32>(l, n, src, dst, norms, order)
+        } else {
+            subst_rows_block_in::<BLOCK_SUBST_N>(l, n, src, dst, norms, order)
         }
-        for block in order.chunks(B) {
-            let rows = block.len();
-            let mut idx = [0usize; B];
-            for (i, &key) in idx.iter_mut().zip(block) {
-                *i = key & KEY_ROW;
+    }
+}
+
+/// [`subst_rows_block`] for `n <= R` (`R <=` [`BLOCK_SUBST_N`]).
+#[inline(always)]
+fn subst_rows_block_in<const R: usize>(
+    l: &[f64],
+    n: usize,
+    src: &[f64],
+    dst: &mut [f64],
+    norms: &mut [f64],
+    order: &[usize],
+) {
+    const B: usize = SUBST_BLOCK;
+    let mut y = [[0.0f64; B]; R];
+    let mut ct = [[0.0f64; B]; R];
+    let mut inv_diag = [0.0f64; R];
+    for (j, d) in inv_diag[..n].iter_mut().enumerate() {
+        *d = 1.0 / l[j * n + j];
+    }
+    for block in order.chunks(B) {
+        let rows = block.len();
+        let mut idx = [0usize; B];
+        for (i, &key) in idx.iter_mut().zip(block) {
+            *i = key & KEY_ROW;
+        }
+        let j0 = block[0] >> KEY_SHIFT;
+        // The block's rows side by side, read as vectors below.
+        for (r, &i) in idx[..rows].iter().enumerate() {
+            for (cj, &x) in ct[j0..n].iter_mut().zip(&src[i * n + j0..(i + 1) * n]) {
+                cj[r] = x;
             }
-            let j0 = block[0] >> KEY_SHIFT;
-            // The block's rows side by side, read as vectors below.
-            for (r, &i) in idx[..rows].iter().enumerate() {
-                for (cj, &x) in ct[j0..n].iter_mut().zip(&src[i * n + j0..(i + 1) * n]) {
-                    cj[r] = x;
-                }
+        }
+        for cj in &mut ct[j0..n] {
+            cj[rows..].iter_mut().for_each(|x| *x = 0.0);
+        }
+        let mut ss = [0.0f64; B];
+        for j in j0..n {
+            let sum = lanes_dot(&l[j * n..j * n + j], &y, j0);
+            let c = ct[j];
+            let dinv = inv_diag[j];
+            let mut yj = [0.0f64; B];
+            for r in 0..B {
+                yj[r] = (c[r] - sum[r]) * dinv;
+                ss[r] += yj[r] * yj[r];
             }
-            for cj in &mut ct[j0..n] {
-                cj[rows..].iter_mut().for_each(|x| *x = 0.0);
-            }
-            let mut ss = [0.0f64; B];
+            y[j] = yj;
+        }
+        for r in 0..rows {
+            let out = &mut dst[idx[r] * n..(idx[r] + 1) * n];
+            out[..j0].iter_mut().for_each(|x| *x = 0.0);
             for j in j0..n {
-                let sum = lanes_dot(&l[j * n..j * n + j], &y, j0);
-                let c = ct[j];
-                let dinv = inv_diag[j];
-                let mut yj = [0.0f64; B];
-                for r in 0..B {
-                    yj[r] = (c[r] - sum[r]) * dinv;
-                    ss[r] += yj[r] * yj[r];
-                }
-                y[j] = yj;
+                out[j] = y[j][r];
             }
-            for r in 0..rows {
-                let out = &mut dst[idx[r] * n..(idx[r] + 1) * n];
-                out[..j0].iter_mut().for_each(|x| *x = 0.0);
-                for j in j0..n {
-                    out[j] = y[j][r];
-                }
-                norms[idx[r]] = unit_scale(&mut out[j0..], ss[r]);
-            }
+            norms[idx[r]] = unit_scale(&mut out[j0..], ss[r]);
         }
     }
 }

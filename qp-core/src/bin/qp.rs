@@ -58,7 +58,8 @@ Output (one JSON object on stdout):
   status             \"optimal\" | \"iteration_limit\" | \"infeasible\" | \"unbounded\"
   x                  [...], the point (feasible unless infeasible/unbounded: null)
   objective          1/2 x'Hx + g'x of x (null when infeasible or unbounded)
-  iterations         iterations of the primal active-set method
+  iterations         iterations of the primal active-set method (0 when
+                     phase 1 ended at the optimum)
   phase1_iterations  iterations spent finding a feasible start (not in
                      iterations)
   active             [{\"row\": i, \"side\": \"lower\"|\"upper\"|\"equal\",

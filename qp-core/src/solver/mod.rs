@@ -18,7 +18,7 @@
 //! - `prox`: the proximal-point iterations for semidefinite `H` and the
 //!   unbounded-direction test.
 
-use crate::active_set::{warm_side, Settings, Side, Status, Workspace};
+use crate::active_set::{warm_side, Outcome, Settings, Side, Status, Workspace};
 use crate::backend::{rows_dot, RowMatrix};
 use crate::dual::DualWorkspace;
 use crate::problem::{
@@ -122,7 +122,8 @@ pub struct Solution {
     /// `1/2 x'Hx + g'x` (NaN when infeasible).
     pub objective: f64,
     /// Iterations of the primal active-set method from its feasible start
-    /// (at most `Settings::max_iter`).
+    /// (at most `Settings::max_iter`); 0 when phase 1's dual method ended
+    /// at the optimum and the certificate accepted it there.
     pub iterations: usize,
     /// Iterations phase 1 spent finding that start (cold solves whose
     /// unconstrained minimiser is infeasible); not in `iterations`. Where
@@ -887,8 +888,13 @@ impl QpSolver {
                 // An answer from the dual's start that fails: the start is
                 // measured in x-space now, and if it misses a row phase 1
                 // runs again with the check, which replaces it.
-                if end == (Phase1End::Start { unchecked: true })
-                    && self.sol.status == Status::NumericalFailure
+                if matches!(
+                    end,
+                    Phase1End::Start {
+                        unchecked: true,
+                        ..
+                    }
+                ) && self.sol.status == Status::NumericalFailure
                     && self.start_fails_in_x()
                 {
                     let end = self.phase1(tol, true);
@@ -912,6 +918,11 @@ impl QpSolver {
     /// The main loop from phase 1's start, or the verdict phase 1 gave.
     fn run_phase1_start(&mut self, end: Phase1End) {
         match end {
+            // The dual's optimum is the answer when it passes the
+            // certificate: the main loop from it would end where it starts
+            // after one iteration (a direction, a pass over the rows and
+            // the multipliers) at the point the certificate measures anyway.
+            Phase1End::Start { optimum: true, .. } if self.answer_at_dual_optimum() => {}
             Phase1End::Start { .. } => self.run_main(),
             Phase1End::Infeasible(iterations) => self.set_infeasible(iterations),
             Phase1End::Failed(iterations) | Phase1End::HandedOver(iterations) => {
@@ -919,6 +930,23 @@ impl QpSolver {
                 self.sol.status = Status::NumericalFailure;
             }
         }
+    }
+
+    /// The answer at the dual phase 1's optimum (`v0`, the dual's working
+    /// set and multipliers, the backend's factor), taken when it passes
+    /// the certificate; false, and the main loop's start left as it is,
+    /// when not. No iterations of the main loop.
+    fn answer_at_dual_optimum(&mut self) -> bool {
+        if !self
+            .ws
+            .adopt_optimum(self.backend.working_rows(), &self.dual.warm, &self.dual.lam)
+        {
+            return false;
+        }
+        self.form_answer(Outcome {
+            status: Status::Optimal,
+            iterations: 0,
+        })
     }
 
     /// The loop's start from a point `x` in x-space: `v0 = L' x`, and

@@ -16,9 +16,10 @@ use super::{BackendKind, QpSolver, CERT_V, P, REFINE_R, ROW_C, ROW_LB, ROW_UB, V
 /// How [`QpSolver::phase1`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Phase1End {
-    /// A start in `v0`, `s0` and the warm set; `unchecked`: the dual's
-    /// optimum, not measured in x-space.
-    Start { unchecked: bool },
+    /// A start in `v0`, `s0` and the warm set; `optimum`: the dual's
+    /// optimum, which the backend holds factored (its multipliers in the
+    /// dual workspace); `unchecked`: that optimum, not measured in x-space.
+    Start { unchecked: bool, optimum: bool },
     /// The rows are infeasible (proven), after these iterations.
     Infeasible(usize),
     /// Phase 1 broke down: a numerical failure.
@@ -37,12 +38,13 @@ impl QpSolver {
     /// The dual works to its tolerance in the LDP's units, and its optimum
     /// is the start. With `check`, that start is measured in x-space first
     /// (`O(n m)`) and replaced if it fails there (below). Without, it is
-    /// taken as it is (`Start { unchecked: true }`): the main loop from
-    /// it usually ends where it starts, at an answer that the end-of-solve
-    /// certificate measures in x-space anyway, and only when that answer
-    /// fails does `QpSolver::solve_cold` measure the start and, if it
-    /// fails, run phase 1 again with the check (the dual is deterministic:
-    /// the same start, then the same replacement as with `check` at once).
+    /// taken as it is (`Start { unchecked: true }`): it is the answer when
+    /// the end-of-solve certificate accepts it in x-space (no iteration of
+    /// the main loop, which would end where it starts); else the main loop
+    /// runs from it, and only when that answer fails too does
+    /// `QpSolver::solve_cold` measure the start and, if it fails, run
+    /// phase 1 again with the check (the dual is deterministic: the same
+    /// start, then the same replacement as with `check` at once).
     pub(super) fn phase1(&mut self, tol: f64, check: bool) -> Phase1End {
         let [c, lb, ub, _] = self.row_data.parts();
         let ldp = Ldp { c, lb, ub };
@@ -89,14 +91,18 @@ impl QpSolver {
             self.warm.extend_from_slice(&self.dual.warm);
             self.sol.phase1_iterations = it;
             if !check {
-                return Phase1End::Start { unchecked: true };
+                return Phase1End::Start {
+                    unchecked: true,
+                    optimum: true,
+                };
             }
             // The dual works to its tolerance in the LDP's units; the
             // answer is certified in x-space. A start that fails there
             // (an iteration-limited answer would inherit its violation)
             // is replaced by the elastic one, measured in x-space, if
             // that finds a start; else it is kept.
-            if self.start_fails_in_x() {
+            let fails = self.start_fails_in_x();
+            if fails {
                 if let Some((it2, _)) = self.phase1_start(tol) {
                     self.sol.phase1_iterations += it2;
                 } else {
@@ -105,7 +111,10 @@ impl QpSolver {
                 // Neither start was certified: refine the one kept.
                 self.polish_start();
             }
-            return Phase1End::Start { unchecked: false };
+            return Phase1End::Start {
+                unchecked: false,
+                optimum: !fails,
+            };
         }
         // Failed, or infeasible: the elastic problem decides (a feasible
         // point it finds overrules the dual's verdict).
@@ -113,7 +122,10 @@ impl QpSolver {
             None => {
                 self.sol.phase1_iterations += it;
                 self.polish_start();
-                Phase1End::Start { unchecked: false }
+                Phase1End::Start {
+                    unchecked: false,
+                    optimum: false,
+                }
             }
             Some((it2, true)) => Phase1End::Infeasible(it + it2),
             Some((it2, false)) => Phase1End::Failed(it + it2),
