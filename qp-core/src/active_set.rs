@@ -757,6 +757,39 @@ impl Workspace {
         self.sides.clear();
     }
 
+    /// After [`Workspace::solve_from_set`] refused its start: the row its
+    /// minimiser on the warm rows violates most, by distance in the LDP's
+    /// units (rows are normalised), and the side it violates (`Equal` for
+    /// an equality): the row a dual active-set step would add. `None`
+    /// when no row is beyond `tol` there. After any other outcome the
+    /// answer names a row of no meaning.
+    pub(crate) fn most_violated_at_refusal(
+        &self,
+        lb: &[f64],
+        ub: &[f64],
+        tol: f64,
+    ) -> Option<(usize, Side)> {
+        let m = self.m;
+        let (full, lb, ub) = (&self.ratio[..m], &lb[..m], &ub[..m]);
+        let mut best = None;
+        let mut worst = 0.0;
+        for j in 0..m {
+            if !outside(full[j], lb[j], ub[j], tol) {
+                continue;
+            }
+            let (viol, side) = if full[j] < lb[j] {
+                (lb[j] - full[j], Side::Lower)
+            } else {
+                (full[j] - ub[j], Side::Upper)
+            };
+            if viol > worst {
+                worst = viol;
+                best = Some((j, if lb[j] == ub[j] { Side::Equal } else { side }));
+            }
+        }
+        best
+    }
+
     /// Warm row `row`, just appended to the backend's working set, at
     /// `side`: held at its bound if the start is on it, else pending.
     #[inline(always)]

@@ -203,3 +203,81 @@ fn a_minimiser_that_violates_a_row_is_refused_and_leaves_nothing_behind() {
     }
     assert!(refused >= 6, "only {refused} refusals");
 }
+
+/// `QpSolver::solve_warm` when the minimiser on the warm rows misses rows:
+/// the row it misses most joins them and the minimiser on the larger set
+/// is tried once more. `min 1/2 |x - a|^2` over `0 <= x <= 1` with `a`
+/// beyond the upper bounds in its first entries: the answer is `a`
+/// clipped, those upper bounds hold with multipliers `1 - a_j`. With one
+/// of them missing from the warm rows that second minimiser is the answer
+/// (`Start::WarmSet`, one iteration); with two missing it misses the other
+/// too, and the start from `x0` decides (`Start::Warm`). The cold answer
+/// either way.
+#[test]
+fn the_row_missed_most_joins_the_warm_rows() {
+    use qp_core::{QpProblem, QpSolver, Start};
+    // (a, warm rows, start)
+    type Setup<'a> = (&'a [f64], &'a [(usize, Side)], Start);
+    let cases: [Setup<'_>; 3] = [
+        (
+            &[2.0, 3.0, 0.5][..],
+            &[(1, Side::Upper)][..],
+            Start::WarmSet,
+        ),
+        (
+            &[2.0, 3.0, 0.5][..],
+            &[(0, Side::Upper)][..],
+            Start::WarmSet,
+        ),
+        (
+            &[2.0, 3.0, 4.0, 0.5][..],
+            &[(0, Side::Upper)][..],
+            Start::Warm,
+        ),
+    ];
+    for (a, warm, start) in cases {
+        let n = a.len();
+        let qp = QpProblem::new(common::identity(n), a.iter().map(|x| -x).collect())
+            .unwrap()
+            .with_bounds(Some(vec![0.0; n]), Some(vec![1.0; n]))
+            .unwrap();
+        let want: Vec<f64> = a.iter().map(|x| x.min(1.0)).collect();
+        for kind in common::BACKENDS {
+            let what = format!("{} / a = {a:?} / warm {warm:?}", kind.name());
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            let sol = s.solve_warm(&vec![0.5; n], warm).unwrap().clone();
+            assert_eq!(
+                (sol.status, sol.start),
+                (Status::Optimal, start),
+                "{what}: {sol:?}"
+            );
+            if start == Start::WarmSet {
+                assert_eq!(sol.iterations, 1, "{what}: {sol:?}");
+            }
+            for (x, w) in sol.x.iter().zip(&want) {
+                assert!((x - w).abs() <= 1e-14, "{what}: {:?}", sol.x);
+            }
+            let mut held: Vec<(usize, Side, f64)> = sol
+                .active
+                .iter()
+                .map(|c| (c.row, c.side, c.multiplier))
+                .collect();
+            held.sort_by_key(|h| h.0);
+            let expect: Vec<usize> = (0..n).filter(|&j| a[j] > 1.0).collect();
+            assert_eq!(
+                held.iter().map(|h| h.0).collect::<Vec<_>>(),
+                expect,
+                "{what}"
+            );
+            for &(j, side, lam) in &held {
+                assert_eq!(side, Side::Upper, "{what}");
+                assert!((lam - (1.0 - a[j])).abs() <= 1e-13, "{what}: {held:?}");
+            }
+            let cold = QpSolver::new(&qp, kind).unwrap().solve().clone();
+            assert_eq!(cold.x.len(), n);
+            for (x, c) in sol.x.iter().zip(&cold.x) {
+                assert!((x - c).abs() <= 1e-14, "{what}");
+            }
+        }
+    }
+}

@@ -44,17 +44,15 @@ impl QpSolver {
 
     /// The primal loop from the minimiser on the warm rows in `warm`, when
     /// that satisfies every row ([`crate::active_set::Workspace::solve_from_set`]):
-    /// no start point is needed. False, with nothing solved (the backend
-    /// keeps the warm rows' factor), when it does not, and when the loop
-    /// from it ends in a numerical failure (the caller's other start then
-    /// decides).
-    pub(super) fn run_from_set(&mut self) -> bool {
+    /// no start point is needed: `Ok(true)`. `Err`, with nothing solved
+    /// (the backend keeps the warm rows' factor), when it does not; `Ok(false)`
+    /// when the loop from it ends in a numerical failure (the caller's
+    /// other start then decides either way).
+    pub(super) fn run_from_set(&mut self) -> Result<bool, StartError> {
         self.start_uncertified = false;
         self.v0_of_x = false;
-        if self.run_main_from(false).is_err() {
-            return false;
-        }
-        self.sol.status != Status::NumericalFailure
+        self.run_main_from(false)?;
+        Ok(self.sol.status != Status::NumericalFailure)
     }
 
     /// Run `f` with the Gram-Schmidt fallback as the backend, if the backend

@@ -997,7 +997,8 @@ impl QpSolver {
     /// minimiser on the warm rows satisfies every row, the primal loop
     /// starts there ([`Start::WarmSet`]: the loop's first iteration finds
     /// it, and `x0` is not read; the usual tick of an MPC whose working set
-    /// holds). Else, when `x0` satisfies every row
+    /// holds); when it misses rows, the row it misses most joins the warm
+    /// rows and the minimiser on them is tried the same way once more. Else, when `x0` satisfies every row
     /// (within the certificate's tolerance) the primal loop starts from it
     /// ([`Start::Warm`]; the warm rows stay factored from the try). When it
     /// does not, which is the normal case in MPC where the state bounds move
@@ -1067,12 +1068,29 @@ impl QpSolver {
         // When it does not, the factor of the warm rows stays for the
         // start from `x0`. Not under a limit of no iterations: finding
         // that start is one.
-        if plain
-            && !self.warm.is_empty()
-            && self.settings.max_iter != Some(0)
-            && self.run_from_set()
-        {
-            return Start::WarmSet;
+        // When it misses rows, the row it misses most joins the warm rows
+        // and their minimiser is tried once more: one step of a dual
+        // active-set method, with one row appended to the factor (the MPC
+        // tick whose shifted working set lacks the row that the new
+        // horizon end makes active).
+        if plain && !self.warm.is_empty() && self.settings.max_iter != Some(0) {
+            match self.run_from_set() {
+                Ok(true) => return Start::WarmSet,
+                Ok(false) => {}
+                Err(_) => {
+                    let (lb, ub) = (self.row_data.get(ROW_LB), self.row_data.get(ROW_UB));
+                    let tol = self.settings.feas_tol;
+                    let room = self.warm.len() < self.warm.capacity();
+                    let extra = self.ws.most_violated_at_refusal(lb, ub, tol);
+                    if let (Some(extra), true) = (extra, room) {
+                        self.warm.push(extra);
+                        if self.run_from_set() == Ok(true) {
+                            return Start::WarmSet;
+                        }
+                        self.warm.pop();
+                    }
+                }
+            }
         }
         // The start check, in x-space on the scale of the certificate (so
         // that the solver's own answers are always accepted back), zero
