@@ -73,7 +73,7 @@ pub(crate) use dense::{
 };
 pub use dense::{DenseRows, PrecomputedGram, RowMatrix};
 pub use gram_schmidt::GramSchmidt;
-pub(crate) use passes::{rows_dot, rows_dot_at, rows_dot_lower};
+pub(crate) use passes::{row_group_spans, rows_dot, rows_dot_at, rows_dot_lower, rows_dot_spans};
 
 /// A row could not join the working set: it is linearly dependent on the rows
 /// already there (its pivot fell below the relative tolerance).

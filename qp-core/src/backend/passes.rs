@@ -151,17 +151,17 @@ fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
     );
 }
 
-/// The body of [`rows_dot_lower`] with the four-row kernel `$dot4`: rows
-/// `p..p + 4` (`p` a multiple of four) summed over their first
-/// `min(n, p + 4)` columns, the last rows repeated in the lanes past the
-/// end as in [`rows_dot`].
-macro_rules! rows_dot_lower_by {
-    ($dot4:expr, $rows:expr, $x:expr, $out:expr) => {{
+/// The body of [`rows_dot_lower`] and [`rows_dot_spans`] with the
+/// four-row kernel `$dot4`: rows `p..p + 4` (`p` a multiple of four)
+/// summed over their first `$len(p)` columns, the last rows repeated in
+/// the lanes past the end as in [`rows_dot`].
+macro_rules! rows_dot_len_by {
+    ($dot4:expr, $rows:expr, $x:expr, $out:expr, $len:expr) => {{
         let (rows, x, out): (&[f64], &[f64], &mut [f64]) = ($rows, $x, $out);
         let (n, k) = (x.len(), out.len());
         let mut p = 0;
         while p < k {
-            let len = (p + 4).min(n);
+            let len: usize = $len(p);
             let row = |r: usize| {
                 let i = (p + r).min(k - 1);
                 &rows[i * n..i * n + len]
@@ -182,20 +182,75 @@ macro_rules! rows_dot_lower_by {
 /// left out are zeros, which add nothing to a lane; a length that is a
 /// multiple of four leaves no tail).
 pub(crate) fn rows_dot_lower(rows: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
     #[cfg(target_arch = "x86_64")]
     if crate::simd::avx2_enabled() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
         unsafe { rows_dot_lower_avx2(rows, x, out) };
         return;
     }
-    rows_dot_lower_by!(dot4, rows, x, out);
+    rows_dot_len_by!(dot4, rows, x, out, |p: usize| (p + 4).min(n));
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn rows_dot_lower_avx2(rows: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
     // SAFETY: this function runs only where the CPU has AVX2.
-    rows_dot_lower_by!(|a, x| unsafe { dot4_avx2(a, x) }, rows, x, out);
+    rows_dot_len_by!(
+        |a, x| unsafe { dot4_avx2(a, x) },
+        rows,
+        x,
+        out,
+        |p: usize| (p + 4).min(n)
+    );
+}
+
+/// The columns that [`rows_dot_spans`] sums for each group of four
+/// consecutive rows of the row-major `rows` (`n` columns, a multiple of
+/// `n` long), into `spans` (one entry per group): up to the last nonzero
+/// entry of any of the group's rows, rounded up to a multiple of four
+/// (or `n`), so that the columns left out are zeros in every one of them.
+pub(crate) fn row_group_spans(rows: &[f64], n: usize, spans: &mut [usize]) {
+    for (q, span) in spans.iter_mut().enumerate() {
+        let group = rows.get(4 * q * n..).unwrap_or(&[]);
+        let group = &group[..group.len().min(4 * n)];
+        let last = group
+            .chunks_exact(n.max(1))
+            .filter_map(|row| row.iter().rposition(|&x| x != 0.0))
+            .max()
+            .map_or(0, |j| j + 1);
+        *span = last.div_ceil(4).saturating_mul(4).min(n);
+    }
+}
+
+/// [`rows_dot`] (scale 1) of the first `out.len()` rows over the columns
+/// `..spans[q]` of each group `q` of four rows ([`row_group_spans`]): the
+/// same values, bit for bit up to the sign of a zero sum, when the
+/// columns left out are zeros and `x` is finite there (rows of a
+/// condensed MPC, whose state at step `k` depends on the first `k`
+/// inputs, are zero past them).
+pub(crate) fn rows_dot_spans(rows: &[f64], x: &[f64], spans: &[usize], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        unsafe { rows_dot_spans_avx2(rows, x, spans, out) };
+        return;
+    }
+    rows_dot_len_by!(dot4, rows, x, out, |p: usize| spans[p / 4]);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rows_dot_spans_avx2(rows: &[f64], x: &[f64], spans: &[usize], out: &mut [f64]) {
+    // SAFETY: this function runs only where the CPU has AVX2.
+    rows_dot_len_by!(
+        |a, x| unsafe { dot4_avx2(a, x) },
+        rows,
+        x,
+        out,
+        |p: usize| spans[p / 4]
+    );
 }
 
 /// `out_p = dot(row_{idx[p]}, x)` for the listed rows of the row-major
@@ -272,6 +327,55 @@ mod tests {
                 for i in 0..n {
                     let row = &rows[i * n..(i + 1) * n];
                     assert_eq!(out[i].to_bits(), dot(row, &x).to_bits(), "n {n} row {i}");
+                }
+            }
+        }
+        crate::simd::force_baseline(false);
+    }
+
+    #[test]
+    fn spanned_rows_match_the_full_sums() {
+        for baseline in [true, false] {
+            crate::simd::force_baseline(baseline);
+            for n in [0usize, 1, 3, 4, 5, 8, 9, 30, 31] {
+                // Rows of a condensed MPC: row `i` is zero past column
+                // `i * n / m`, some rows all zero, one dense.
+                let m = 11;
+                let rows: Vec<f64> = (0..m * n)
+                    .map(|k| {
+                        let (i, j) = (k / n.max(1), k % n.max(1));
+                        let end = if i == 7 { n } else { i * n / m };
+                        if j >= end {
+                            0.0
+                        } else {
+                            ((k * 7919 % 113) as f64 - 56.0) / 7.0 + 1e-3 * k as f64
+                        }
+                    })
+                    .collect();
+                let x: Vec<f64> = (0..n).map(|j| (j as f64 * 0.37).sin() * 3.0).collect();
+                let mut spans = vec![0; m.div_ceil(4)];
+                row_group_spans(&rows, n, &mut spans);
+                for (q, &span) in spans.iter().enumerate() {
+                    assert!(
+                        span <= n && (span % 4 == 0 || span == n),
+                        "n {n}: {spans:?}"
+                    );
+                    for i in 4 * q..(4 * q + 4).min(m) {
+                        assert!(rows[i * n + span..(i + 1) * n].iter().all(|&v| v == 0.0));
+                    }
+                }
+                for k in [m, 9, 4, 1, 0] {
+                    let mut out = vec![f64::NAN; k];
+                    rows_dot_spans(&rows, &x, &spans, &mut out);
+                    for i in 0..k {
+                        let row = &rows[i * n..(i + 1) * n];
+                        let full = dot(row, &x);
+                        assert!(
+                            out[i] == full && (full == 0.0 || out[i].to_bits() == full.to_bits()),
+                            "n {n} row {i}: {} against {full}",
+                            out[i]
+                        );
+                    }
                 }
             }
         }

@@ -16,7 +16,7 @@ use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows_unit, lt_times,
-    max_abs, norm2, rows_dot, rows_dot_lower, RowMatrix,
+    max_abs, norm2, row_group_spans, rows_dot_lower, rows_dot_spans, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 use crate::scratch::{filled, Slab};
@@ -52,6 +52,10 @@ pub(super) struct LdpMap {
     pub(super) xrows: RowMatrix,
     /// `M_i v = (xrows_i x) * x_to_v[i]` for `v = L' x`.
     pub(super) x_to_v: Vec<f64>,
+    /// Per group of four general rows of `xrows`, the columns the x-space
+    /// scan sums ([`row_group_spans`]: the rows of a condensed MPC are
+    /// zero past the inputs they depend on).
+    xspans: Vec<usize>,
     /// LDP rows `0..n_general` come from `A`; the rest are the variable
     /// bounds, unit rows of `x` (`ldp_to_out[i] - m_a` the variable).
     n_general: usize,
@@ -216,6 +220,7 @@ impl LdpMap {
             reg,
             xrows,
             x_to_v,
+            xspans: Vec::new(),
             n_general: 0,
             xs: Slab::new(0.0, [mt; 5]),
             wide_cols,
@@ -284,6 +289,9 @@ impl LdpMap {
     fn refresh_row_data(&mut self) {
         let m_a = self.m_a;
         self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
+        let (n, ng) = (self.xrows.cols(), self.n_general);
+        self.xspans.resize(ng.div_ceil(4), 0);
+        row_group_spans(&self.xrows.as_slice()[..ng * n], n, &mut self.xspans);
         let [_, _, xhn, xunit, xinv] = self.xs.parts_mut();
         for (i, &t) in self.x_to_v.iter().enumerate() {
             xhn[i] = 1.0 / t;
@@ -548,8 +556,9 @@ impl LdpMap {
     }
 
     /// [`LdpMap::worst_row`] in two passes over a buffer `t` (one entry
-    /// per LDP row): the rows' x-space values `a x` (the rows of `A` four
-    /// at a time, summed as `dot` sums them), then one pass without
+    /// per LDP row), for a finite `x`: the rows' x-space values `a x` (the
+    /// rows of `A` four at a time, summed as `dot` sums them, each group
+    /// over the columns where one of its rows is nonzero), then one pass without
     /// branches over all rows for any beyond the floor, which only then are
     /// looked for and judged, on `dot_and_abs`; the same answer as
     /// [`LdpMap::worst_row`]. With `to_s`, `t` then holds the start values
@@ -565,7 +574,12 @@ impl LdpMap {
     ) -> (usize, f64, f64) {
         let (n, mt, ng) = (x.len(), self.rows(), self.n_general);
         let t = &mut t[..mt];
-        rows_dot(&self.xrows.as_slice()[..ng * n], x, 1.0, &mut t[..ng]);
+        rows_dot_spans(
+            &self.xrows.as_slice()[..ng * n],
+            x,
+            &self.xspans,
+            &mut t[..ng],
+        );
         for i in ng..mt {
             t[i] = x[self.ldp_to_out[i] - self.m_a];
         }
