@@ -16,7 +16,7 @@ use super::factor::{factor_hessian, factor_hessian_into, Factoring};
 use super::{NONE, WIDE_ROW_RATIO};
 use crate::backend::{
     axpy, back_subst_t, dot, dot_and_abs, forward_subst, forward_subst_rows_unit, lt_times,
-    max_abs, norm2, row_group_spans, rows_dot_lower, rows_dot_spans, RowMatrix,
+    max_abs, norm2, row_group_spans, rows_dot, rows_dot_lower, rows_dot_spans, RowMatrix,
 };
 use crate::problem::{QpError, QpProblem};
 use crate::scratch::{filled, Slab};
@@ -54,7 +54,10 @@ pub(super) struct LdpMap {
     pub(super) x_to_v: Vec<f64>,
     /// Per group of four general rows of `xrows`, the columns the x-space
     /// scan sums ([`row_group_spans`]: the rows of a condensed MPC are
-    /// zero past the inputs they depend on).
+    /// zero past the inputs they depend on), for a solver kept for a
+    /// sequence ([`LdpMap::keep_update_scratch`]); empty (all columns)
+    /// for one built for a single solve, whose one scan would not repay
+    /// the pass that finds them.
     xspans: Vec<usize>,
     /// LDP rows `0..n_general` come from `A`; the rest are the variable
     /// bounds, unit rows of `x` (`ldp_to_out[i] - m_a` the variable).
@@ -257,6 +260,9 @@ impl LdpMap {
             self.linv = RowMatrix::zeros(n, n);
             self.tri.reserve_exact(n);
         }
+        if self.xspans.is_empty() && self.n_general > 0 {
+            self.refresh_spans();
+        }
     }
 
     /// From now on, `p = L^-1 g` and `x = L^-T v` as products with `L^-1`
@@ -289,15 +295,22 @@ impl LdpMap {
     fn refresh_row_data(&mut self) {
         let m_a = self.m_a;
         self.n_general = self.ldp_to_out.iter().filter(|&&r| r < m_a).count();
-        let (n, ng) = (self.xrows.cols(), self.n_general);
-        self.xspans.resize(ng.div_ceil(4), 0);
-        row_group_spans(&self.xrows.as_slice()[..ng * n], n, &mut self.xspans);
+        if !self.xspans.is_empty() {
+            self.refresh_spans();
+        }
         let [_, _, xhn, xunit, xinv] = self.xs.parts_mut();
         for (i, &t) in self.x_to_v.iter().enumerate() {
             xhn[i] = 1.0 / t;
             xinv[i] = self.inv_norm[i] / t;
             xunit[i] = 1.0 / xinv[i];
         }
+    }
+
+    /// [`LdpMap::xspans`] of the current rows (no allocation once sized).
+    fn refresh_spans(&mut self) {
+        let (n, ng) = (self.xrows.cols(), self.n_general);
+        self.xspans.resize(ng.div_ceil(4), 0);
+        row_group_spans(&self.xrows.as_slice()[..ng * n], n, &mut self.xspans);
     }
 
     /// Factor a new `H` (checked and symmetrised by the caller) into the
@@ -558,7 +571,8 @@ impl LdpMap {
     /// [`LdpMap::worst_row`] in two passes over a buffer `t` (one entry
     /// per LDP row), for a finite `x`: the rows' x-space values `a x` (the
     /// rows of `A` four at a time, summed as `dot` sums them, each group
-    /// over the columns where one of its rows is nonzero), then one pass without
+    /// over the columns where one of its rows is nonzero when
+    /// [`LdpMap::xspans`] says which), then one pass without
     /// branches over all rows for any beyond the floor, which only then are
     /// looked for and judged, on `dot_and_abs`; the same answer as
     /// [`LdpMap::worst_row`]. With `to_s`, `t` then holds the start values
@@ -574,12 +588,12 @@ impl LdpMap {
     ) -> (usize, f64, f64) {
         let (n, mt, ng) = (x.len(), self.rows(), self.n_general);
         let t = &mut t[..mt];
-        rows_dot_spans(
-            &self.xrows.as_slice()[..ng * n],
-            x,
-            &self.xspans,
-            &mut t[..ng],
-        );
+        let general = &self.xrows.as_slice()[..ng * n];
+        if self.xspans.is_empty() {
+            rows_dot(general, x, 1.0, &mut t[..ng]);
+        } else {
+            rows_dot_spans(general, x, &self.xspans, &mut t[..ng]);
+        }
         for i in ng..mt {
             t[i] = x[self.ldp_to_out[i] - self.m_a];
         }
