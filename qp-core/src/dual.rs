@@ -185,6 +185,13 @@ impl DualWorkspace {
                     }
                 }
                 if t1.is_infinite() && t2.is_infinite() {
+                    // j joined the factor with a step beyond the range of
+                    // doubles (its `z_j` tiny against `b - s_j`): it
+                    // leaves again, and the working set is the one the
+                    // multipliers belong to.
+                    if joined {
+                        backend.remove(k);
+                    }
                     // No step can satisfy j. A violation within rounding of
                     // the working rows (j dependent on them, as at a vertex
                     // of an ill-conditioned problem) is noise: j sits out.
