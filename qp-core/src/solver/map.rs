@@ -480,6 +480,12 @@ impl LdpMap {
             self.tri.copy_from_slice(v);
             v.iter_mut().for_each(|x| *x = 0.0);
             add_lower_rows_t(&self.linv, &self.tri, v);
+            if !all_finite(v) {
+                // The product's terms overflow where the substitution's
+                // cancel (entries near the largest double): that decides.
+                v.copy_from_slice(&self.tri);
+                back_subst_t(&self.l, v);
+            }
         }
     }
 
@@ -491,6 +497,12 @@ impl LdpMap {
         } else {
             self.tri.copy_from_slice(g);
             rows_dot_lower(self.linv.as_slice(), &self.tri, g);
+            if !all_finite(g) {
+                // As in `x_of_v`: a solver built afresh with this `g`
+                // refuses it exactly when the substitution overflows.
+                g.copy_from_slice(&self.tri);
+                forward_subst(&self.l, g);
+            }
         }
     }
 
@@ -739,6 +751,12 @@ fn scan_one(rows: &ScanRows<'_>, i: usize, t: f64, general: bool, worst: &mut (u
             rows.xunit[i],
         );
     }
+}
+
+/// Whether every entry is finite (no early exit: the test vectorises).
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |a, x| a & x.is_finite())
 }
 
 /// `out += m' w` over the rows of `m` with a nonzero weight (a zero weight

@@ -268,9 +268,10 @@ pub enum Start {
     Cold,
     /// The caller's point and working set.
     Warm,
-    /// The caller's working set alone: the minimiser on its rows satisfied
-    /// every row and the primal loop started there (the caller's point was
-    /// not needed).
+    /// The caller's working set alone: the minimiser on its rows (or on
+    /// them and the one row that minimiser missed most) satisfied every row
+    /// and the primal loop started there (the caller's point was not
+    /// needed).
     WarmSet,
     /// The caller's point violated a row (or the loop refused it): the
     /// dual phase 1 started from the caller's working set instead.
@@ -998,8 +999,9 @@ impl QpSolver {
     /// starts there ([`Start::WarmSet`]: the loop's first iteration finds
     /// it, and `x0` is not read; the usual tick of an MPC whose working set
     /// holds); when it misses rows, the row it misses most joins the warm
-    /// rows and the minimiser on them is tried the same way once more. Else, when `x0` satisfies every row
-    /// (within the certificate's tolerance) the primal loop starts from it
+    /// rows and the minimiser on them is tried the same way once more.
+    /// Else, when `x0` satisfies every row (within the certificate's
+    /// tolerance) the primal loop starts from it
     /// ([`Start::Warm`]; the warm rows stay factored from the try). When it
     /// does not, which is the normal case in MPC where the state bounds move
     /// with the measured state, the solve starts from the working set alone:
@@ -1065,14 +1067,13 @@ impl QpSolver {
         // The minimiser on the warm rows, when it satisfies every row, is
         // a start that needs no pass over `x0` (the usual tick of an MPC
         // whose working set holds): the loop's first iteration finds it.
-        // When it does not, the factor of the warm rows stays for the
-        // start from `x0`. Not under a limit of no iterations: finding
-        // that start is one.
         // When it misses rows, the row it misses most joins the warm rows
         // and their minimiser is tried once more: one step of a dual
         // active-set method, with one row appended to the factor (the MPC
         // tick whose shifted working set lacks the row that the new
-        // horizon end makes active).
+        // horizon end makes active). When that misses rows too, the
+        // factor of the warm rows stays for the start from `x0`. Not
+        // under a limit of no iterations: finding that start is one.
         if plain && !self.warm.is_empty() && self.settings.max_iter != Some(0) {
             match self.run_from_set() {
                 Ok(true) => return Start::WarmSet,
