@@ -60,10 +60,15 @@ pub(super) struct RowMerge {
 
 /// `Some(sign)` when row `r` is `sign` times row `c` (`sign = +-1`), entry
 /// by entry (zero entries of either sign match); `None` when not, or when
-/// both are zero.
-fn row_multiple(a: &RowMatrix, r: usize, c: usize) -> Option<f64> {
+/// both are zero. Both rows have the shape `shape` ([`row_shapes`]): their
+/// first nonzero entry is in column `shape / 2` (`n` for zero rows), and
+/// the comparison starts there.
+fn row_multiple(a: &RowMatrix, r: usize, c: usize, shape: usize) -> Option<f64> {
     let (x, y) = (a.row(r), a.row(c));
-    let k = x.iter().zip(y).position(|(&u, &v)| u != 0.0 || v != 0.0)?;
+    let k = shape / 2;
+    if k >= x.len() {
+        return None;
+    }
     let sign = if x[k] == y[k] {
         1.0
     } else if x[k] == -y[k] {
@@ -221,7 +226,7 @@ pub(super) fn merge_rows(problem: &QpProblem) -> Option<(QpProblem, RowMerge)> {
             if c >= r || shapes[c] != shapes[r] || work.as_ref().is_some_and(|w| w.taken[c]) {
                 continue;
             }
-            let Some(sign) = row_multiple(a, r, c) else {
+            let Some(sign) = row_multiple(a, r, c, shapes[r]) else {
                 continue;
             };
             // `a_r x in [l, u]` is `a_c x in [l, u]`, or `[-u, -l]` for a
