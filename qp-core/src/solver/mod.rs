@@ -1023,12 +1023,14 @@ impl QpSolver {
     /// let mut solver = QpSolver::new(&qp, BackendKind::Cholesky)?;
     /// let sol = solver.solve().clone();
     /// assert!((sol.x[0] - 0.5).abs() < 1e-12);
-    /// // The next tick: x1 >= 0.8 makes last tick's answer infeasible.
+    /// // The next tick: x1 >= 0.8 makes last tick's answer infeasible. The
+    /// // minimiser on the warm row misses x1 >= 0.8, which joins it: the
+    /// // minimiser on both is the answer, and the point is not needed.
     /// solver.set_bounds(&[f64::NEG_INFINITY, 0.8], &[1.0, f64::INFINITY])?;
     /// let warm: Vec<_> = sol.active.iter().map(|a| (a.row, a.side)).collect();
     /// let next = solver.solve_warm(&sol.x, &warm)?;
     /// assert_eq!(next.status, Status::Optimal);
-    /// assert_eq!(next.start, Start::Repaired);
+    /// assert_eq!((next.start, next.iterations), (Start::WarmSet, 1));
     /// assert!((next.x[0] - 0.8).abs() < 1e-12 && (next.x[1] - 0.2).abs() < 1e-12);
     /// # Ok::<(), qp_core::QpError>(())
     /// ```
