@@ -18,7 +18,7 @@
 //! - `prox`: the proximal-point iterations for semidefinite `H` and the
 //!   unbounded-direction test.
 
-use crate::active_set::{warm_side, Outcome, Settings, Side, Status, Workspace};
+use crate::active_set::{warm_side, Outcome, Settings, Side, StartError, Status, Workspace};
 use crate::backend::{rows_dot, RowMatrix};
 use crate::dual::DualWorkspace;
 use crate::problem::{
@@ -1079,8 +1079,7 @@ impl QpSolver {
         if plain && !self.warm.is_empty() && self.settings.max_iter != Some(0) {
             match self.run_from_set() {
                 Ok(true) => return Start::WarmSet,
-                Ok(false) => {}
-                Err(_) => {
+                Err(StartError::InfeasibleStart { .. }) => {
                     let (lb, ub) = (self.row_data.get(ROW_LB), self.row_data.get(ROW_UB));
                     let tol = self.settings.feas_tol;
                     let room = self.warm.len() < self.warm.capacity();
@@ -1093,6 +1092,10 @@ impl QpSolver {
                         self.warm.pop();
                     }
                 }
+                // A loop that failed, or another refusal (not expected: the
+                // warm rows are checked as they are read), leaves no
+                // minimiser to read.
+                Ok(false) | Err(_) => {}
             }
         }
         // The start check, in x-space on the scale of the certificate (so
