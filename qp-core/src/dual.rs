@@ -195,16 +195,8 @@ impl DualWorkspace {
                     // No step can satisfy j. A violation within rounding of
                     // the working rows (j dependent on them, as at a vertex
                     // of an ill-conditioned problem) is noise: j sits out.
-                    // So is one within the rounding of `s_j` itself, which
-                    // starts from `c_j = -M_j p` and reaches the bound by
-                    // cancelling it: below `eps |c_j|` (a `g` of 1e150
-                    // beside bounds of order 1) no verdict on `j` is
-                    // possible, and a ray from it proves infeasibility only
-                    // far inside the `x` at which the QP is solved (there the
-                    // rows' tolerance, which scales with `|a_j x_j|`, holds).
                     let viol = (b - s[j]).abs();
-                    let rounding = (k + 2) as f64 * f64::EPSILON * ldp.c[j].abs();
-                    if viol <= 1e-6 * (1.0 + b.abs()) + rounding {
+                    if viol <= 1e-6 * (1.0 + b.abs()) {
                         skip[j] = true;
                         break;
                     }
