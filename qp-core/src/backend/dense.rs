@@ -367,19 +367,18 @@ pub(crate) fn forward_subst_rows_unit(
 /// first nonzero column (`n` for none), `dense` whether it has more than
 /// one nonzero entry ([`row_shape`]).
 fn row_keys(src: &[f64], n: usize, keys: &mut [usize]) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::simd::avx2_enabled() {
+    let fill = |shape: &dyn Fn(&[f64]) -> (usize, bool), keys: &mut [usize]| {
         for (r, (key, c)) in keys.iter_mut().zip(src.chunks_exact(n)).enumerate() {
-            // SAFETY: the CPU supports AVX2 (checked at run time).
-            let (first, dense) = unsafe { row_shape_avx2(c) };
+            let (first, dense) = shape(c);
             *key = (2 * first + dense as usize) << KEY_SHIFT | r;
         }
-        return;
+    };
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_enabled() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return fill(&|c| unsafe { row_shape_avx2(c) }, keys);
     }
-    for (r, (key, c)) in keys.iter_mut().zip(src.chunks_exact(n)).enumerate() {
-        let (first, dense) = row_shape(c);
-        *key = (2 * first + dense as usize) << KEY_SHIFT | r;
-    }
+    fill(&row_shape, keys)
 }
 
 /// Per row of `a`, its shape `2 first + dense` as [`row_keys`] finds it:

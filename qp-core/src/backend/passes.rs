@@ -151,8 +151,7 @@ fn rows_dot_avx2(rows: &[f64], x: &[f64], scale: f64, out: &mut [f64]) {
     );
 }
 
-/// The body of [`rows_dot_lower`] and [`rows_dot_spans`] with the
-/// four-row kernel `$dot4`: rows `p..p + 4` (`p` a multiple of four)
+/// The body of [`rows_dot_len`] with the four-row kernel `$dot4`: rows `p..p + 4` (`p` a multiple of four)
 /// summed over their first `$len(p)` columns, the last rows repeated in
 /// the lanes past the end as in [`rows_dot`].
 macro_rules! rows_dot_len_by {
@@ -183,27 +182,27 @@ macro_rules! rows_dot_len_by {
 /// multiple of four leaves no tail).
 pub(crate) fn rows_dot_lower(rows: &[f64], x: &[f64], out: &mut [f64]) {
     let n = x.len();
+    rows_dot_len(rows, x, out, |p| (p + 4).min(n));
+}
+
+/// [`rows_dot`] (scale 1) with each group of four rows starting at row
+/// `p` summed over its first `len(p)` columns, on the kernel for this
+/// CPU: the body of [`rows_dot_lower`] and [`rows_dot_spans`].
+fn rows_dot_len(rows: &[f64], x: &[f64], out: &mut [f64], len: impl Fn(usize) -> usize) {
     #[cfg(target_arch = "x86_64")]
     if crate::simd::avx2_enabled() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        unsafe { rows_dot_lower_avx2(rows, x, out) };
+        unsafe { rows_dot_len_avx2(rows, x, out, len) };
         return;
     }
-    rows_dot_len_by!(dot4, rows, x, out, |p: usize| (p + 4).min(n));
+    rows_dot_len_by!(dot4, rows, x, out, len);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn rows_dot_lower_avx2(rows: &[f64], x: &[f64], out: &mut [f64]) {
-    let n = x.len();
+fn rows_dot_len_avx2(rows: &[f64], x: &[f64], out: &mut [f64], len: impl Fn(usize) -> usize) {
     // SAFETY: this function runs only where the CPU has AVX2.
-    rows_dot_len_by!(
-        |a, x| unsafe { dot4_avx2(a, x) },
-        rows,
-        x,
-        out,
-        |p: usize| (p + 4).min(n)
-    );
+    rows_dot_len_by!(|a, x| unsafe { dot4_avx2(a, x) }, rows, x, out, len);
 }
 
 /// The columns that [`rows_dot_spans`] sums for each group of four
@@ -231,26 +230,7 @@ pub(crate) fn row_group_spans(rows: &[f64], n: usize, spans: &mut [usize]) {
 /// condensed MPC, whose state at step `k` depends on the first `k`
 /// inputs, are zero past them).
 pub(crate) fn rows_dot_spans(rows: &[f64], x: &[f64], spans: &[usize], out: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::simd::avx2_enabled() {
-        // SAFETY: the CPU supports AVX2 (checked at run time).
-        unsafe { rows_dot_spans_avx2(rows, x, spans, out) };
-        return;
-    }
-    rows_dot_len_by!(dot4, rows, x, out, |p: usize| spans[p / 4]);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn rows_dot_spans_avx2(rows: &[f64], x: &[f64], spans: &[usize], out: &mut [f64]) {
-    // SAFETY: this function runs only where the CPU has AVX2.
-    rows_dot_len_by!(
-        |a, x| unsafe { dot4_avx2(a, x) },
-        rows,
-        x,
-        out,
-        |p: usize| spans[p / 4]
-    );
+    rows_dot_len(rows, x, out, |p| spans[p / 4]);
 }
 
 /// `out_p = dot(row_{idx[p]}, x)` for the listed rows of the row-major
