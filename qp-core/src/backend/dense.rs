@@ -194,12 +194,25 @@ pub(crate) fn dot_and_abs(a: &[f64], x: &[f64]) -> (f64, f64) {
 crate::avx2_dispatch! {
     /// `out = L' x`, by rows of `L` (`out[..=j] += x_j L_j`, contiguous):
     /// each `out_i` is summed over `j = i..n` in increasing order, as the
-    /// column-by-column product sums it.
+    /// column-by-column product sums it. Four rows per pass over `out`,
+    /// on the columns up to the last one's diagonal: the entries above
+    /// the diagonal, which `L` holds as zeros, add zeros (the same values
+    /// up to the sign of a zero sum, for a finite `x`).
     pub(crate) fn lt_times(l: &RowMatrix, x: &[f64], out: &mut [f64]) {
         let n = x.len();
         let out = &mut out[..n];
         out.iter_mut().for_each(|o| *o = 0.0);
-        for j in 0..n {
+        let mut j = 0;
+        while j + 4 <= n {
+            let len = j + 4;
+            let (a, b, c, d) = (&l.row(j)[..len], &l.row(j + 1)[..len], &l.row(j + 2)[..len], &l.row(j + 3)[..len]);
+            let (wa, wb, wc, wd) = (x[j], x[j + 1], x[j + 2], x[j + 3]);
+            for (i, o) in out[..len].iter_mut().enumerate() {
+                *o = (((*o + wa * a[i]) + wb * b[i]) + wc * c[i]) + wd * d[i];
+            }
+            j += 4;
+        }
+        for j in j..n {
             let xj = x[j];
             for (o, &lji) in out[..=j].iter_mut().zip(&l.row(j)[..=j]) {
                 *o += lji * xj;
