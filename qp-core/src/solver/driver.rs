@@ -7,7 +7,7 @@
 //! Cholesky backends.
 
 use crate::active_set::{Ldp, Mode, Outcome, Side, StartError, Status};
-use crate::backend::rows_dot_at;
+use crate::backend::{dot_and_abs, rows_dot_at};
 use crate::problem::objective_with;
 
 use super::dispatch::Backend;
@@ -309,9 +309,13 @@ impl QpSolver {
         let [res, acc, step, ..] = self.scratch.parts_mut();
         let (lb, ub) = (self.row_data.get(ROW_LB), self.row_data.get(ROW_UB));
         rows_dot_at(m.as_slice(), &rows[..k], &self.v, &mut res[..k]);
-        // Residuals within a few roundings of `b` and `M_i v` (unit rows):
-        // `v` is on the rows to working precision, and a step would move it
-        // by rounding only. Then no step (`REFINE_T` zero).
+        // Residuals within a few roundings of `b` and of the terms of
+        // `M_i v`: `v` is on the rows to working precision (the residual
+        // is the product's own rounding), and a step would move it by
+        // rounding only. Then no step (`REFINE_T` zero). `|M_i v|` bounds
+        // the terms' sum `sum_j |M_ij v_j|` from below; that sum, formed
+        // only where `|M_i v|` is too small a scale, settles a row at
+        // `b = 0` whose terms cancel.
         let mut on_rows = true;
         for (p, a) in self.ws.active().iter().enumerate() {
             let b = match a.side {
@@ -320,7 +324,8 @@ impl QpSolver {
             };
             let t = res[p];
             res[p] = b - t;
-            on_rows &= res[p].abs() <= 8.0 * f64::EPSILON * (b.abs() + t.abs());
+            let within = |scale: f64| res[p].abs() <= 8.0 * f64::EPSILON * (b.abs() + scale);
+            on_rows = on_rows && (within(t.abs()) || within(dot_and_abs(m.row(a.row), &self.v).1));
         }
         if on_rows {
             step[..k].iter_mut().for_each(|t| *t = 0.0);
