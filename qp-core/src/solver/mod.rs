@@ -208,7 +208,7 @@ pub fn solve_qp(problem: &QpProblem, settings: &Settings) -> Result<Solution, Qp
 /// ```
 #[derive(Debug)]
 pub struct OneShot {
-    solver: QpSolver,
+    solver: Box<QpSolver>,
     merge: Option<presolve::RowMerge>,
 }
 
@@ -217,8 +217,14 @@ impl OneShot {
     /// result, with `settings`.
     pub fn new(problem: &QpProblem, settings: &Settings) -> Result<Self, QpError> {
         let (mut solver, merge) = match presolve::merge_rows(problem) {
-            Some((qp, map)) => (QpSolver::for_one_shot_owned(qp)?, Some(map)),
-            None => (QpSolver::for_one_shot(problem)?, None),
+            Some((qp, map)) => (
+                QpSolver::build(Cow::Owned(qp), BackendKind::Cholesky, true)?,
+                Some(map),
+            ),
+            None => (
+                QpSolver::build(Cow::Borrowed(problem), BackendKind::Cholesky, true)?,
+                None,
+            ),
         };
         solver.settings = *settings;
         Ok(OneShot { solver, merge })
@@ -447,7 +453,7 @@ impl QpSolver {
     /// Prepare `problem` for the given backend: factor `H`, form the LDP,
     /// size every buffer. Fails if `H` is not positive definite.
     pub fn new(problem: &QpProblem, kind: BackendKind) -> Result<Self, QpError> {
-        Self::build(Cow::Borrowed(problem), kind, false)
+        Self::build(Cow::Borrowed(problem), kind, false).map(|s| *s)
     }
 
     /// The solver for a single solve of `problem`, the one [`solve_qp`]
@@ -464,22 +470,17 @@ impl QpSolver {
     /// nor what a solve may never need (the elastic phase 1's data, the
     /// proximal anchor of a definite `H`): their first use allocates them.
     pub fn for_one_shot(problem: &QpProblem) -> Result<Self, QpError> {
-        Self::build(Cow::Borrowed(problem), BackendKind::Cholesky, true)
-    }
-
-    /// [`QpSolver::for_one_shot`] of a problem the caller gives away (its
-    /// matrices are moved into the solver, not copied).
-    fn for_one_shot_owned(problem: QpProblem) -> Result<Self, QpError> {
-        Self::build(Cow::Owned(problem), BackendKind::Cholesky, true)
+        Self::build(Cow::Borrowed(problem), BackendKind::Cholesky, true).map(|s| *s)
     }
 
     /// The solver of `problem`; an owned problem's data are moved in, a
-    /// borrowed one's copied.
+    /// borrowed one's copied. Boxed: a one-shot solve hands it on by
+    /// pointer ([`OneShot`]), not as the few kilobytes of the struct.
     fn build(
         problem: Cow<'_, QpProblem>,
         kind: BackendKind,
         one_shot: bool,
-    ) -> Result<Self, QpError> {
+    ) -> Result<Box<Self>, QpError> {
         let n = problem.n();
         let m_a = problem.m();
         let has_bounds = problem.has_bounds();
@@ -510,7 +511,7 @@ impl QpSolver {
             lb_out.extend_from_slice(x_lb.as_deref().unwrap_or(&[]));
             ub_out.extend_from_slice(x_ub.as_deref().unwrap_or(&[]));
         }
-        let mut s = QpSolver {
+        let mut s = Box::new(QpSolver {
             n,
             m_a,
             m_out,
@@ -563,7 +564,7 @@ impl QpSolver {
                 certificate: Vec::with_capacity(cap + 1),
             },
             last_time: 0.0,
-        };
+        });
         if !one_shot {
             s.map.keep_update_scratch();
         }
