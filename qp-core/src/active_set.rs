@@ -288,6 +288,11 @@ pub struct Workspace {
     /// Scratch of the warm start with `keep_factor`: each warm row's
     /// first position in the warm set, else `NOT_IN_W`.
     warm_at: Vec<usize>,
+    /// The largest working set, and whether the buffers above are sized
+    /// for `m` rows and it ([`Workspace::deferred`] leaves them empty
+    /// until the first solve).
+    capacity: usize,
+    sized: bool,
 }
 
 /// A row of the final working set.
@@ -323,29 +328,71 @@ enum Joined {
 impl Workspace {
     /// A workspace for `m` rows and working sets of at most `capacity` rows.
     pub fn new(m: usize, capacity: usize) -> Self {
+        let mut ws = Self::deferred(m, capacity);
+        ws.size_buffers();
+        ws
+    }
+
+    /// [`Workspace::new`] with the loop's buffers made by its first solve
+    /// (a solve allocates then, once): for a solver built for one solve,
+    /// whose answer may come without a run of the loop (the unconstrained
+    /// minimiser or the dual phase 1's optimum, adopted with
+    /// [`Workspace::adopt_optimum`]).
+    pub(crate) fn deferred(m: usize, capacity: usize) -> Self {
         Workspace {
             m,
-            s: filled(0.0, m),
-            md: filled(0.0, m),
-            ratio: filled(0.0, m),
-            blocked: filled(0.0, m),
-            sides: Vec::with_capacity(capacity),
-            pending: filled(false, m),
-            pos: filled(NOT_IN_W, m),
-            rhs: filled(0.0, capacity),
-            lam: filled(0.0, capacity),
-            ignored: filled(false, m),
+            s: Vec::new(),
+            md: Vec::new(),
+            ratio: Vec::new(),
+            blocked: Vec::new(),
+            sides: Vec::new(),
+            pending: Vec::new(),
+            pos: Vec::new(),
+            rhs: Vec::new(),
+            lam: Vec::new(),
+            ignored: Vec::new(),
             n_ignored: 0,
             theta0: 1.0,
-            mu: filled(0.0, m),
-            touched: Vec::with_capacity(m),
-            is_touched: filled(false, m),
-            active: Vec::with_capacity(capacity),
+            mu: Vec::new(),
+            touched: Vec::new(),
+            is_touched: Vec::new(),
+            active: Vec::new(),
             noise: 0.0,
-            order: Vec::with_capacity(m),
+            order: Vec::new(),
             keep_factor: false,
-            warm_at: filled(NOT_IN_W, m),
+            warm_at: Vec::new(),
+            capacity,
+            sized: false,
         }
+    }
+
+    /// The loop's buffers for `m` rows and `capacity` working rows, if
+    /// they are not there yet. Until then none of them holds anything to
+    /// reset (the reported rows of an adopted optimum are not in them).
+    fn size_buffers(&mut self) {
+        if self.sized {
+            return;
+        }
+        let (m, capacity) = (self.m, self.capacity);
+        self.s = filled(0.0, m);
+        self.md = filled(0.0, m);
+        self.ratio = filled(0.0, m);
+        self.blocked = filled(0.0, m);
+        self.sides
+            .reserve_exact(capacity.saturating_sub(self.sides.len()));
+        self.pending = filled(false, m);
+        self.pos = filled(NOT_IN_W, m);
+        self.rhs = filled(0.0, capacity);
+        self.lam = filled(0.0, capacity);
+        self.ignored = filled(false, m);
+        self.mu = filled(0.0, m);
+        self.touched.reserve_exact(m);
+        self.is_touched = filled(false, m);
+        self.active
+            .reserve_exact(capacity.saturating_sub(self.active.len()));
+        self.order.reserve_exact(m);
+        self.warm_at = filled(NOT_IN_W, m);
+        self.sized = true;
     }
 
     /// With `on`, [`Workspace::solve`] keeps what the backend's factor
@@ -517,6 +564,7 @@ impl Workspace {
     ) -> Result<Outcome, StartError> {
         let started = settings.time_budget.map(|_| Instant::now());
         let m = self.m;
+        self.size_buffers();
         check_len("backend rows", backend.num_rows(), m)?;
         check_len("c", ldp.c.len(), m)?;
         check_len("lb", ldp.lb.len(), m)?;
@@ -1093,6 +1141,9 @@ impl Workspace {
     /// The per-row marks of the last solve's working rows (position,
     /// blocking mask, pending) back to those of a row outside the set.
     fn forget_rows(&mut self) {
+        if !self.sized {
+            return;
+        }
         for a in &self.active {
             self.pos[a.row] = NOT_IN_W;
             self.blocked[a.row] = 0.0;

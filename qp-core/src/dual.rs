@@ -54,19 +54,47 @@ pub(crate) struct DualWorkspace {
     /// upper), so that `sum_i y_i b_i > 0` over those sides contradicts
     /// `y' M v = 0`: a Farkas certificate, checked by the caller in x-space.
     pub(crate) ray: Vec<(usize, f64)>,
+    /// The largest working set, and whether the buffers are sized
+    /// ([`DualWorkspace::deferred`] leaves them to the first solve).
+    cap: usize,
+    sized: bool,
 }
 
 impl DualWorkspace {
     pub(crate) fn new(m: usize, cap: usize) -> Self {
+        let mut dual = Self::deferred(m, cap);
+        dual.size_buffers();
+        dual
+    }
+
+    /// [`DualWorkspace::new`] with the buffers made by the first solve (a
+    /// solver built for one solve, whose answer may need no phase 1).
+    pub(crate) fn deferred(m: usize, cap: usize) -> Self {
         DualWorkspace {
             m,
-            f: Slab::new(0.0, [m, m, m, cap, cap]),
-            lam: Vec::with_capacity(cap + 1),
-            sides: Vec::with_capacity(cap + 1),
-            flags: Slab::new(false, [m, m]),
-            warm: Vec::with_capacity(cap),
-            ray: Vec::with_capacity(cap + 1),
+            f: Slab::new(0.0, [0; 5]),
+            lam: Vec::new(),
+            sides: Vec::new(),
+            flags: Slab::new(false, [0; 2]),
+            warm: Vec::new(),
+            ray: Vec::new(),
+            cap,
+            sized: false,
         }
+    }
+
+    fn size_buffers(&mut self) {
+        if self.sized {
+            return;
+        }
+        let (m, cap) = (self.m, self.cap);
+        self.f = Slab::new(0.0, [m, m, m, cap, cap]);
+        self.lam.reserve_exact(cap + 1);
+        self.sides.reserve_exact(cap + 1);
+        self.flags = Slab::new(false, [m, m]);
+        self.warm.reserve_exact(cap);
+        self.ray.reserve_exact(cap + 1);
+        self.sized = true;
     }
 
     /// Solve the LDP from the minimiser on the rows of `warm` (from `v = -p`
@@ -84,6 +112,7 @@ impl DualWorkspace {
         max_iter: usize,
     ) -> (DualStatus, usize) {
         let m = self.m;
+        self.size_buffers();
         backend.clear();
         self.f.get_mut(S).copy_from_slice(ldp.c);
         self.lam.clear();

@@ -206,7 +206,8 @@
 //! success it
 //! prints one JSON object on stdout: `status` (`optimal`, `iteration_limit`,
 //! `infeasible`, `unbounded`), `x` and `objective` (null when infeasible or
-//! unbounded), `iterations` (0 when phase 1 ended at the optimum),
+//! unbounded), `iterations` (0 when none was needed: the unconstrained
+//! minimiser, or phase 1's end, is the optimum),
 //! `phase1_iterations` (the iterations spent finding a start, not bounded
 //! by `--max-iter`), `active` (`row`, `side`
 //! `lower`/`upper`/`equal`, `multiplier`; rows of `A` first, then row `m + j`

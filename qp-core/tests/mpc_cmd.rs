@@ -394,8 +394,9 @@ fn closed_loop_double_integrator() {
             assert_eq!(csv.s(t, "start"), "cold");
         } else if csv.s(t, "start") == "cold" {
             // The unconstrained minimiser satisfied every row: solve_warm
-            // takes it (one full step) without the start check.
-            assert_eq!(csv.f(t, "iterations"), 1.0, "tick {t}");
+            // takes it, without the start check and with no iteration of
+            // the main loop.
+            assert_eq!(csv.f(t, "iterations"), 0.0, "tick {t}");
         } else {
             assert!(
                 ["warm", "warm_set", "repaired"].contains(&csv.s(t, "start")),

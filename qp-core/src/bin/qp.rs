@@ -59,7 +59,8 @@ Output (one JSON object on stdout):
   x                  [...], the point (feasible unless infeasible/unbounded: null)
   objective          1/2 x'Hx + g'x of x (null when infeasible or unbounded)
   iterations         iterations of the primal active-set method (0 when
-                     phase 1 ended at the optimum)
+                     none was needed: the unconstrained minimiser, or
+                     phase 1's end, is the optimum)
   phase1_iterations  iterations spent finding a feasible start (not in
                      iterations)
   active             [{\"row\": i, \"side\": \"lower\"|\"upper\"|\"equal\",

@@ -122,8 +122,10 @@ pub struct Solution {
     /// `1/2 x'Hx + g'x` (NaN when infeasible).
     pub objective: f64,
     /// Iterations of the primal active-set method from its feasible start
-    /// (at most `Settings::max_iter`); 0 when phase 1's dual method ended
-    /// at the optimum and the certificate accepted it there.
+    /// (at most `Settings::max_iter`); 0 when the answer needed none: the
+    /// unconstrained minimiser `-H^-1 g` satisfies every row, or phase 1's
+    /// dual method ended at the optimum, and the certificate accepted it
+    /// there.
     pub iterations: usize,
     /// Iterations phase 1 spent finding that start (cold solves whose
     /// unconstrained minimiser is infeasible); not in `iterations`. Where
@@ -526,11 +528,19 @@ impl QpSolver {
             // The main loop after the dual phase 1 starts from the dual's
             // working set, which the backend holds factored.
             ws: {
-                let mut ws = Workspace::new(mt, cap);
+                let mut ws = if one_shot {
+                    Workspace::deferred(mt, cap)
+                } else {
+                    Workspace::new(mt, cap)
+                };
                 ws.set_keep_factor(true);
                 ws
             },
-            dual: DualWorkspace::new(mt, cap),
+            dual: if one_shot {
+                DualWorkspace::deferred(mt, cap)
+            } else {
+                DualWorkspace::new(mt, cap)
+            },
             phase1: None,
             backend,
             fallback: None,
@@ -883,7 +893,9 @@ impl QpSolver {
             if feasible {
                 s0.copy_from_slice(c);
                 self.warm.clear();
-                self.run_main();
+                if !self.answer_at_unconstrained() {
+                    self.run_main();
+                }
             } else {
                 let end = self.phase1(tol, false);
                 self.run_phase1_start(end);
@@ -943,6 +955,23 @@ impl QpSolver {
             .ws
             .adopt_optimum(self.backend.working_rows(), &self.dual.warm, &self.dual.lam)
         {
+            return false;
+        }
+        self.form_answer(Outcome {
+            status: Status::Optimal,
+            iterations: 0,
+        })
+    }
+
+    /// The answer at the unconstrained minimiser `v0 = -p`, which
+    /// satisfies every row ([`QpSolver::unconstrained_feasible`]), with no
+    /// working rows (the backend's factor cleared, as a loop from an empty
+    /// warm set clears it), taken when it passes the certificate; false,
+    /// and the main loop's start left as it is, when not. No iterations of
+    /// the main loop: its one iteration would find a zero direction.
+    fn answer_at_unconstrained(&mut self) -> bool {
+        self.backend.clear();
+        if !self.ws.adopt_optimum(&[], &[], &[]) {
             return false;
         }
         self.form_answer(Outcome {
