@@ -104,13 +104,6 @@ impl RowMatrix {
     pub(crate) fn add_t_rows(&self, rows: &[usize], y: &[f64], out: &mut [f64]) {
         add_rows(&self.data, self.cols, self.cols, rows, y, out);
     }
-
-    /// [`RowMatrix::add_t_rows`] on the first `len` columns only: the
-    /// same values there when the listed rows are zero beyond them (the
-    /// rows of a lower-triangular matrix up to row `len - 1`).
-    pub(crate) fn add_t_rows_upto(&self, rows: &[usize], y: &[f64], out: &mut [f64], len: usize) {
-        add_rows(&self.data, self.cols, len.min(self.cols), rows, y, out);
-    }
 }
 
 crate::avx2_dispatch! {

@@ -472,14 +472,13 @@ impl LdpMap {
     }
 
     /// `x = L^-T v`, in place: `x = sum_i v_i (L^-1)_i` with the kept
-    /// inverse (rows four at a time), else by substitution.
+    /// inverse (rows four at a time, [`lt_times`]), else by substitution.
     pub(super) fn x_of_v(&mut self, v: &mut [f64]) {
         if self.tri.is_empty() {
             back_subst_t(&self.l, v);
         } else {
             self.tri.copy_from_slice(v);
-            v.iter_mut().for_each(|x| *x = 0.0);
-            add_lower_rows_t(&self.linv, &self.tri, v);
+            lt_times(&self.linv, &self.tri, v);
             if !all_finite(v) {
                 // The product's terms overflow where the substitution's
                 // cancel (entries near the largest double): that decides.
@@ -764,37 +763,19 @@ fn all_finite(v: &[f64]) -> bool {
 /// order, four rows per pass over `out` (the same bits as one [`axpy`]
 /// per row).
 pub(super) fn add_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
-    add_rows_t_by(m, w, out, false);
-}
-
-/// [`add_rows_t`] for a lower-triangular `m`: each group of rows only on
-/// the columns up to its last row's diagonal (the same values: the
-/// entries left out are zeros, which change a sum only in the sign of a
-/// zero).
-fn add_lower_rows_t(m: &RowMatrix, w: &[f64], out: &mut [f64]) {
-    add_rows_t_by(m, w, out, true);
-}
-
-/// The body of [`add_rows_t`] and, with `lower`, of [`add_lower_rows_t`].
-#[inline(always)]
-fn add_rows_t_by(m: &RowMatrix, w: &[f64], out: &mut [f64], lower: bool) {
-    let n = m.cols();
-    // The columns a group of rows ending at row `last` adds to.
-    let len = |last: usize| if lower { last + 1 } else { n };
     let (mut idx, mut wv, mut k) = ([0usize; 4], [0.0f64; 4], 0);
     for (i, &w) in w.iter().enumerate() {
         if w != 0.0 {
             (idx[k], wv[k]) = (i, w);
             k += 1;
             if k == 4 {
-                m.add_t_rows_upto(&idx, &wv, out, len(i));
+                m.add_t_rows(&idx, &wv, out);
                 k = 0;
             }
         }
     }
     for q in 0..k {
-        let len = len(idx[q]);
-        axpy(wv[q], &m.row(idx[q])[..len], &mut out[..len]);
+        axpy(wv[q], m.row(idx[q]), out);
     }
 }
 
