@@ -197,9 +197,13 @@ pub(super) fn merge_rows(problem: &QpProblem) -> Option<(QpProblem, RowMerge)> {
     // Rows that state a variable bound, and whether they are taken as
     // bounds (see the module docs).
     let shapes = row_shapes(a);
-    let singles: Vec<(usize, usize, f64)> = (0..m)
-        .filter_map(|r| bound_row(a, r, shapes[r]).map(|(j, v)| (r, j, v)))
-        .collect();
+    // Counted first, then collected into room for all (collected from
+    // the filter, the list grows by doubling: six allocations for a
+    // hundred rows of bounds; none when there are none).
+    let single = |r: usize| bound_row(a, r, shapes[r]).map(|(j, v)| (r, j, v));
+    let count = (0..m).filter(|&r| single(r).is_some()).count();
+    let mut singles: Vec<(usize, usize, f64)> = Vec::with_capacity(count);
+    singles.extend((0..m).filter_map(single));
     let to_bounds = !singles.is_empty()
         && (problem.has_bounds() || {
             let mut covered = filled(false, n);
