@@ -150,6 +150,55 @@ fn dual_optimum_is_the_answer_without_a_main_iteration() {
     }
 }
 
+/// A QP whose unconstrained minimiser satisfies every row: `H = [[4, 1],
+/// [1, 2]]`, `g = (-1, -1)`, so `x = H^-1 (1, 1) = (1, 3) / 7`, inside
+/// `x1 + x2 <= 1` and `0 <= x <= 0.7`; objective `-g'H^-1 g / 2 = -2/7`.
+/// It is the answer with no working rows and no iteration of either
+/// phase, cold and from a warm hint, on every backend and in both modes,
+/// and through `solve_qp`.
+#[test]
+fn unconstrained_minimiser_is_the_answer_without_a_main_iteration() {
+    let inf = f64::INFINITY;
+    let qp = QpProblem::new(mat(&[&[4.0, 1.0], &[1.0, 2.0]]), vec![-1.0, -1.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, 1.0]]), vec![-inf], vec![1.0])
+        .unwrap()
+        .with_bounds(Some(vec![0.0, 0.0]), Some(vec![0.7, 0.7]))
+        .unwrap();
+    let e = Expected {
+        x: &[1.0 / 7.0, 3.0 / 7.0],
+        objective: -2.0 / 7.0,
+        active: &[],
+    };
+    let check = |sol: &Solution, what: &str| {
+        check_exact(sol, &e, what);
+        assert_kkt(&qp, sol, 1e-12, what);
+        assert_eq!(sol.start, Start::Cold, "{what}");
+        assert_eq!(
+            (sol.iterations, sol.phase1_iterations),
+            (0, 0),
+            "{what}: {sol:?}"
+        );
+    };
+    for kind in BACKENDS {
+        for mode in [Mode::Exact, Mode::AddOnly] {
+            let what = format!("{} / {mode:?}", kind.name());
+            let mut s = QpSolver::new(&qp, kind).unwrap();
+            s.settings.mode = mode;
+            check(&s.solve().clone(), &format!("{what} cold"));
+            let sol = s
+                .solve_warm(&[0.6, 0.0], &[(1, Side::Upper)])
+                .unwrap()
+                .clone();
+            check(&sol, &format!("{what} warm"));
+        }
+    }
+    check(
+        &qp_core::solve_qp(&qp, &Settings::default()).unwrap(),
+        "solve_qp",
+    );
+}
+
 /// The problem with the equality written as a double-sided row
 /// through an explicit warm start on both bounds of x: rows not at their
 /// bounds at the start must be handled (the start need not lie on them).

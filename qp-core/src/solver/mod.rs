@@ -971,9 +971,8 @@ impl QpSolver {
     /// the main loop: its one iteration would find a zero direction.
     fn answer_at_unconstrained(&mut self) -> bool {
         self.backend.clear();
-        if !self.ws.adopt_optimum(&[], &[], &[]) {
-            return false;
-        }
+        let adopted = self.ws.adopt_optimum(&[], &[], &[]);
+        debug_assert!(adopted, "an empty working set matches an empty factor");
         self.form_answer(Outcome {
             status: Status::Optimal,
             iterations: 0,
