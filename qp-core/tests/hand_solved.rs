@@ -199,6 +199,65 @@ fn unconstrained_minimiser_is_the_answer_without_a_main_iteration() {
     );
 }
 
+/// A solver built for one solve (`for_one_shot`, whose loop buffers wait
+/// for the loop's first run) kept for a sequence of costs: answers taken
+/// with no loop (the unconstrained minimiser), from the dual's optimum
+/// and from the loop in turn, each as a solver built for the sequence
+/// gives it.
+#[test]
+fn one_shot_solver_reused_matches_the_sequence_solver() {
+    let inf = f64::INFINITY;
+    let qp = QpProblem::new(mat(&[&[4.0, 1.0], &[1.0, 2.0]]), vec![-1.0, -1.0])
+        .unwrap()
+        .with_constraints(mat(&[&[1.0, 1.0]]), vec![-inf], vec![1.0])
+        .unwrap()
+        .with_bounds(Some(vec![0.0, 0.0]), Some(vec![0.7, 0.7]))
+        .unwrap();
+    let costs: [[f64; 2]; 5] = [
+        [-1.0, -1.0],
+        [-9.0, -1.0],
+        [-1.0, -1.0],
+        [-9.0, -9.0],
+        [3.0, -1.0],
+    ];
+    for kind in BACKENDS {
+        let mut once = QpSolver::for_one_shot(&qp).unwrap();
+        let mut seq = QpSolver::new(&qp, kind).unwrap();
+        for (t, g) in costs.iter().enumerate() {
+            let what = format!("{} / cost {t}", kind.name());
+            once.set_linear_cost(g).unwrap();
+            seq.set_linear_cost(g).unwrap();
+            let pairs = [
+                (once.solve().clone(), seq.solve().clone()),
+                // From an interior point with no warm rows: the loop.
+                (
+                    once.solve_warm(&[0.3, 0.3], &[]).unwrap().clone(),
+                    seq.solve_warm(&[0.3, 0.3], &[]).unwrap().clone(),
+                ),
+            ];
+            let mut loop_ran = false;
+            for (a, b) in &pairs {
+                assert_eq!(a.status, Status::Optimal, "{what}");
+                assert_eq!(b.status, Status::Optimal, "{what}");
+                assert_eq!(a.iterations, b.iterations, "{what}");
+                loop_ran |= a.iterations > 0;
+                for (p, q) in a.x.iter().zip(&b.x) {
+                    assert_abs_diff_eq!(p, q, epsilon = 1e-12);
+                }
+                assert_abs_diff_eq!(a.objective, b.objective, epsilon = 1e-12);
+                let rows = |s: &Solution| {
+                    let mut r: Vec<_> = s.active.iter().map(|c| (c.row, c.side)).collect();
+                    r.sort_by_key(|&(row, _)| row);
+                    r
+                };
+                assert_eq!(rows(a), rows(b), "{what}");
+            }
+            // The constrained costs reach the loop from the point.
+            assert_eq!(loop_ran, t % 2 == 1 || t == 4, "{what}");
+        }
+    }
+}
+
 /// The problem with the equality written as a double-sided row
 /// through an explicit warm start on both bounds of x: rows not at their
 /// bounds at the start must be handled (the start need not lie on them).
