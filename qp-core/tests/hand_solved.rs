@@ -150,21 +150,25 @@ fn dual_optimum_is_the_answer_without_a_main_iteration() {
     }
 }
 
-/// A QP whose unconstrained minimiser satisfies every row: `H = [[4, 1],
-/// [1, 2]]`, `g = (-1, -1)`, so `x = H^-1 (1, 1) = (1, 3) / 7`, inside
-/// `x1 + x2 <= 1` and `0 <= x <= 0.7`; objective `-g'H^-1 g / 2 = -2/7`.
-/// It is the answer with no working rows and no iteration of either
-/// phase, cold and from a warm hint, on every backend and in both modes,
-/// and through `solve_qp`.
-#[test]
-fn unconstrained_minimiser_is_the_answer_without_a_main_iteration() {
+/// `H = [[4, 1], [1, 2]]`, `g = (-1, -1)`, `x1 + x2 <= 1`, `0 <= x <=
+/// 0.7`: the unconstrained minimiser `x = H^-1 (1, 1) = (1, 3) / 7`
+/// satisfies every row; objective `-g'H^-1 g / 2 = -2/7`.
+fn interior_problem() -> QpProblem {
     let inf = f64::INFINITY;
-    let qp = QpProblem::new(mat(&[&[4.0, 1.0], &[1.0, 2.0]]), vec![-1.0, -1.0])
+    QpProblem::new(mat(&[&[4.0, 1.0], &[1.0, 2.0]]), vec![-1.0, -1.0])
         .unwrap()
         .with_constraints(mat(&[&[1.0, 1.0]]), vec![-inf], vec![1.0])
         .unwrap()
         .with_bounds(Some(vec![0.0, 0.0]), Some(vec![0.7, 0.7]))
-        .unwrap();
+        .unwrap()
+}
+
+/// [`interior_problem`]: its unconstrained minimiser is the answer with
+/// no working rows and no iteration of either phase, cold and from a warm
+/// hint, on every backend and in both modes, and through `solve_qp`.
+#[test]
+fn unconstrained_minimiser_is_the_answer_without_a_main_iteration() {
+    let qp = interior_problem();
     let e = Expected {
         x: &[1.0 / 7.0, 3.0 / 7.0],
         objective: -2.0 / 7.0,
@@ -200,19 +204,14 @@ fn unconstrained_minimiser_is_the_answer_without_a_main_iteration() {
 }
 
 /// A solver built for one solve (`for_one_shot`, whose loop buffers wait
-/// for the loop's first run) kept for a sequence of costs: answers taken
+/// for the loop's first run) kept for a sequence of costs on
+/// [`interior_problem`]'s rows: answers taken
 /// with no loop (the unconstrained minimiser), from the dual's optimum
 /// and from the loop in turn, each as a solver built for the sequence
 /// gives it.
 #[test]
 fn one_shot_solver_reused_matches_the_sequence_solver() {
-    let inf = f64::INFINITY;
-    let qp = QpProblem::new(mat(&[&[4.0, 1.0], &[1.0, 2.0]]), vec![-1.0, -1.0])
-        .unwrap()
-        .with_constraints(mat(&[&[1.0, 1.0]]), vec![-inf], vec![1.0])
-        .unwrap()
-        .with_bounds(Some(vec![0.0, 0.0]), Some(vec![0.7, 0.7]))
-        .unwrap();
+    let qp = interior_problem();
     let costs: [[f64; 2]; 5] = [
         [-1.0, -1.0],
         [-9.0, -1.0],

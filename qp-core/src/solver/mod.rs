@@ -886,14 +886,15 @@ impl QpSolver {
             // v0 = -p: s0 = c, taken only if it is feasible exactly.
             let tol = self.settings.feas_tol;
             let feasible = self.unconstrained_feasible();
-            let [c, _, _, s0] = self.row_data.parts_mut();
             let [p, v0] = self.pv.parts_mut();
             v0.iter_mut().zip(&*p).for_each(|(v, p)| *v = -p);
             self.v0_of_x = false;
             if feasible {
-                s0.copy_from_slice(c);
                 self.warm.clear();
                 if !self.answer_at_unconstrained() {
+                    // The loop's start `s0 = c`, needed only here.
+                    let [c, _, _, s0] = self.row_data.parts_mut();
+                    s0.copy_from_slice(c);
                     self.run_main();
                 }
             } else {
